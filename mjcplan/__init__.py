@@ -1,0 +1,17 @@
+"""mjcplan: plan and physically verify contact-rich manipulation of objects too heavy for the robot.
+
+Reference implementation of Nakatsuru, Wan, Harada, "Implicit Contact-Rich Manipulation Planning for a
+Manipulator with Insufficient Payload". The modules follow the boxes of the paper's Fig. 2, top to bottom:
+``scene`` -> ``grasps`` -> ``compliance`` -> ``crust`` -> ``statics`` -> ``rrt`` -> ``motion`` -> ``replay``.
+"""
+
+import os as _os
+
+# Offscreen rendering needs the GL backend chosen before mujoco is first imported; EGL works headless.
+_os.environ.setdefault("MUJOCO_GL", "egl")
+
+from .errors import MjcplanError, ParameterError, PoseError, SceneError
+from .scene import Scene, load_scene
+
+__all__ = ["MjcplanError", "ParameterError", "PoseError", "Scene", "SceneError", "load_scene"]
+__version__ = "0.1.0"

@@ -1,0 +1,73 @@
+"""Object poses: 7-vectors ``[x, y, z, qw, qx, qy, qz]`` in the world frame (MuJoCo's order).
+
+All rotation algebra goes through :class:`scipy.spatial.transform.Rotation`; this module only converts
+between MuJoCo's scalar-first quaternions and scipy's scalar-last ones, and validates user input.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .errors import PoseError
+
+UNIT_QUAT_TOLERANCE = 1e-6
+
+
+def as_pose(pose, name: str = "pose") -> np.ndarray:
+    """Return ``pose`` as a float (7,) array, or raise :class:`PoseError` saying what is wrong."""
+    arr = np.asarray(pose, dtype=float)
+    if arr.shape != (7,):
+        raise PoseError(f"{name} must be 7 numbers [x, y, z, qw, qx, qy, qz], got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise PoseError(f"{name} contains NaN or infinity: {arr.tolist()}")
+    norm = np.linalg.norm(arr[3:])
+    if abs(norm - 1.0) > UNIT_QUAT_TOLERANCE:
+        raise PoseError(
+            f"{name} quaternion has norm {norm:.6g}, not 1: normalise [qw, qx, qy, qz] before passing it"
+        )
+    return arr
+
+
+def rotation(pose: np.ndarray) -> Rotation:
+    """The rotation part of a pose."""
+    qw, qx, qy, qz = pose[3:7]
+    return Rotation.from_quat([qx, qy, qz, qw])
+
+
+def make_pose(position, rot: Rotation) -> np.ndarray:
+    """Pose from a position and a scipy rotation (quaternion sign fixed to qw >= 0)."""
+    qx, qy, qz, qw = rot.as_quat()
+    quat = np.array([qw, qx, qy, qz])
+    if quat[0] < 0:
+        quat = -quat
+    return np.concatenate([np.asarray(position, dtype=float), quat])
+
+
+def transform_points(pose: np.ndarray, points_local: np.ndarray) -> np.ndarray:
+    """Map points given in the pose's frame to the world frame."""
+    return rotation(pose).apply(points_local) + pose[:3]
+
+
+def compose(pose_a: np.ndarray, pose_b: np.ndarray) -> np.ndarray:
+    """``a ∘ b``: pose ``b`` (expressed in frame ``a``) in the world frame."""
+    rot_a = rotation(pose_a)
+    return make_pose(rot_a.apply(pose_b[:3]) + pose_a[:3], rot_a * rotation(pose_b))
+
+
+def inverse(pose: np.ndarray) -> np.ndarray:
+    """The inverse transform of a pose."""
+    rot_inv = rotation(pose).inv()
+    return make_pose(-rot_inv.apply(pose[:3]), rot_inv)
+
+
+def rotation_angle(pose_a: np.ndarray, pose_b: np.ndarray) -> float:
+    """Angle (rad) of the relative rotation between two poses."""
+    return float((rotation(pose_a).inv() * rotation(pose_b)).magnitude())
+
+
+def interpolate(pose_a: np.ndarray, pose_b: np.ndarray, fraction: float) -> np.ndarray:
+    """Straight line in position, shortest-arc slerp in rotation; ``fraction`` in [0, 1]."""
+    rel = rotation(pose_a).inv() * rotation(pose_b)
+    rot = rotation(pose_a) * Rotation.from_rotvec(rel.as_rotvec() * fraction)
+    return make_pose(pose_a[:3] + fraction * (pose_b[:3] - pose_a[:3]), rot)

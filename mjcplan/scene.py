@@ -1,0 +1,304 @@
+"""Load a task: one MJCF scene file -> :class:`Scene` (the paper's "user-defined input" box of Fig. 2).
+
+A scene (GUIDE §2) ``<include>``s the robot ``mjcf/mobile_xarm7.xml`` and adds its environment and the
+object to move. The loader recognises, by name:
+
+- the object: body ``object`` with a free joint; its mass, centre of mass and inertia come from the MJCF,
+  its geoms (boxes or meshes) are the object model, also returned as one ``trimesh.Trimesh``;
+- the environment: every geom that belongs neither to the robot nor to the object;
+- keyframes ``start`` and ``goal``: the object's start and goal poses, and the robot's initial configuration;
+- the robot: joints ``base_x``, ``compliance_x``, ``compliance_y``, ``joint1``..``joint7``, sites ``tcp`` and
+  ``ft_sensor``, the arm actuators' force ranges (= joint torque limits) and ``<custom><numeric>`` parameters.
+
+Anything missing raises :class:`~mjcplan.errors.SceneError` with one line that says what and how to fix it.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import trimesh
+
+from .errors import SceneError
+from .poses import as_pose
+
+ARM_JOINTS = tuple(f"joint{i}" for i in range(1, 8))
+COMPLIANCE_JOINTS = ("compliance_x", "compliance_y")
+FINGER_JOINTS = ("left_finger", "right_finger")
+ROBOT_NUMERICS = (
+    "payload",
+    "compliance_range_x",
+    "compliance_range_y",
+    "base_step",
+    "tcp_reach",
+    "gripper_max_opening",
+    "gripper_grip_force",
+)
+GRAVITY = 9.80665
+
+
+@dataclass(frozen=True, eq=False)
+class RobotInfo:
+    """Indices and parameters of the mobile xArm7 inside a scene model."""
+
+    arm_qpos_adr: np.ndarray  # (7,) qpos addresses of joint1..7
+    arm_dof_adr: np.ndarray  # (7,) dof addresses of joint1..7
+    base_qpos_adr: int
+    base_dof_adr: int
+    compliance_qpos_adr: np.ndarray  # (2,)
+    compliance_dof_adr: np.ndarray  # (2,)
+    finger_qpos_adr: np.ndarray  # (2,) half-openings
+    tcp_site: int
+    ft_site: int
+    torque_limits: np.ndarray  # (7,) N m, from the arm actuators' force ranges
+    payload: float  # kg
+    compliance_range: np.ndarray  # (2,) rad, about the base's x and y
+    base_step: float  # m, largest base_x change per path step
+    tcp_reach: float  # m, TCP distance from the shoulder at full stretch
+    gripper_max_opening: float  # m
+    gripper_grip_force: float  # N
+    base_range: np.ndarray  # (2,) m, base_x joint range
+    shoulder_offset: np.ndarray  # (3,) shoulder (J2 axis point) relative to the base_x carrier, m
+    body_ids: frozenset
+    geom_ids: np.ndarray
+    finger_geom_ids: np.ndarray
+
+    @property
+    def max_hand_force(self) -> float:
+        """The payload as a force, N."""
+        return self.payload * GRAVITY
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectInfo:
+    """The object to move: body ``object`` of the scene."""
+
+    body_id: int
+    geom_ids: np.ndarray
+    qpos_adr: int
+    dof_adr: int
+    mass: float  # kg
+    com: np.ndarray  # (3,) centre of mass in the object frame
+    inertia: np.ndarray  # (3,) principal moments, kg m^2
+    mesh: trimesh.Trimesh  # union of the object's geoms, object frame
+
+    @property
+    def weight(self) -> float:
+        return self.mass * GRAVITY
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A loaded task. ``model`` is the scene compiled as written (robot, environment, object)."""
+
+    path: Path
+    name: str
+    model: mujoco.MjModel
+    robot: RobotInfo
+    object: ObjectInfo
+    environment_geom_ids: np.ndarray
+    start_pose: np.ndarray  # (7,) object pose at keyframe "start"
+    goal_pose: np.ndarray  # (7,) object pose at keyframe "goal"
+    start_qpos: np.ndarray  # (nq,) the whole "start" keyframe (robot initial configuration)
+
+    def geom_name(self, geom_id: int) -> str:
+        return mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, geom_id) or f"geom{geom_id}"
+
+    def body_of_geom(self, geom_id: int) -> str:
+        body = int(self.model.geom_bodyid[geom_id])
+        return mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, body) or "world"
+
+    @property
+    def environment_body_names(self) -> tuple[str, ...]:
+        names = {self.body_of_geom(g) for g in self.environment_geom_ids}
+        return tuple(sorted(names))
+
+
+def _compile(path: Path) -> mujoco.MjModel:
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as err:
+        text = str(err)
+        first = " ".join(text.strip().splitlines()[:1])
+        line = re.search(r"[Ll]ine(?: number)?[= ](\d+)", text)
+        where = f" (line {line.group(1)})" if line else ""
+        if "mass and inertia of moving bodies" in text or "mass, inertia or density are negative" in text:
+            raise SceneError(
+                f"{path}: a moving body has a non-positive mass{where}: give body 'object' geoms a positive "
+                "mass or density"
+            ) from None
+        raise SceneError(f"{path} is not valid MJCF{where}: {first}") from None
+
+
+def _geom_mesh(model: mujoco.MjModel, geom_id: int) -> trimesh.Trimesh:
+    """One geom as a mesh in its body's frame (boxes exactly; meshes as stored; other primitives tessellated)."""
+    gtype = model.geom_type[geom_id]
+    size = model.geom_size[geom_id]
+    if gtype == mujoco.mjtGeom.mjGEOM_BOX:
+        mesh = trimesh.creation.box(extents=2 * size)
+    elif gtype == mujoco.mjtGeom.mjGEOM_MESH:
+        mesh_id = model.geom_dataid[geom_id]
+        v0, nv = model.mesh_vertadr[mesh_id], model.mesh_vertnum[mesh_id]
+        f0, nf = model.mesh_faceadr[mesh_id], model.mesh_facenum[mesh_id]
+        mesh = trimesh.Trimesh(model.mesh_vert[v0 : v0 + nv].copy(), model.mesh_face[f0 : f0 + nf].copy())
+    elif gtype == mujoco.mjtGeom.mjGEOM_SPHERE:
+        mesh = trimesh.creation.icosphere(subdivisions=2, radius=size[0])
+    elif gtype == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        mesh = trimesh.creation.cylinder(radius=size[0], height=2 * size[1], sections=32)
+    elif gtype == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        mesh = trimesh.creation.capsule(height=2 * size[1], radius=size[0], count=[16, 16])
+    else:
+        raise SceneError(f"object geom {geom_id} has an unsupported type {gtype}: use boxes, meshes or primitives")
+    transform = np.eye(4)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, model.geom_quat[geom_id])
+    transform[:3, :3] = rot.reshape(3, 3)
+    transform[:3, 3] = model.geom_pos[geom_id]
+    mesh.apply_transform(transform)
+    return mesh
+
+
+def _subtree_bodies(model: mujoco.MjModel, root: int) -> set[int]:
+    bodies = {root}
+    for body in range(root + 1, model.nbody):
+        if model.body_parentid[body] in bodies:
+            bodies.add(body)
+    return bodies
+
+
+def _joint(model: mujoco.MjModel, path: Path, name: str) -> int:
+    jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+    if jid < 0:
+        raise SceneError(f"{path}: robot joint '{name}' is missing: <include> mjcf/mobile_xarm7.xml in the scene")
+    return jid
+
+
+def _robot(model: mujoco.MjModel, path: Path) -> RobotInfo:
+    base = _joint(model, path, "base_x")
+    arm = [_joint(model, path, n) for n in ARM_JOINTS]
+    comp = [_joint(model, path, n) for n in COMPLIANCE_JOINTS]
+    fingers = [_joint(model, path, n) for n in FINGER_JOINTS]
+    sites = {}
+    for name in ("tcp", "ft_sensor"):
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+        if sid < 0:
+            raise SceneError(f"{path}: robot site '{name}' is missing: <include> mjcf/mobile_xarm7.xml")
+        sites[name] = sid
+    numerics = {}
+    for name in ROBOT_NUMERICS:
+        nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
+        if nid < 0:
+            raise SceneError(f"{path}: robot parameter <numeric name='{name}'> is missing from <custom>")
+        numerics[name] = float(model.numeric_data[model.numeric_adr[nid]])
+    limits = np.zeros(7)
+    for i, jid in enumerate(arm):
+        act = [a for a in range(model.nu) if model.actuator_trnid[a, 0] == jid]
+        if not act:
+            raise SceneError(f"{path}: arm joint '{ARM_JOINTS[i]}' has no actuator: its force range is the torque limit")
+        limits[i] = float(np.max(np.abs(model.actuator_forcerange[act[0]])))
+    root = int(model.jnt_bodyid[base])
+    bodies = _subtree_bodies(model, root)
+    geoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in bodies], dtype=int)
+    finger_bodies = {int(model.jnt_bodyid[j]) for j in fingers}
+    finger_geoms = np.array([g for g in geoms if model.geom_bodyid[g] in finger_bodies], dtype=int)
+    # The shoulder (a point on the J2 axis) relative to the base_x carrier, with the hinges at zero.
+    data = mujoco.MjData(model)
+    data.qpos[:] = model.qpos0
+    mujoco.mj_kinematics(model, data)
+    link2 = int(model.jnt_bodyid[arm[1]])
+    shoulder = data.xpos[link2] - data.xpos[root]
+    return RobotInfo(
+        arm_qpos_adr=np.array([model.jnt_qposadr[j] for j in arm]),
+        arm_dof_adr=np.array([model.jnt_dofadr[j] for j in arm]),
+        base_qpos_adr=int(model.jnt_qposadr[base]),
+        base_dof_adr=int(model.jnt_dofadr[base]),
+        compliance_qpos_adr=np.array([model.jnt_qposadr[j] for j in comp]),
+        compliance_dof_adr=np.array([model.jnt_dofadr[j] for j in comp]),
+        finger_qpos_adr=np.array([model.jnt_qposadr[j] for j in fingers]),
+        tcp_site=sites["tcp"],
+        ft_site=sites["ft_sensor"],
+        torque_limits=limits,
+        payload=numerics["payload"],
+        compliance_range=np.array([numerics["compliance_range_x"], numerics["compliance_range_y"]]),
+        base_step=numerics["base_step"],
+        tcp_reach=numerics["tcp_reach"],
+        gripper_max_opening=numerics["gripper_max_opening"],
+        gripper_grip_force=numerics["gripper_grip_force"],
+        base_range=model.jnt_range[base].copy(),
+        shoulder_offset=shoulder.copy(),
+        body_ids=frozenset(bodies),
+        geom_ids=geoms,
+        finger_geom_ids=finger_geoms,
+    )
+
+
+def _object(model: mujoco.MjModel, path: Path) -> ObjectInfo:
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")
+    if body < 0:
+        raise SceneError(f"{path} has no body named 'object': name the body of the object to move 'object'")
+    joints = [j for j in range(model.njnt) if model.jnt_bodyid[j] == body]
+    if len(joints) != 1 or model.jnt_type[joints[0]] != mujoco.mjtJoint.mjJNT_FREE:
+        raise SceneError(f"{path}: body 'object' needs exactly one free joint: add <freejoint/> to it")
+    if any(model.body_parentid[b] == body for b in range(model.nbody)):
+        raise SceneError(f"{path}: body 'object' has child bodies: put all of the object's geoms in that one body")
+    geoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] == body], dtype=int)
+    if geoms.size == 0:
+        raise SceneError(f"{path}: body 'object' has no geoms: its geoms are the object model")
+    mass = float(model.body_mass[body])
+    if not mass > 0:
+        raise SceneError(f"{path}: body 'object' has mass {mass}: give its geoms a positive mass or density")
+    mesh = trimesh.util.concatenate([_geom_mesh(model, g) for g in geoms])
+    # body_ipos is the CoM in the body frame; the free joint's frame is the body frame.
+    return ObjectInfo(
+        body_id=body,
+        geom_ids=geoms,
+        qpos_adr=int(model.jnt_qposadr[joints[0]]),
+        dof_adr=int(model.jnt_dofadr[joints[0]]),
+        mass=mass,
+        com=model.body_ipos[body].copy(),
+        inertia=model.body_inertia[body].copy(),
+        mesh=mesh,
+    )
+
+
+def load_scene(path) -> Scene:
+    """Load and check a scene file; see the module docstring for what it must contain."""
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError(f"scene file '{path}' not found: pass the path of an MJCF file such as mjcf/scenes/tatami_flip.xml")
+    model = _compile(path)
+    obj = _object(model, path)
+    robot = _robot(model, path)
+    if robot.body_ids & {obj.body_id}:
+        raise SceneError(f"{path}: body 'object' is inside the robot's tree: make it a child of <worldbody>")
+    keys = {}
+    for name in ("start", "goal"):
+        kid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, name)
+        if kid < 0:
+            raise SceneError(f"{path} has no keyframe '{name}': add <key name='{name}' qpos='...'/> with the object's {name} pose")
+        keys[name] = model.key_qpos[kid].copy()
+    poses = {
+        name: as_pose(qpos[obj.qpos_adr : obj.qpos_adr + 7], name=f"{path.name}: keyframe '{name}' object pose")
+        for name, qpos in keys.items()
+    }
+    env = np.array(
+        [g for g in range(model.ngeom) if model.geom_bodyid[g] != obj.body_id and model.geom_bodyid[g] not in robot.body_ids],
+        dtype=int,
+    )
+    if env.size == 0:
+        raise SceneError(f"{path} has no environment geoms: the object needs something to rest on")
+    return Scene(
+        path=path,
+        name=path.stem,
+        model=model,
+        robot=robot,
+        object=obj,
+        environment_geom_ids=env,
+        start_pose=poses["start"],
+        goal_pose=poses["goal"],
+        start_qpos=keys["start"],
+    )

@@ -1,0 +1,17 @@
+import os
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = ROOT / "mjcf" / "scenes"
+SCENE_NAMES = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright")
+
+
+@pytest.fixture(scope="session")
+def scenes():
+    import mjcplan
+
+    return {name: mjcplan.load_scene(SCENES / f"{name}.xml") for name in SCENE_NAMES}
