@@ -12,6 +12,25 @@ _os.environ.setdefault("MUJOCO_GL", "egl")
 
 from .errors import MjcplanError, ParameterError, PoseError, SceneError
 from .scene import Scene, load_scene
+from .contacts import Contact, ContactSet
+from .compliance import dynamic_thickness
+from .crust import CrustState, classify, expanded_mesh
+from .statics import HandForceResult, min_hand_force
 
-__all__ = ["MjcplanError", "ParameterError", "PoseError", "Scene", "SceneError", "load_scene"]
+__all__ = [
+    "Contact",
+    "ContactSet",
+    "CrustState",
+    "HandForceResult",
+    "MjcplanError",
+    "ParameterError",
+    "PoseError",
+    "Scene",
+    "SceneError",
+    "classify",
+    "dynamic_thickness",
+    "expanded_mesh",
+    "load_scene",
+    "min_hand_force",
+]
 __version__ = "0.1.0"

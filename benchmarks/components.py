@@ -1,0 +1,121 @@
+"""Component timings: crust classification, the force QP (and, once it exists, a motion step).
+
+    python -m benchmarks.components [--out benchmarks/results/components.md] [--quick]
+
+Each timing is the median and 95th percentile of single calls (time.perf_counter), after a warm-up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+import mjcplan
+from mjcplan.contacts import ContactSet
+from mjcplan.crust import CrustModel, FclCrustModel
+from mjcplan.statics import solve_hand_force
+
+from .machine import describe
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright")
+
+
+def _time(fn, args_list, warmup=50):
+    for args in args_list[:warmup]:
+        fn(*args)
+    samples = []
+    for args in args_list:
+        start = time.perf_counter()
+        fn(*args)
+        samples.append(time.perf_counter() - start)
+    samples = np.array(samples) * 1e6
+    return float(np.median(samples)), float(np.percentile(samples, 95))
+
+
+def _near_poses(scene, rng, count):
+    from scipy.spatial.transform import Rotation
+
+    from mjcplan.poses import interpolate, make_pose, rotation
+
+    poses = []
+    for _ in range(count):
+        base = interpolate(scene.start_pose, scene.goal_pose, rng.uniform())
+        rot = Rotation.from_rotvec(rng.normal(scale=0.02, size=3)) * rotation(base)
+        poses.append(make_pose(base[:3] + rng.normal(scale=0.01, size=3), rot))
+    return poses
+
+
+def crust_table(count: int) -> list[str]:
+    rows = ["| scene | MuJoCo median (µs) | MuJoCo p95 (µs) | FCL median (µs) | FCL p95 (µs) |", "|---|---|---|---|---|"]
+    rng = np.random.default_rng(0)
+    for name in SCENES:
+        scene = mjcplan.load_scene(ROOT / "mjcf" / "scenes" / f"{name}.xml")
+        poses = _near_poses(scene, rng, count)
+        fast, reference = CrustModel(scene), FclCrustModel(scene)
+        mj = _time(fast.classify_unchecked, [(p, 0.015) for p in poses])
+        fc = _time(reference.classify, [(p, 0.015) for p in poses[: max(200, count // 5)]])
+        rows.append(f"| {name} | {mj[0]:.1f} | {mj[1]:.1f} | {fc[0]:.1f} | {fc[1]:.1f} |")
+    return rows
+
+
+def qp_table(count: int) -> list[str]:
+    solvers = ("daqp", "proxqp", "osqp", "clarabel")
+    rows = ["| contacts | " + " | ".join(f"{s} median / p95 (µs)" for s in solvers) + " |", "|---" * (len(solvers) + 1) + "|"]
+    rng = np.random.default_rng(1)
+    for n in (2, 4, 8, 16):
+        problems = []
+        for _ in range(count):
+            points = rng.uniform(-0.5, 0.5, size=(n, 3)) * [1, 1, 0.1]
+            normals = rng.normal(scale=0.3, size=(n, 3)) + [0, 0, 1]
+            problems.append((2.5, np.array([0.0, 0.0, 0.05]), ContactSet.from_points(points, normals), np.array([0.9, 0.1, 0.1]), 34.3))
+        cells = []
+        for solver in solvers:
+            median, p95 = _time(lambda *a, s=solver: solve_hand_force(*a, solver=s), problems)
+            cells.append(f"{median:.0f} / {p95:.0f}")
+        rows.append(f"| {n} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "components.md"))
+    parser.add_argument("--quick", action="store_true", help="fewer samples (a smoke run)")
+    args = parser.parse_args(argv)
+    count = 300 if args.quick else 3000
+    import warnings
+
+    warnings.filterwarnings("ignore")
+    lines = [
+        "# Component timings",
+        "",
+        f"Machine: {describe()}.",
+        f"Command: `python -m benchmarks.components` ({count} samples per row; medians and 95th percentiles of single calls).",
+        "",
+        "## Crust classification and contact extraction, per pose (t = 1.5 cm)",
+        "",
+        "Goal: MuJoCo path ≤ 30 µs median for the box objects.",
+        "",
+        *crust_table(count),
+        "",
+        "## Force QP, per solve (through qpsolvers)",
+        "",
+        "Goal: ≤ 100 µs median with daqp for up to 8 contacts.",
+        "",
+        *qp_table(count // 3),
+        "",
+    ]
+    text = "\n".join(lines)
+    print(text)
+    out = Path(args.out)
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text(text)
+    tmp.replace(out)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

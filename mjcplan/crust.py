@@ -1,0 +1,275 @@
+"""The crust contact model (paper Sec. IV.A, Fig. 3; GUIDE §3).
+
+M_o is the object model, M_e = M_o grown by the thickness t (the Minkowski sum with a ball of radius t).
+For an object pose:
+
+- ``collision`` when M_o overlaps the environment (penetration deeper than ``PENETRATION_TOLERANCE``);
+- ``contact``   when M_e overlaps it and M_o does not, i.e. some environment geom lies within t;
+- ``free``      otherwise.
+
+The contact set lists every pair point within the crust: a point on the environment's surface, the normal
+from the environment into the object, the signed distance and the environment geom. Both kinds of
+features appear (object corners near a face, and environment edges near an object face), because the
+force QP needs the support points wherever they are.
+
+Two implementations, which the tests cross-check on thousands of poses:
+
+- :class:`CrustModel` (fast path): MuJoCo's own collision pipeline on a planning model (the scene without
+  the robot, the object a free body) with the object geoms' ``margin`` set to t: MuJoCo then reports
+  exactly the pairs within t, with distance, point and normal (about 10 µs a pose for boxes).
+- :class:`FclCrustModel` (reference): python-fcl on the object and environment geometry (boxes as exact
+  boxes, meshes as BVH meshes, the floor as a thick slab). It gives one nearest-point contact per pair;
+  use it for meshes MuJoCo would convexify.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import fcl
+import mujoco
+import numpy as np
+import trimesh
+
+from .contacts import ContactSet
+from .errors import ParameterError
+from .poses import as_pose, rotation
+from .scene import Scene
+
+FREE, CONTACT, COLLISION = "free", "contact", "collision"
+# Penetration shallower than this still counts as touching: poses resting exactly on a surface (the
+# scenes' start and goal) come out of floating point a few nanometres inside it.
+PENETRATION_TOLERANCE = 1e-4
+# MuJoCo sizes its collision bounding volumes from the margins at compile time (mujoco 4.0: a margin raised
+# at run time above the compiled one is ignored by box-box). The planning model is therefore compiled with
+# this margin on the object geoms and each query lowers it to the thickness asked for.
+COMPILED_MARGIN = 0.05
+
+
+@dataclass(frozen=True, eq=False)
+class CrustState:
+    """Classification of one object pose for one thickness."""
+
+    status: str  # "free" | "contact" | "collision"
+    contacts: ContactSet
+    thickness: float
+    min_distance: float  # smallest signed object-environment distance found (inf if none within t)
+
+    @property
+    def in_contact(self) -> bool:
+        return self.status == CONTACT
+
+
+def check_thickness(thickness) -> float:
+    value = float(thickness)
+    if not np.isfinite(value) or value < 0:
+        raise ParameterError(f"crust thickness must be a finite number >= 0 m, got {thickness!r}")
+    return value
+
+
+def _status(min_distance: float, thickness: float) -> str:
+    if min_distance < -PENETRATION_TOLERANCE:
+        return COLLISION
+    if min_distance <= thickness:
+        return CONTACT
+    return FREE
+
+
+def planning_spec(scene: Scene) -> mujoco.MjSpec:
+    """The scene without the robot: environment + free object (an MjSpec edit, no XML strings)."""
+    spec = mujoco.MjSpec.from_file(str(scene.path))
+    root = mujoco.mj_id2name(scene.model, mujoco.mjtObj.mjOBJ_BODY, min(scene.robot.body_ids))
+    spec.delete(spec.body(root))
+    for key in list(spec.keys):
+        spec.delete(key)
+    return spec
+
+
+class CrustModel:
+    """MuJoCo fast path: see the module docstring."""
+
+    def __init__(self, scene: Scene, max_thickness: float = COMPILED_MARGIN):
+        self.scene = scene
+        self.max_thickness = max_thickness
+        spec = planning_spec(scene)
+        for geom in spec.body("object").geoms:
+            geom.margin = max_thickness
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        body = self.model.body("object").id
+        self.object_geoms = np.array([g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] == body])
+        self.qpos_adr = int(self.model.jnt_qposadr[self.model.body_jntadr[body]])
+        # Map planning-model geom ids back to the scene's (names are unique; unnamed geoms keep order).
+        scene_env = list(scene.environment_geom_ids)
+        planning_env = [g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] != body]
+        self.env_geom_to_scene = np.full(self.model.ngeom, -1, dtype=int)
+        self.env_geom_to_scene[planning_env] = scene_env
+        for g in range(self.model.ngeom):
+            if self.env_geom_to_scene[g] >= 0:
+                assert self.model.geom(g).name == scene.geom_name(self.env_geom_to_scene[g])
+        self.is_object_geom = np.zeros(self.model.ngeom, dtype=bool)
+        self.is_object_geom[self.object_geoms] = True
+        self.model.geom_gap[:] = 0.0
+        self._thickness = None
+
+    def classify(self, pose, thickness: float) -> CrustState:
+        """Checked entry point: validates the pose and the thickness."""
+        thickness = check_thickness(thickness)
+        if thickness > self.max_thickness:
+            raise ParameterError(
+                f"crust thickness {thickness} m exceeds this model's {self.max_thickness} m: "
+                "build CrustModel(scene, max_thickness=...) larger"
+            )
+        return self.classify_unchecked(as_pose(pose), thickness)
+
+    def classify_unchecked(self, pose: np.ndarray, thickness: float) -> CrustState:
+        """Hot path for the planner: ``pose`` and ``thickness`` are trusted."""
+        model, data = self.model, self.data
+        if thickness != self._thickness:
+            model.geom_margin[self.object_geoms] = thickness
+            self._thickness = thickness
+        data.qpos[self.qpos_adr : self.qpos_adr + 7] = pose
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+        n = data.ncon
+        if n == 0:
+            return CrustState(FREE, ContactSet.empty(), thickness, np.inf)
+        con = data.contact
+        dist = con.dist[:n].copy()
+        geom1 = con.geom1[:n]
+        normal = con.frame[:n, :3].copy()  # from geom1 to geom2
+        object_first = self.is_object_geom[geom1]
+        normal[object_first] *= -1.0  # now from the environment into the object
+        env = np.where(object_first, con.geom2[:n], geom1)
+        # MuJoCo's contact point is midway between the surfaces; move it onto the environment's surface.
+        points = con.pos[:n] - normal * (0.5 * dist[:, None])
+        contacts = ContactSet(points, normal, dist, self.env_geom_to_scene[env])
+        min_distance = float(dist.min())
+        return CrustState(_status(min_distance, thickness), contacts, thickness, min_distance)
+
+
+class FclCrustModel:
+    """python-fcl reference: see the module docstring."""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        model = scene.model
+        self.env = []
+        for g in scene.environment_geom_ids:
+            geometry, transform = self._fcl_geometry(model, int(g), world=True)
+            self.env.append((int(g), fcl.CollisionObject(geometry, transform)))
+        self.object_parts = [self._fcl_geometry(model, int(g), world=False) for g in scene.object.geom_ids]
+        self.object = [fcl.CollisionObject(geometry, fcl.Transform()) for geometry, _ in self.object_parts]
+
+    @staticmethod
+    def _fcl_geometry(model: mujoco.MjModel, geom: int, world: bool):
+        gtype = model.geom_type[geom]
+        size = model.geom_size[geom]
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        if world:
+            pos, mat = data.geom_xpos[geom].copy(), data.geom_xmat[geom].reshape(3, 3).copy()
+        else:
+            mat = np.zeros(9)
+            mujoco.mju_quat2Mat(mat, model.geom_quat[geom])
+            pos, mat = model.geom_pos[geom].copy(), mat.reshape(3, 3)
+        if gtype == mujoco.mjtGeom.mjGEOM_PLANE:
+            # fcl's Halfspace crashes in distance queries (python-fcl 0.7): a 100 m x 100 m x 10 m slab
+            # under the plane is the same thing for any object near the scene.
+            centre = pos - 5.0 * mat[:, 2]
+            return fcl.Box(100.0, 100.0, 10.0), fcl.Transform(mat, centre)
+        if gtype == mujoco.mjtGeom.mjGEOM_BOX:
+            return fcl.Box(*(2 * size)), fcl.Transform(mat, pos)
+        if gtype == mujoco.mjtGeom.mjGEOM_MESH:
+            mesh_id = model.geom_dataid[geom]
+            v0, nv = model.mesh_vertadr[mesh_id], model.mesh_vertnum[mesh_id]
+            f0, nf = model.mesh_faceadr[mesh_id], model.mesh_facenum[mesh_id]
+            bvh = fcl.BVHModel()
+            bvh.beginModel(nv, nf)
+            bvh.addSubModel(model.mesh_vert[v0 : v0 + nv].astype(float), model.mesh_face[f0 : f0 + nf].astype(int))
+            bvh.endModel()
+            return bvh, fcl.Transform(mat, pos)
+        if gtype == mujoco.mjtGeom.mjGEOM_SPHERE:
+            return fcl.Sphere(size[0]), fcl.Transform(mat, pos)
+        if gtype == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            return fcl.Cylinder(size[0], 2 * size[1]), fcl.Transform(mat, pos)
+        if gtype == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            return fcl.Capsule(size[0], 2 * size[1]), fcl.Transform(mat, pos)
+        raise ParameterError(f"geom {geom} has a type FCL is not set up for ({gtype})")
+
+    def classify(self, pose, thickness: float) -> CrustState:
+        pose = as_pose(pose)
+        thickness = check_thickness(thickness)
+        rot = rotation(pose)
+        for (_, local), obj in zip(self.object_parts, self.object):
+            # world <- object <- geom
+            obj.setTransform(fcl.Transform(rot.as_matrix() @ local.getRotation(), rot.apply(local.getTranslation()) + pose[:3]))
+        min_distance = np.inf
+        points, normals, distances, geoms = [], [], [], []
+        for obj in self.object:
+            for geom, env in self.env:
+                request = fcl.CollisionRequest(num_max_contacts=8, enable_contact=True)
+                result = fcl.CollisionResult()
+                if fcl.collide(obj, env, request, result):
+                    depth = max(c.penetration_depth for c in result.contacts) if result.contacts else 0.0
+                    for c in result.contacts:
+                        # fcl's normal points from the first object (ours) to the second (environment).
+                        points.append(c.pos)
+                        normals.append(-np.asarray(c.normal))
+                        distances.append(-c.penetration_depth)
+                        geoms.append(geom)
+                    min_distance = min(min_distance, -depth)
+                    continue
+                dreq = fcl.DistanceRequest(enable_nearest_points=True)
+                dres = fcl.DistanceResult()
+                dist = fcl.distance(obj, env, dreq, dres)
+                if dist <= thickness:
+                    p_obj, p_env = np.asarray(dres.nearest_points[0]), np.asarray(dres.nearest_points[1])
+                    gap = p_obj - p_env
+                    norm = np.linalg.norm(gap)
+                    points.append(p_env)
+                    normals.append(gap / norm if norm > 1e-12 else np.array([0.0, 0.0, 1.0]))
+                    distances.append(dist)
+                    geoms.append(geom)
+                min_distance = min(min_distance, dist)
+        contacts = ContactSet.from_points(points, normals, distances, geoms) if points else ContactSet.empty()
+        return CrustState(_status(min_distance, thickness), contacts, thickness, float(min_distance))
+
+
+_MODELS: "weakref.WeakKeyDictionary[Scene, CrustModel]" = weakref.WeakKeyDictionary()
+
+
+def crust_model(scene: Scene) -> CrustModel:
+    """The scene's MuJoCo crust model, built once and cached."""
+    model = _MODELS.get(scene)
+    if model is None:
+        model = _MODELS[scene] = CrustModel(scene)
+    return model
+
+
+def classify(scene: Scene, pose, thickness: float = 0.01) -> CrustState:
+    """Classify an object pose as free, contact or collision for a crust ``thickness`` (m)."""
+    return crust_model(scene).classify(pose, thickness)
+
+
+def expanded_mesh(scene: Scene, thickness: float, pose=None, sphere_subdivisions: int = 1) -> trimesh.Trimesh:
+    """M_e as a mesh: each (convex) object geom grown by ``thickness`` (Minkowski sum with an
+    icosphere), in the object frame, or in the world frame when ``pose`` is given. ``.export("me.stl")``."""
+    thickness = check_thickness(thickness)
+    sphere = trimesh.creation.icosphere(subdivisions=sphere_subdivisions, radius=max(thickness, 1e-9)).vertices
+    from .scene import _geom_mesh  # the loader's geom tessellation
+
+    parts = []
+    for geom in scene.object.geom_ids:
+        vertices = _geom_mesh(scene.model, int(geom)).vertices
+        grown = (vertices[:, None, :] + sphere[None, :, :]).reshape(-1, 3)
+        parts.append(trimesh.convex.convex_hull(grown))
+    mesh = trimesh.util.concatenate(parts)
+    if pose is not None:
+        pose = as_pose(pose)
+        transform = np.eye(4)
+        transform[:3, :3] = rotation(pose).as_matrix()
+        transform[:3, 3] = pose[:3]
+        mesh.apply_transform(transform)
+    return mesh

@@ -1,0 +1,212 @@
+"""The force QP: the least hand force that holds the object with the environment's support (paper eq. 2).
+
+Variables: the hand force F_h (3), one support force f_i (3) per contact, and optionally a hand torque
+τ_h (3). With G = m g the object's weight applied at its centre of mass c, and moments taken about c::
+
+    minimise    ‖F_h‖² + ε Σ‖f_i‖² (+ ε ‖τ_h‖²)
+    subject to  F_h + Σ f_i + G = 0                          (force balance; the paper omits F_h, it belongs)
+                (r_h − c) × F_h + Σ (r_i − c) × f_i (+ τ_h) = 0   (moment balance about c: G has no moment)
+                f_i in the friction pyramid of contact i          (k facets, inscribed in the cone of μ)
+                |τ_h,j| ≤ τ_max                                   (only with the hand-torque option)
+
+Each pyramid is written by its k edges, ``e_j = n + μ (cos φ_j t1 + sin φ_j t2)`` for φ_j = 2πj/k, which
+lie on the cone, so the pyramid is inscribed (every pyramid force is a cone force); a support force is
+``f_i = Σ_j λ_ij e_j`` with λ ≥ 0. The QP then has only bounds and six equalities (about 30 µs with daqp). The payload bound ‖F_h‖ ≤
+payload·g of the paper is checked on the optimum: the objective *is* ‖F_h‖², so if the least hand force
+exceeds the payload no admissible one exists. ε = 1e-9 makes the Hessian positive definite for solvers
+that need it; it changes the optimal hand force by far less than the 1e-6 N residual we accept.
+
+The QP is solved through :mod:`qpsolvers` (default ``daqp``; any installed backend by name). A solution is
+accepted only if the solver reports ``found`` *and* the balance residuals are below ``RESIDUAL_TOLERANCE``:
+some backends fill ``x`` with garbage on infeasible problems.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+import qpsolvers
+import scipy.sparse
+
+from .contacts import ContactSet
+from .errors import ParameterError
+from .poses import as_pose, transform_points
+from .scene import GRAVITY, Scene
+
+REGULARISER = 1e-9
+RESIDUAL_TOLERANCE = 1e-6
+DEFAULT_FRICTION = 0.5  # the lab's value in a related heavy-plate paper (GUIDE §3)
+DEFAULT_FACETS = 8
+# Backends that want sparse matrices, and tolerances tight enough for the 1e-6 N residual we check.
+# With a nearly singular Hessian (ε = 1e-9) plain daqp can report a feasible problem as infeasible (seen
+# on a plank held at 30°). Then we ask again in daqp's proximal-point mode, which is robust but stops at
+# about 1e-5 N, so it is only the fallback.
+RETRY_OPTIONS = {"daqp": {"eps_prox": 1e-6}}
+SPARSE_SOLVERS = {"osqp", "clarabel", "scs", "highs", "piqp", "qpalm"}
+SOLVER_OPTIONS = {
+    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
+    "osqp": {"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True, "max_iter": 100000},
+    "clarabel": {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10},
+}
+NO_EQUILIBRIUM = "no equilibrium: the contacts and a point force at the hand cannot balance the weight"
+OVER_PAYLOAD = "needs more than the payload"
+
+
+@dataclass(frozen=True, eq=False)
+class HandForceResult:
+    """Outcome of the force QP. ``hand_force`` is the force the hand applies to the object (N)."""
+
+    feasible: bool
+    hand_force: np.ndarray  # (3,)
+    support_forces: np.ndarray  # (n, 3), environment on object
+    hand_torque: np.ndarray  # (3,), zero unless the hand-torque option is on
+    force_residual: float  # N
+    moment_residual: float  # N m
+    reason: str  # "" when feasible
+    solver: str
+
+    @property
+    def hand_force_norm(self) -> float:
+        return float(np.linalg.norm(self.hand_force))
+
+
+@functools.lru_cache(maxsize=64)
+def _edge_template(mu: float, facets: int) -> np.ndarray:
+    """(k, 3) pyramid edges in a contact frame whose third axis is the normal."""
+    phi = 2.0 * np.pi * np.arange(facets) / facets
+    return np.column_stack([mu * np.cos(phi), mu * np.sin(phi), np.ones(facets)])
+
+
+def _contact_frames(normals: np.ndarray, arms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per contact, the rows (t1, t2, n) of an orthonormal frame, and the same rows crossed by the lever arm.
+
+    The tangents use the branch-free basis of Duff et al., "Building an Orthonormal Basis, Revisited"
+    (JCGT 2017). Plain Python floats: for a handful of contacts that is several times faster than numpy.
+    """
+    frames, moments = [], []
+    for (x, y, z), (rx, ry, rz) in zip(normals.tolist(), arms.tolist()):
+        sign = 1.0 if z >= 0.0 else -1.0
+        a = -1.0 / (sign + z)
+        b = x * y * a
+        rows = ((1.0 + sign * x * x * a, sign * b, -sign * x), (b, sign + y * y * a, -y), (x, y, z))
+        frames.append(rows)
+        moments.append([(ry * vz - rz * vy, rz * vx - rx * vz, rx * vy - ry * vx) for vx, vy, vz in rows])
+    return np.array(frames).reshape(-1, 3, 3), np.array(moments).reshape(-1, 3, 3)
+
+
+def pyramid_edges(normals: np.ndarray, mu: float, facets: int) -> np.ndarray:
+    """(n, facets, 3) edges of each contact's friction pyramid, inscribed in the cone of ``mu``."""
+    frames, _ = _contact_frames(np.asarray(normals, dtype=float), np.zeros((len(normals), 3)))
+    return np.matmul(_edge_template(mu, facets), frames)
+
+
+def solve_hand_force(
+    mass: float,
+    com: np.ndarray,
+    contacts: ContactSet,
+    hand_point: np.ndarray,
+    max_hand_force: float,
+    mu: float = DEFAULT_FRICTION,
+    facets: int = DEFAULT_FACETS,
+    solver: str = "daqp",
+    hand_torque_limit: float | None = None,
+    gravity: float = GRAVITY,
+) -> HandForceResult:
+    """The QP of the module docstring, for an object of ``mass`` with its CoM at ``com`` (world frame)."""
+    if mu < 0 or not np.isfinite(mu):
+        raise ParameterError(f"friction coefficient must be >= 0, got {mu}")
+    if facets < 3:
+        raise ParameterError(f"a friction pyramid needs at least 3 facets, got {facets}")
+    if solver not in qpsolvers.available_solvers:
+        raise ParameterError(f"QP solver '{solver}' is not installed; available: {', '.join(qpsolvers.available_solvers)}")
+    n = len(contacts)
+    use_torque = hand_torque_limit is not None
+    nlam = n * facets
+    nvar = 3 + nlam + (3 if use_torque else 0)
+    weight = np.array([0.0, 0.0, -mass * gravity])
+
+    A = np.zeros((6, nvar))
+    A[0:3, 0:3] = np.eye(3)
+    rx, ry, rz = hand_point - com
+    A[3:6, 0:3] = ((0.0, -rz, ry), (rz, 0.0, -rx), (-ry, rx, 0.0))
+    edges = None
+    if n:
+        template = _edge_template(mu, facets)
+        frames, frame_moments = _contact_frames(contacts.normals, contacts.points - com)
+        edges = np.matmul(template, frames)  # (n, k, 3)
+        A[0:3, 3 : 3 + nlam] = edges.reshape(nlam, 3).T
+        A[3:6, 3 : 3 + nlam] = np.matmul(template, frame_moments).reshape(nlam, 3).T
+    if use_torque:
+        A[3:6, 3 + nlam :] = np.eye(3)
+    b = np.concatenate([-weight, np.zeros(3)])
+
+    diagonal = np.full(nvar, REGULARISER)
+    diagonal[0:3] = 1.0
+    P = np.diag(diagonal)
+    q = np.zeros(nvar)
+    lb = np.full(nvar, -np.inf)
+    ub = np.full(nvar, np.inf)
+    lb[3 : 3 + nlam] = 0.0
+    if use_torque:
+        lb[3 + nlam :] = -hand_torque_limit
+        ub[3 + nlam :] = hand_torque_limit
+
+    if solver in SPARSE_SOLVERS:
+        P, A = scipy.sparse.csc_matrix(P), scipy.sparse.csc_matrix(A)
+    problem = qpsolvers.Problem(P, q, None, None, A, b, lb, ub)
+    solution = qpsolvers.solve_problem(problem, solver=solver, **SOLVER_OPTIONS.get(solver, {}))
+    if not solution.found and solver in RETRY_OPTIONS:
+        solution = qpsolvers.solve_problem(problem, solver=solver, **RETRY_OPTIONS[solver])
+    x = solution.x
+    if not solution.found or x is None or not np.all(np.isfinite(x)):
+        return _infeasible(n, NO_EQUILIBRIUM, solver)
+    residual = A @ x - b
+    force_res = float(np.abs(residual[:3]).max())
+    moment_res = float(np.abs(residual[3:]).max())
+    bounds_ok = nlam == 0 or float(x[3 : 3 + nlam].min()) >= -1e-9
+    if use_torque:
+        bounds_ok = bounds_ok and float(np.abs(x[3 + nlam :]).max()) <= hand_torque_limit + 1e-9
+    if force_res > RESIDUAL_TOLERANCE or moment_res > RESIDUAL_TOLERANCE or not bounds_ok:
+        return _infeasible(n, NO_EQUILIBRIUM, solver)
+    hand = x[0:3].copy()
+    lam = np.clip(x[3 : 3 + nlam], 0.0, None).reshape(n, facets)
+    supports = np.matmul(lam[:, None, :], edges)[:, 0, :] if n else np.zeros((0, 3))
+    torque = x[3 + nlam :].copy() if use_torque else np.zeros(3)
+    norm = float(np.linalg.norm(hand))
+    if norm > max_hand_force:
+        reason = f"{OVER_PAYLOAD}: {norm:.1f} N > {max_hand_force:.1f} N"
+        return HandForceResult(False, hand, supports, torque, force_res, moment_res, reason, solver)
+    return HandForceResult(True, hand, supports, torque, force_res, moment_res, "", solver)
+
+
+def _infeasible(n: int, reason: str, solver: str) -> HandForceResult:
+    nan3 = np.full(3, np.nan)
+    return HandForceResult(False, nan3, np.full((n, 3), np.nan), nan3, np.inf, np.inf, reason, solver)
+
+
+def min_hand_force(
+    scene: Scene,
+    pose,
+    contacts: ContactSet,
+    hand_point,
+    mu: float = DEFAULT_FRICTION,
+    facets: int = DEFAULT_FACETS,
+    solver: str = "daqp",
+    hand_torque_limit: float | None = None,
+) -> HandForceResult:
+    """The force QP for the scene's object at ``pose`` with ``contacts``, the hand at ``hand_point`` (world)."""
+    pose = as_pose(pose)
+    com = transform_points(pose, scene.object.com[None, :])[0]
+    return solve_hand_force(
+        scene.object.mass,
+        com,
+        contacts,
+        np.asarray(hand_point, dtype=float),
+        scene.robot.max_hand_force,
+        mu=mu,
+        facets=facets,
+        solver=solver,
+        hand_torque_limit=hand_torque_limit,
+    )

@@ -1,0 +1,207 @@
+"""Crust contact model and dynamic thickness on the real scenes."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import mjcplan
+from mjcplan import compliance
+from mjcplan.crust import COLLISION, CONTACT, FREE, CrustModel, FclCrustModel, classify, expanded_mesh
+from mjcplan.poses import make_pose, rotation
+from conftest import SCENE_NAMES
+
+
+def _shift(pose, dz):
+    moved = pose.copy()
+    moved[2] += dz
+    return moved
+
+
+def test_tatami_flat_on_table_contacts_at_support_corners(scenes):
+    scene = scenes["tatami_flip"]
+    state = classify(scene, scene.start_pose, thickness=0.01)
+    assert state.status == CONTACT
+    # The tatami overhangs both long sides of the table: the support region is the overlap rectangle
+    # x in [-0.82, 0], y in [0.88, 1.62] on the table top (z = 0.755), and its four corners are the contacts.
+    assert len(state.contacts) == 4
+    corners = {(round(p[0], 3), round(p[1], 3)) for p in state.contacts.points}
+    assert corners == {(-0.82, 0.88), (-0.82, 1.62), (0.0, 0.88), (0.0, 1.62)}
+    np.testing.assert_allclose(state.contacts.points[:, 2], 0.755, atol=1e-6)
+    np.testing.assert_allclose(state.contacts.normals, np.tile([0, 0, 1.0], (4, 1)), atol=1e-9)
+    assert all(scene.geom_name(g) == "table_top" for g in state.contacts.geoms)
+
+
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_lift_is_free_and_sink_is_collision(scenes, name):
+    scene = scenes[name]
+    assert classify(scene, scene.start_pose, 0.01).status == CONTACT
+    assert classify(scene, _shift(scene.start_pose, 0.05), 0.01).status == FREE
+    assert classify(scene, _shift(scene.start_pose, -0.001), 0.01).status == COLLISION
+    # Inside the crust but not touching: still contact, with the gap as the distance.
+    state = classify(scene, _shift(scene.start_pose, 0.006), 0.01)
+    assert state.status == CONTACT
+    assert state.contacts.distances.min() == pytest.approx(0.006, abs=1e-6)
+
+
+def test_unload_goal_touches_table_edge_and_floor(scenes):
+    scene = scenes["tatami_unload"]
+    state = classify(scene, scene.goal_pose, thickness=0.01)
+    assert state.status == CONTACT
+    touched = {scene.geom_name(g) for g in state.contacts.geoms}
+    assert touched == {"table_top", "floor"}
+    # The table's short edge (x = 0.9, z = 0.755) touches the tatami's face: contacts at the edge's ends
+    # within the tatami's width, with the tatami's face normal (35 deg from vertical).
+    edge = [c for c in state.contacts if scene.geom_name(c.geom) == "table_top"]
+    assert len(edge) == 2
+    for contact in edge:
+        np.testing.assert_allclose(contact.point[[0, 2]], [0.9, 0.755], atol=1e-6)
+        np.testing.assert_allclose(contact.normal, [np.sin(np.radians(35)), 0, np.cos(np.radians(35))], atol=1e-6)
+
+
+def test_cabinet_panels(scenes):
+    upright = scenes["cabinet_upright"]
+    state = classify(upright, upright.start_pose, 0.01)
+    # Lying on its side, three panels touch the table: the side panel and the edges of top and bottom.
+    assert state.status == CONTACT and len(state.contacts) == 12
+    lower = scenes["cabinet_lower_table"]
+    goal = classify(lower, lower.goal_pose, 0.01)
+    assert goal.status == CONTACT
+    assert {lower.geom_name(g) for g in goal.contacts.geoms} == {"lower_table_top"}
+    # The open box: a pose with the table top's edge inside the cabinet's empty interior is free,
+    # although it lies inside the cabinet's bounding box.
+    pose = lower.start_pose.copy()
+    pose[1] = 0.40 - 0.145 + 0.05  # the table's near edge 5 cm inside the open front, under no panel
+    pose[2] = 0.755 - 0.1  # the table top passes through the cabinet's hollow, between the panels
+    state = classify(lower, pose, 0.01)
+    assert state.status == COLLISION  # the side panels cut through the table top
+    assert FclCrustModel(lower).classify(pose, 0.01).status == COLLISION
+
+
+def _random_poses(scene, reference, rng, count, thickness):
+    """Poses near the environment: start, goal or a point between, turned by a few degrees, moved by a
+    few cm, then raised or lowered so the gap to the environment is spread over [-5 mm, 2.5 t]."""
+    from mjcplan.poses import interpolate
+
+    poses = []
+    while len(poses) < count:
+        base = interpolate(scene.start_pose, scene.goal_pose, rng.choice([0.0, 1.0, rng.uniform()]))
+        offset = rng.normal(scale=0.02, size=3)
+        rot = Rotation.from_rotvec(rng.normal(scale=np.radians(2.0), size=3)) * rotation(base)
+        pose = make_pose(base[:3] + offset, rot)
+        gap = reference.classify(pose, thickness).min_distance
+        if not np.isfinite(gap):
+            gap = 0.0
+        pose[2] += rng.uniform(-0.005, 2.5 * thickness) - gap
+        poses.append(pose)
+    return poses
+
+
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_mujoco_and_fcl_agree_on_2000_poses(scenes, name):
+    scene = scenes[name]
+    fast, reference = CrustModel(scene), FclCrustModel(scene)
+    rng = np.random.default_rng(7)
+    thickness = 0.01
+    counts = {FREE: 0, CONTACT: 0, COLLISION: 0}
+    disagreements = 0
+    for pose in _random_poses(scene, reference, rng, 2000, thickness):
+        a = fast.classify(pose, thickness)
+        b = reference.classify(pose, thickness)
+        counts[b.status] += 1
+        if a.status != b.status:
+            d = b.min_distance
+            near_boundary = abs(d) <= 5e-4 or abs(d - thickness) <= 5e-4
+            assert near_boundary, f"{a.status} vs {b.status} at {d:.5f} m from the environment"
+            disagreements += 1
+    # The sample exercises every class, and disagreements are rare.
+    assert min(counts.values()) > 50, counts
+    assert disagreements < 40
+
+
+def test_expanded_mesh_is_grown_by_thickness(scenes, tmp_path):
+    scene = scenes["tatami_flip"]
+    original = scene.object.mesh
+    grown = expanded_mesh(scene, 0.02)
+    np.testing.assert_allclose(grown.bounds, original.bounds + [[-0.02] * 3, [0.02] * 3], atol=2e-3)
+    assert grown.volume > original.volume
+    path = tmp_path / "me.stl"
+    grown.export(path)
+    assert path.stat().st_size > 0
+    world = expanded_mesh(scene, 0.02, pose=scene.start_pose)
+    assert world.bounds[0, 2] == pytest.approx(0.755 - 0.02, abs=2e-3)
+
+
+@pytest.mark.parametrize(
+    "pose, message",
+    [
+        ([0, 0, 1, np.nan, 0, 0, 0], "NaN"),
+        ([0, 0, 1, 1, 1, 0, 0], "norm"),
+        ([0, 0, 1], "7 numbers"),
+    ],
+)
+def test_bad_pose_is_a_clear_error(scenes, pose, message):
+    with pytest.raises(mjcplan.PoseError, match=message):
+        classify(scenes["tatami_flip"], pose, 0.01)
+
+
+@pytest.mark.parametrize("thickness", [-0.001, float("nan")])
+def test_bad_thickness_is_a_clear_error(scenes, thickness):
+    with pytest.raises(mjcplan.ParameterError, match="thickness"):
+        classify(scenes["tatami_flip"], scenes["tatami_flip"].start_pose, thickness)
+
+
+# ---------------------------------------------------------------- thickness from compliance
+
+
+def test_paper_vertical_pose_reproduces_15_and_25_mm(scenes):
+    scene = scenes["tatami_flip"]
+    # The paper's levers (F§4): 15 mm at 0.5 deg needs 1.719 m, 25 mm at 0.859 deg 1.667 m.
+    about_x = compliance.tcp_displacement(scene, np.array([0.0, 0.0, 1.719]), base_x=0.0)
+    about_y = compliance.tcp_displacement(scene, np.array([0.0, 0.0, 1.667]), base_x=0.0)
+    assert abs(about_x[1]) == pytest.approx(0.015, abs=1e-4)  # the x hinge moves the TCP along y
+    assert abs(about_y[0]) == pytest.approx(0.025, abs=1e-4)  # the y hinge moves it along x
+
+
+def test_our_robots_vertical_pose_thickness(scenes):
+    """The arm straight up on this model: TCP ~1.6 m above the hinges, thickness ~28 mm (15 mm-order per axis)."""
+    import mujoco
+
+    scene = scenes["tatami_flip"]
+    model = scene.model
+    data = mujoco.MjData(model)
+    data.qpos[:] = model.qpos0
+    # Upper arm up (J2 = 0), forearm up (J4 = pi - small offset angle), wrist straight.
+    data.qpos[scene.robot.arm_qpos_adr] = [0, 0, 0, np.pi - 0.2, 0, 0.2 + np.pi / 2 - np.pi / 2, 0]
+    mujoco.mj_kinematics(model, data)
+    tcp = data.site_xpos[scene.robot.tcp_site].copy()
+    assert tcp[2] > 1.45
+    displacement = compliance.tcp_displacement(scene, tcp, base_x=0.0)
+    assert 0.010 < abs(displacement[1]) < 0.016 and 0.017 < abs(displacement[0]) < 0.026
+
+
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_thickness_along_start_goal_line(scenes, name, record_property):
+    """Report the dynamic thickness at a hand point on the object's near edge along start -> goal."""
+    from mjcplan.poses import interpolate, inverse, transform_points
+
+    scene = scenes[name]
+    vertices = transform_points(scene.start_pose, scene.object.mesh.vertices)
+    near = vertices[np.argmin(vertices[:, 1])]  # the object point nearest the robot's side
+    local = transform_points(inverse(scene.start_pose), near[None, :])[0]
+    values = []
+    for fraction in np.linspace(0, 1, 11):
+        pose = interpolate(scene.start_pose, scene.goal_pose, fraction)
+        values.append(compliance.dynamic_thickness(scene, transform_points(pose, local[None, :])[0]))
+    record_property("thickness_mm", [round(v * 1000, 2) for v in values])
+    print(name, "thickness along start-goal (mm):", [round(v * 1000, 1) for v in values])
+    assert all(0.005 < v < 0.04 for v in values), values
+
+
+def test_thickness_zero_out_of_reach(scenes):
+    scene = scenes["tatami_flip"]
+    far = np.array([0.0, 2.5, 0.8])
+    assert not compliance.in_reach(scene, far)
+    assert compliance.dynamic_thickness(scene, far) == 0.0
+    near = np.array([0.3, 0.5, 0.9])
+    assert compliance.in_reach(scene, near)
+    assert 0.005 < compliance.dynamic_thickness(scene, near) < 0.035
