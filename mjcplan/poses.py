@@ -71,3 +71,28 @@ def interpolate(pose_a: np.ndarray, pose_b: np.ndarray, fraction: float) -> np.n
     rel = rotation(pose_a).inv() * rotation(pose_b)
     rot = rotation(pose_a) * Rotation.from_rotvec(rel.as_rotvec() * fraction)
     return make_pose(pose_a[:3] + fraction * (pose_b[:3] - pose_a[:3]), rot)
+
+
+def screw_interpolate(pose_a: np.ndarray, pose_b: np.ndarray, fraction: float, long_way: bool = False) -> np.ndarray:
+    """Interpolate along the screw motion (Chasles) that takes ``pose_a`` to ``pose_b``: a rotation about a
+    fixed line plus a slide along it. An object pivoting on an edge moves exactly like this, so the edge
+    stays put at every fraction (a straight line plus slerp about the object's origin would lift it).
+
+    ``long_way`` turns the other way round the same axis (angle θ - 2π instead of θ): for a half turn the
+    two are equally short and only the scene can tell which one is meant.
+    """
+    rel = rotation(pose_b) * rotation(pose_a).inv()  # world-frame rotation from a to b
+    rotvec = rel.as_rotvec()
+    angle = float(np.linalg.norm(rotvec))
+    translation = pose_b[:3] - rel.apply(pose_a[:3])  # x_b = rel(x_a) + translation for every point
+    if angle < 1e-9:
+        return make_pose(pose_a[:3] + fraction * (pose_b[:3] - pose_a[:3]), rotation(pose_a))
+    axis = rotvec / angle
+    slide = float(axis @ translation)
+    # A point c on the screw axis: (I - R) c = translation - slide * axis (least squares: I - R is singular along the axis).
+    matrix = np.eye(3) - rel.as_matrix()
+    centre = np.linalg.lstsq(matrix, translation - slide * axis, rcond=None)[0]
+    turn = (angle - 2.0 * np.pi if long_way else angle) * fraction
+    step = Rotation.from_rotvec(axis * turn)
+    position = step.apply(pose_a[:3] - centre) + centre + fraction * slide * axis
+    return make_pose(position, step * rotation(pose_a))

@@ -46,3 +46,36 @@ def save_png(image: np.ndarray, path) -> None:
     import matplotlib.image
 
     matplotlib.image.imsave(str(path), image)
+
+
+GRASP_COLOURS = {  # the paper's Fig. 5b: original colour = feasible, red = collided, yellow = unreachable
+    "feasible": (0.1, 0.8, 0.2, 1.0),
+    "collided": (0.9, 0.1, 0.1, 1.0),
+    "unreachable": (1.0, 0.85, 0.0, 1.0),
+    "infeasible width": (0.5, 0.5, 0.5, 1.0),
+}
+
+
+def render_grasps(scene, checks, pose, qpos, lookat, width=800, height=600, **camera) -> np.ndarray:
+    """Render the scene with each grasp drawn as a short stick along its approach, ending at the TCP,
+    coloured by its status. ``checks`` is a list of (Grasp, status)."""
+    model = scene.model
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    mujoco.mj_forward(model, data)
+    with mujoco.Renderer(model, height=height, width=width) as renderer:
+        renderer.update_scene(data, camera=_camera(model, data, lookat, **camera))
+        for grasp, status in checks:
+            tcp = grasp.tcp_pose(pose)
+            from .poses import rotation
+
+            approach = rotation(tcp).apply([0.0, 0.0, 1.0])
+            user = renderer.scene
+            if user.ngeom >= user.maxgeom:
+                break
+            geom = user.geoms[user.ngeom]
+            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.zeros(9),
+                                np.array(GRASP_COLOURS[status], dtype=np.float32))
+            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.004, tcp[:3] - 0.06 * approach, tcp[:3])
+            user.ngeom += 1
+        return renderer.render().copy()

@@ -3,7 +3,7 @@
 Variables: the hand force F_h (3), one support force f_i (3) per contact, and optionally a hand torque
 τ_h (3). With G = m g the object's weight applied at its centre of mass c, and moments taken about c::
 
-    minimise    ‖F_h‖² + ε Σ‖f_i‖² (+ ε ‖τ_h‖²)
+    minimise    ‖F_h‖² + ε Σ‖f_i‖² (+ ‖τ_h‖² / ℓ²)
     subject to  F_h + Σ f_i + G = 0                          (force balance; the paper omits F_h, it belongs)
                 (r_h − c) × F_h + Σ (r_i − c) × f_i (+ τ_h) = 0   (moment balance about c: G has no moment)
                 f_i in the friction pyramid of contact i          (k facets, inscribed in the cone of μ)
@@ -15,6 +15,14 @@ lie on the cone, so the pyramid is inscribed (every pyramid force is a cone forc
 payload·g of the paper is checked on the optimum: the objective *is* ‖F_h‖², so if the least hand force
 exceeds the payload no admissible one exists. ε = 1e-9 makes the Hessian positive definite for solvers
 that need it; it changes the optimal hand force by far less than the 1e-6 N residual we accept.
+
+**Hand torque.** The paper models the hand as a point force. With a point force, no reachable grasp can
+flip the 1.64 m tatami lying across the 74 cm table: the hand holds one end, the supports lie on the
+pivot edge's 74 cm, and the roll moment about the tatami's long axis has nothing to balance it (measured:
+0 of 109 start/goal-feasible grasps balance a 10 % probe of the flip). A real gripper clamping a plate
+also resists torque, so planning lets the hand apply ``|τ_h,j| ≤ PLANNING_HAND_TORQUE`` (2 N m), priced at
+ℓ = 0.1 m (1 N m costs as much as 10 N) so it is used only where a point force cannot do. 2 N m is a
+choice: it is a tenth of the wrist joints' 20 N m, and the replay's weld grasp transmits it.
 
 The QP is solved through :mod:`qpsolvers` (default ``daqp``; any installed backend by name). A solution is
 accepted only if the solver reports ``found`` *and* the balance residuals are below ``RESIDUAL_TOLERANCE``:
@@ -39,6 +47,8 @@ REGULARISER = 1e-9
 RESIDUAL_TOLERANCE = 1e-6
 DEFAULT_FRICTION = 0.5  # the lab's value in a related heavy-plate paper (GUIDE §3)
 DEFAULT_FACETS = 8
+PLANNING_HAND_TORQUE = 2.0  # N m, see "Hand torque" above
+TORQUE_LEVER = 0.1  # m: the price of hand torque against hand force
 # Backends that want sparse matrices, and tolerances tight enough for the 1e-6 N residual we check.
 # With a nearly singular Hessian (ε = 1e-9) plain daqp can report a feasible problem as infeasible (seen
 # on a plank held at 30°). Then we ask again in daqp's proximal-point mode, which is robust but stops at
@@ -144,6 +154,8 @@ def solve_hand_force(
 
     diagonal = np.full(nvar, REGULARISER)
     diagonal[0:3] = 1.0
+    if use_torque:
+        diagonal[3 + nlam :] = 1.0 / TORQUE_LEVER**2
     P = np.diag(diagonal)
     q = np.zeros(nvar)
     lb = np.full(nvar, -np.inf)

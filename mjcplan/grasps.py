@@ -1,0 +1,377 @@
+"""Grasp candidates (paper Sec. IV.B, Fig. 5b): annotate antipodal grasps on the object, keep those the
+robot can reach without collision at both the start and the goal pose, best first.
+
+**Annotation** (object frame, deterministic for a seed, cached on disk):
+
+1. sample points on the object mesh; from each point p with outward normal n cast a ray along −n; the
+   first hit q is the opposite surface. (p, q) is antipodal when q's normal is within ``cone`` of −n;
+   its width |q − p| must fit the gripper (0-84 mm less 2 mm clearance), otherwise it is counted as
+   ``infeasible width`` (a tatami's 82 cm and 164 cm spans, a cabinet's 29 cm depth);
+2. the grasp closes along y = (q − p)/|q − p| about the centre c = (p + q)/2; approach directions z are
+   taken around y every ``approach_step``; the TCP frame is (x = y × z, y, z) at c;
+3. the pads must sit on material: the material's edge must lie behind the TCP (along −z) between
+   ``min_depth`` and ``max_depth`` (beyond which the palm would hit the face); the gripper's own geometry
+   (palm, fingers, fully open) must not intersect the object (FCL);
+4. grasps are binned by centre (``spacing``) and approach, keeping in each bin the one whose depth is
+   closest to ``target_depth``.
+
+**Filtering** at an object pose, cheapest test first (fingers at the grasp width plus 2 mm): ``collided``
+when the gripper alone, put at the TCP, cuts the environment; ``unreachable`` when the TCP is beyond the
+arm's reach from any base position on the slide; ``unreachable`` when IK (mink, base along x, hinges at 0, joints in range) does not reach
+the TCP to 1 mm and 0.5°; ``collided`` when the robot at the IK solution penetrates the environment or
+the object (fingers and palm excepted).
+
+**Score** (lower first). Start and goal usually rest on the environment, so their least hand force is
+zero for every grasp and does not rank them. Two terms rank them instead:
+
+- *lever*: the least hand force (force QP, as a fraction of the payload) at two probe poses, 10 % of the
+  way from start to goal and 10 % back from the goal along the screw motion between them, each lowered
+  onto the environment until it rests in the crust. A grasp next to the pivot of the first move needs a huge force
+  there (a flip held at its hinge) and goes to the back; a probe beyond the payload costs 10;
+- *posture*: the largest joint-torque ratio max_j |g(q) + Jᵀ F|_j / τ_max,j at the start and goal IK
+  solutions with F = min(payload, half the weight) upward: how hard the arm works holding such a load.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import fcl
+import numpy as np
+import trimesh
+
+from .compliance import base_position_for_tcp, dynamic_thickness, shoulder_position
+from .crust import FclCrustModel, classify
+from .errors import ParameterError
+from .kinematics import ArmModel
+from .poses import compose, make_pose, rotation
+from .scene import Scene
+from .statics import PLANNING_HAND_TORQUE, min_hand_force
+
+FEASIBLE, COLLIDED, UNREACHABLE, INFEASIBLE_WIDTH = "feasible", "collided", "unreachable", "infeasible width"
+WIDTH_CLEARANCE = 0.002  # m left between the open fingers and the material
+IK_POSITION_TOLERANCE = 1e-3
+IK_ROTATION_TOLERANCE = np.radians(0.5)
+
+
+@dataclass(frozen=True, eq=False)
+class Grasp:
+    """A TCP pose in the object frame, closing on ``width`` of material ``depth`` in from its edge."""
+
+    tcp_in_object: np.ndarray  # (7,) pose
+    width: float
+    depth: float
+    index: int
+
+    @property
+    def closing_axis(self) -> np.ndarray:
+        return rotation(self.tcp_in_object).apply([0.0, 1.0, 0.0])
+
+    @property
+    def approach(self) -> np.ndarray:
+        return rotation(self.tcp_in_object).apply([0.0, 0.0, 1.0])
+
+    def tcp_pose(self, object_pose: np.ndarray) -> np.ndarray:
+        """The TCP pose in the world for the object at ``object_pose``."""
+        return compose(object_pose, self.tcp_in_object)
+
+
+@dataclass(frozen=True, eq=False)
+class GraspSet:
+    grasps: list
+    infeasible_width: int  # antipodal pairs rejected because they do not fit the gripper
+    parameters: dict
+
+
+@dataclass(frozen=True, eq=False)
+class PoseCheck:
+    """Feasibility of one grasp at one object pose."""
+
+    status: str  # feasible | collided | unreachable | infeasible width
+    detail: str
+    q: np.ndarray | None = None  # ArmModel configuration (base_x, joint1..7)
+    position_error: float = np.inf
+    rotation_error: float = np.inf
+
+
+@dataclass(frozen=True, eq=False)
+class GraspCandidate:
+    """A grasp feasible at start and goal, with its IK solutions and score."""
+
+    grasp: Grasp
+    start: PoseCheck
+    goal: PoseCheck
+    start_hand_force: float
+    goal_hand_force: float
+    score: float
+
+
+@dataclass(frozen=True, eq=False)
+class GraspReport:
+    candidates: list  # GraspCandidate, best first
+    rejected: list = field(default_factory=list)  # (Grasp, "start"|"goal", PoseCheck)
+    infeasible_width: int = 0
+
+
+# ---------------------------------------------------------------------------------------------- annotation
+
+
+def _cache_dir() -> Path:
+    return Path(os.environ.get("MJCPLAN_CACHE", Path.home() / ".cache" / "mjcplan"))
+
+
+def _gripper_boxes(arm: ArmModel) -> list:
+    """(half sizes, pose in the TCP frame) of every gripper geom, fingers open."""
+    import mujoco
+
+    from .poses import inverse
+
+    data = arm.data
+    data.qpos[:] = arm.q_rest
+    mujoco.mj_kinematics(arm.model, data)
+    tcp = make_pose(data.site_xpos[arm.tcp_site], _rot_from_mat(data.site_xmat[arm.tcp_site]))
+    boxes = []
+    for g in arm.gripper_geoms:
+        if arm.model.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX:
+            continue
+        world = make_pose(data.geom_xpos[g], _rot_from_mat(data.geom_xmat[g]))
+        boxes.append((arm.model.geom_size[g].copy(), compose(inverse(tcp), world)))
+    return boxes
+
+
+def _rot_from_mat(mat9):
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_matrix(np.asarray(mat9).reshape(3, 3))
+
+
+def annotate_grasps(
+    scene: Scene,
+    spacing: float = 0.06,
+    approach_step: float = np.radians(30),
+    cone: float = np.radians(15),
+    min_depth: float = 0.008,
+    target_depth: float = 0.015,
+    max_depth: float = 0.06,
+    samples_per_m2: float = 6000.0,
+    seed: int = 0,
+    use_cache: bool = True,
+) -> GraspSet:
+    """Antipodal grasps on the object mesh; see the module docstring."""
+    if not 0 < approach_step <= np.pi:
+        raise ParameterError(f"approach_step must be in (0, pi] rad, got {approach_step}")
+    mesh = scene.object.mesh
+    params = dict(spacing=spacing, approach_step=approach_step, cone=cone, min_depth=min_depth,
+                  target_depth=target_depth, max_depth=max_depth, samples_per_m2=samples_per_m2, seed=seed,
+                  opening=scene.robot.gripper_max_opening, version=1)
+    key = hashlib.sha1(
+        mesh.vertices.round(9).tobytes() + mesh.faces.tobytes() + repr(sorted(params.items())).encode()
+    ).hexdigest()[:16]
+    cache = _cache_dir() / f"grasps-{key}.npz"
+    if use_cache and cache.is_file():
+        try:
+            stored = np.load(cache)
+            grasps = [Grasp(p, float(w), float(d), i) for i, (p, w, d) in enumerate(zip(stored["poses"], stored["widths"], stored["depths"]))]
+            return GraspSet(grasps, int(stored["infeasible_width"]), params)
+        except (OSError, KeyError, ValueError):
+            pass  # a damaged cache file is rebuilt
+
+    rng = np.random.default_rng(seed)
+    count = max(500, int(mesh.area * samples_per_m2))
+    points, faces = trimesh.sample.sample_surface(mesh, count, seed=int(rng.integers(2**31)))
+    normals = mesh.face_normals[faces]
+    origins = points - normals * 1e-6
+    hit_points, ray_ids, hit_faces = mesh.ray.intersects_location(origins, -normals, multiple_hits=False)
+    widths = np.full(count, np.inf)
+    opposite = np.zeros((count, 3))
+    widths[ray_ids] = np.linalg.norm(hit_points - points[ray_ids], axis=1)
+    opposite[ray_ids] = mesh.face_normals[hit_faces]
+    antipodal = np.einsum("ij,ij->i", opposite, -normals) >= np.cos(cone)
+    max_width = scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE
+    fits = antipodal & (widths > 1e-3) & (widths <= max_width)
+    infeasible_width = int(np.count_nonzero(antipodal & (widths > max_width)))
+
+    arm = ArmModel(scene)
+    gripper = [fcl.CollisionObject(fcl.Box(*(2 * size)), fcl.Transform()) for size, _ in _gripper_boxes(arm)]
+    gripper_local = [pose for _, pose in _gripper_boxes(arm)]
+    object_parts = FclCrustModel(scene).object  # fcl objects of the object geoms, object frame
+    for part, (geometry, local) in zip(object_parts, FclCrustModel(scene).object_parts):
+        part.setTransform(local)
+
+    # Every (pair, approach) at once: centres, closing axes and approach directions, then one batch of rays.
+    index = np.flatnonzero(fits)
+    closing = -normals[index]
+    canonical = closing[np.arange(len(index)), np.argmax(np.abs(closing), axis=1)] > 0
+    index, closing = index[canonical], closing[canonical]  # each pair once, not from both sides
+    centres = points[index] + closing * widths[index, None] / 2
+    helper = np.eye(3)[np.argmin(np.abs(closing), axis=1)]
+    u0 = np.cross(closing, helper)
+    u0 /= np.linalg.norm(u0, axis=1, keepdims=True)
+    u1 = np.cross(closing, u0)
+    steps = int(round(2 * np.pi / approach_step))
+    theta = np.arange(steps) * approach_step
+    approaches = (np.cos(theta)[None, :, None] * u0[:, None, :] + np.sin(theta)[None, :, None] * u1[:, None, :]).reshape(-1, 3)
+    ray_centres = np.repeat(centres, steps, axis=0)
+    exits, exit_ray, _ = mesh.ray.intersects_location(ray_centres, -approaches, multiple_hits=False)
+    depths = np.full(len(ray_centres), np.inf)
+    depths[exit_ray] = np.linalg.norm(exits - ray_centres[exit_ray], axis=1)
+    best: dict = {}
+    for r in np.flatnonzero((depths >= min_depth) & (depths <= max_depth)):
+        pair, k = divmod(int(r), steps)
+        centre, axis, depth = centres[pair], closing[pair], float(depths[r])
+        bin_key = (tuple(np.floor(centre / spacing).astype(int)), k, tuple(np.round(axis, 3)))
+        previous = best.get(bin_key)
+        if previous is None or abs(depth - target_depth) < abs(previous[3] - target_depth):
+            best[bin_key] = (centre, axis, approaches[r], depth, float(widths[index[pair]]))
+    # The gripper's own geometry only for the bins' winners (the expensive test).
+    kept = {}
+    for bin_key, (centre, axis, approach, depth, width) in best.items():
+        frame = np.column_stack([np.cross(axis, approach), axis, approach])
+        tcp = make_pose(centre, _rot_from_mat(frame))
+        if not _gripper_hits_object(tcp, gripper, gripper_local, object_parts):
+            kept[bin_key] = (tcp, width, depth)
+    best = kept
+    ordered = [best[k] for k in sorted(best)]
+    grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(ordered)]
+    if use_cache:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        tmp = cache.with_name(cache.name + f".{os.getpid()}.tmp.npz")
+        np.savez(tmp, poses=np.array([g.tcp_in_object for g in grasps]).reshape(-1, 7),
+                 widths=np.array([g.width for g in grasps]), depths=np.array([g.depth for g in grasps]),
+                 infeasible_width=infeasible_width)
+        os.replace(tmp, cache)
+    return GraspSet(grasps, infeasible_width, params)
+
+
+def _gripper_hits_object(tcp: np.ndarray, gripper, gripper_local, object_parts) -> bool:
+    for obj, local in zip(gripper, gripper_local):
+        pose = compose(tcp, local)
+        obj.setTransform(fcl.Transform(rotation(pose).as_matrix(), pose[:3]))
+        for part in object_parts:
+            if fcl.collide(obj, part, fcl.CollisionRequest(), fcl.CollisionResult()):
+                return True
+    return False
+
+
+# ---------------------------------------------------------------------------------------------- filtering
+
+
+def _ik_seeds(arm: ArmModel, tcp: np.ndarray) -> list[np.ndarray]:
+    base_x = base_position_for_tcp(arm.scene, tcp[:3])
+    seeds = []
+    for j1_offset in (0.0, -0.6, 0.6):
+        q = arm.q_rest.copy()
+        q[arm.base_qpos] = base_x
+        q[arm.arm_qpos[0]] += j1_offset
+        seeds.append(q)
+    return seeds
+
+
+def reach_possible(scene: Scene, tcp: np.ndarray) -> bool:
+    """Whether some base position on the slide brings the TCP within reach of the shoulder."""
+    base_x = base_position_for_tcp(scene, tcp)
+    return bool(np.linalg.norm(tcp - shoulder_position(scene, base_x)) <= scene.robot.tcp_reach)
+
+
+def check_grasp(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel | None = None) -> PoseCheck:
+    """Feasibility of ``grasp`` with the object at ``object_pose`` (see the module docstring)."""
+    arm = arm or ArmModel(scene)
+    if grasp.width > scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE:
+        return PoseCheck(INFEASIBLE_WIDTH, f"{grasp.width * 1000:.0f} mm does not fit the {scene.robot.gripper_max_opening * 1000:.0f} mm gripper")
+    tcp = grasp.tcp_pose(object_pose)
+    arm.set_fingers(grasp.width + 2 * WIDTH_CLEARANCE)
+    hits = arm.gripper_collisions_at(tcp)
+    if hits:
+        return PoseCheck(COLLIDED, "gripper cuts " + ", ".join(hits))
+    if not reach_possible(scene, tcp[:3]):
+        return PoseCheck(UNREACHABLE, "TCP beyond the arm's reach from every base position")
+    best = None
+    for seed_q in _ik_seeds(arm, tcp):
+        result = arm.solve_tcp(tcp, seed_q)
+        if result.position_error < IK_POSITION_TOLERANCE and result.rotation_error < IK_ROTATION_TOLERANCE:
+            collisions = arm.robot_collisions(result.q, object_pose)
+            if not collisions:
+                return PoseCheck(FEASIBLE, "", result.q, result.position_error, result.rotation_error)
+            best = best or PoseCheck(COLLIDED, "robot cuts " + ", ".join(sorted({f"{a}-{b}" for a, b in collisions})),
+                                     result.q, result.position_error, result.rotation_error)
+    if best is not None:
+        return best
+    return PoseCheck(UNREACHABLE, "IK did not reach the TCP within 1 mm and 0.5 deg")
+
+
+def _hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray) -> float:
+    tcp = grasp.tcp_pose(pose)[:3]
+    thickness = max(dynamic_thickness(scene, tcp), 1e-3)
+    state = classify(scene, pose, thickness)
+    result = min_hand_force(scene, pose, state.contacts, tcp, hand_torque_limit=PLANNING_HAND_TORQUE)
+    return result.hand_force_norm if result.feasible else np.inf
+
+
+def _lower_onto_environment(scene: Scene, pose: np.ndarray, thickness: float) -> tuple[np.ndarray, float]:
+    """Shift ``pose`` vertically until it rests in the crust; return it and the shift (bisection)."""
+    low, high = -0.5, 0.5  # collision below, free above
+    for _ in range(40):
+        mid = 0.5 * (low + high)
+        shifted = pose.copy()
+        shifted[2] += mid
+        if classify(scene, shifted, thickness).status == "free":
+            high = mid
+        else:
+            low = mid
+    shift = high - 0.5 * thickness  # from the free side of the boundary into the middle of the crust
+    shifted = pose.copy()
+    shifted[2] += shift
+    return shifted, shift
+
+
+def probe_poses(scene: Scene, fraction: float = 0.1, thickness: float = 0.01) -> list[np.ndarray]:
+    """Poses ``fraction`` of the way along the screw motion start -> goal, and back from the goal, lowered
+    onto the environment. For a turn of more than 150° both senses are tried and the one that needs the
+    smaller vertical correction is kept (a tatami flipped the wrong way round would go into the table)."""
+    from .poses import rotation_angle, screw_interpolate
+
+    senses = (False, True) if rotation_angle(scene.start_pose, scene.goal_pose) > np.radians(150) else (False,)
+    probes = []
+    for f in (fraction, 1.0 - fraction):
+        options = [_lower_onto_environment(scene, screw_interpolate(scene.start_pose, scene.goal_pose, f, long_way=lw), thickness) for lw in senses]
+        probes.append(min(options, key=lambda option: abs(option[1]))[0])
+    return probes
+
+
+def filter_grasps(scene: Scene, grasps: list | None = None, progress=None) -> GraspReport:
+    """Check every grasp at start and goal; return the candidates (best first) and the rejections."""
+    grasp_set = None
+    if grasps is None:
+        grasp_set = annotate_grasps(scene)
+        grasps = grasp_set.grasps
+    arm = ArmModel(scene)
+    probes = probe_poses(scene)
+    candidates, rejected = [], []
+    for grasp in grasps:
+        start = check_grasp(scene, grasp, scene.start_pose, arm)
+        if start.status != FEASIBLE:
+            rejected.append((grasp, "start", start))
+            continue
+        goal = check_grasp(scene, grasp, scene.goal_pose, arm)
+        if goal.status != FEASIBLE:
+            rejected.append((grasp, "goal", goal))
+            continue
+        f_start, f_goal = _hand_force(scene, grasp, scene.start_pose), _hand_force(scene, grasp, scene.goal_pose)
+        design = np.array([0.0, 0.0, min(scene.robot.max_hand_force, scene.object.weight / 2)])
+        limits = scene.robot.torque_limits
+        posture = max(np.max(np.abs(arm.joint_torques(check.q, design)) / limits) for check in (start, goal))
+        lever = max(min(_hand_force(scene, grasp, probe) / scene.robot.max_hand_force, 10.0) for probe in probes)
+        score = posture + lever + (10.0 if not np.isfinite(max(f_start, f_goal)) else 0.0)
+        candidates.append(GraspCandidate(grasp, start, goal, f_start, f_goal, score))
+        if progress:
+            progress(len(candidates))
+    candidates.sort(key=lambda c: (c.score, c.grasp.index))
+    return GraspReport(candidates, rejected, grasp_set.infeasible_width if grasp_set else 0)
+
+
+def candidate_grasps(scene: Scene) -> list:
+    """Grasps feasible at both start and goal, best first (the list the planner walks)."""
+    return filter_grasps(scene).candidates

@@ -1,0 +1,235 @@
+"""The robot's planning-time kinematic model: what grasp filtering and motion optimisation move.
+
+Built from the scene with :class:`mujoco.MjSpec` edits (no XML strings):
+
+- the compliance hinges are removed, so the base is rigid (the paper keeps them at 0 while planning);
+- the finger joints stay, but no task moves them: :meth:`ArmModel.set_fingers` puts them at the grasp
+  width and the IK holds them there (collision checks then see the fingers where they will be);
+- the object becomes a mocap body, placed at any pose to check the robot against it; the fingers and the
+  palm are excluded from colliding with it (they hold it);
+- actuators, sensors and keyframes are dropped.
+
+What is left has ``nq = 10``: ``base_x``, ``joint1..7`` and the two finger slides. :meth:`ArmModel.solve_tcp` is a mink
+differential-IK loop to a TCP pose; :meth:`ArmModel.robot_collisions` lists robot contacts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mink
+import mujoco
+import numpy as np
+
+from .poses import rotation
+from .scene import ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, Scene
+
+GRIPPER_BODIES = ("gripper_base", "left_finger", "right_finger")
+
+
+@dataclass(frozen=True)
+class IKResult:
+    success: bool
+    q: np.ndarray  # (8,) base_x, joint1..7
+    position_error: float  # m
+    rotation_error: float  # rad
+    iterations: int
+
+
+def _se3(pose: np.ndarray) -> mink.SE3:
+    return mink.SE3(np.concatenate([pose[3:7], pose[:3]]))
+
+
+class ArmModel:
+    """See the module docstring."""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        spec = mujoco.MjSpec.from_file(str(scene.path))
+        for name in COMPLIANCE_JOINTS:
+            spec.delete(spec.joint(name))
+        for element in list(spec.actuators) + list(spec.sensors) + list(spec.keys):
+            spec.delete(element)
+        obj = spec.body("object")
+        for joint in list(obj.joints):
+            spec.delete(joint)
+        obj.mocap = True
+        for body in GRIPPER_BODIES:
+            spec.add_exclude(bodyname1=body, bodyname2="object")
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.base_qpos = int(self.model.joint("base_x").qposadr[0])
+        self.arm_qpos = np.array([self.model.joint(n).qposadr[0] for n in ARM_JOINTS])
+        self.arm_dof = np.array([self.model.joint(n).dofadr[0] for n in ARM_JOINTS])
+        self.finger_qpos = np.array([self.model.joint(n).qposadr[0] for n in FINGER_JOINTS])
+        self.finger_opening = scene.robot.gripper_max_opening
+        self.tcp_site = self.model.site("tcp").id
+        self.object_mocap = int(self.model.body("object").mocapid[0])
+        robot_root = self.model.body("base_slide").id
+        robot_bodies = {robot_root}
+        for b in range(robot_root + 1, self.model.nbody):
+            if self.model.body_parentid[b] in robot_bodies:
+                robot_bodies.add(b)
+        self.robot_bodies = robot_bodies
+        self.robot_geoms = np.array([g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] in robot_bodies])
+        self.is_robot_geom = np.zeros(self.model.ngeom, dtype=bool)
+        self.is_robot_geom[self.robot_geoms] = True
+        gripper = {self.model.body(b).id for b in GRIPPER_BODIES}
+        self.gripper_geoms = np.array([g for g in self.robot_geoms if self.model.geom_bodyid[g] in gripper])
+        self.object_geoms = np.array([g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] == self.model.body("object").id])
+        self.configuration = mink.Configuration(self.model)
+        self.q_rest = self.rest_configuration()
+        self.joint_range = self.model.jnt_range[[self.model.joint(n).id for n in ("base_x",) + ARM_JOINTS]].copy()
+
+    # ------------------------------------------------------------------ configurations
+
+    def rest_configuration(self) -> np.ndarray:
+        """The robot part of the scene's ``start`` keyframe, in this model's qpos layout."""
+        scene = self.scene
+        q = np.zeros(self.model.nq)
+        q[self.base_qpos] = scene.start_qpos[scene.robot.base_qpos_adr]
+        q[self.arm_qpos] = scene.start_qpos[scene.robot.arm_qpos_adr]
+        q[self.finger_qpos] = self.finger_opening / 2.0
+        return q
+
+    def set_fingers(self, opening: float) -> None:
+        """Fingers at ``opening`` (m between the pads) for every later IK solve and collision check."""
+        self.finger_opening = float(np.clip(opening, 0.0, self.scene.robot.gripper_max_opening))
+        self.q_rest[self.finger_qpos] = self.finger_opening / 2.0
+
+    def with_fingers(self, q: np.ndarray) -> np.ndarray:
+        q = np.array(q, dtype=float)
+        q[self.finger_qpos] = self.finger_opening / 2.0
+        return q
+
+    def to_scene_qpos(self, q: np.ndarray, object_pose: np.ndarray | None = None, finger_opening: float | None = None) -> np.ndarray:
+        """This model's configuration as a full scene qpos (hinges 0, fingers at ``finger_opening``/2)."""
+        scene = self.scene
+        qpos = scene.start_qpos.copy()
+        qpos[scene.robot.compliance_qpos_adr] = 0.0
+        qpos[scene.robot.base_qpos_adr] = q[self.base_qpos]
+        qpos[scene.robot.arm_qpos_adr] = q[self.arm_qpos]
+        opening = q[self.finger_qpos].mean() * 2.0 if finger_opening is None else finger_opening
+        qpos[scene.robot.finger_qpos_adr] = opening / 2.0
+        if object_pose is not None:
+            adr = scene.object.qpos_adr
+            qpos[adr : adr + 7] = object_pose
+        return qpos
+
+    def set_object(self, pose: np.ndarray) -> None:
+        self.data.mocap_pos[self.object_mocap] = pose[:3]
+        self.data.mocap_quat[self.object_mocap] = pose[3:7]
+
+    def tcp_pose_error(self, q: np.ndarray, target: np.ndarray) -> tuple[float, float]:
+        self.data.qpos[:] = q
+        mujoco.mj_kinematics(self.model, self.data)
+        pos = self.data.site_xpos[self.tcp_site]
+        mat = self.data.site_xmat[self.tcp_site].reshape(3, 3)
+        target_mat = rotation(target).as_matrix()
+        cos = (np.trace(target_mat.T @ mat) - 1.0) / 2.0
+        return float(np.linalg.norm(pos - target[:3])), float(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+    # ------------------------------------------------------------------ IK
+
+    def solve_tcp(
+        self,
+        target: np.ndarray,
+        q_init: np.ndarray,
+        max_iterations: int = 200,
+        position_tolerance: float = 5e-4,
+        rotation_tolerance: float = np.radians(0.3),
+        dt: float = 0.1,
+        posture_cost: float = 1e-3,
+    ) -> IKResult:
+        """Differential IK (mink, daqp) to put the TCP at ``target``; joints within range, base along x."""
+        config = self.configuration
+        config.update(self.with_fingers(q_init))
+        frame = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3)
+        frame.set_target(_se3(target))
+        posture = mink.PostureTask(self.model, cost=posture_cost)
+        posture.set_target(self.q_rest)
+        limits = [mink.ConfigurationLimit(self.model)]
+        pos_err = rot_err = np.inf
+        for iteration in range(1, max_iterations + 1):
+            velocity = mink.solve_ik(config, [frame, posture], dt, "daqp", damping=1e-4, limits=limits)
+            config.integrate_inplace(velocity, dt)
+            config.update(self.with_fingers(config.q))  # the fingers hold the grasp width
+            pos_err, rot_err = self.tcp_pose_error(config.q, target)
+            if pos_err < position_tolerance and rot_err < rotation_tolerance:
+                return IKResult(True, config.q.copy(), pos_err, rot_err, iteration)
+            if iteration > 30 and np.linalg.norm(velocity) < 1e-4:
+                break  # stalled: a joint limit or the reach stops it
+        return IKResult(False, config.q.copy(), pos_err, rot_err, max_iterations)
+
+    # ------------------------------------------------------------------ statics
+
+    def joint_torques(self, q: np.ndarray, hand_force: np.ndarray) -> np.ndarray:
+        """Static arm torques τ(q) = g(q) + J(q)ᵀ F_h (7,), F_h the force the hand applies to the object.
+
+        The object pushes back on the hand with −F_h, which the joints must hold: hence + Jᵀ F_h."""
+        data = self.data
+        data.qpos[:] = q
+        data.qvel[:] = 0.0
+        mujoco.mj_kinematics(self.model, data)
+        mujoco.mj_comPos(self.model, data)
+        gravity = np.zeros(self.model.nv)
+        mujoco.mj_rne(self.model, data, 0, gravity)
+        jacp = np.zeros((3, self.model.nv))
+        mujoco.mj_jacSite(self.model, data, jacp, None, self.tcp_site)
+        return (gravity + jacp.T @ np.asarray(hand_force, dtype=float))[self.arm_dof]
+
+    # ------------------------------------------------------------------ collisions
+
+    def robot_collisions(self, q: np.ndarray, object_pose: np.ndarray | None = None, depth: float = 0.0) -> list[tuple[str, str]]:
+        """(robot geom, other geom) pairs penetrating deeper than ``depth`` at ``q``; the object is
+        included when ``object_pose`` is given (fingers and palm excluded), else moved far away."""
+        self.set_object(object_pose if object_pose is not None else np.array([0, 0, -100.0, 1, 0, 0, 0]))
+        self.data.qpos[:] = self.with_fingers(q)
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_collision(self.model, self.data)
+        hits = []
+        for i in range(self.data.ncon):
+            contact = self.data.contact[i]
+            if contact.dist >= -depth:
+                continue
+            g1, g2 = contact.geom1, contact.geom2
+            if self.is_robot_geom[g1] == self.is_robot_geom[g2]:
+                continue
+            robot, other = (g1, g2) if self.is_robot_geom[g1] else (g2, g1)
+            name = "object" if other in self.object_geoms else (self.model.geom(other).name or f"geom{other}")
+            hits.append((self.model.geom(robot).name, name))
+        return hits
+
+    def gripper_collisions_at(self, tcp_pose: np.ndarray, object_pose: np.ndarray | None = None) -> list[str]:
+        """Environment geoms the gripper alone would penetrate with its TCP at ``tcp_pose`` (no arm, no IK):
+        a cheap first test before solving IK."""
+        from .poses import compose, inverse
+
+        self.set_object(object_pose if object_pose is not None else np.array([0, 0, -100.0, 1, 0, 0, 0]))
+        self.data.qpos[:] = self.q_rest
+        mujoco.mj_kinematics(self.model, self.data)
+        # Gripper geom poses relative to the TCP, then moved rigidly to the target TCP.
+        tcp_now = np.concatenate([self.data.site_xpos[self.tcp_site], _mat_to_quat(self.data.site_xmat[self.tcp_site])])
+        move = compose(tcp_pose, inverse(tcp_now))
+        hits = set()
+        fromto = np.zeros(6)
+        rot_move = rotation(move)
+        geom_pos = self.data.geom_xpos.copy()
+        geom_mat = self.data.geom_xmat.copy()
+        for g in self.gripper_geoms:
+            self.data.geom_xpos[g] = rot_move.apply(geom_pos[g]) + move[:3]
+            self.data.geom_xmat[g] = (rot_move.as_matrix() @ geom_mat[g].reshape(3, 3)).ravel()
+        others = [g for g in range(self.model.ngeom) if not self.is_robot_geom[g] and (object_pose is not None or g not in self.object_geoms)]
+        for g in self.gripper_geoms:
+            for other in others:
+                if other in self.object_geoms:
+                    continue  # fingers and palm may touch what they hold
+                if mujoco.mj_geomDistance(self.model, self.data, int(g), int(other), 0.01, fromto) < 0:
+                    hits.add(self.model.geom(other).name or f"geom{other}")
+        return sorted(hits)
+
+
+def _mat_to_quat(mat9: np.ndarray) -> np.ndarray:
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, mat9)
+    return quat

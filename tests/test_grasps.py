@@ -1,0 +1,108 @@
+"""Grasp annotation and filtering on the real scenes."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjcplan.grasps import COLLIDED, FEASIBLE, UNREACHABLE, Grasp, annotate_grasps, check_grasp, filter_grasps
+from mjcplan.kinematics import ArmModel
+from mjcplan.poses import make_pose, rotation
+from conftest import SCENE_NAMES
+
+
+@pytest.fixture(scope="session")
+def reports(scenes, tmp_path_factory):
+    import os
+
+    os.environ["MJCPLAN_CACHE"] = str(tmp_path_factory.mktemp("grasp-cache"))
+    return {name: filter_grasps(scenes[name]) for name in SCENE_NAMES}
+
+
+@pytest.mark.parametrize("name", ["tatami_flip", "tatami_unload"])
+def test_tatami_grasps_hold_a_3cm_edge(scenes, name):
+    scene = scenes[name]
+    grasp_set = annotate_grasps(scene)
+    assert len(grasp_set.grasps) > 50
+    assert grasp_set.infeasible_width > 0  # the 82 cm and 164 cm spans were seen and refused
+    for grasp in grasp_set.grasps:
+        assert grasp.width == pytest.approx(0.03, abs=1e-3)
+        assert abs(grasp.closing_axis @ [0, 0, 1]) > 0.99  # closing through the thickness
+        assert 0.008 <= grasp.depth <= 0.06
+
+
+@pytest.mark.parametrize("name", ["cabinet_lower_table", "cabinet_upright"])
+def test_cabinet_grasps_hold_a_panel_edge(scenes, name):
+    grasp_set = annotate_grasps(scenes[name])
+    assert len(grasp_set.grasps) > 20
+    for grasp in grasp_set.grasps:
+        assert grasp.width == pytest.approx(0.018, abs=1e-3)
+
+
+def test_annotation_is_deterministic_for_a_seed(scenes):
+    a = annotate_grasps(scenes["cabinet_upright"], seed=3, use_cache=False)
+    b = annotate_grasps(scenes["cabinet_upright"], seed=3, use_cache=False)
+    assert len(a.grasps) == len(b.grasps)
+    np.testing.assert_array_equal([g.tcp_in_object for g in a.grasps], [g.tcp_in_object for g in b.grasps])
+
+
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_candidates_reach_start_and_goal_without_collision(scenes, reports, name):
+    scene = scenes[name]
+    report = reports[name]
+    assert len(report.candidates) >= 1
+    arm = ArmModel(scene)
+    model = scene.model
+    data = mujoco.MjData(model)
+    robot = set(scene.robot.geom_ids.tolist())
+    environment = set(scene.environment_geom_ids.tolist())
+    for candidate in report.candidates[:10]:
+        for pose, check in ((scene.start_pose, candidate.start), (scene.goal_pose, candidate.goal)):
+            assert check.status == FEASIBLE
+            data.qpos[:] = arm.to_scene_qpos(check.q, pose, finger_opening=candidate.grasp.width)
+            mujoco.mj_forward(model, data)
+            target = candidate.grasp.tcp_pose(pose)
+            tcp = data.site_xpos[scene.robot.tcp_site]
+            assert np.linalg.norm(tcp - target[:3]) < 1e-3
+            mat = data.site_xmat[scene.robot.tcp_site].reshape(3, 3)
+            angle = np.arccos(np.clip((np.trace(rotation(target).as_matrix().T @ mat) - 1) / 2, -1, 1))
+            assert angle < np.radians(0.5)
+            for contact in data.contact[: data.ncon]:
+                pair = {contact.geom1, contact.geom2}
+                if pair & robot and pair & environment:
+                    assert contact.dist > -1e-4, f"robot cuts {scene.geom_name((pair & environment).pop())}"
+    # Best first.
+    scores = [c.score for c in report.candidates]
+    assert scores == sorted(scores)
+
+
+def test_rejections_say_why(reports):
+    statuses = {check.status for report in reports.values() for _, _, check in report.rejected}
+    assert {COLLIDED, UNREACHABLE} <= statuses
+    for report in reports.values():
+        for _, _, check in report.rejected:
+            assert check.detail
+
+
+def test_grasp_under_the_table_is_collided(scenes):
+    scene = scenes["tatami_flip"]
+    # TCP inside the table top, approaching upwards, under the tatami's middle.
+    frame = np.column_stack([[0, 1, 0], [1, 0, 0], [0, 0, -1.0]])
+    from scipy.spatial.transform import Rotation
+
+    tcp_world = make_pose([-0.3, 1.1, 0.74], Rotation.from_matrix(frame))
+    from mjcplan.poses import compose, inverse
+
+    grasp = Grasp(compose(inverse(scene.start_pose), tcp_world), 0.03, 0.015, -1)
+    check = check_grasp(scene, grasp, scene.start_pose)
+    assert check.status == COLLIDED and "table_top" in check.detail
+
+
+def test_grasp_3m_away_is_unreachable(scenes):
+    scene = scenes["tatami_flip"]
+    from scipy.spatial.transform import Rotation
+
+    from mjcplan.poses import compose, inverse
+
+    tcp_world = make_pose([0.0, 3.0, 0.8], Rotation.identity())
+    grasp = Grasp(compose(inverse(scene.start_pose), tcp_world), 0.03, 0.015, -1)
+    assert check_grasp(scene, grasp, scene.start_pose).status == UNREACHABLE
