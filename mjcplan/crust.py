@@ -44,7 +44,7 @@ PENETRATION_TOLERANCE = 1e-4
 # MuJoCo sizes its collision bounding volumes from the margins at compile time (mujoco 4.0: a margin raised
 # at run time above the compiled one is ignored by box-box). The planning model is therefore compiled with
 # this margin on the object geoms and each query lowers it to the thickness asked for.
-COMPILED_MARGIN = 0.05
+COMPILED_MARGIN = 0.1
 
 
 @dataclass(frozen=True, eq=False)

@@ -24,9 +24,9 @@ the object (fingers and palm excepted).
 **Score** (lower first). Start and goal usually rest on the environment, so their least hand force is
 zero for every grasp and does not rank them. Two terms rank them instead:
 
-- *lever*: the least hand force (force QP, as a fraction of the payload) at two probe poses, 10 % of the
-  way from start to goal and 10 % back from the goal along the screw motion between them, each lowered
-  onto the environment until it rests in the crust. A grasp next to the pivot of the first move needs a huge force
+- *lever*: the least hand force (force QP, as a fraction of the payload) at three probe poses, 10 %,
+  50 % and 90 % of the way along the screw motion from start to goal, each lowered onto the environment
+  until it rests in the crust; a probe whose TCP is out of reach costs 10. A grasp next to the pivot of the first move needs a huge force
   there (a flip held at its hinge) and goes to the back; a probe beyond the payload costs 10;
 - *posture*: the largest joint-torque ratio max_j |g(q) + Jᵀ F|_j / τ_max,j at the start and goal IK
   solutions with F = min(payload, half the weight) upward: how hard the arm works holding such a load.
@@ -327,15 +327,14 @@ def _lower_onto_environment(scene: Scene, pose: np.ndarray, thickness: float) ->
     return shifted, shift
 
 
-def probe_poses(scene: Scene, fraction: float = 0.1, thickness: float = 0.01) -> list[np.ndarray]:
-    """Poses ``fraction`` of the way along the screw motion start -> goal, and back from the goal, lowered
-    onto the environment. For a turn of more than 150° both senses are tried and the one that needs the
+def probe_poses(scene: Scene, fractions=(0.1, 0.5, 0.9), thickness: float = 0.01) -> list[np.ndarray]:
+    """Poses at ``fractions`` of the screw motion start -> goal, lowered onto the environment. For a turn of more than 150° both senses are tried and the one that needs the
     smaller vertical correction is kept (a tatami flipped the wrong way round would go into the table)."""
     from .poses import rotation_angle, screw_interpolate
 
     senses = (False, True) if rotation_angle(scene.start_pose, scene.goal_pose) > np.radians(150) else (False,)
     probes = []
-    for f in (fraction, 1.0 - fraction):
+    for f in fractions:
         options = [_lower_onto_environment(scene, screw_interpolate(scene.start_pose, scene.goal_pose, f, long_way=lw), thickness) for lw in senses]
         probes.append(min(options, key=lambda option: abs(option[1]))[0])
     return probes
@@ -364,6 +363,7 @@ def filter_grasps(scene: Scene, grasps: list | None = None, progress=None) -> Gr
         limits = scene.robot.torque_limits
         posture = max(np.max(np.abs(arm.joint_torques(check.q, design)) / limits) for check in (start, goal))
         lever = max(min(_hand_force(scene, grasp, probe) / scene.robot.max_hand_force, 10.0) for probe in probes)
+        lever += sum(10.0 for probe in probes if not reach_possible(scene, grasp.tcp_pose(probe)[:3]))
         score = posture + lever + (10.0 if not np.isfinite(max(f_start, f_goal)) else 0.0)
         candidates.append(GraspCandidate(grasp, start, goal, f_start, f_goal, score))
         if progress:

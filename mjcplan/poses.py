@@ -96,3 +96,28 @@ def screw_interpolate(pose_a: np.ndarray, pose_b: np.ndarray, fraction: float, l
     step = Rotation.from_rotvec(axis * turn)
     position = step.apply(pose_a[:3] - centre) + centre + fraction * slide * axis
     return make_pose(position, step * rotation(pose_a))
+
+
+def screw_path(pose_a: np.ndarray, pose_b: np.ndarray, fractions: np.ndarray, long_way: bool = False) -> np.ndarray:
+    """:func:`screw_interpolate` at many fractions at once: (len(fractions), 7). One batch of rotations
+    instead of one scipy call per pose (the RRT's edges need hundreds of thousands)."""
+    fractions = np.asarray(fractions, dtype=float)
+    rot_a = rotation(pose_a)
+    rel = rotation(pose_b) * rot_a.inv()
+    rotvec = rel.as_rotvec()
+    angle = float(np.linalg.norm(rotvec))
+    if angle < 1e-9:
+        positions = pose_a[:3] + fractions[:, None] * (pose_b[:3] - pose_a[:3])
+        quats = np.tile(pose_a[3:7], (len(fractions), 1))
+        return np.hstack([positions, quats])
+    translation = pose_b[:3] - rel.apply(pose_a[:3])
+    axis = rotvec / angle
+    slide = float(axis @ translation)
+    centre = np.linalg.lstsq(np.eye(3) - rel.as_matrix(), translation - slide * axis, rcond=None)[0]
+    turns = (angle - 2.0 * np.pi if long_way else angle) * fractions
+    steps = Rotation.from_rotvec(axis[None, :] * turns[:, None])
+    positions = steps.apply(pose_a[:3] - centre) + centre + fractions[:, None] * slide * axis
+    xyzw = (steps * rot_a).as_quat()
+    quats = np.column_stack([xyzw[:, 3], xyzw[:, :3]])
+    quats[quats[:, 0] < 0] *= -1.0
+    return np.hstack([positions, quats])

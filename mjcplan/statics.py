@@ -20,9 +20,12 @@ that need it; it changes the optimal hand force by far less than the 1e-6 N resi
 flip the 1.64 m tatami lying across the 74 cm table: the hand holds one end, the supports lie on the
 pivot edge's 74 cm, and the roll moment about the tatami's long axis has nothing to balance it (measured:
 0 of 109 start/goal-feasible grasps balance a 10 % probe of the flip). A real gripper clamping a plate
-also resists torque, so planning lets the hand apply ``|τ_h,j| ≤ PLANNING_HAND_TORQUE`` (2 N m), priced at
-ℓ = 0.1 m (1 N m costs as much as 10 N) so it is used only where a point force cannot do. 2 N m is a
-choice: it is a tenth of the wrist joints' 20 N m, and the replay's weld grasp transmits it.
+also resists torque, so planning lets the hand apply ``|τ_h,j| ≤ PLANNING_HAND_TORQUE`` (5 N m), priced at
+ℓ = 0.1 m (1 N m costs as much as 10 N) so it is used only where a point force cannot do. 5 N m is a
+choice: a quarter of the wrist joints' 20 N m, about what lifting a flip's first degrees at the tatami's
+corner needs (2 N m left the first 9° of the flip infeasible); the replay's weld grasp transmits it and
+the motion stage's torque limit counts it (τ = g + J_pᵀ F_h + J_rᵀ τ_h). Whether the real gripper's
+pads (30 N clamp) would hold that much without slipping is not modelled.
 
 The QP is solved through :mod:`qpsolvers` (default ``daqp``; any installed backend by name). A solution is
 accepted only if the solver reports ``found`` *and* the balance residuals are below ``RESIDUAL_TOLERANCE``:
@@ -47,7 +50,7 @@ REGULARISER = 1e-9
 RESIDUAL_TOLERANCE = 1e-6
 DEFAULT_FRICTION = 0.5  # the lab's value in a related heavy-plate paper (GUIDE §3)
 DEFAULT_FACETS = 8
-PLANNING_HAND_TORQUE = 2.0  # N m, see "Hand torque" above
+PLANNING_HAND_TORQUE = 5.0  # N m, see "Hand torque" above
 TORQUE_LEVER = 0.1  # m: the price of hand torque against hand force
 # Backends that want sparse matrices, and tolerances tight enough for the 1e-6 N residual we check.
 # With a nearly singular Hessian (ε = 1e-9) plain daqp can report a feasible problem as infeasible (seen

@@ -1,0 +1,163 @@
+"""The loop of the paper's Fig. 2: for each candidate grasp, best first, plan the object motion (RRT with
+crust contact and force constraints), then the robot motion; a failure at either stage moves on to the
+next grasp.
+
+``plan(scene, thickness="dynamic" | metres, sampler="project" | "uniform", seed=0)`` returns a
+:class:`ManipulationPlan`. Limits (the paper's by default) bound each RRT's iterations and the whole
+call's time: grasp filtering, every grasp's RRT and motion share ``limits.max_time``.
+"""
+
+from __future__ import annotations
+
+import time
+import weakref
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .constraints import DYNAMIC, CrustConstraint, ObjectMotionValidity
+from .crust import COMPILED_MARGIN
+from .errors import ParameterError
+from .grasps import GraspCandidate, filter_grasps
+from .rrt import RRT, RRTLimits, RRTSettings
+from .samplers import ProjectSampler, UniformSampler
+from .scene import Scene
+
+SAMPLERS = ("project", "uniform")
+
+
+@dataclass
+class ManipulationPlan:
+    """The planner's output (the paper's green box): object path, grasp, forces, robot trajectory."""
+
+    success: bool
+    reason: str
+    scene_name: str
+    thickness_mode: str
+    sampler: str
+    seed: int
+    grasp: object = None  # Grasp
+    object_path: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
+    hand_forces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    hand_torques: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    thicknesses: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    contact_counts: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    robot_trajectory: object = None  # RobotTrajectory, once motion is optimised
+    baseline_trajectory: object = None  # sequential IK without the torque limit (the paper's comparison)
+    stats: dict = field(default_factory=dict)
+    grasp_outcomes: list = field(default_factory=list)  # one dict per grasp tried
+
+
+def check_thickness_mode(thickness) -> str | float:
+    if isinstance(thickness, str):
+        if thickness != DYNAMIC:
+            raise ParameterError(f"thickness must be 'dynamic' or a number of metres, got {thickness!r}")
+        return DYNAMIC
+    value = float(thickness)
+    if not np.isfinite(value) or value <= 0:
+        raise ParameterError(f"crust thickness must be > 0 m (or 'dynamic'), got {thickness!r}")
+    if value > COMPILED_MARGIN:
+        raise ParameterError(f"crust thickness {value} m is above the supported {COMPILED_MARGIN} m: is it in cm?")
+    return value
+
+
+_GRASPS: "weakref.WeakKeyDictionary[Scene, list]" = weakref.WeakKeyDictionary()
+
+
+def scene_candidates(scene: Scene) -> list:
+    """The scene's grasp candidates, filtered once per loaded scene."""
+    if scene not in _GRASPS:
+        _GRASPS[scene] = filter_grasps(scene).candidates
+    return _GRASPS[scene]
+
+
+def rotation_weight(scene: Scene) -> float:
+    """Metric weight (m/rad): half the object's largest CoM-to-surface distance."""
+    return 0.5 * float(np.max(np.linalg.norm(scene.object.mesh.vertices - scene.object.com, axis=1)))
+
+
+def plan_object_motion(scene: Scene, candidate: GraspCandidate, thickness, sampler: str, rng: np.random.Generator,
+                       limits: RRTLimits, settings: RRTSettings | None, deadline: float, progress=None):
+    """One RRT for one grasp; returns the RRT result."""
+    grasp_pose = candidate.grasp.tcp_in_object
+    validity = ObjectMotionValidity(scene, grasp_pose, thickness)
+    bounds = UniformSampler.around(scene.start_pose, scene.goal_pose)
+    if sampler == "project":
+        chooser = ProjectSampler(bounds.low, bounds.high, CrustConstraint(scene, thickness), grasp_pose[:3])
+    else:
+        chooser = bounds
+    settings = settings or RRTSettings(rotation_weight=rotation_weight(scene))
+    rrt = RRT(chooser, validity, settings, limits, progress)
+    return rrt.plan(scene.start_pose, scene.goal_pose, seed=rng, deadline=deadline)
+
+
+def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int = 0,
+         limits: RRTLimits = RRTLimits(), settings: RRTSettings | None = None, grasps: list | None = None,
+         optimise_motion: bool = True, max_grasps: int | None = None, progress=None) -> ManipulationPlan:
+    """Plan the object motion and the robot motion for ``scene``; see the module docstring."""
+    thickness = check_thickness_mode(thickness)
+    if sampler not in SAMPLERS:
+        raise ParameterError(f"unknown sampler {sampler!r}: use one of {', '.join(SAMPLERS)}")
+    t0 = time.perf_counter()
+    mode = DYNAMIC if thickness == DYNAMIC else f"{thickness:g}"
+    result = ManipulationPlan(False, "", scene.name, mode, sampler, int(seed))
+    candidates = scene_candidates(scene) if grasps is None else list(grasps)
+    result.stats["time_grasps"] = time.perf_counter() - t0
+    result.stats["candidates"] = len(candidates)
+    if not candidates:
+        result.reason = "no grasp is reachable without collision at both start and goal"
+        return result
+    if max_grasps is not None:
+        candidates = candidates[:max_grasps]
+    rng = np.random.default_rng(seed)
+    time_rrt = time_motion = 0.0
+    iterations = 0
+    for number, candidate in enumerate(candidates):
+        remaining = limits.max_time - (time.perf_counter() - t0)
+        if remaining <= 0:
+            result.grasp_outcomes.append({"grasp": candidate.grasp.index, "stage": "time", "reason": "time limit"})
+            break
+        rrt_result = plan_object_motion(scene, candidate, thickness, sampler, rng, limits, settings, remaining, progress)
+        time_rrt += rrt_result.time_search + rrt_result.time_smoothing
+        iterations += rrt_result.iterations
+        outcome = {"grasp": candidate.grasp.index, "stage": "object motion", "iterations": rrt_result.iterations,
+                   "nodes": rrt_result.nodes, "time": rrt_result.time_search + rrt_result.time_smoothing,
+                   "reason": rrt_result.reason}
+        if not rrt_result.success:
+            result.grasp_outcomes.append(outcome)
+            if rrt_result.reason.startswith(("start pose is invalid", "goal pose is invalid")) and "force" not in rrt_result.reason and "reach" not in rrt_result.reason:
+                break  # the start or goal itself is not in contact: no grasp changes that
+            continue
+        path, infos = rrt_result.path, rrt_result.infos
+        result.object_path = path
+        result.grasp = candidate.grasp
+        result.hand_forces = np.array([info.hand_force for info in infos])
+        result.hand_torques = np.array([info.hand_torque for info in infos])
+        result.thicknesses = np.array([info.thickness for info in infos])
+        result.contact_counts = np.array([len(info.contacts) for info in infos])
+        result.stats.update(iterations=rrt_result.iterations, nodes=rrt_result.nodes,
+                            time_search=rrt_result.time_search, time_smoothing=rrt_result.time_smoothing)
+        if optimise_motion:
+            from .motion import optimise_robot_motion  # the stage below; imported late, it needs the path
+
+            t_motion = time.perf_counter()
+            trajectory = optimise_robot_motion(scene, candidate, path, result.hand_forces, result.hand_torques)
+            time_motion += time.perf_counter() - t_motion
+            if not trajectory.success:
+                outcome.update(stage="robot motion", reason=trajectory.reason)
+                result.grasp_outcomes.append(outcome)
+                continue
+            result.robot_trajectory = trajectory
+        outcome["reason"] = ""
+        result.grasp_outcomes.append(outcome)
+        result.success = True
+        result.stats["grasp_rank"] = number
+        break
+    result.stats.update(time_rrt=time_rrt, time_motion=time_motion, time_total=time.perf_counter() - t0,
+                        iterations_total=iterations, grasps_tried=len(result.grasp_outcomes))
+    if not result.success:
+        reasons = [o["reason"] for o in result.grasp_outcomes if o.get("reason")]
+        result.reason = (reasons[0] if len(set(reasons)) == 1 else
+                         f"no grasp of {len(result.grasp_outcomes)} tried succeeded; first: {reasons[0] if reasons else 'time limit'}")
+        result.object_path = np.zeros((0, 7))
+    return result

@@ -1,0 +1,253 @@
+"""RRT over object poses (SE(3)), knowing nothing of contact or force (OMPL's split: the planner asks a
+sampler and a validity checker).
+
+- ``sampler.sample(rng)`` draws a random pose; ``sampler.refine(pose, rng)`` may move a steered pose
+  before it is checked (the crust projection) or return ``None`` to drop it;
+- ``validity(pose)`` returns ``(ok, reason, info)``; ``info`` is stored with the node;
+- poses are compared by ``|Δp| + rotation_weight · angle`` and steered by at most
+  ``max_translation_step`` and ``max_rotation_step`` (straight line + slerp);
+- an edge is valid when every pose on it, at ``edge_translation_resolution`` / ``edge_rotation_resolution``
+  along the screw motion between its ends, is valid. An object pivoting on an edge moves on a screw, so
+  a pivot stays on its support all along the edge;
+- with probability ``goal_bias`` the sample is the goal, and the tree is then extended greedily towards
+  it (``connect`` steps at most); a node within the goal tolerance that can see the goal closes the path;
+- shortcut smoothing: ``smoothing_iterations`` random pairs on the path are joined by a direct edge when
+  that edge is valid (the same checks);
+- the result's ``path`` is every checked pose along the final edges, so every pose returned was checked
+  and consecutive poses differ by at most the edge resolutions.
+
+Limits default to the paper's: 10000 iterations, 350 smoothing iterations, 100 s. Seeded and reproducible.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any, Callable, Protocol
+
+import numpy as np
+
+from .poses import interpolate, rotation_angle, screw_path
+
+
+@dataclass(frozen=True)
+class RRTLimits:
+    max_iterations: int = 10000
+    smoothing_iterations: int = 350
+    max_time: float = 100.0  # s
+
+
+@dataclass(frozen=True)
+class RRTSettings:
+    goal_bias: float = 0.1
+    connect: int = 50  # greedy steps towards a goal sample
+    max_translation_step: float = 0.03  # m
+    max_rotation_step: float = np.radians(6.0)  # rad
+    edge_translation_resolution: float = 0.01  # m
+    edge_rotation_resolution: float = np.radians(2.0)  # rad
+    goal_translation_tolerance: float = 0.05  # m: how close a node must be before the goal edge is tried
+    goal_rotation_tolerance: float = np.radians(10.0)
+    rotation_weight: float = 0.3  # m per rad in the metric
+
+
+class Sampler(Protocol):
+    def sample(self, rng: np.random.Generator) -> np.ndarray: ...
+
+    def refine(self, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray | None: ...
+
+
+Validity = Callable[[np.ndarray], "tuple[bool, str, Any]"]
+
+
+@dataclass
+class RRTResult:
+    success: bool
+    reason: str
+    path: np.ndarray  # (N, 7) every checked pose along the final edges
+    infos: list  # validity info of each path pose
+    iterations: int
+    nodes: int
+    time_search: float
+    time_smoothing: float
+    rejections: Counter = field(default_factory=Counter)
+
+
+class _Deadline:
+    def __init__(self, seconds: float):
+        self.end = time.perf_counter() + seconds
+
+    def passed(self) -> bool:
+        return time.perf_counter() > self.end
+
+
+def edge_poses(a: np.ndarray, b: np.ndarray, settings: RRTSettings) -> list[np.ndarray]:
+    """Poses strictly after ``a`` up to and including ``b``, spaced at the edge resolutions."""
+    steps = max(
+        1,
+        int(np.ceil(np.linalg.norm(b[:3] - a[:3]) / settings.edge_translation_resolution - 1e-9)),
+        int(np.ceil(rotation_angle(a, b) / settings.edge_rotation_resolution - 1e-9)),
+    )
+    if steps == 1:
+        return [b]
+    poses = list(screw_path(a, b, np.arange(1, steps) / steps))
+    return poses + [b]
+
+
+def _coarse_to_fine(n: int) -> list[int]:
+    """Indices 0..n-1, the middle first, then the quarters, ...: a bad edge is usually bad in its middle,
+    so checking in this order rejects it after few checks."""
+    order, seen = [], set()
+    step = 1 << max(0, (n - 1).bit_length())
+    while step >= 1:
+        for i in range(step - 1, n, step):
+            if i not in seen:
+                seen.add(i)
+                order.append(i)
+        step //= 2
+    return order
+
+
+def _edge_valid(a, b, validity, settings, rejections) -> list | None:
+    """The (pose, info) list of a valid edge a -> b (a excluded), or None."""
+    poses = edge_poses(a, b, settings)
+    infos = [None] * len(poses)
+    for i in _coarse_to_fine(len(poses)):
+        ok, reason, info = validity(poses[i])
+        if not ok:
+            rejections["edge: " + reason] += 1
+            return None
+        infos[i] = info
+    return list(zip(poses, infos))
+
+
+def _grow(nodes: np.ndarray, count: int) -> np.ndarray:
+    """The node array, doubled when full."""
+    return nodes if count < len(nodes) else np.vstack([nodes, np.zeros_like(nodes)])
+
+
+class RRT:
+    """See the module docstring."""
+
+    def __init__(self, sampler: Sampler, validity: Validity, settings: RRTSettings = RRTSettings(),
+                 limits: RRTLimits = RRTLimits(), progress: Callable[[int, int], None] | None = None):
+        self.sampler = sampler
+        self.validity = validity
+        self.settings = settings
+        self.limits = limits
+        self.progress = progress
+
+    def distance(self, poses: np.ndarray, pose: np.ndarray) -> np.ndarray:
+        """Metric from each row of ``poses`` to ``pose``."""
+        translation = np.linalg.norm(poses[:, :3] - pose[:3], axis=1)
+        dots = np.abs(poses[:, 3:7] @ pose[3:7])
+        angle = 2.0 * np.arccos(np.clip(dots, -1.0, 1.0))
+        return translation + self.settings.rotation_weight * angle
+
+    def steer(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        s = self.settings
+        translation = np.linalg.norm(b[:3] - a[:3])
+        angle = rotation_angle(a, b)
+        fraction = min(1.0, s.max_translation_step / max(translation, 1e-12), s.max_rotation_step / max(angle, 1e-12))
+        return b.copy() if fraction >= 1.0 else interpolate(a, b, fraction)
+
+    def plan(self, start: np.ndarray, goal: np.ndarray, seed: int | np.random.Generator = 0,
+             deadline: float | None = None) -> RRTResult:
+        rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        s, limits = self.settings, self.limits
+        clock = _Deadline(limits.max_time if deadline is None else min(limits.max_time, deadline))
+        t0 = time.perf_counter()
+        rejections: Counter = Counter()
+        empty = np.zeros((0, 7))
+        for label, pose in (("start", start), ("goal", goal)):
+            ok, reason, _ = self.validity(pose)
+            if not ok:
+                return RRTResult(False, f"{label} pose is invalid: {reason}", empty, [], 0, 0, 0.0, 0.0, rejections)
+        ok, _, start_info = self.validity(start)
+        _, _, goal_info = self.validity(goal)
+
+        nodes = np.zeros((1024, 7))
+        nodes[0] = start
+        parents = [-1]
+        edges = [[(start, start_info)]]  # checked poses of the edge that leads to each node
+        count = 1
+        goal_node = -1
+        iteration = 0
+        for iteration in range(1, limits.max_iterations + 1):
+            if clock.passed():
+                break
+            if self.progress and iteration % 100 == 0:
+                self.progress(iteration, count)
+            towards_goal = rng.random() < s.goal_bias
+            target = goal if towards_goal else self.sampler.sample(rng)
+            near = int(np.argmin(self.distance(nodes[:count], target)))
+            for _ in range(s.connect if towards_goal else 1):
+                proposal = self.steer(nodes[near], target)
+                proposal = self.sampler.refine(proposal, rng)
+                if proposal is None:
+                    rejections["projection failed"] += 1
+                    break
+                ok, reason, info = self.validity(proposal)
+                if not ok:
+                    rejections[reason] += 1
+                    break
+                checked = _edge_valid(nodes[near], proposal, self.validity, s, rejections)
+                if checked is None:
+                    break
+                nodes = _grow(nodes, count)
+                nodes[count] = proposal
+                parents.append(near)
+                edges.append(checked)
+                near = count
+                count += 1
+                if (np.linalg.norm(proposal[:3] - goal[:3]) < s.goal_translation_tolerance
+                        and rotation_angle(proposal, goal) < s.goal_rotation_tolerance):
+                    last = _edge_valid(proposal, goal, self.validity, s, rejections)
+                    if last is not None:
+                        nodes = _grow(nodes, count)
+                        nodes[count] = goal
+                        parents.append(near)
+                        edges.append(last)
+                        goal_node = count
+                        count += 1
+                        break
+                if np.linalg.norm(proposal[:3] - target[:3]) < 1e-9 and rotation_angle(proposal, target) < 1e-9:
+                    break
+            if goal_node >= 0:
+                break
+        time_search = time.perf_counter() - t0
+        if goal_node < 0:
+            why = "time limit" if clock.passed() else "iteration limit"
+            top = ", ".join(f"{r} x{n}" for r, n in rejections.most_common(3))
+            return RRTResult(False, f"no path ({why}: {iteration} iterations, {count} nodes; most rejected: {top})",
+                             empty, [], iteration, count, time_search, 0.0, rejections)
+
+        # Node chain start -> goal.
+        chain = []
+        node = goal_node
+        while node >= 0:
+            chain.append(node)
+            node = parents[node]
+        chain.reverse()
+        waypoints = [nodes[i].copy() for i in chain]
+        segments = [edges[i] for i in chain]  # segments[0] is the start itself
+
+        t1 = time.perf_counter()
+        for _ in range(limits.smoothing_iterations):
+            if len(waypoints) < 3 or clock.passed():
+                break
+            i, j = sorted(rng.choice(len(waypoints), size=2, replace=False))
+            if j - i < 2:
+                continue
+            shortcut = _edge_valid(waypoints[i], waypoints[j], self.validity, s, Counter())
+            if shortcut is None:
+                continue
+            waypoints = waypoints[: i + 1] + waypoints[j:]
+            segments = segments[: i + 1] + [shortcut] + segments[j + 1 :]
+        time_smoothing = time.perf_counter() - t1
+        path, infos = [], []
+        for segment in segments:
+            for pose, info in segment:
+                path.append(pose)
+                infos.append(info)
+        return RRTResult(True, "", np.array(path), infos, iteration, count, time_search, time_smoothing, rejections)

@@ -1,0 +1,70 @@
+"""Samplers for the object-motion RRT.
+
+- :class:`UniformSampler` (the paper's): positions uniform in a box around start and goal, orientations
+  uniform on SO(3); a steered pose is kept only if it happens to fall inside the crust. Thin crusts then
+  fail, as in the paper's Table I (0 % at 0.5 cm on task 1).
+- :class:`ProjectSampler` (ours): the steered pose is moved onto the crust along the contact normal, as
+  constrained planners such as CBiRRT project onto their constraint manifold: a pose too far from the
+  environment is pushed towards it along the nearest contact's normal, a penetrating one pushed out along
+  the deepest contact's, each time to the middle of the crust, until it is in contact (at most
+  ``iterations`` times) or dropped. A thin crust then costs nothing: the projection lands in it anyway.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .constraints import CrustConstraint, tcp_position
+from .crust import COMPILED_MARGIN, PENETRATION_TOLERANCE
+from .poses import make_pose
+
+
+class UniformSampler:
+    def __init__(self, low: np.ndarray, high: np.ndarray):
+        self.low = np.asarray(low, dtype=float)
+        self.high = np.asarray(high, dtype=float)
+
+    @staticmethod
+    def around(start: np.ndarray, goal: np.ndarray, margin: float = 0.3) -> "UniformSampler":
+        low = np.minimum(start[:3], goal[:3]) - margin
+        high = np.maximum(start[:3], goal[:3]) + margin
+        return UniformSampler(low, high)
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        position = rng.uniform(self.low, self.high)
+        return make_pose(position, Rotation.random(random_state=rng))
+
+    def refine(self, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
+        return pose
+
+
+class ProjectSampler(UniformSampler):
+    def __init__(self, low, high, crust: CrustConstraint, grasp_position: np.ndarray,
+                 search_radius: float = 0.9 * COMPILED_MARGIN, iterations: int = 4):
+        super().__init__(low, high)
+        self.crust = crust
+        self.grasp_position = np.asarray(grasp_position, dtype=float)
+        self.search_radius = search_radius
+        self.iterations = iterations
+
+    def refine(self, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
+        pose = pose.copy()
+        for _ in range(self.iterations):
+            thickness = self.crust.thickness_at(tcp_position(pose, self.grasp_position))
+            if thickness <= 0.0:
+                return None
+            state = self.crust.crust.classify_unchecked(pose, self.search_radius)
+            contacts = state.contacts
+            if len(contacts) == 0:
+                return None  # nothing to lean on within the search radius
+            distances = contacts.distances
+            deepest = int(np.argmin(distances))
+            gap = distances[deepest]
+            if -PENETRATION_TOLERANCE <= gap <= thickness:
+                return pose
+            # Nearest contact when free, deepest when penetrating: the same argmin. Move it to t/2.
+            pose[:3] += (0.5 * thickness - gap) * contacts.normals[deepest]
+        thickness = self.crust.thickness_at(tcp_position(pose, self.grasp_position))
+        state = self.crust.crust.classify_unchecked(pose, thickness)
+        return pose if state.status == "contact" else None
