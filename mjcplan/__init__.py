@@ -16,6 +16,10 @@ from .contacts import Contact, ContactSet
 from .compliance import dynamic_thickness
 from .crust import CrustState, classify, expanded_mesh
 from .statics import HandForceResult, min_hand_force
+from .grasps import candidate_grasps
+from .rrt import RRTLimits, RRTSettings
+from .pipeline import ManipulationPlan, plan
+from .motion import RobotTrajectory
 
 __all__ = [
     "Contact",
@@ -27,7 +31,13 @@ __all__ = [
     "PoseError",
     "Scene",
     "SceneError",
+    "ManipulationPlan",
+    "RRTLimits",
+    "RRTSettings",
+    "RobotTrajectory",
+    "candidate_grasps",
     "classify",
+    "plan",
     "dynamic_thickness",
     "expanded_mesh",
     "load_scene",

@@ -9,8 +9,11 @@ sampler and a validity checker).
 - an edge is valid when every pose on it, at ``edge_translation_resolution`` / ``edge_rotation_resolution``
   along the screw motion between its ends, is valid. An object pivoting on an edge moves on a screw, so
   a pivot stays on its support all along the edge;
-- with probability ``goal_bias`` the sample is the goal, and the tree is then extended greedily towards
-  it (``connect`` steps at most); a node within the goal tolerance that can see the goal closes the path;
+- by default two trees grow, from the start and from the goal (RRT-Connect, Kuffner and LaValle 2000):
+  one steps towards a sample, the other greedily (``connect`` steps at most) towards the new node, and
+  they swap; with ``bidirectional=False`` a single tree grows from the start and, with probability
+  ``goal_bias``, greedily towards the goal. A node within the goal tolerance that can see its target
+  through a valid edge closes the path;
 - shortcut smoothing: ``smoothing_iterations`` random pairs on the path are joined by a direct edge when
   that edge is valid (the same checks);
 - the result's ``path`` is every checked pose along the final edges, so every pose returned was checked
@@ -49,6 +52,7 @@ class RRTSettings:
     goal_translation_tolerance: float = 0.05  # m: how close a node must be before the goal edge is tried
     goal_rotation_tolerance: float = np.radians(10.0)
     rotation_weight: float = 0.3  # m per rad in the metric
+    bidirectional: bool = True  # RRT-Connect; False: a single tree from the start with goal bias
 
 
 class Sampler(Protocol):
@@ -121,9 +125,45 @@ def _edge_valid(a, b, validity, settings, rejections) -> list | None:
     return list(zip(poses, infos))
 
 
-def _grow(nodes: np.ndarray, count: int) -> np.ndarray:
-    """The node array, doubled when full."""
-    return nodes if count < len(nodes) else np.vstack([nodes, np.zeros_like(nodes)])
+class _Tree:
+    """Nodes (poses), parents, and for each node the checked (pose, info) list of the edge into it."""
+
+    def __init__(self, root: np.ndarray, info):
+        self.nodes = np.zeros((256, 7))
+        self.nodes[0] = root
+        self.parents = [-1]
+        self.edges = [[(root.copy(), info)]]
+        self.count = 1
+
+    def add(self, pose: np.ndarray, parent: int, edge: list) -> int:
+        if self.count == len(self.nodes):
+            self.nodes = np.vstack([self.nodes, np.zeros_like(self.nodes)])
+        self.nodes[self.count] = pose
+        self.parents.append(parent)
+        self.edges.append(edge)
+        self.count += 1
+        return self.count - 1
+
+    def chain(self, node: int) -> list[int]:
+        """Node indices root -> node."""
+        out = []
+        while node >= 0:
+            out.append(node)
+            node = self.parents[node]
+        return out[::-1]
+
+    def segments_from_root(self, node: int) -> list[list]:
+        return [self.edges[i] for i in self.chain(node)]
+
+    def segments_to_root(self, node: int) -> list[list]:
+        """The checked poses from ``node`` back to the root, edge by edge (each edge reversed)."""
+        chain = self.chain(node)[::-1]  # node ... root
+        segments = []
+        for child, parent in zip(chain[:-1], chain[1:]):
+            edge = self.edges[child]
+            parent_entry = self.edges[parent][-1]
+            segments.append(list(reversed(edge[:-1])) + [parent_entry])
+        return segments
 
 
 class RRT:
@@ -151,6 +191,72 @@ class RRT:
         fraction = min(1.0, s.max_translation_step / max(translation, 1e-12), s.max_rotation_step / max(angle, 1e-12))
         return b.copy() if fraction >= 1.0 else interpolate(a, b, fraction)
 
+    def _extend(self, tree: _Tree, target: np.ndarray, rng, rejections, steps: int):
+        """Grow ``tree`` towards ``target`` by up to ``steps`` steps; return the last node added (or -1)
+        and whether it reached ``target`` (within the goal tolerance, with a valid last edge)."""
+        s = self.settings
+        near = int(np.argmin(self.distance(tree.nodes[: tree.count], target)))
+        last = -1
+        for _ in range(steps):
+            current = tree.nodes[near]
+            if (np.linalg.norm(current[:3] - target[:3]) < s.goal_translation_tolerance
+                    and rotation_angle(current, target) < s.goal_rotation_tolerance):
+                edge = _edge_valid(current, target, self.validity, s, rejections)
+                if edge is not None:
+                    return tree.add(target.copy(), near, edge), True
+            proposal = self.sampler.refine(self.steer(current, target), rng)
+            if proposal is None:
+                rejections["projection failed"] += 1
+                break
+            ok, reason, info = self.validity(proposal)
+            if not ok:
+                rejections[reason] += 1
+                break
+            edge = _edge_valid(current, proposal, self.validity, s, rejections)
+            if edge is None:
+                break
+            near = last = tree.add(proposal, near, edge)
+        return last, False
+
+    def _search(self, start, start_info, goal, rng, clock, rejections):
+        tree = _Tree(start, start_info)
+        iteration = 0
+        for iteration in range(1, self.limits.max_iterations + 1):
+            if clock.passed():
+                break
+            if self.progress and iteration % 100 == 0:
+                self.progress(iteration, tree.count)
+            towards_goal = rng.random() < self.settings.goal_bias
+            target = goal if towards_goal else self.sampler.sample(rng)
+            node, reached = self._extend(tree, target, rng, rejections, self.settings.connect if towards_goal else 1)
+            if reached and towards_goal:
+                return True, tree.segments_from_root(node), iteration, tree.count
+        return False, [], iteration, tree.count
+
+    def _search_connect(self, start, start_info, goal, goal_info, rng, clock, rejections):
+        """RRT-Connect (Kuffner and LaValle 2000): grow one tree towards a sample, the other greedily
+        towards the new node, swap."""
+        trees = [_Tree(start, start_info), _Tree(goal, goal_info)]
+        iteration = 0
+        for iteration in range(1, self.limits.max_iterations + 1):
+            if clock.passed():
+                break
+            if self.progress and iteration % 100 == 0:
+                self.progress(iteration, trees[0].count + trees[1].count)
+            a, b = trees[iteration % 2], trees[(iteration + 1) % 2]
+            target = b.nodes[0] if rng.random() < self.settings.goal_bias else self.sampler.sample(rng)
+            node, _ = self._extend(a, target, rng, rejections, 1)
+            if node < 0:
+                continue
+            meet, reached = self._extend(b, a.nodes[node].copy(), rng, rejections, self.settings.connect)
+            if reached:
+                # The meeting pose ends the start tree's branch; the goal tree's branch is walked back from
+                # the pose after it.
+                start_node, goal_node = (node, meet) if a is trees[0] else (meet, node)
+                segments = trees[0].segments_from_root(start_node) + trees[1].segments_to_root(goal_node)
+                return True, segments, iteration, trees[0].count + trees[1].count
+        return False, [], iteration, trees[0].count + trees[1].count
+
     def plan(self, start: np.ndarray, goal: np.ndarray, seed: int | np.random.Generator = 0,
              deadline: float | None = None) -> RRTResult:
         rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
@@ -166,71 +272,18 @@ class RRT:
         ok, _, start_info = self.validity(start)
         _, _, goal_info = self.validity(goal)
 
-        nodes = np.zeros((1024, 7))
-        nodes[0] = start
-        parents = [-1]
-        edges = [[(start, start_info)]]  # checked poses of the edge that leads to each node
-        count = 1
-        goal_node = -1
-        iteration = 0
-        for iteration in range(1, limits.max_iterations + 1):
-            if clock.passed():
-                break
-            if self.progress and iteration % 100 == 0:
-                self.progress(iteration, count)
-            towards_goal = rng.random() < s.goal_bias
-            target = goal if towards_goal else self.sampler.sample(rng)
-            near = int(np.argmin(self.distance(nodes[:count], target)))
-            for _ in range(s.connect if towards_goal else 1):
-                proposal = self.steer(nodes[near], target)
-                proposal = self.sampler.refine(proposal, rng)
-                if proposal is None:
-                    rejections["projection failed"] += 1
-                    break
-                ok, reason, info = self.validity(proposal)
-                if not ok:
-                    rejections[reason] += 1
-                    break
-                checked = _edge_valid(nodes[near], proposal, self.validity, s, rejections)
-                if checked is None:
-                    break
-                nodes = _grow(nodes, count)
-                nodes[count] = proposal
-                parents.append(near)
-                edges.append(checked)
-                near = count
-                count += 1
-                if (np.linalg.norm(proposal[:3] - goal[:3]) < s.goal_translation_tolerance
-                        and rotation_angle(proposal, goal) < s.goal_rotation_tolerance):
-                    last = _edge_valid(proposal, goal, self.validity, s, rejections)
-                    if last is not None:
-                        nodes = _grow(nodes, count)
-                        nodes[count] = goal
-                        parents.append(near)
-                        edges.append(last)
-                        goal_node = count
-                        count += 1
-                        break
-                if np.linalg.norm(proposal[:3] - target[:3]) < 1e-9 and rotation_angle(proposal, target) < 1e-9:
-                    break
-            if goal_node >= 0:
-                break
+        if s.bidirectional:
+            found, segments, iteration, count = self._search_connect(start, start_info, goal, goal_info, rng, clock, rejections)
+        else:
+            found, segments, iteration, count = self._search(start, start_info, goal, rng, clock, rejections)
         time_search = time.perf_counter() - t0
-        if goal_node < 0:
+        if not found:
             why = "time limit" if clock.passed() else "iteration limit"
             top = ", ".join(f"{r} x{n}" for r, n in rejections.most_common(3))
             return RRTResult(False, f"no path ({why}: {iteration} iterations, {count} nodes; most rejected: {top})",
                              empty, [], iteration, count, time_search, 0.0, rejections)
-
-        # Node chain start -> goal.
-        chain = []
-        node = goal_node
-        while node >= 0:
-            chain.append(node)
-            node = parents[node]
-        chain.reverse()
-        waypoints = [nodes[i].copy() for i in chain]
-        segments = [edges[i] for i in chain]  # segments[0] is the start itself
+        # segments[0] is the start itself; segments[k][-1] is waypoint k.
+        waypoints = [segment[-1][0].copy() for segment in segments]
 
         t1 = time.perf_counter()
         for _ in range(limits.smoothing_iterations):

@@ -1,0 +1,105 @@
+"""mink limits for the robot-motion stage (paper eq. 3), in mink's style: one concept per class, the
+math in the docstring, ``compute_qp_inequalities`` returns ``G Δq ≤ h``.
+"""
+
+from __future__ import annotations
+
+import mink
+import mujoco
+import numpy as np
+from mink.limits.limit import Constraint
+
+
+class JointTorqueLimit(mink.Limit):
+    r"""Static joint torques within their limits for a given hand wrench.
+
+    The arm holds the object's reaction: with F_h and τ_h the force and torque the hand applies to the
+    object (what the force QP returns),
+
+    .. math::
+
+        \tau(q) = g(q) + J_p(q)^T F_h + J_r(q)^T \tau_h, \qquad -\tau_{max} \le \tau(q + \Delta q) \le \tau_{max}
+
+    linearised as :math:`\tau(q) + T \Delta q` with :math:`T` from forward finite differences along each
+    tangent direction (``mj_integratePos``). Where :math:`\tau(q)` already violates a bound, the bound's
+    right-hand side is clamped at 0: the step may not make it worse. ``safety`` shrinks the limits (0.95
+    leaves 5 % for the replay's dynamics). Set the wrench per path step with :meth:`set_wrench`.
+    """
+
+    def __init__(self, model: mujoco.MjModel, site: str, arm_dofs, torque_limits, safety: float = 0.95, epsilon: float = 1e-6):
+        self.model = model
+        self.site = model.site(site).id
+        self.arm_dofs = np.asarray(arm_dofs)
+        self.torque_max = safety * np.asarray(torque_limits, dtype=float)
+        self.epsilon = epsilon
+        self.force = np.zeros(3)
+        self.torque = np.zeros(3)
+        self.data = mujoco.MjData(model)
+        self._jacp = np.zeros((3, model.nv))
+        self._jacr = np.zeros((3, model.nv))
+        self._bias = np.zeros(model.nv)
+
+    def set_wrench(self, force, torque=None) -> None:
+        self.force = np.asarray(force, dtype=float)
+        self.torque = np.zeros(3) if torque is None else np.asarray(torque, dtype=float)
+
+    def torques(self, q: np.ndarray) -> np.ndarray:
+        """τ(q) of the class docstring (arm joints)."""
+        data = self.data
+        data.qpos[:] = q
+        data.qvel[:] = 0.0
+        mujoco.mj_kinematics(self.model, data)
+        mujoco.mj_comPos(self.model, data)
+        mujoco.mj_rne(self.model, data, 0, self._bias)
+        mujoco.mj_jacSite(self.model, data, self._jacp, self._jacr, self.site)
+        return (self._bias + self._jacp.T @ self.force + self._jacr.T @ self.torque)[self.arm_dofs]
+
+    def jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """τ(q) and T = ∂τ/∂Δq (7 × nv) by finite differences on the tangent space."""
+        tau = self.torques(q)
+        T = np.zeros((len(self.arm_dofs), self.model.nv))
+        step = np.zeros(self.model.nv)
+        moved = np.empty(self.model.nq)
+        for k in range(self.model.nv):
+            step[:] = 0.0
+            step[k] = self.epsilon
+            moved[:] = q
+            mujoco.mj_integratePos(self.model, moved, step, 1.0)
+            T[:, k] = (self.torques(moved) - tau) / self.epsilon
+        return tau, T
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> Constraint:
+        del dt
+        tau, T = self.jacobian(configuration.q)
+        upper = np.maximum(self.torque_max - tau, 0.0)
+        lower = np.maximum(self.torque_max + tau, 0.0)
+        return Constraint(G=np.vstack([T, -T]), h=np.concatenate([upper, lower]))
+
+
+class BaseStepLimit(mink.Limit):
+    r"""The base slides at most ``d_x`` per path step and moves along its x only (paper eq. 3).
+
+    .. math:: |x + \Delta x - x_{prev}| \le d_x
+
+    where :math:`x_{prev}` is the base position at the previous path step (:meth:`set_reference`). The
+    other base freedoms do not exist in the planning model: the compliance hinges are removed there.
+    """
+
+    def __init__(self, model: mujoco.MjModel, joint: str, step: float):
+        self.model = model
+        self.qpos = int(model.joint(joint).qposadr[0])
+        self.dof = int(model.joint(joint).dofadr[0])
+        self.step = float(step)
+        self.reference = 0.0
+
+    def set_reference(self, x: float) -> None:
+        self.reference = float(x)
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> Constraint:
+        del dt
+        x = configuration.q[self.qpos]
+        G = np.zeros((2, self.model.nv))
+        G[0, self.dof] = 1.0
+        G[1, self.dof] = -1.0
+        h = np.array([self.reference + self.step - x, x - (self.reference - self.step)])
+        return Constraint(G=G, h=np.maximum(h, 0.0))

@@ -1,0 +1,130 @@
+"""Robot motion along the object path (paper Sec. V, eq. 3): mink differential IK per path step.
+
+For each object pose of the path the hand target is ``pose ∘ grasp``. Starting from the grasp's IK
+solution at the start pose, each step solves, until the TCP is within ε_p = 5 mm and ε_R = 2° (at most
+``max_iterations`` QPs, daqp):
+
+- a FrameTask on ``tcp`` (the paper's FK constraint, as a task), with mink's damping as the ‖Δq‖²
+  objective of eq. 3 (least joint motion);
+- ConfigurationLimit (joint ranges) and VelocityLimit (joint speed per QP);
+- collision avoidance of the arm links and the gripper against the environment (mink's
+  CollisionAvoidanceLimit, 5 mm clearance);
+- :class:`~mjcplan.limits.JointTorqueLimit` with the plan's hand wrench at that step;
+- :class:`~mjcplan.limits.BaseStepLimit`: the base moves along x only, by at most d_x per path step (the
+  compliance hinges do not exist in the planning model: they stay at 0).
+
+A step that does not converge, or whose torques exceed the limits, fails the trajectory with a reason
+(the grasp loop then moves on). ``torque_limit=False`` gives the paper's baseline: the same sequential IK
+without the torque constraint.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import mink
+import numpy as np
+
+from .kinematics import ArmModel
+from .limits import BaseStepLimit, JointTorqueLimit
+from .scene import Scene
+
+POSITION_TOLERANCE = 5e-3  # m, ε_p
+ROTATION_TOLERANCE = np.radians(2.0)  # rad, ε_R
+JOINT_SPEED_PER_QP = 0.2  # rad per QP iteration (dt = 1): keeps the linearisations valid
+
+
+@dataclass
+class RobotTrajectory:
+    success: bool
+    reason: str
+    qpos: np.ndarray  # (N, scene nq): data.qpos[:] = qpos[i] shows step i
+    arm_q: np.ndarray  # (N, planning nq): base_x, joint1..7, fingers
+    predicted_torques: np.ndarray  # (N, 7) τ = g + J_pᵀ F_h + J_rᵀ τ_h, N m
+    torque_limits: np.ndarray  # (7,)
+    hand_forces: np.ndarray  # (N, 3)
+    hand_torques: np.ndarray  # (N, 3)
+    position_errors: np.ndarray  # (N,) m
+    rotation_errors: np.ndarray  # (N,) rad
+    step_times: np.ndarray  # (N,) s
+    torque_limited: bool
+
+    @property
+    def peak_torque_ratio(self) -> np.ndarray:
+        if len(self.predicted_torques) == 0:
+            return np.full(7, np.nan)
+        return np.max(np.abs(self.predicted_torques), axis=0) / self.torque_limits
+
+
+def optimise_robot_motion(scene: Scene, candidate, path: np.ndarray, hand_forces: np.ndarray,
+                          hand_torques: np.ndarray | None = None, torque_limit: bool = True,
+                          max_iterations: int = 30, collision_avoidance: bool = True) -> RobotTrajectory:
+    """See the module docstring. ``candidate`` is a :class:`~mjcplan.grasps.GraspCandidate`."""
+    grasp = candidate.grasp
+    arm = ArmModel(scene)
+    arm.set_fingers(grasp.width)
+    model = arm.model
+    n = len(path)
+    hand_torques = np.zeros((n, 3)) if hand_torques is None else hand_torques
+    configuration = arm.configuration
+    configuration.update(arm.with_fingers(candidate.start.q))
+
+    frame = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3)
+    torque = JointTorqueLimit(model, "tcp", arm.arm_dof, scene.robot.torque_limits)
+    base = BaseStepLimit(model, "base_x", scene.robot.base_step)
+    velocity = mink.VelocityLimit(model, {name: JOINT_SPEED_PER_QP for name in [model.joint(j).name for j in range(model.njnt)]
+                                          if name.startswith("joint")})
+    limits = [mink.ConfigurationLimit(model), velocity, base]
+    if collision_avoidance:
+        arm_geoms = [int(g) for g in arm.robot_geoms if model.geom_bodyid[g] != model.body("base").id]
+        env_geoms = [int(g) for g in range(model.ngeom) if not arm.is_robot_geom[g] and g not in arm.object_geoms]
+        limits.append(mink.CollisionAvoidanceLimit(model, [(arm_geoms, env_geoms)], minimum_distance_from_collisions=0.005,
+                                                   collision_detection_distance=0.03))
+    if torque_limit:
+        limits.append(torque)
+
+    qs = np.zeros((n, model.nq))
+    taus = np.zeros((n, 7))
+    pos_errors = np.zeros(n)
+    rot_errors = np.zeros(n)
+    step_times = np.zeros(n)
+    reason = ""
+    for i in range(n):
+        t0 = time.perf_counter()
+        target = grasp.tcp_pose(path[i])
+        frame.set_target(mink.SE3(np.concatenate([target[3:7], target[:3]])))
+        torque.set_wrench(hand_forces[i], hand_torques[i])
+        base.set_reference(configuration.q[arm.base_qpos])
+        arm.set_object(path[i])
+        configuration.data.mocap_pos[:] = arm.data.mocap_pos
+        configuration.data.mocap_quat[:] = arm.data.mocap_quat
+        pos_err, rot_err = arm.tcp_pose_error(configuration.q, target)
+        for _ in range(max_iterations):
+            if pos_err < POSITION_TOLERANCE * 0.2 and rot_err < ROTATION_TOLERANCE * 0.2:
+                break
+            try:
+                dq = mink.solve_ik(configuration, [frame], 1.0, "daqp", damping=1e-3, limits=limits)
+            except mink.NoSolutionFound:
+                break
+            configuration.integrate_inplace(dq, 1.0)
+            configuration.update(arm.with_fingers(configuration.q))
+            pos_err, rot_err = arm.tcp_pose_error(configuration.q, target)
+        qs[i] = configuration.q
+        taus[i] = torque.torques(configuration.q)
+        pos_errors[i], rot_errors[i] = pos_err, rot_err
+        step_times[i] = time.perf_counter() - t0
+        if pos_err > POSITION_TOLERANCE or rot_err > ROTATION_TOLERANCE:
+            reason = f"step {i}: TCP {pos_err * 1000:.1f} mm / {np.degrees(rot_err):.1f} deg from the hand pose (limits 5 mm / 2 deg)"
+            break
+        if torque_limit and np.any(np.abs(taus[i]) > scene.robot.torque_limits + 1e-6):
+            j = int(np.argmax(np.abs(taus[i]) / scene.robot.torque_limits))
+            reason = f"step {i}: joint{j + 1} needs {abs(taus[i, j]):.1f} N m > {scene.robot.torque_limits[j]:.0f} N m"
+            break
+    done = i + 1 if not reason else i + 1
+    full = np.array([arm.to_scene_qpos(qs[k], path[k], finger_opening=grasp.width) for k in range(done)])
+    return RobotTrajectory(
+        success=not reason, reason=reason, qpos=full, arm_q=qs[:done], predicted_torques=taus[:done],
+        torque_limits=scene.robot.torque_limits.copy(), hand_forces=np.asarray(hand_forces)[:done],
+        hand_torques=np.asarray(hand_torques)[:done], position_errors=pos_errors[:done],
+        rotation_errors=rot_errors[:done], step_times=step_times[:done], torque_limited=torque_limit)
