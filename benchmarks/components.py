@@ -80,6 +80,25 @@ def qp_table(count: int) -> list[str]:
     return rows
 
 
+def motion_table() -> list[str]:
+    from mjcplan.motion import optimise_robot_motion
+    from mjcplan.pipeline import plan, scene_candidates
+
+    rows = ["| scene | steps | with torque limit: median / p95 (ms) | without: median / p95 (ms) |", "|---|---|---|---|"]
+    for name in SCENES:
+        scene = mjcplan.load_scene(ROOT / "mjcf" / "scenes" / f"{name}.xml")
+        result = plan(scene, thickness="dynamic", seed=0, optimise_motion=False)
+        candidate = next(c for c in scene_candidates(scene) if c.grasp is result.grasp)
+        cells = []
+        for torque_limit in (True, False):
+            trajectory = optimise_robot_motion(scene, candidate, result.object_path, result.hand_forces,
+                                               result.hand_torques, torque_limit=torque_limit)
+            times = trajectory.step_times * 1000
+            cells.append(f"{np.median(times):.2f} / {np.percentile(times, 95):.2f}")
+        rows.append(f"| {name} | {len(result.object_path)} | " + " | ".join(cells) + " |")
+    return rows
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "components.md"))
@@ -106,6 +125,12 @@ def main(argv=None) -> int:
         "Goal: ≤ 100 µs median with daqp for up to 8 contacts.",
         "",
         *qp_table(count // 3),
+        "",
+        "## Robot motion, per path step (mink differential IK until 5 mm / 2 deg)",
+        "",
+        "Goal: ≤ 1 ms median per step with the torque limit.",
+        "",
+        *motion_table(),
         "",
     ]
     text = "\n".join(lines)

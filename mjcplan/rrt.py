@@ -86,16 +86,18 @@ class _Deadline:
 
 
 def edge_poses(a: np.ndarray, b: np.ndarray, settings: RRTSettings) -> list[np.ndarray]:
-    """Poses strictly after ``a`` up to and including ``b``, spaced at the edge resolutions."""
-    steps = max(
-        1,
-        int(np.ceil(np.linalg.norm(b[:3] - a[:3]) / settings.edge_translation_resolution - 1e-9)),
-        int(np.ceil(rotation_angle(a, b) / settings.edge_rotation_resolution - 1e-9)),
-    )
-    if steps == 1:
-        return [b]
-    poses = list(screw_path(a, b, np.arange(1, steps) / steps))
-    return poses + [b]
+    """Poses strictly after ``a`` up to and including ``b`` along the screw motion, consecutive ones at
+    most the edge resolutions apart (the origin moves on a helix, longer than the chord: the count is
+    raised until the spacing holds)."""
+    res_t, res_r = settings.edge_translation_resolution, settings.edge_rotation_resolution
+    steps = max(1, int(np.ceil(np.linalg.norm(b[:3] - a[:3]) / res_t)), int(np.ceil(rotation_angle(a, b) / res_r)))
+    while True:
+        poses = screw_path(a, b, np.arange(0, steps + 1) / steps)
+        poses[0], poses[-1] = a, b
+        spacing = np.linalg.norm(np.diff(poses[:, :3], axis=0), axis=1).max()
+        if spacing <= res_t or steps > 100000:
+            return list(poses[1:])
+        steps = int(np.ceil(steps * spacing / res_t * 1.01))
 
 
 def _coarse_to_fine(n: int) -> list[int]:

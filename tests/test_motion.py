@@ -1,0 +1,99 @@
+"""Robot motion: the joint-torque limit on a known load, and the trajectories of every scene's plan."""
+
+import mink
+import mujoco
+import numpy as np
+import pytest
+
+import mjcplan
+from mjcplan.limits import JointTorqueLimit
+from mjcplan.motion import POSITION_TOLERANCE, ROTATION_TOLERANCE, optimise_robot_motion
+from mjcplan.pipeline import scene_candidates
+from mjcplan.rrt import RRTLimits
+from conftest import SCENE_NAMES
+
+
+def _pendulum():
+    """One 0.5 m link (1 kg at its middle) on a hinge about y, hanging down at q = 0; a site at the tip."""
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False
+    body = spec.worldbody.add_body(name="link", pos=[0, 0, 1])
+    body.add_joint(name="hinge", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0], range=[-3, 3])
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, 0, 0, -0.5], size=[0.02, 0, 0], mass=0)
+    body.add_site(name="tip", pos=[0, 0, -0.5])
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=[0, 0, -0.25], size=[0.01, 0, 0], mass=1.0)
+    spec.compiler.autolimits = True
+    return spec.compile()
+
+
+def _solve(model, limit=None, steps=200):
+    configuration = mink.Configuration(model)
+    configuration.update(np.zeros(1))
+    task = mink.FrameTask("tip", "site", position_cost=1.0, orientation_cost=0.0)
+    task.set_target(mink.SE3.from_translation(np.array([0.5, 0.0, 1.0])))  # the tip straight out: horizontal
+    limits = [mink.ConfigurationLimit(model)] + ([limit] if limit else [])
+    for _ in range(steps):
+        dq = mink.solve_ik(configuration, [task], 1.0, "daqp", damping=1e-3, limits=limits)
+        configuration.integrate_inplace(np.clip(dq, -0.05, 0.05), 1.0)
+    return configuration.q.copy()
+
+
+def test_torque_limit_holds_exactly_on_a_known_load():
+    model = _pendulum()
+    limit = JointTorqueLimit(model, "tip", [0], [2.0], safety=1.0)
+    limit.set_wrench([0.0, 0.0, 2.0])  # the hand holds up a 2 N load: its weight hangs on the tip
+    free = _solve(model)
+    # Horizontal: gravity 1 kg * g * 0.25 m = 2.45 N m plus 2 N * 0.5 m = 1 N m: 3.45 N m > 2 N m.
+    assert abs(limit.torques(free)[0]) == pytest.approx(9.80665 * 0.25 + 1.0, rel=1e-3)
+    held = _solve(model, limit)
+    tau = abs(limit.torques(held)[0])
+    assert tau <= 2.0 + 1e-3  # the limit holds ...
+    assert tau == pytest.approx(2.0, abs=2e-2)  # ... exactly: the arm stops where the torque reaches it
+    # Closed form for where it stops: (m g 0.25 + 2 * 0.5) sin(q) = 2.
+    assert abs(held[0]) == pytest.approx(np.arcsin(2.0 / 3.45166), abs=2e-2)
+
+
+@pytest.fixture(scope="session")
+def trajectories(scenes):
+    out = {}
+    for name in SCENE_NAMES:
+        scene = scenes[name]
+        plan = mjcplan.plan(scene, thickness="dynamic", seed=0, limits=RRTLimits(max_time=60.0))
+        candidate = next(c for c in scene_candidates(scene) if c.grasp is plan.grasp)
+        baseline = optimise_robot_motion(scene, candidate, plan.object_path, plan.hand_forces, plan.hand_torques, torque_limit=False)
+        out[name] = (plan, baseline)
+    return out
+
+
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_trajectory_respects_limits(scenes, trajectories, name, record_property):
+    scene = scenes[name]
+    plan, baseline = trajectories[name]
+    assert plan.success, plan.reason
+    trajectory = plan.robot_trajectory
+    assert trajectory.success and len(trajectory.qpos) == len(plan.object_path)
+    assert trajectory.qpos.shape[1] == scene.model.nq
+    assert np.all(np.abs(trajectory.predicted_torques) <= scene.robot.torque_limits + 1e-6)
+    assert trajectory.position_errors.max() <= POSITION_TOLERANCE
+    assert trajectory.rotation_errors.max() <= ROTATION_TOLERANCE
+    base_x = trajectory.qpos[:, scene.robot.base_qpos_adr]
+    assert np.abs(np.diff(base_x)).max() <= scene.robot.base_step + 1e-9
+    assert np.all(trajectory.qpos[:, scene.robot.compliance_qpos_adr] == 0.0)
+    # Physics agrees the arm stays out of the environment (1 mm tolerance for the 5 mm-clearance limit).
+    model, data = scene.model, mujoco.MjData(scene.model)
+    robot, env = set(scene.robot.geom_ids.tolist()), set(scene.environment_geom_ids.tolist())
+    base_y = []
+    for qpos in trajectory.qpos:
+        data.qpos[:] = qpos
+        mujoco.mj_forward(model, data)
+        base_y.append(data.body("base").xpos[1:].copy())
+        for contact in data.contact[: data.ncon]:
+            pair = {contact.geom1, contact.geom2}
+            if pair & robot and pair & env:
+                assert contact.dist > -1e-3, f"{scene.geom_name(contact.geom1)} / {scene.geom_name(contact.geom2)}"
+    assert np.ptp(np.array(base_y), axis=0).max() < 1e-12  # the base only moves along x
+    # The paper's baseline (sequential IK, no torque limit) on the same path, reported beside ours.
+    record_property("peak_ratio_optimised", trajectory.peak_torque_ratio.round(3).tolist())
+    record_property("peak_ratio_sequential_ik", baseline.peak_torque_ratio.round(3).tolist())
+    print(name, "optimised", trajectory.peak_torque_ratio.round(2), "sequential IK", baseline.peak_torque_ratio.round(2))
+    assert len(baseline.qpos) > 0
