@@ -20,6 +20,7 @@ from .grasps import candidate_grasps
 from .rrt import RRTLimits, RRTSettings
 from .pipeline import ManipulationPlan, plan
 from .motion import RobotTrajectory
+from .replay import ReplayReport, replay
 
 __all__ = [
     "Contact",
@@ -34,10 +35,12 @@ __all__ = [
     "ManipulationPlan",
     "RRTLimits",
     "RRTSettings",
+    "ReplayReport",
     "RobotTrajectory",
     "candidate_grasps",
     "classify",
     "plan",
+    "replay",
     "dynamic_thickness",
     "expanded_mesh",
     "load_scene",

@@ -76,6 +76,41 @@ def rotation_weight(scene: Scene) -> float:
     return 0.5 * float(np.max(np.linalg.norm(scene.object.mesh.vertices - scene.object.com, axis=1)))
 
 
+SETTLE_GAP = 5e-4  # m: how far above its support a settled pose is left
+
+
+def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMotionValidity, max_step: float = 0.01,
+                max_turn: float = np.radians(2.0)):
+    """Lower each pose of a crust path onto its support: translate it along the nearest contact's normal
+    until that gap is ``SETTLE_GAP``, and keep the move only if the pose stays valid (contact, force,
+    reach) and the path's spacing bounds still hold.
+
+    Planning in the crust tolerates a gap of up to the thickness, which the real robot's compliance
+    closes. The replay's arm is stiff, so an object planned to hover 1.5 cm above the table would really
+    hover, and the hand would carry all of its weight. Executing the settled path puts it on its support."""
+    from .poses import rotation_angle
+
+    settled, settled_infos = [], []
+    for pose, info in zip(path, infos):
+        candidate = pose.copy()
+        if len(info.contacts):
+            i = int(np.argmin(info.contacts.distances))
+            gap = info.contacts.distances[i]
+            if gap > SETTLE_GAP:
+                candidate[:3] -= (gap - SETTLE_GAP) * info.contacts.normals[i]
+        ok, _, new_info = validity(candidate) if candidate is not pose else (False, "", None)
+        if ok and settled:
+            previous = settled[-1]
+            ok = np.linalg.norm(candidate[:3] - previous[:3]) <= max_step and rotation_angle(candidate, previous) <= max_turn
+        if ok:
+            settled.append(candidate)
+            settled_infos.append(new_info)
+        else:
+            settled.append(pose)
+            settled_infos.append(info)
+    return np.array(settled), settled_infos
+
+
 def plan_object_motion(scene: Scene, candidate: GraspCandidate, thickness, sampler: str, rng: np.random.Generator,
                        limits: RRTLimits, settings: RRTSettings | None, deadline: float, progress=None):
     """One RRT for one grasp; returns the RRT result."""
@@ -88,7 +123,10 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, thickness, sampl
         chooser = bounds
     settings = settings or RRTSettings(rotation_weight=rotation_weight(scene))
     rrt = RRT(chooser, validity, settings, limits, progress)
-    return rrt.plan(scene.start_pose, scene.goal_pose, seed=rng, deadline=deadline)
+    result = rrt.plan(scene.start_pose, scene.goal_pose, seed=rng, deadline=deadline)
+    if result.success:
+        result.path, result.infos = settle_path(scene, result.path, result.infos, validity)
+    return result
 
 
 def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int = 0,

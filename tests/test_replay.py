@@ -1,0 +1,91 @@
+"""Physical replay: the flip with the table, the MCAP log, interrupted runs."""
+
+import json
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+import mjcplan
+from mjcplan.mcaplog import TOPICS, read_log
+from mjcplan.replay import replay
+from mjcplan.rrt import RRTLimits
+
+
+@pytest.fixture(scope="module")
+def flip(scenes):
+    scene = scenes["tatami_flip"]
+    plan = mjcplan.plan(scene, thickness="dynamic", seed=0, limits=RRTLimits(max_time=60))
+    assert plan.success, plan.reason
+    return scene, plan
+
+
+@pytest.fixture(scope="module")
+def with_table(flip, tmp_path_factory):
+    scene, plan = flip
+    path = tmp_path_factory.mktemp("logs") / "flip.mcap"
+    return replay(scene, plan, torque_limits="reported", log_path=path)
+
+
+def test_flip_with_table_stays_within_limits_and_reaches_goal(with_table):
+    report = with_table
+    assert report.within_limits, report.verdict
+    assert report.goal_position_error < 0.02
+    assert report.goal_rotation_error < np.radians(5)
+    assert report.verdict.startswith("OK")
+
+
+def test_measured_hand_force_agrees_with_prediction(with_table):
+    """Peak within 30 % (or 3 N) of the planner's, and 8 N RMS along the motion: the weld over-constrains
+    the object a little (the residual sideways force of a rigid grasp on a compliant base)."""
+    report = with_table
+    assert abs(report.peak_hand_force - report.peak_hand_force_predicted) <= max(3.0, 0.3 * report.peak_hand_force_predicted)
+    assert report.hand_force_error_rms < 8.0
+    assert report.peak_hand_force < 34.32  # within the payload, as planned
+
+
+def test_log_reads_back_with_schemas_and_counts(with_table):
+    with open(with_table.log_path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        schemas = {s.id: s for s in summary.schemas.values()}
+        channels = {c.topic: c for c in summary.channels.values()}
+        assert set(channels) == set(TOPICS)
+        for topic, channel in channels.items():
+            schema = schemas[channel.schema_id]
+            assert schema.name == TOPICS[topic] and schema.encoding == "jsonschema"
+            json.loads(schema.data)
+        counts = summary.statistics.channel_message_counts
+        n = counts[channels["/joint_torques"].id]
+        # 25 Hz over the whole replay, one message per topic per sample.
+        assert n == pytest.approx(with_table.sim_time * 25, abs=2)
+        assert all(counts[c.id] == n for c in channels.values())
+    metadata, messages, _ = read_log(with_table.log_path)
+    assert metadata["scene"] == "tatami_flip" and metadata["thickness"] == "dynamic"
+    first = messages["/joint_torques"][0][1]
+    assert first["limit"] == [50, 50, 30, 30, 30, 20, 20]
+    assert np.max([m["ratio"] for _, m in messages["/joint_torques"]]) == pytest.approx(with_table.peak_torque_ratio.max(), rel=1e-6)
+
+
+def test_without_table_the_joints_exceed_their_limits(flip):
+    scene, plan = flip
+    report = replay(scene, plan, remove=("table",), torque_limits="reported")
+    assert not report.within_limits
+    assert report.peak_hand_force > scene.robot.max_hand_force  # the arm now carries the tatami
+
+
+def test_interrupted_replay_leaves_no_file(flip, tmp_path):
+    scene, plan = flip
+    path = tmp_path / "broken.mcap"
+    with pytest.raises(RuntimeError, match="interrupted"):
+        replay(scene, plan, log_path=path, fail_after_steps=500)
+    assert not path.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bad_replay_arguments(flip):
+    scene, plan = flip
+    with pytest.raises(mjcplan.ParameterError, match="cannot remove"):
+        replay(scene, plan, remove=("sofa",))
+    with pytest.raises(mjcplan.ParameterError, match="torque_limits"):
+        replay(scene, plan, torque_limits="sometimes")
