@@ -90,24 +90,33 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
     hover, and the hand would carry all of its weight. Executing the settled path puts it on its support."""
     from .poses import rotation_angle
 
-    settled, settled_infos = [], []
+    settled, settled_infos, moved = [], [], []
     for pose, info in zip(path, infos):
         candidate = pose.copy()
+        ok = False
         if len(info.contacts):
-            i = int(np.argmin(info.contacts.distances))
-            gap = info.contacts.distances[i]
+            k = int(np.argmin(info.contacts.distances))
+            gap = info.contacts.distances[k]
             if gap > SETTLE_GAP:
-                candidate[:3] -= (gap - SETTLE_GAP) * info.contacts.normals[i]
-        ok, _, new_info = validity(candidate) if candidate is not pose else (False, "", None)
-        if ok and settled:
-            previous = settled[-1]
-            ok = np.linalg.norm(candidate[:3] - previous[:3]) <= max_step and rotation_angle(candidate, previous) <= max_turn
-        if ok:
-            settled.append(candidate)
-            settled_infos.append(new_info)
-        else:
-            settled.append(pose)
-            settled_infos.append(info)
+                candidate[:3] -= (gap - SETTLE_GAP) * info.contacts.normals[k]
+                ok, _, new_info = validity(candidate)
+        settled.append(candidate if ok else pose)
+        settled_infos.append(new_info if ok else info)
+        moved.append(ok)
+
+    def spaced(a, b):
+        return np.linalg.norm(a[:3] - b[:3]) <= max_step + 1e-12 and rotation_angle(a, b) <= max_turn + 1e-12
+
+    # Where a settled pose and its neighbour break the spacing, put both back (the originals are spaced).
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(settled) - 1):
+            if not spaced(settled[i], settled[i + 1]):
+                for k in (i, i + 1):
+                    if moved[k]:
+                        settled[k], settled_infos[k], moved[k] = path[k], infos[k], False
+                        changed = True
     return np.array(settled), settled_infos
 
 
