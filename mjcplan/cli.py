@@ -1,19 +1,385 @@
-"""The ``mjcplan`` command line."""
+"""The ``mjcplan`` command line.
+
+    mjcplan demo                      run on tatami_flip with the defaults (the README's main job)
+    mjcplan run SCENE                 plan, optimise, replay with and without the table, logs in logs/
+    mjcplan plan SCENE --out P.npz    plan only, to a plan file
+    mjcplan replay P.npz [--remove table] [--torque-limits enforced|reported] [--log L.mcap]
+    mjcplan inspect L.mcap [L2.mcap] [--plot out.png] [--csv out.csv]
+    mjcplan render P.npz|L.mcap --out film.png
+    mjcplan render-scenes             the pictures of mjcf/README.md
+    mjcplan bench thickness|components [...]
+
+Errors a user can cause print one line (``mjcplan: error: ...``) and exit 2; no traceback.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MjcplanError, ParameterError
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_SCENE = ROOT / "mjcf" / "scenes" / "tatami_flip.xml"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, not argparse's usage block
+        raise ParameterError(f"{message} (see 'mjcplan {self.prog.split()[-1]} --help')" if " " in self.prog else message)
+
+
+def _bar(total, desc, enabled):
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, desc=desc, file=sys.stderr, disable=not (enabled and sys.stderr.isatty()), leave=False)
+
+
+def _thickness(args):
+    if args.thickness_cm is not None:
+        return args.thickness_cm / 100.0
+    if args.thickness == "dynamic":
+        return "dynamic"
+    try:
+        return float(args.thickness)
+    except ValueError:
+        raise ParameterError(f"--thickness must be 'dynamic' or metres (e.g. 0.015), got {args.thickness!r}") from None
+
+
+def _writable_dir(folder: Path) -> Path:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".mjcplan-{os.getpid()}.probe"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as err:
+        raise MjcplanError(f"cannot write to '{folder}': {err.strerror or err}: choose a writable output folder") from None
+    return folder
+
+
+def _planning_args(p):
+    p.add_argument("--thickness", default="dynamic", help="crust thickness in m, or 'dynamic' (default)")
+    p.add_argument("--thickness-cm", type=float, default=None, help="crust thickness in cm (overrides --thickness)")
+    p.add_argument("--sampler", default="project", choices=["project", "uniform"])
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-iterations", type=int, default=10000)
+    p.add_argument("--max-time", type=float, default=100.0, help="s, for the whole planning")
+    p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+
+
+def _plan(args, scene):
+    from .motion import optimise_robot_motion
+    from .pipeline import plan, scene_candidates
+    from .rrt import RRTLimits
+
+    if args.max_iterations < 1 or args.max_time <= 0:
+        raise ParameterError("--max-iterations must be >= 1 and --max-time > 0")
+    bar = _bar(args.max_iterations, "planning (iterations)", not args.json)
+
+    def progress(iteration, nodes):
+        if bar is not None:
+            bar.n = min(iteration, bar.total)
+            bar.set_postfix(nodes=nodes, refresh=False)
+            bar.refresh()
+
+    result = plan(scene, thickness=_thickness(args), sampler=args.sampler, seed=args.seed,
+                  limits=RRTLimits(args.max_iterations, 350, args.max_time), progress=progress)
+    if bar is not None:
+        bar.close()
+    if result.success:
+        candidate = next(c for c in scene_candidates(scene) if c.grasp is result.grasp)
+        result.baseline_trajectory = optimise_robot_motion(scene, candidate, result.object_path, result.hand_forces,
+                                                           result.hand_torques, torque_limit=False)
+    return result
+
+
+def _plan_summary(result) -> dict:
+    out = {"success": result.success, "reason": result.reason, "scene": result.scene_name, "thickness": result.thickness_mode,
+           "sampler": result.sampler, "seed": result.seed,
+           "planning_time": result.stats.get("time_total"), "rrt_time": result.stats.get("time_rrt"),
+           "grasp": None if result.grasp is None else {"index": result.grasp.index, "tcp_in_object": result.grasp.tcp_in_object.tolist()},
+           "path_steps": len(result.object_path), "grasps_tried": result.stats.get("grasps_tried")}
+    if result.robot_trajectory is not None:
+        out["predicted_peak_torque_ratio"] = result.robot_trajectory.peak_torque_ratio.round(4).tolist()
+    if result.baseline_trajectory is not None and len(result.baseline_trajectory.qpos):
+        out["sequential_ik_peak_torque_ratio"] = result.baseline_trajectory.peak_torque_ratio.round(4).tolist()
+    return out
+
+
+def _report_dict(report) -> dict:
+    return {"variant": report.variant, "torque_limits": report.torque_limits_mode, "verdict": report.verdict,
+            "within_limits": report.within_limits, "peak_torque_ratio": report.peak_torque_ratio.round(4).tolist(),
+            "peak_torque": report.peak_torque.round(3).tolist(), "peak_hand_force": round(report.peak_hand_force, 3),
+            "peak_hand_force_predicted": round(report.peak_hand_force_predicted, 3),
+            "goal_position_error": round(report.goal_position_error, 5), "goal_rotation_error": round(report.goal_rotation_error, 5),
+            "realtime_factor": round(report.realtime_factor, 1), "log": report.log_path}
+
+
+def cmd_plan(args) -> int:
+    from .scene import load_scene
+
+    scene = load_scene(args.scene)
+    out = Path(args.out)
+    _writable_dir(out.parent if str(out.parent) else Path("."))
+    result = _plan(args, scene)
+    from .planfile import save_plan
+
+    summary = _plan_summary(result)
+    if result.success:
+        save_plan(result, scene.path, out)
+        summary["plan_file"] = str(out)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(_format_plan(summary))
+        if result.success:
+            print(f"plan written to {out}")
+    return 0 if result.success else 1
+
+
+def _format_plan(summary) -> str:
+    if not summary["success"]:
+        return f"{summary['scene']}: planning failed: {summary['reason']}"
+    lines = [f"{summary['scene']}: planned in {summary['planning_time']:.2f} s (object RRT {summary['rrt_time']:.2f} s), "
+             f"grasp #{summary['grasp']['index']} ({summary['grasps_tried']} tried), {summary['path_steps']} steps, "
+             f"thickness {summary['thickness']}, sampler {summary['sampler']}, seed {summary['seed']}"]
+    if "predicted_peak_torque_ratio" in summary:
+        lines.append("predicted peak |tau|/limit, optimised:     " + " ".join(f"{r:.2f}" for r in summary["predicted_peak_torque_ratio"]))
+    if "sequential_ik_peak_torque_ratio" in summary:
+        lines.append("predicted peak |tau|/limit, sequential IK: " + " ".join(f"{r:.2f}" for r in summary["sequential_ik_peak_torque_ratio"]))
+    return "\n".join(lines)
+
+
+def _replay(scene, result, remove, torque_limits, log_path, json_mode, trajectory=None):
+    from .replay import replay
+
+    bar = _bar(100, f"replay {'without ' + ', '.join(remove) if remove else 'with table'}", not json_mode)
+
+    def progress(t, end):
+        if bar is not None:
+            bar.n = int(100 * t / end)
+            bar.refresh()
+
+    report = replay(scene, result, remove=remove, torque_limits=torque_limits, log_path=log_path, progress=progress,
+                    trajectory=trajectory)
+    if bar is not None:
+        bar.close()
+    return report
+
+
+def cmd_run(args) -> int:
+    from .scene import load_scene
+
+    scene = load_scene(args.scene)
+    folder = _writable_dir(Path(args.out))
+    result = _plan(args, scene)
+    summary = _plan_summary(result)
+    if not result.success:
+        print(json.dumps(summary) if args.json else _format_plan(summary))
+        return 1
+    from .planfile import save_plan
+
+    save_plan(result, scene.path, folder / f"{scene.name}.plan.npz")
+    reports = []
+    for remove, label in (((), "with_table"), ((args.remove,), f"without_{args.remove}")):
+        reports.append(_replay(scene, result, remove, args.torque_limits, folder / f"{scene.name}_{label}.mcap", args.json))
+    summary["replays"] = [_report_dict(r) for r in reports]
+    with_table, without = reports
+    supported = with_table.within_limits and with_table.at_goal
+    summary["verdict"] = (
+        f"{'PASS' if supported else 'FAIL'}: with the {args.remove} {with_table.verdict.split(': ', 1)[1]}; "
+        f"without it {without.verdict.split(': ', 1)[1].split(';')[0]}")
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(_format_plan(summary))
+        for r in reports:
+            print(f"replay {r.variant:<18} peak |tau|/limit " + " ".join(f"{x:.2f}" for x in r.peak_torque_ratio)
+                  + f"  hand {r.peak_hand_force:.1f} N  ({r.realtime_factor:.0f}x real time)  log {r.log_path}")
+        print(summary["verdict"])
+    return 0 if supported else 1
+
+
+def cmd_replay(args) -> int:
+    from .planfile import load_plan
+    from .scene import load_scene
+
+    result, scene_path = load_plan(args.plan)
+    scene = load_scene(scene_path)
+    log = Path(args.log) if args.log else None
+    if log is not None:
+        _writable_dir(log.parent if str(log.parent) else Path("."))
+    trajectory = result.baseline_trajectory if args.trajectory == "sequential" else result.robot_trajectory
+    if trajectory is None:
+        raise MjcplanError(f"the plan file has no {args.trajectory} trajectory")
+    report = _replay(scene, result, tuple(args.remove or ()), args.torque_limits, log, args.json, trajectory)
+    print(json.dumps(_report_dict(report)) if args.json else
+          f"{report.verdict}\npeak |tau|/limit " + " ".join(f"{x:.2f}" for x in report.peak_torque_ratio)
+          + (f"\nlog written to {report.log_path}" if report.log_path else ""))
+    return 0 if report.within_limits and report.at_goal else 1
+
+
+def cmd_inspect(args) -> int:
+    from . import inspect as inspection
+
+    summaries = [inspection.summarise(p) for p in args.logs]
+    for output in (args.plot, args.csv):
+        if output:
+            _writable_dir(Path(output).parent if str(Path(output).parent) else Path("."))
+    if args.plot:
+        inspection.plot(args.logs, args.plot)
+    if args.csv:
+        if len(args.logs) != 1:
+            raise ParameterError("--csv exports one log at a time")
+        inspection.export_csv(args.logs[0], args.csv)
+    if args.json:
+        print(json.dumps(summaries if len(summaries) > 1 else summaries[0]))
+    else:
+        print("\n\n".join(inspection.format_summary(s) for s in summaries))
+        if args.plot:
+            print(f"plot written to {args.plot}")
+        if args.csv:
+            print(f"series written to {args.csv}")
+    return 0
+
+
+def cmd_render(args) -> int:
+    from .render import filmstrip, render_qpos, save_png
+    from .scene import load_scene
+
+    source = Path(args.source)
+    out = Path(args.out)
+    if out.suffix.lower() != ".png":
+        raise ParameterError(f"--out must be a .png filmstrip (video needs ffmpeg, not a dependency): got {out.name}")
+    _writable_dir(out.parent if str(out.parent) else Path("."))
+    if source.suffix == ".mcap":
+        from .mcaplog import read_log
+
+        metadata, messages, _ = read_log(source)
+        scene = load_scene(metadata.get("scene_path") or ROOT / "mjcf" / "scenes" / f"{metadata['scene']}.xml")
+        qpos_list = []
+        for (_, joints), (_, pose) in zip(messages["/joint_states"], messages["/object_pose"]):
+            qpos = scene.start_qpos.copy()
+            for joint in joints["joints"]:
+                qpos[scene.model.joint(joint["name"]).qposadr[0]] = joint["position"]
+            p, o = pose["pose"]["position"], pose["pose"]["orientation"]
+            qpos[scene.object.qpos_adr : scene.object.qpos_adr + 7] = [p["x"], p["y"], p["z"], o["w"], o["x"], o["y"], o["z"]]
+            qpos_list.append(qpos)
+    else:
+        from .planfile import load_plan
+
+        result, scene_path = load_plan(source)
+        scene = load_scene(scene_path)
+        if result.robot_trajectory is None:
+            raise MjcplanError("the plan file has no robot trajectory to render")
+        qpos_list = list(result.robot_trajectory.qpos)
+    picks = np.linspace(0, len(qpos_list) - 1, args.frames).round().astype(int)
+    frames = [qpos_list[i] for i in picks]
+    poses = np.array([q[scene.object.qpos_adr : scene.object.qpos_adr + 3] for q in frames])
+    lookat = poses.mean(axis=0)
+    lookat[1] *= 0.6
+    images = render_qpos(scene.model, frames, lookat, width=480, height=360, distance=2.8, azimuth=65, elevation=-20)
+    save_png(filmstrip(images, columns=min(args.frames, 3)), out)
+    print(f"filmstrip of {args.frames} frames written to {out}")
+    return 0
+
+
+def cmd_render_scenes(args) -> int:
+    from .render import filmstrip, render_qpos, save_png
+    from .scene import load_scene
+
+    folder = _writable_dir(Path(args.out))
+    for path in sorted((ROOT / "mjcf" / "scenes").glob("*.xml")):
+        scene = load_scene(path)
+        qs = []
+        for pose in (scene.start_pose, scene.goal_pose):
+            q = scene.start_qpos.copy()
+            q[scene.object.qpos_adr : scene.object.qpos_adr + 7] = pose
+            qs.append(q)
+        look = 0.5 * (scene.start_pose[:3] + scene.goal_pose[:3])
+        look[1] *= 0.6
+        distance = 3.4 if scene.object.mass < 3 else 2.4
+        save_png(filmstrip(render_qpos(scene.model, qs, look, width=480, height=360, distance=distance, azimuth=65)),
+                 folder / f"{scene.name}.png")
+        print(f"{folder / (scene.name + '.png')}")
+    return 0
+
+
+def cmd_bench(args, rest) -> int:
+    if not (ROOT / "benchmarks").is_dir():
+        raise MjcplanError("mjcplan bench needs the source checkout (its benchmarks/ folder)")
+    sys.path.insert(0, str(ROOT))
+    if args.which == "thickness":
+        from benchmarks.thickness_table import main as bench_main
+    else:
+        from benchmarks.components import main as bench_main
+    return bench_main(rest)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="mjcplan", description="Plan and physically verify contact-rich manipulation of heavy objects.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    demo = sub.add_parser("demo", help="run on tatami_flip with the defaults")
+    run = sub.add_parser("run", help="plan, optimise, replay with and without the table")
+    run.add_argument("scene")
+    for p in (demo, run):
+        _planning_args(p)
+        p.add_argument("--out", default="logs", help="folder for the plan file and the two logs (default logs/)")
+        p.add_argument("--remove", default="table", help="environment body to remove in the comparison (default table)")
+        p.add_argument("--torque-limits", default="reported", choices=["reported", "enforced"])
+    plan = sub.add_parser("plan", help="plan only, to a plan file")
+    plan.add_argument("scene")
+    _planning_args(plan)
+    plan.add_argument("--out", default="logs/plan.npz", help="plan file to write (.npz)")
+    replay = sub.add_parser("replay", help="replay a plan file in physics")
+    replay.add_argument("plan")
+    replay.add_argument("--remove", action="append", help="environment body to remove (repeatable)")
+    replay.add_argument("--torque-limits", default="reported", choices=["reported", "enforced"])
+    replay.add_argument("--trajectory", default="optimised", choices=["optimised", "sequential"])
+    replay.add_argument("--log", default=None, help="MCAP log to write")
+    replay.add_argument("--json", action="store_true")
+    inspect = sub.add_parser("inspect", help="summarise MCAP logs, plot, export CSV")
+    inspect.add_argument("logs", nargs="+")
+    inspect.add_argument("--plot", default=None, help="PNG of hand force and joint torques (Fig. 8 style)")
+    inspect.add_argument("--csv", default=None, help="CSV of the time series (one log)")
+    inspect.add_argument("--json", action="store_true")
+    render = sub.add_parser("render", help="filmstrip PNG of a plan file or a log")
+    render.add_argument("source")
+    render.add_argument("--out", required=True)
+    render.add_argument("--frames", type=int, default=6)
+    scenes = sub.add_parser("render-scenes", help="start/goal pictures of every scene")
+    scenes.add_argument("--out", default=str(ROOT / "mjcf" / "images"))
+    bench = sub.add_parser("bench", help="benchmarks: thickness (Table I) or components")
+    bench.add_argument("which", choices=["thickness", "components"])
+    return parser
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="mjcplan", description=__doc__)
-    parser.add_argument("command", choices=["demo"], help="what to run")
-    args = parser.parse_args(argv)
-    if args.command == "demo":
-        print("mjcplan demo: not yet available (the planning pipeline is being built)")
-        return 0
-    return 2
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        parser = build_parser()
+        if argv[:1] == ["bench"]:
+            args, rest = parser.parse_known_args(argv)
+            return cmd_bench(args, rest)
+        args = parser.parse_args(argv)
+        if args.command == "demo":
+            args.scene = str(DEFAULT_SCENE)
+            return cmd_run(args)
+        return {"run": cmd_run, "plan": cmd_plan, "replay": cmd_replay, "inspect": cmd_inspect, "render": cmd_render,
+                "render-scenes": cmd_render_scenes}[args.command](args)
+    except MjcplanError as err:
+        print(f"mjcplan: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mjcplan: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

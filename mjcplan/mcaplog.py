@@ -137,7 +137,10 @@ class LogWriter:
         self._writer.add_message(self._channels[topic], log_time=ns, publish_time=ns, data=json.dumps(message).encode())
         self.counts[topic] += 1
 
-    def close(self) -> Path:
+    def close(self, summary: dict | None = None) -> Path:
+        """Finish the file (adding a ``mjcplan.report`` metadata record from ``summary``) and rename it."""
+        if summary:
+            self._writer.add_metadata("mjcplan.report", {k: str(v) for k, v in summary.items()})
         self._writer.finish()
         self._file.close()
         os.replace(self.partial, self.path)
@@ -175,7 +178,8 @@ def read_log(path):
             reader = make_reader(f)
             metadata = {}
             for record in reader.iter_metadata():
-                metadata.update(record.metadata)
+                prefix = "" if record.name == "mjcplan" else record.name.split(".")[-1] + "."
+                metadata.update({prefix + k: v for k, v in record.metadata.items()})
             messages: dict = {}
             schemas = {}
             for schema, channel, message in reader.iter_messages():

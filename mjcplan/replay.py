@@ -194,7 +194,7 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", log_p
 
     writer = None
     if log_path is not None:
-        meta = {"scene": scene.name, "variant": "without " + ", ".join(remove) if remove else "with everything",
+        meta = {"scene": scene.name, "scene_path": str(scene.path.resolve()), "variant": "without " + ", ".join(remove) if remove else "with everything",
                 "torque_limits": torque_limits, "seed": plan.seed, "thickness": plan.thickness_mode, "sampler": plan.sampler,
                 "grasp": plan.grasp.index if plan.grasp is not None else "", "mujoco": mujoco.__version__,
                 "path_steps": len(path), "trajectory": "optimised" if trajectory.torque_limited else "sequential IK"}
@@ -273,7 +273,13 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", log_p
                      hand_force, pred, robot.max_hand_force, obj_pose, planned, k, obj_geoms, env_geom_names, tcp)
         final = data.qpos[obj_adr : obj_adr + 7].copy()
         wall = time.perf_counter() - wall0
-        log_file = str(writer.close()) if writer is not None else None
+        summary = None
+        if writer is not None:
+            ratio = peak_tau / limits
+            summary = {"peak_torque_ratio": json_list(ratio), "peak_hand_force": f"{peak_force:.3f}",
+                       "goal_position_error": f"{np.linalg.norm(final[:3] - scene.goal_pose[:3]):.4f}",
+                       "goal_rotation_error": f"{rotation_angle(final, scene.goal_pose):.4f}"}
+        log_file = str(writer.close(summary)) if writer is not None else None
         counts = dict(writer.counts) if writer is not None else {}
     except BaseException:
         if writer is not None:
@@ -293,6 +299,10 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", log_p
         compliance_peak=compliance_peak, sim_time=float(data.time), wall_time=wall, log_path=log_file,
         message_counts=counts,
     )
+
+
+def json_list(values) -> str:
+    return "[" + ", ".join(f"{float(v):.4f}" for v in values) + "]"
 
 
 def _log(writer, model, data, t, tau, limits, predicted, sensor_force, sensor_torque, hand_force, pred, payload_force,

@@ -1,0 +1,122 @@
+"""Read MCAP logs back: summaries, peaks against limits, the paper's Fig. 8 plot, CSV export."""
+
+from __future__ import annotations
+
+import csv
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .mcaplog import read_log
+from .scene import ARM_JOINTS
+
+
+def summarise(path) -> dict:
+    """Channels, counts, duration, metadata, per-joint peak torque vs limit, peak hand force, verdict."""
+    metadata, messages, schemas = read_log(path)
+    times = [t for series in messages.values() for t, _ in series]
+    torques = np.array([m["torque"] for _, m in messages.get("/joint_torques", [])]).reshape(-1, 7)
+    limits = np.array(messages["/joint_torques"][0][1]["limit"]) if "/joint_torques" in messages else np.full(7, np.nan)
+    peak = np.abs(torques).max(axis=0) if len(torques) else np.full(7, np.nan)
+    hand = [m["hand_force_norm"] for _, m in messages.get("/hand_wrench", [])]
+    predicted = [m["predicted_force_norm"] for _, m in messages.get("/hand_wrench", [])]
+    ratio = peak / limits
+    within = bool(np.all(ratio <= 1.0))
+    over = [f"joint{j + 1} {r:.2f}x" for j, r in enumerate(ratio) if r > 1.0]
+    verdict = ("torques within limits" if within else "over the torque limits: " + ", ".join(over))
+    if "report.goal_position_error" in metadata:
+        verdict += (f"; object {float(metadata['report.goal_position_error']) * 100:.1f} cm / "
+                    f"{np.degrees(float(metadata['report.goal_rotation_error'])):.1f} deg from the goal")
+    return {
+        "path": str(path),
+        "channels": {topic: {"schema": schemas.get(topic, ""), "messages": len(series)} for topic, series in sorted(messages.items())},
+        "duration": (max(times) - min(times)) if times else 0.0,
+        "metadata": metadata,
+        "joints": [{"joint": name, "peak_torque": float(p), "limit": float(l), "ratio": float(r)}
+                   for name, p, l, r in zip(ARM_JOINTS, peak, limits, ratio)],
+        "peak_hand_force": float(max(hand)) if hand else float("nan"),
+        "peak_hand_force_predicted": float(max(predicted)) if predicted else float("nan"),
+        "within_limits": within,
+        "verdict": verdict,
+    }
+
+
+def format_summary(summary: dict) -> str:
+    meta = summary["metadata"]
+    lines = [f"{summary['path']}: {meta.get('scene', '?')}, {meta.get('variant', '?')}, torque limits {meta.get('torque_limits', '?')}, "
+             f"{summary['duration']:.1f} s"]
+    lines.append("channels: " + ", ".join(f"{t} ({c['schema']}) x{c['messages']}" for t, c in summary["channels"].items()))
+    lines.append("metadata: " + ", ".join(f"{k}={v}" for k, v in sorted(meta.items()) if not k.startswith("report.")))
+    lines.append("joint    peak |tau| (N m)  limit (N m)  ratio")
+    for j in summary["joints"]:
+        flag = "  OVER" if j["ratio"] > 1.0 else ""
+        lines.append(f"{j['joint']:<8} {j['peak_torque']:>16.2f}  {j['limit']:>11.0f}  {j['ratio']:>5.2f}{flag}")
+    lines.append(f"peak hand force: {summary['peak_hand_force']:.1f} N measured, {summary['peak_hand_force_predicted']:.1f} N planned")
+    lines.append(f"verdict: {summary['verdict']}")
+    return "\n".join(lines)
+
+
+def _series(path):
+    _, messages, _ = read_log(path)
+    t = np.array([t for t, _ in messages["/joint_torques"]])
+    torques = np.array([m["torque"] for _, m in messages["/joint_torques"]])
+    limits = np.array(messages["/joint_torques"][0][1]["limit"])
+    hand = np.array([[m["hand_force"][k] for k in "xyz"] for _, m in messages["/hand_wrench"]])
+    predicted = np.array([m["predicted_force_norm"] for _, m in messages["/hand_wrench"]])
+    payload = messages["/hand_wrench"][0][1]["payload_force"]
+    error = np.array([m["position_error"] for _, m in messages["/object_pose"]])
+    return t, torques, limits, hand, predicted, payload, error
+
+
+def plot(paths, out) -> Path:
+    """The paper's Fig. 8: hand force, then the joint torques in groups J1-2, J3-5, J6-7 with the limits
+    dashed; one column per log (with-table and without-table side by side when given two)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups = ((0, 1), (2, 3, 4), (5, 6))
+    fig, axes = plt.subplots(4, len(paths), figsize=(5.5 * len(paths), 9), squeeze=False, sharex="col")
+    for col, path in enumerate(paths):
+        t, torques, limits, hand, predicted, payload, _ = _series(path)
+        meta, _, _ = read_log(path)
+        ax = axes[0, col]
+        ax.plot(t, np.linalg.norm(hand, axis=1), label="measured |F_h|")
+        ax.plot(t, predicted, label="planned |F_h|", alpha=0.8)
+        ax.axhline(payload, color="k", ls="--", lw=1, label="payload")
+        ax.set_ylabel("hand force (N)")
+        ax.set_title(f"{meta.get('scene', '')}: {meta.get('variant', '')}")
+        ax.legend(fontsize=8)
+        for row, group in enumerate(groups, start=1):
+            ax = axes[row, col]
+            for j in group:
+                line, = ax.plot(t, torques[:, j], label=f"J{j + 1}")
+                ax.axhline(limits[j], color=line.get_color(), ls="--", lw=0.8)
+                ax.axhline(-limits[j], color=line.get_color(), ls="--", lw=0.8)
+            ax.set_ylabel("torque (N m)")
+            ax.legend(fontsize=8, loc="upper right")
+        axes[-1, col].set_xlabel("time (s)")
+    fig.tight_layout()
+    out = Path(out)
+    tmp = out.with_name(out.stem + ".partial.png")
+    fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+    os.replace(tmp, out)
+    return out
+
+
+def export_csv(path, out) -> Path:
+    t, torques, limits, hand, predicted, payload, error = _series(path)
+    out = Path(out)
+    tmp = out.with_name(out.name + ".partial")
+    with open(tmp, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["time"] + [f"tau_{n}" for n in ARM_JOINTS] + ["hand_fx", "hand_fy", "hand_fz", "hand_force",
+                                                                       "planned_hand_force", "object_position_error"])
+        for i in range(len(t)):
+            writer.writerow([f"{t[i]:.4f}", *[f"{v:.4f}" for v in torques[i]], *[f"{v:.4f}" for v in hand[i]],
+                             f"{np.linalg.norm(hand[i]):.4f}", f"{predicted[i]:.4f}", f"{error[i]:.5f}"])
+    os.replace(tmp, out)
+    return out
