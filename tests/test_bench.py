@@ -1,0 +1,38 @@
+"""The thickness benchmark's quick mode: rows complete, table and figure written, resume works."""
+
+import json
+import sys
+
+from conftest import ROOT
+
+sys.path.insert(0, str(ROOT))
+
+from benchmarks import thickness_table  # noqa: E402
+
+FIELDS = {"task", "thickness", "sampler", "seed", "max_iterations", "smoothing_iterations", "max_time", "success",
+          "time", "wall_time", "iterations", "nodes", "path_length", "path_steps", "thickness_min", "thickness_max",
+          "thickness_mean", "reason"}
+
+
+def test_quick_run_rows_table_and_figure(tmp_path, capsys):
+    assert thickness_table.main(["--quick", "--jobs", "1", "--out", str(tmp_path)]) == 0
+    rows = [json.loads(line) for line in (tmp_path / "thickness_quick.jsonl").read_text().splitlines()]
+    assert len(rows) == 4  # 2 tasks x 2 thicknesses x project x 1 trial
+    for row in rows:
+        assert set(row) == FIELDS
+        assert row["success"] is True and row["time"] > 0 and row["path_steps"] > 1
+        assert row["thickness_min"] <= row["thickness_mean"] <= row["thickness_max"]
+    table = (tmp_path / "thickness_quick.md").read_text()
+    assert "| tatami_flip | paper |" in table and "| tatami_flip | project |" in table
+    assert (tmp_path / "thickness_quick.png").read_bytes()[:4] == b"\x89PNG"
+    # A rerun finds every trial done and runs none again.
+    before = (tmp_path / "thickness_quick.jsonl").read_text()
+    assert thickness_table.main(["--quick", "--jobs", "1", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "thickness_quick.jsonl").read_text() == before
+
+
+def test_trial_is_a_pure_function_of_its_spec():
+    spec = thickness_table.TrialSpec("tatami_unload", "0.03", "project", 3, 2000, 20, 10.0)
+    a, b = thickness_table.run_trial(spec), thickness_table.run_trial(spec)
+    for key in FIELDS - {"time", "wall_time"}:
+        assert a[key] == b[key], key
