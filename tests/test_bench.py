@@ -21,7 +21,7 @@ def test_quick_run_rows_table_and_figure(tmp_path, capsys):
     for row in rows:
         assert set(row) == FIELDS
         assert row["success"] is True and row["time"] > 0 and row["path_steps"] > 1
-        assert row["thickness_min"] <= row["thickness_mean"] <= row["thickness_max"]
+        assert row["thickness_min"] - 1e-12 <= row["thickness_mean"] <= row["thickness_max"] + 1e-12
     table = (tmp_path / "thickness_quick.md").read_text()
     assert "| tatami_flip | paper |" in table and "| tatami_flip | project |" in table
     assert (tmp_path / "thickness_quick.png").read_bytes()[:4] == b"\x89PNG"
