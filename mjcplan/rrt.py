@@ -114,11 +114,16 @@ def _coarse_to_fine(n: int) -> list[int]:
     return order
 
 
-def _edge_valid(a, b, validity, settings, rejections) -> list | None:
-    """The (pose, info) list of a valid edge a -> b (a excluded), or None."""
+def _edge_valid(a, b, validity, settings, rejections, end_info=None) -> list | None:
+    """The (pose, info) list of a valid edge a -> b (a excluded), or None. ``end_info``: b is already
+    known valid with this info (it is not checked again)."""
     poses = edge_poses(a, b, settings)
     infos = [None] * len(poses)
-    for i in _coarse_to_fine(len(poses)):
+    order = _coarse_to_fine(len(poses))
+    if end_info is not None:
+        infos[-1] = end_info
+        order = [i for i in order if i != len(poses) - 1]
+    for i in order:
         ok, reason, info = validity(poses[i])
         if not ok:
             rejections["edge: " + reason] += 1
@@ -214,7 +219,7 @@ class RRT:
             if not ok:
                 rejections[reason] += 1
                 break
-            edge = _edge_valid(current, proposal, self.validity, s, rejections)
+            edge = _edge_valid(current, proposal, self.validity, s, rejections, end_info=info)
             if edge is None:
                 break
             near = last = tree.add(proposal, near, edge)
