@@ -309,6 +309,19 @@ def cmd_render_scenes(args) -> int:
         save_png(filmstrip(render_qpos(scene.model, qs, look, width=480, height=360, distance=distance, azimuth=65)),
                  folder / f"{scene.name}.png")
         print(f"{folder / (scene.name + '.png')}")
+        if args.grasps:
+            from .grasps import filter_grasps
+            from .render import render_grasps
+
+            report = filter_grasps(scene)
+            checks = [(c.grasp, "feasible") for c in report.candidates]
+            checks += [(g, check.status if where == "start" else "feasible") for g, where, check in report.rejected]
+            look = scene.start_pose[:3].copy()
+            look[1] -= 0.3
+            image = render_grasps(scene, checks, scene.start_pose, scene.start_qpos, look,
+                                  distance=2.2 if scene.object.mass < 3 else 1.4, azimuth=60, elevation=-35)
+            save_png(image, folder / f"grasps_{scene.name}.png")
+            print(f"{folder / ('grasps_' + scene.name + '.png')}: {len(report.candidates)} candidates")
     return 0
 
 
@@ -356,6 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--frames", type=int, default=6)
     scenes = sub.add_parser("render-scenes", help="start/goal pictures of every scene")
     scenes.add_argument("--out", default=str(ROOT / "mjcf" / "images"))
+    scenes.add_argument("--grasps", action="store_true", help="also the annotated grasps at the start pose (Fig. 5b colours)")
     bench = sub.add_parser("bench", help="benchmarks: thickness (Table I) or components")
     bench.add_argument("which", choices=["thickness", "components"])
     return parser

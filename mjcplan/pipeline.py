@@ -40,6 +40,7 @@ class ManipulationPlan:
     object_path: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
     hand_forces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     hand_torques: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    static_hand_forces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # the paper's static QP
     thicknesses: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact_counts: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     robot_trajectory: object = None  # RobotTrajectory, once motion is optimised
@@ -120,6 +121,48 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
     return np.array(settled), settled_infos
 
 
+SLIP_PER_STEP = 1e-3  # m: a contact point moving more than this along the surface in one step slides
+
+
+def sliding_hand_forces(scene: Scene, path: np.ndarray, infos: list, mu: float | None = None):
+    """Hand force and torque along ``path`` with kinetic friction at the contacts that slide.
+
+    For each pose, each contact's material point is carried to the next pose (the last pose looks back);
+    if its tangential displacement exceeds ``SLIP_PER_STEP`` the contact slides and its friction opposes
+    the slip (see :mod:`mjcplan.statics`). Where that QP has no solution within the payload the static
+    force is kept; the count is returned as well."""
+    from .constraints import tcp_position
+    from .poses import inverse, transform_points
+    from .statics import DEFAULT_FRICTION, PLANNING_HAND_TORQUE, solve_hand_force
+
+    mu = DEFAULT_FRICTION if mu is None else mu
+    forces = np.array([info.hand_force for info in infos])
+    torques = np.array([info.hand_torque for info in infos])
+    kept_static = 0
+    for i, (pose, info) in enumerate(zip(path, infos)):
+        contacts = info.contacts
+        if len(contacts) == 0 or len(path) < 2:
+            continue
+        other = path[i + 1] if i + 1 < len(path) else path[i - 1]
+        sign = 1.0 if i + 1 < len(path) else -1.0
+        local = transform_points(inverse(pose), contacts.points)
+        moved = transform_points(other, local)
+        slip = sign * (moved - contacts.points)
+        slip -= np.sum(slip * contacts.normals, axis=1, keepdims=True) * contacts.normals
+        length = np.linalg.norm(slip, axis=1)
+        if not np.any(length > SLIP_PER_STEP):
+            continue
+        directions = np.where((length > SLIP_PER_STEP)[:, None], slip / np.maximum(length, 1e-12)[:, None], 0.0)
+        com = tcp_position(pose, scene.object.com)
+        result = solve_hand_force(scene.object.mass, com, contacts, info.tcp, scene.robot.max_hand_force, mu=mu,
+                                  hand_torque_limit=PLANNING_HAND_TORQUE, sliding_directions=directions)
+        if result.feasible:
+            forces[i], torques[i] = result.hand_force, result.hand_torque
+        else:
+            kept_static += 1
+    return forces, torques, kept_static
+
+
 def plan_object_motion(scene: Scene, candidate: GraspCandidate, thickness, sampler: str, rng: np.random.Generator,
                        limits: RRTLimits, settings: RRTSettings | None, deadline: float, progress=None):
     """One RRT for one grasp; returns the RRT result."""
@@ -178,8 +221,9 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
         path, infos = rrt_result.path, rrt_result.infos
         result.object_path = path
         result.grasp = candidate.grasp
-        result.hand_forces = np.array([info.hand_force for info in infos])
-        result.hand_torques = np.array([info.hand_torque for info in infos])
+        result.static_hand_forces = np.array([info.hand_force for info in infos])
+        result.hand_forces, result.hand_torques, kept_static = sliding_hand_forces(scene, path, infos)
+        result.stats["sliding_steps_kept_static"] = kept_static
         result.thicknesses = np.array([info.thickness for info in infos])
         result.contact_counts = np.array([len(info.contacts) for info in infos])
         result.stats.update(iterations=rrt_result.iterations, nodes=rrt_result.nodes,

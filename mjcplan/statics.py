@@ -27,6 +27,13 @@ corner needs (2 N m left the first 9° of the flip infeasible); the replay's wel
 the motion stage's torque limit counts it (τ = g + J_pᵀ F_h + J_rᵀ τ_h). Whether the real gripper's
 pads (30 N clamp) would hold that much without slipping is not modelled.
 
+**Sliding contacts.** The paper's QP is static: every support force may lie anywhere in its cone. A contact
+that slides (the tatami pushed along the table) has kinetic friction instead, ``f = λ (n − μ ŝ)`` with
+ŝ the slip direction of the object's material point: ``sliding_directions`` (one row per contact, zeros
+for contacts that stick) replaces those contacts' pyramids by that single edge. The pipeline uses it for
+the hand force along the final path, which the motion stage's torque limit and the replay's
+feed-forward then see.
+
 The QP is solved through :mod:`qpsolvers` (default ``daqp``; any installed backend by name). A solution is
 accepted only if the solver reports ``found`` *and* the balance residuals are below ``RESIDUAL_TOLERANCE``:
 some backends fill ``x`` with garbage on infeasible problems.
@@ -126,6 +133,7 @@ def solve_hand_force(
     solver: str = "daqp",
     hand_torque_limit: float | None = None,
     gravity: float = GRAVITY,
+    sliding_directions: np.ndarray | None = None,
 ) -> HandForceResult:
     """The QP of the module docstring, for an object of ``mass`` with its CoM at ``com`` (world frame)."""
     if mu < 0 or not np.isfinite(mu):
@@ -149,8 +157,15 @@ def solve_hand_force(
         template = _edge_template(mu, facets)
         frames, frame_moments = _contact_frames(contacts.normals, contacts.points - com)
         edges = np.matmul(template, frames)  # (n, k, 3)
+        if sliding_directions is not None:
+            slipping = np.linalg.norm(sliding_directions, axis=1) > 0
+            if np.any(slipping):
+                kinetic = contacts.normals[slipping] - mu * sliding_directions[slipping]
+                edges[slipping] = kinetic[:, None, :]  # every generator of a sliding contact is the same edge
+        arms = contacts.points - com
+        moments = np.cross(np.broadcast_to(arms[:, None, :], edges.shape), edges) if sliding_directions is not None else np.matmul(template, frame_moments)
         A[0:3, 3 : 3 + nlam] = edges.reshape(nlam, 3).T
-        A[3:6, 3 : 3 + nlam] = np.matmul(template, frame_moments).reshape(nlam, 3).T
+        A[3:6, 3 : 3 + nlam] = moments.reshape(nlam, 3).T
     if use_torque:
         A[3:6, 3 + nlam :] = np.eye(3)
     b = np.concatenate([-weight, np.zeros(3)])
