@@ -150,3 +150,22 @@ def test_property_random_contact_sets(n, mass, mu, seed):
     else:
         other = solve_hand_force(mass, com, contacts, hand, PAYLOAD_FORCE, mu=mu, solver="clarabel")
         assert not other.feasible, f"daqp: {result.reason}; clarabel found {other.hand_force_norm} N"
+
+
+def test_sliding_contacts_take_kinetic_friction():
+    """A box pushed along the floor at its CoM. Kinetic friction is mu N, and the least push also lifts a
+    little to lower N: F = m g (mu, 0, mu^2) / (1 + mu^2), |F| = mu m g / sqrt(1 + mu^2)."""
+    mass, mu = 4.0, 0.5
+    points = [[-0.1, -0.1, 0], [0.1, -0.1, 0], [0.1, 0.1, 0], [-0.1, 0.1, 0]]
+    contacts = ContactSet.from_points(points, [[0, 0, 1]] * 4)
+    com = np.array([0.0, 0.0, 0.1])
+    static = solve_hand_force(mass, com, contacts, com, PAYLOAD_FORCE, mu=mu)
+    assert static.hand_force_norm < 1e-6  # the paper's static QP: resting, no push needed
+    slip = np.tile([1.0, 0.0, 0.0], (4, 1))
+    sliding = solve_hand_force(mass, com, contacts, com, PAYLOAD_FORCE, mu=mu, sliding_directions=slip)
+    _assert_balanced(sliding)
+    weight = mass * GRAVITY
+    np.testing.assert_allclose(sliding.hand_force, [mu * weight / (1 + mu**2), 0, mu**2 * weight / (1 + mu**2)], atol=1e-6)
+    # Every sliding contact's force lies on the kinetic edge: tangential = mu * normal, against the slip.
+    for force in sliding.support_forces:
+        assert force[0] == pytest.approx(-mu * force[2], abs=1e-6)
