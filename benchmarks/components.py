@@ -63,7 +63,9 @@ def crust_table(count: int) -> list[str]:
 
 
 def qp_table(count: int) -> list[str]:
-    solvers = ("daqp", "proxqp", "osqp", "clarabel")
+    import qpsolvers
+
+    solvers = tuple(s for s in ("daqp", "proxqp", "osqp", "clarabel") if s in qpsolvers.available_solvers)
     rows = ["| contacts | " + " | ".join(f"{s} median / p95 (µs)" for s in solvers) + " |", "|---" * (len(solvers) + 1) + "|"]
     rng = np.random.default_rng(1)
     for n in (2, 4, 8, 16):
