@@ -256,8 +256,15 @@ def cmd_render(args) -> int:
 
     source = Path(args.source)
     out = Path(args.out)
-    if out.suffix.lower() != ".png":
-        raise ParameterError(f"--out must be a .png filmstrip (video needs ffmpeg, not a dependency): got {out.name}")
+    video = out.suffix.lower() == ".mp4"
+    if out.suffix.lower() not in (".png", ".mp4"):
+        raise ParameterError(f"--out must end in .png (filmstrip) or .mp4 (video), got {out.name}")
+    if video:
+        try:
+            import imageio  # noqa: F401
+            import imageio_ffmpeg  # noqa: F401
+        except ImportError:
+            raise MjcplanError("an .mp4 needs the video extra: pip install -e '.[video]' (or write a .png filmstrip)") from None
     _writable_dir(out.parent if str(out.parent) else Path("."))
     if source.suffix == ".mcap":
         from .mcaplog import read_log
@@ -280,12 +287,24 @@ def cmd_render(args) -> int:
         if result.robot_trajectory is None:
             raise MjcplanError("the plan file has no robot trajectory to render")
         qpos_list = list(result.robot_trajectory.qpos)
-    picks = np.linspace(0, len(qpos_list) - 1, args.frames).round().astype(int)
+    count = len(qpos_list) if video else args.frames
+    picks = np.linspace(0, len(qpos_list) - 1, count).round().astype(int)
     frames = [qpos_list[i] for i in picks]
     poses = np.array([q[scene.object.qpos_adr : scene.object.qpos_adr + 3] for q in frames])
     lookat = poses.mean(axis=0)
     lookat[1] *= 0.6
-    images = render_qpos(scene.model, frames, lookat, width=480, height=360, distance=2.8, azimuth=65, elevation=-20)
+    images = render_qpos(scene.model, frames, lookat, width=640 if video else 480, height=480 if video else 360,
+                         distance=2.8, azimuth=65, elevation=-20)
+    if video:
+        import imageio
+
+        tmp = out.with_name(out.stem + ".partial.mp4")
+        with imageio.get_writer(tmp, fps=25, codec="libx264", quality=7) as writer:
+            for image in images:
+                writer.append_data(image)
+        os.replace(tmp, out)
+        print(f"video of {len(images)} frames written to {out}")
+        return 0
     save_png(filmstrip(images, columns=min(args.frames, 3)), out)
     print(f"filmstrip of {args.frames} frames written to {out}")
     return 0
