@@ -15,8 +15,8 @@ at most 5 cm/s and 0.2 rad/s, the arm joints 0.3 rad/s and the base 5 cm/s, then
 
 **Control**: computed-torque feedback on the arm motors, τ = bias(q, q̇) + J_pᵀ F̂_h + J_rᵀ τ̂_h +
 K_p (q_ref − q) + K_d (q̇_ref − q̇): the robot's own gravity and Coriolis terms and the planner's
-predicted hand wrench as feed-forward, stiff joint PD for what the prediction misses (a removed table, the
-compliant base). Position servos alone would sag by τ/K_p under a 40 N m load; the feed-forward makes the
+predicted hand wrench as feed-forward, a moderately stiff joint PD for what the prediction misses (a
+removed table, the compliant base); see ``KP`` for why not stiffer. Position servos alone would sag by τ/K_p under a 40 N m load; the feed-forward makes the
 actuator torque what the joint really has to deliver, which is what the paper plots. The base holds
 ``base_x`` with its position actuator; the fingers hold the grasp width.
 
@@ -43,8 +43,12 @@ OBJECT_SPEED = 0.05  # m/s
 OBJECT_TURN = 0.2  # rad/s
 JOINT_SPEED = 0.3  # rad/s
 BASE_SPEED = 0.05  # m/s
-KP = np.array([4000.0, 4000.0, 3000.0, 3000.0, 2000.0, 1000.0, 1000.0])  # N m/rad
-KD = np.array([120.0, 120.0, 80.0, 80.0, 50.0, 30.0, 30.0])  # N m s/rad
+# Joint servo gains. Moderate on purpose: the feed-forward carries the planned load, and a stiffer servo
+# (measured with 3.3x these gains) makes the rigid grasp fight the supports: an object in line contact
+# then rests on one end of the line after a few mm of tracking error and the hand carries the roll
+# moment (tatami_unload J4 went 0.95 -> 1.11 of its limit). A real arm's reducers are compliant too.
+KP = np.array([1200.0, 1200.0, 900.0, 900.0, 600.0, 300.0, 300.0])  # N m/rad
+KD = np.array([66.0, 66.0, 44.0, 44.0, 27.0, 16.0, 16.0])  # N m s/rad
 GOAL_POSITION_TOLERANCE = 0.02  # m: the verdict's "at the goal"
 GOAL_ROTATION_TOLERANCE = np.radians(5.0)
 
