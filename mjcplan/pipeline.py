@@ -93,17 +93,28 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
 
     settled, settled_infos, moved = [], [], []
     for pose, info in zip(path, infos):
-        candidate = pose.copy()
-        ok = False
+        best, best_info = pose, info
         if len(info.contacts):
             k = int(np.argmin(info.contacts.distances))
             gap = info.contacts.distances[k]
             if gap > SETTLE_GAP:
-                candidate[:3] -= (gap - SETTLE_GAP) * info.contacts.normals[k]
-                ok, _, new_info = validity(candidate)
-        settled.append(candidate if ok else pose)
-        settled_infos.append(new_info if ok else info)
-        moved.append(ok)
+                # First along the nearest contact's normal; if that is not valid, straight down, by
+                # bisection on how far (the object drops under gravity until something holds it).
+                for direction, tries in ((info.contacts.normals[k], 1), (np.array([0.0, 0.0, 1.0]), 8)):
+                    shift = gap - SETTLE_GAP
+                    for _ in range(tries):
+                        candidate = pose.copy()
+                        candidate[:3] -= shift * direction
+                        ok, _, new_info = validity(candidate)
+                        if ok:
+                            best, best_info = candidate, new_info
+                            break
+                        shift *= 0.5
+                    if best is not pose:
+                        break
+        settled.append(best)
+        settled_infos.append(best_info)
+        moved.append(best is not pose)
 
     def spaced(a, b):
         return np.linalg.norm(a[:3] - b[:3]) <= max_step + 1e-12 and rotation_angle(a, b) <= max_turn + 1e-12

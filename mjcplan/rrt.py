@@ -47,8 +47,10 @@ class RRTSettings:
     connect: int = 50  # greedy steps towards a goal sample
     max_translation_step: float = 0.03  # m
     max_rotation_step: float = np.radians(6.0)  # rad
-    edge_translation_resolution: float = 0.01  # m
-    edge_rotation_resolution: float = np.radians(2.0)  # rad
+    # 10 % under the path's spacing bounds (1 cm, 2 deg): the slack lets the pipeline lower each pose
+    # onto its support by a slightly different amount without breaking the bounds.
+    edge_translation_resolution: float = 0.009  # m
+    edge_rotation_resolution: float = np.radians(1.8)  # rad
     goal_translation_tolerance: float = 0.05  # m: how close a node must be before the goal edge is tried
     goal_rotation_tolerance: float = np.radians(10.0)
     rotation_weight: float = 0.3  # m per rad in the metric
