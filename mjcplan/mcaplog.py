@@ -9,7 +9,7 @@ names where one fits so Foxglove's panels show them without set-up.
 | ``/object_pose`` | ``mjcplan.ObjectPose`` | object pose, the planned pose, the tracking error |
 | ``/contacts`` | ``mjcplan.Contacts`` | every environment-object contact: point, normal, force on the object |
 | ``/tf`` | ``foxglove.FrameTransforms`` | world -> base, world -> object, world -> tcp |
-| ``/scene`` | ``foxglove.SceneUpdate`` | the object and the tables as cubes, contact forces and the hand force as arrows |
+| ``/scene`` | ``foxglove.SceneUpdate`` | the object and the tables as cubes, contact forces and the hand force as arrows (a fifth of the rate) |
 
 Plan metadata (scene, seed, thickness mode, sampler, grasp, variant, versions) goes in a metadata record
 ``mjcplan``. :class:`LogWriter` writes to ``<name>.partial`` and renames on :meth:`LogWriter.close`, so an

@@ -49,6 +49,8 @@ BASE_SPEED = 0.05  # m/s
 # moment (tatami_unload J4 went 0.95 -> 1.11 of its limit). A real arm's reducers are compliant too.
 KP = np.array([1200.0, 1200.0, 900.0, 900.0, 600.0, 300.0, 300.0])  # N m/rad
 KD = np.array([66.0, 66.0, 44.0, 44.0, 27.0, 16.0, 16.0])  # N m s/rad
+SCENE_EVERY = 5  # log samples between /scene updates
+FEEDFORWARD_EVERY = 4  # physics steps (8 ms) between updates of the feed-forward torque
 GOAL_POSITION_TOLERANCE = 0.02  # m: the verdict's "at the goal"
 GOAL_ROTATION_TOLERANCE = np.radians(5.0)
 
@@ -237,8 +239,9 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", log_p
                 w = wrenches[k] + alpha * (wrenches[k + 1] - wrenches[k])
             else:
                 q_ref, v_ref, w = qpos_plan[k], velocities[0] * 0.0, wrenches[k]
-            mujoco.mj_jacSite(model, data, jacp, jacr, tcp)
-            feedforward = data.qfrc_bias[arm_v] + jacp[:, arm_v].T @ w[:3] + jacr[:, arm_v].T @ w[3:]
+            if step % FEEDFORWARD_EVERY == 0:  # quasi-static: bias and Jacobian change slowly
+                mujoco.mj_jacSite(model, data, jacp, jacr, tcp)
+                feedforward = data.qfrc_bias[arm_v] + jacp[:, arm_v].T @ w[:3] + jacr[:, arm_v].T @ w[3:]
             data.ctrl[arm_act] = feedforward + KP * (q_ref[arm_q] - data.qpos[arm_q]) + KD * (v_ref[arm_q] - data.qvel[arm_v])
             data.ctrl[base_act] = q_ref[robot.base_qpos_adr]
             data.ctrl[finger_act] = opening
@@ -365,6 +368,8 @@ def _log(writer, model, data, t, tau, limits, predicted, sensor_force, sensor_to
         {"timestamp": ts, "parent_frame_id": "world", "child_frame_id": "tcp", "translation": vec3(tcp_pos),
          "rotation": quat_wxyz(tcp_quat)},
     ]})
+    if (writer.counts["/tf"] - 1) % SCENE_EVERY:
+        return  # the 3D scene at a fifth of the log rate: Foxglove keeps the entities in between
     cubes = []
     static = [g for g in env_geom_names if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX] if writer.counts["/scene"] == 0 else []
     for g in list(obj_geoms) + static:

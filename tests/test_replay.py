@@ -57,9 +57,10 @@ def test_log_reads_back_with_schemas_and_counts(with_table):
             json.loads(schema.data)
         counts = summary.statistics.channel_message_counts
         n = counts[channels["/joint_torques"].id]
-        # 25 Hz over the whole replay, one message per topic per sample.
+        # 25 Hz over the whole replay, one message per topic per sample; the 3D scene every fifth sample.
         assert n == pytest.approx(with_table.sim_time * 25, abs=2)
-        assert all(counts[c.id] == n for c in channels.values())
+        for topic, channel in channels.items():
+            assert counts[channel.id] == (-(-n // 5) if topic == "/scene" else n), topic
     metadata, messages, _ = read_log(with_table.log_path)
     assert metadata["scene"] == "tatami_flip" and metadata["thickness"] == "dynamic"
     first = messages["/joint_torques"][0][1]
