@@ -2,6 +2,11 @@
 crust contact and force constraints), then the robot motion; a failure at either stage moves on to the
 next grasp.
 
+Between the two stages the object path is made executable: each pose is lowered onto its support
+(:func:`settle_path`; the crust tolerates gaps a stiff arm would not close) and the hand wrench is
+recomputed with kinetic friction where contacts slide (:func:`sliding_hand_forces`); the static
+forces of the paper's QP are kept in ``plan.static_hand_forces``.
+
 ``plan(scene, thickness="dynamic" | metres, sampler="project" | "uniform", seed=0)`` returns a
 :class:`ManipulationPlan`. Limits (the paper's by default) bound each RRT's iterations and the whole
 call's time: grasp filtering, every grasp's RRT and motion share ``limits.max_time``.
