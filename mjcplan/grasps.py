@@ -194,11 +194,12 @@ def annotate_grasps(
     fits = antipodal & (widths > 1e-3) & (widths <= max_width)
     infeasible_width = int(np.count_nonzero(antipodal & (widths > max_width)))
 
-    arm = ArmModel(scene)
-    gripper = [fcl.CollisionObject(fcl.Box(*(2 * size)), fcl.Transform()) for size, _ in _gripper_boxes(arm)]
-    gripper_local = [pose for _, pose in _gripper_boxes(arm)]
-    object_parts = FclCrustModel(scene).object  # fcl objects of the object geoms, object frame
-    for part, (geometry, local) in zip(object_parts, FclCrustModel(scene).object_parts):
+    boxes = _gripper_boxes(ArmModel(scene))
+    gripper = [fcl.CollisionObject(fcl.Box(*(2 * size)), fcl.Transform()) for size, _ in boxes]
+    gripper_local = [pose for _, pose in boxes]
+    reference = FclCrustModel(scene)
+    object_parts = reference.object  # fcl objects of the object geoms, placed in the object frame
+    for part, (_, local) in zip(object_parts, reference.object_parts):
         part.setTransform(local)
 
     # Every (pair, approach) at once: centres, closing axes and approach directions, then one batch of rays.
