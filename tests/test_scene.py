@@ -6,7 +6,7 @@ import pytest
 
 import mjcplan
 from mjcplan.scene import ARM_JOINTS
-from conftest import ROOT, SCENE_NAMES, SCENES
+from conftest import ROOT, SCENE_NAMES
 
 ROBOT_XML = ROOT / "mjcf" / "mobile_xarm7.xml"
 
