@@ -78,6 +78,9 @@ class ReplayReport:
 
     @property
     def within_limits(self) -> bool:
+        """Every joint under its limit (with enforced limits a saturated motor counts as over)."""
+        if self.torque_limits_mode == "enforced":
+            return bool(np.all(self.peak_torque_ratio < 0.999))
         return bool(np.all(self.peak_torque_ratio <= 1.0))
 
     @property
@@ -92,7 +95,10 @@ class ReplayReport:
     def verdict(self) -> str:
         worst = int(np.argmax(self.peak_torque_ratio))
         where = f"object {self.goal_position_error * 100:.1f} cm / {np.degrees(self.goal_rotation_error):.1f} deg from the goal"
-        if self.within_limits:
+        saturated = [f"joint{j + 1}" for j, r in enumerate(self.peak_torque_ratio) if r >= 0.999]
+        if self.torque_limits_mode == "enforced" and saturated:
+            head = "motors saturated at their limits: " + ", ".join(saturated)
+        elif self.within_limits:
             head = f"torques within limits (peak {self.peak_torque_ratio[worst]:.2f} of joint{worst + 1}'s)"
         else:
             over = [f"joint{j + 1} {r:.2f}x" for j, r in enumerate(self.peak_torque_ratio) if r > 1.0]

@@ -90,3 +90,13 @@ def test_bad_replay_arguments(flip):
         replay(scene, plan, remove=("sofa",))
     with pytest.raises(mjcplan.ParameterError, match="torque_limits"):
         replay(scene, plan, torque_limits="sometimes")
+
+
+def test_enforced_limits_saturate_without_the_table(flip):
+    """With the motors' force ranges on, the arm cannot hold the tatami alone: motors saturate and the
+    object does not reach the goal."""
+    scene, plan = flip
+    report = replay(scene, plan, remove=("table",), torque_limits="enforced")
+    assert report.peak_torque_ratio.max() == pytest.approx(1.0, abs=1e-3)
+    assert not report.within_limits and not report.at_goal
+    assert "saturated" in report.verdict
