@@ -189,7 +189,8 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, thickness, sampl
         chooser = ProjectSampler(bounds.low, bounds.high, CrustConstraint(scene, thickness), grasp_pose[:3])
     else:
         chooser = bounds
-    settings = settings or RRTSettings(rotation_weight=rotation_weight(scene))
+    # The paper's planner (uniform) steers in a straight line; ours (project) along screw motions.
+    settings = settings or RRTSettings(rotation_weight=rotation_weight(scene), steer="screw" if sampler == "project" else "linear")
     rrt = RRT(chooser, validity, settings, limits, progress)
     result = rrt.plan(scene.start_pose, scene.goal_pose, seed=rng, deadline=deadline)
     if result.success:

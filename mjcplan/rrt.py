@@ -5,7 +5,9 @@ sampler and a validity checker).
   before it is checked (the crust projection) or return ``None`` to drop it;
 - ``validity(pose)`` returns ``(ok, reason, info)``; ``info`` is stored with the node;
 - poses are compared by ``|Δp| + rotation_weight · angle`` and steered by at most
-  ``max_translation_step`` and ``max_rotation_step`` (straight line + slerp);
+  ``max_translation_step`` and ``max_rotation_step``, either along a straight line + slerp
+  (``steer="linear"``) or along the screw motion towards the target (``steer="screw"``): steering two
+  poses that rest on the same edge along their screw keeps the edge on its support;
 - an edge is valid when every pose on it, at ``edge_translation_resolution`` / ``edge_rotation_resolution``
   along the screw motion between its ends, is valid. An object pivoting on an edge moves on a screw, so
   a pivot stays on its support all along the edge;
@@ -55,6 +57,7 @@ class RRTSettings:
     goal_rotation_tolerance: float = np.radians(10.0)
     rotation_weight: float = 0.3  # m per rad in the metric
     bidirectional: bool = True  # RRT-Connect; False: a single tree from the start with goal bias
+    steer: str = "screw"  # "screw" | "linear" (see the module docstring)
 
 
 class Sampler(Protocol):
@@ -198,7 +201,11 @@ class RRT:
         translation = np.linalg.norm(b[:3] - a[:3])
         angle = rotation_angle(a, b)
         fraction = min(1.0, s.max_translation_step / max(translation, 1e-12), s.max_rotation_step / max(angle, 1e-12))
-        return b.copy() if fraction >= 1.0 else interpolate(a, b, fraction)
+        if fraction >= 1.0:
+            return b.copy()
+        if s.steer == "screw":
+            return screw_path(a, b, np.array([fraction]))[0]
+        return interpolate(a, b, fraction)
 
     def _extend(self, tree: _Tree, target: np.ndarray, rng, rejections, steps: int):
         """Grow ``tree`` towards ``target`` by up to ``steps`` steps; return the last node added (or -1)

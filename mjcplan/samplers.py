@@ -2,12 +2,14 @@
 
 - :class:`UniformSampler` (the paper's): positions uniform in a box around start and goal, orientations
   uniform on SO(3); a steered pose is kept only if it happens to fall inside the crust. Thin crusts then
-  fail, as in the paper's Table I (0 % at 0.5 cm on task 1).
+  fail, as in the paper's Table I (0 % at 0.5 cm on task 1). ``plan(sampler="uniform")`` also steers in
+  a straight line, as a plain RRT does.
 - :class:`ProjectSampler` (ours): the steered pose is moved onto the crust along the contact normal, as
   constrained planners such as CBiRRT project onto their constraint manifold: a pose too far from the
   environment is pushed towards it along the nearest contact's normal, a penetrating one pushed out along
   the deepest contact's, each time to the middle of the crust, until it is in contact (at most
   ``iterations`` times) or dropped. A thin crust then costs nothing: the projection lands in it anyway.
+  ``plan(sampler="project")`` also steers along screw motions (see :mod:`mjcplan.rrt`).
 """
 
 from __future__ import annotations
