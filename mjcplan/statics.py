@@ -92,6 +92,17 @@ class HandForceResult:
         return float(np.linalg.norm(self.hand_force))
 
 
+@functools.lru_cache(maxsize=256)
+def _hessian(nvar: int, nlam: int, use_torque: bool) -> np.ndarray:
+    """diag(1, 1, 1, ε ... ε[, 1/ℓ², 1/ℓ², 1/ℓ²]): the objective's Hessian, the same for every call of a
+    size. Shared between calls, so never modified (daqp needs a writable buffer, so it is not frozen)."""
+    diagonal = np.full(nvar, REGULARISER)
+    diagonal[0:3] = 1.0
+    if use_torque:
+        diagonal[3 + nlam :] = 1.0 / TORQUE_LEVER**2
+    return np.diag(diagonal)
+
+
 @functools.lru_cache(maxsize=64)
 def _edge_template(mu: float, facets: int) -> np.ndarray:
     """(k, 3) pyramid edges in a contact frame whose third axis is the normal."""
@@ -100,20 +111,23 @@ def _edge_template(mu: float, facets: int) -> np.ndarray:
 
 
 def _contact_frames(normals: np.ndarray, arms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per contact, the rows (t1, t2, n) of an orthonormal frame, and the same rows crossed by the lever arm.
-
-    The tangents use the branch-free basis of Duff et al., "Building an Orthonormal Basis, Revisited"
-    (JCGT 2017). Plain Python floats: for a handful of contacts that is several times faster than numpy.
-    """
-    frames, moments = [], []
-    for (x, y, z), (rx, ry, rz) in zip(normals.tolist(), arms.tolist()):
-        sign = 1.0 if z >= 0.0 else -1.0
-        a = -1.0 / (sign + z)
-        b = x * y * a
-        rows = ((1.0 + sign * x * x * a, sign * b, -sign * x), (b, sign + y * y * a, -y), (x, y, z))
-        frames.append(rows)
-        moments.append([(ry * vz - rz * vy, rz * vx - rx * vz, rx * vy - ry * vx) for vx, vy, vz in rows])
-    return np.array(frames).reshape(-1, 3, 3), np.array(moments).reshape(-1, 3, 3)
+    """Per contact, the rows (t1, t2, n) of an orthonormal frame (n, 3, 3), and the same rows crossed by
+    the lever arm: ``arm × row``. The tangents use the branch-free basis of Duff et al., "Building an
+    Orthonormal Basis, Revisited" (JCGT 2017), on whole columns at once."""
+    x, y, z = normals[:, 0], normals[:, 1], normals[:, 2]
+    sign = np.where(z >= 0.0, 1.0, -1.0)
+    a = -1.0 / (sign + z)
+    b = x * y * a
+    frames = np.empty((len(normals), 3, 3))
+    frames[:, 0, 0], frames[:, 0, 1], frames[:, 0, 2] = 1.0 + sign * x * x * a, sign * b, -sign * x
+    frames[:, 1, 0], frames[:, 1, 1], frames[:, 1, 2] = b, sign + y * y * a, -y
+    frames[:, 2] = normals
+    rx, ry, rz = arms[:, 0, None], arms[:, 1, None], arms[:, 2, None]
+    moments = np.empty_like(frames)
+    moments[:, :, 0] = ry * frames[:, :, 2] - rz * frames[:, :, 1]
+    moments[:, :, 1] = rz * frames[:, :, 0] - rx * frames[:, :, 2]
+    moments[:, :, 2] = rx * frames[:, :, 1] - ry * frames[:, :, 0]
+    return frames, moments
 
 
 def pyramid_edges(normals: np.ndarray, mu: float, facets: int) -> np.ndarray:
@@ -149,7 +163,7 @@ def solve_hand_force(
     weight = np.array([0.0, 0.0, -mass * gravity])
 
     A = np.zeros((6, nvar))
-    A[0:3, 0:3] = np.eye(3)
+    A[0, 0] = A[1, 1] = A[2, 2] = 1.0
     rx, ry, rz = hand_point - com
     A[3:6, 0:3] = ((0.0, -rz, ry), (rz, 0.0, -rx), (-ry, rx, 0.0))
     edges = None
@@ -170,11 +184,9 @@ def solve_hand_force(
         A[3:6, 3 + nlam :] = np.eye(3)
     b = np.concatenate([-weight, np.zeros(3)])
 
-    diagonal = np.full(nvar, REGULARISER)
-    diagonal[0:3] = 1.0
-    if use_torque:
-        diagonal[3 + nlam :] = 1.0 / TORQUE_LEVER**2
-    P = np.diag(diagonal)
+    P = _hessian(nvar, nlam, use_torque)
+    if solver in SPARSE_SOLVERS:
+        P = P.copy()
     q = np.zeros(nvar)
     lb = np.full(nvar, -np.inf)
     ub = np.full(nvar, np.inf)
