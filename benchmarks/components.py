@@ -2,7 +2,9 @@
 
     python -m benchmarks.components [--out benchmarks/results/components.md] [--quick]
 
-Each timing is the median and 95th percentile of single calls (time.perf_counter), after a warm-up.
+Each timing is the median and 95th percentile of single calls (time.perf_counter), after a warm-up;
+each is measured in three rounds and the round with the lowest median is reported (as ``timeit``
+advises: the other rounds measured the VM's other tenants as well).
 """
 
 from __future__ import annotations
@@ -24,16 +26,20 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENES = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright")
 
 
-def _time(fn, args_list, warmup=50):
+def _time(fn, args_list, warmup=50, rounds=3):
     for args in args_list[:warmup]:
         fn(*args)
-    samples = []
-    for args in args_list:
-        start = time.perf_counter()
-        fn(*args)
-        samples.append(time.perf_counter() - start)
-    samples = np.array(samples) * 1e6
-    return float(np.median(samples)), float(np.percentile(samples, 95))
+    best = None
+    for _ in range(rounds):
+        samples = []
+        for args in args_list:
+            start = time.perf_counter()
+            fn(*args)
+            samples.append(time.perf_counter() - start)
+        samples = np.array(samples) * 1e6
+        result = (float(np.median(samples)), float(np.percentile(samples, 95)))
+        best = result if best is None or result[0] < best[0] else best
+    return best
 
 
 def _near_poses(scene, rng, count):
@@ -114,7 +120,7 @@ def main(argv=None) -> int:
         "# Component timings",
         "",
         f"Machine: {describe()}.",
-        f"Command: `python -m benchmarks.components` ({count} samples per row; medians and 95th percentiles of single calls).",
+        f"Command: `python -m benchmarks.components` ({count} samples per row, best of 3 rounds; medians and 95th percentiles of single calls).",
         "",
         "## Crust classification and contact extraction, per pose (t = 1.5 cm)",
         "",
