@@ -42,6 +42,7 @@ some backends fill ``x`` with garbage on infeasible problems.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,6 +104,18 @@ def _hessian(nvar: int, nlam: int, use_torque: bool) -> np.ndarray:
     return np.diag(diagonal)
 
 
+@functools.lru_cache(maxsize=256)
+def _linear_and_bounds(nvar: int, nlam: int, hand_torque_limit: float | None):
+    """q = 0 and the bounds: λ ≥ 0, |τ_h| ≤ limit, F_h free. Shared between calls, never modified."""
+    lb = np.full(nvar, -np.inf)
+    ub = np.full(nvar, np.inf)
+    lb[3 : 3 + nlam] = 0.0
+    if hand_torque_limit is not None:
+        lb[3 + nlam :] = -hand_torque_limit
+        ub[3 + nlam :] = hand_torque_limit
+    return np.zeros(nvar), lb, ub
+
+
 @functools.lru_cache(maxsize=64)
 def _edge_template(mu: float, facets: int) -> np.ndarray:
     """(k, 3) pyramid edges in a contact frame whose third axis is the normal."""
@@ -160,8 +173,6 @@ def solve_hand_force(
     use_torque = hand_torque_limit is not None
     nlam = n * facets
     nvar = 3 + nlam + (3 if use_torque else 0)
-    weight = np.array([0.0, 0.0, -mass * gravity])
-
     A = np.zeros((6, nvar))
     A[0, 0] = A[1, 1] = A[2, 2] = 1.0
     rx, ry, rz = hand_point - com
@@ -169,31 +180,25 @@ def solve_hand_force(
     edges = None
     if n:
         template = _edge_template(mu, facets)
-        frames, frame_moments = _contact_frames(contacts.normals, contacts.points - com)
+        arms = contacts.points - com
+        frames, frame_moments = _contact_frames(contacts.normals, arms)
         edges = np.matmul(template, frames)  # (n, k, 3)
         if sliding_directions is not None:
             slipping = np.linalg.norm(sliding_directions, axis=1) > 0
             if np.any(slipping):
                 kinetic = contacts.normals[slipping] - mu * sliding_directions[slipping]
                 edges[slipping] = kinetic[:, None, :]  # every generator of a sliding contact is the same edge
-        arms = contacts.points - com
         moments = np.cross(np.broadcast_to(arms[:, None, :], edges.shape), edges) if sliding_directions is not None else np.matmul(template, frame_moments)
         A[0:3, 3 : 3 + nlam] = edges.reshape(nlam, 3).T
         A[3:6, 3 : 3 + nlam] = moments.reshape(nlam, 3).T
     if use_torque:
         A[3:6, 3 + nlam :] = np.eye(3)
-    b = np.concatenate([-weight, np.zeros(3)])
+    b = np.array([0.0, 0.0, mass * gravity, 0.0, 0.0, 0.0])  # minus the weight, no moment about the CoM
 
     P = _hessian(nvar, nlam, use_torque)
-    if solver in SPARSE_SOLVERS:
-        P = P.copy()
-    q = np.zeros(nvar)
-    lb = np.full(nvar, -np.inf)
-    ub = np.full(nvar, np.inf)
-    lb[3 : 3 + nlam] = 0.0
-    if use_torque:
-        lb[3 + nlam :] = -hand_torque_limit
-        ub[3 + nlam :] = hand_torque_limit
+    q, lb, ub = _linear_and_bounds(nvar, nlam, hand_torque_limit)
+    if solver != "daqp":  # daqp copies what it needs; the others get private arrays
+        P, q, lb, ub = P.copy(), q.copy(), lb.copy(), ub.copy()
 
     if solver in SPARSE_SOLVERS:
         P, A = scipy.sparse.csc_matrix(P), scipy.sparse.csc_matrix(A)
@@ -202,11 +207,11 @@ def solve_hand_force(
     if not solution.found and solver in RETRY_OPTIONS:
         solution = qpsolvers.solve_problem(problem, solver=solver, **RETRY_OPTIONS[solver])
     x = solution.x
-    if not solution.found or x is None or not np.all(np.isfinite(x)):
+    if not solution.found or x is None or not np.isfinite(x).all():
         return _infeasible(n, NO_EQUILIBRIUM, solver)
-    residual = A @ x - b
-    force_res = float(np.abs(residual[:3]).max())
-    moment_res = float(np.abs(residual[3:]).max())
+    residual = (A @ x - b).tolist()
+    force_res = max(abs(v) for v in residual[:3])
+    moment_res = max(abs(v) for v in residual[3:])
     bounds_ok = nlam == 0 or float(x[3 : 3 + nlam].min()) >= -1e-9
     if use_torque:
         bounds_ok = bounds_ok and float(np.abs(x[3 + nlam :]).max()) <= hand_torque_limit + 1e-9
@@ -216,7 +221,7 @@ def solve_hand_force(
     lam = np.clip(x[3 : 3 + nlam], 0.0, None).reshape(n, facets)
     supports = np.matmul(lam[:, None, :], edges)[:, 0, :] if n else np.zeros((0, 3))
     torque = x[3 + nlam :].copy() if use_torque else np.zeros(3)
-    norm = float(np.linalg.norm(hand))
+    norm = math.sqrt(float(hand @ hand))
     if norm > max_hand_force:
         reason = f"{OVER_PAYLOAD}: {norm:.1f} N > {max_hand_force:.1f} N"
         return HandForceResult(False, hand, supports, torque, force_res, moment_res, reason, solver)
