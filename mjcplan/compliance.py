@@ -22,10 +22,6 @@ import numpy as np
 
 from .scene import Scene
 
-X_AXIS = np.array([1.0, 0.0, 0.0])
-Y_AXIS = np.array([0.0, 1.0, 0.0])
-
-
 def base_position_for_tcp(scene: Scene, tcp: np.ndarray) -> float:
     """The base_x at which the TCP is straight beside the arm (see module docstring)."""
     low, high = scene.robot.base_range
@@ -46,9 +42,11 @@ def in_reach(scene: Scene, tcp: np.ndarray, base_x: float | None = None) -> bool
 def tcp_displacement(scene: Scene, tcp: np.ndarray, base_x: float | None = None) -> np.ndarray:
     """δp of the module docstring: the TCP drift with both hinges at their range."""
     base_x = base_position_for_tcp(scene, tcp) if base_x is None else base_x
-    r = np.asarray(tcp, dtype=float) - np.array([base_x, 0.0, 0.0])
+    rx, ry, rz = float(tcp[0]) - base_x, float(tcp[1]), float(tcp[2])
     dx, dy = scene.robot.compliance_range
-    return dx * np.cross(X_AXIS, r) + dy * np.cross(Y_AXIS, r)
+    # dx (x̂ × r) + dy (ŷ × r) with x̂ × r = (0, -rz, ry) and ŷ × r = (rz, 0, -rx), written out: this runs
+    # in every validity check of a dynamic-thickness plan, where np.cross costs tens of µs.
+    return np.array([dy * rz, -dx * rz, dx * ry - dy * rx])
 
 
 def dynamic_thickness(scene: Scene, tcp: np.ndarray, base_x: float | None = None) -> float:

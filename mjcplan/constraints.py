@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .compliance import base_position_for_tcp, dynamic_thickness, shoulder_position
+from .compliance import base_position_for_tcp, dynamic_thickness, shoulder_position, tcp_displacement
 from .contacts import ContactSet
 from .crust import COLLISION, CONTACT, crust_model
 from .scene import Scene
@@ -52,12 +52,13 @@ class ReachConstraint:
     def __init__(self, scene: Scene):
         self.scene = scene
 
-    def check(self, tcp: np.ndarray) -> str:
+    def check(self, tcp: np.ndarray) -> tuple[str, float]:
+        """(reason or "", the base position used)."""
         base_x = base_position_for_tcp(self.scene, tcp)
         distance = np.linalg.norm(tcp - shoulder_position(self.scene, base_x))
         if distance > self.scene.robot.tcp_reach:
-            return f"TCP out of reach ({distance:.2f} m from the shoulder > {self.scene.robot.tcp_reach:.2f} m)"
-        return ""
+            return f"TCP out of reach ({distance:.2f} m from the shoulder > {self.scene.robot.tcp_reach:.2f} m)", base_x
+        return "", base_x
 
 
 class CrustConstraint:
@@ -70,6 +71,12 @@ class CrustConstraint:
 
     def thickness_at(self, tcp: np.ndarray) -> float:
         return dynamic_thickness(self.scene, tcp) if self.thickness == DYNAMIC else float(self.thickness)
+
+    def thickness_in_reach(self, tcp: np.ndarray, base_x: float) -> float:
+        """:meth:`thickness_at` for a TCP already known to be in reach from ``base_x``."""
+        if self.thickness != DYNAMIC:
+            return float(self.thickness)
+        return float(np.linalg.norm(tcp_displacement(self.scene, tcp, base_x)))
 
     def check(self, pose: np.ndarray, thickness: float):
         state = self.crust.classify_unchecked(pose, thickness)
@@ -109,10 +116,10 @@ class ObjectMotionValidity:
 
     def __call__(self, pose: np.ndarray):
         tcp = tcp_position(pose, self.grasp_position)
-        reason = self.reach.check(tcp)
+        reason, base_x = self.reach.check(tcp)
         if reason:
             return False, reason, None
-        thickness = self.crust.thickness_at(tcp)
+        thickness = self.crust.thickness_in_reach(tcp, base_x)
         if thickness <= 0.0:
             return False, "TCP out of reach (zero crust thickness)", None
         state, reason = self.crust.check(pose, thickness)

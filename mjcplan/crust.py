@@ -35,7 +35,7 @@ import trimesh
 from .contacts import ContactSet
 from .errors import ParameterError
 from .poses import as_pose, rotation
-from .scene import Scene
+from .scene import Scene, geom_mesh
 
 FREE, CONTACT, COLLISION = "free", "contact", "collision"
 # Penetration shallower than this still counts as touching: poses resting exactly on a surface (the
@@ -258,11 +258,9 @@ def expanded_mesh(scene: Scene, thickness: float, pose=None, sphere_subdivisions
     icosphere), in the object frame, or in the world frame when ``pose`` is given. ``.export("me.stl")``."""
     thickness = check_thickness(thickness)
     sphere = trimesh.creation.icosphere(subdivisions=sphere_subdivisions, radius=max(thickness, 1e-9)).vertices
-    from .scene import _geom_mesh  # the loader's geom tessellation
-
     parts = []
     for geom in scene.object.geom_ids:
-        vertices = _geom_mesh(scene.model, int(geom)).vertices
+        vertices = geom_mesh(scene.model, int(geom)).vertices
         grown = (vertices[:, None, :] + sphere[None, :, :]).reshape(-1, 3)
         parts.append(trimesh.convex.convex_hull(grown))
     mesh = trimesh.util.concatenate(parts)

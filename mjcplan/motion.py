@@ -121,7 +121,7 @@ def optimise_robot_motion(scene: Scene, candidate, path: np.ndarray, hand_forces
             j = int(np.argmax(np.abs(taus[i]) / scene.robot.torque_limits))
             reason = f"step {i}: joint{j + 1} needs {abs(taus[i, j]):.1f} N m > {scene.robot.torque_limits[j]:.0f} N m"
             break
-    done = i + 1 if not reason else i + 1
+    done = i + 1
     full = np.array([arm.to_scene_qpos(qs[k], path[k], finger_opening=grasp.width) for k in range(done)])
     return RobotTrajectory(
         success=not reason, reason=reason, qpos=full, arm_q=qs[:done], predicted_torques=taus[:done],

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 
 
-def _camera(model: mujoco.MjModel, data: mujoco.MjData, lookat, distance=3.2, azimuth=-60.0, elevation=-22.0):
+def _camera(lookat, distance=3.2, azimuth=-60.0, elevation=-22.0):
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
     cam.lookat[:] = lookat
@@ -24,7 +24,7 @@ def render_qpos(model: mujoco.MjModel, qpos_list, lookat, width=640, height=480,
         for qpos in qpos_list:
             data.qpos[:] = qpos
             mujoco.mj_forward(model, data)
-            renderer.update_scene(data, camera=_camera(model, data, lookat, **camera))
+            renderer.update_scene(data, camera=_camera(lookat, **camera))
             frames.append(renderer.render().copy())
     return frames
 
@@ -64,7 +64,7 @@ def render_grasps(scene, checks, pose, qpos, lookat, width=800, height=600, **ca
     data.qpos[:] = qpos
     mujoco.mj_forward(model, data)
     with mujoco.Renderer(model, height=height, width=width) as renderer:
-        renderer.update_scene(data, camera=_camera(model, data, lookat, **camera))
+        renderer.update_scene(data, camera=_camera(lookat, **camera))
         for grasp, status in checks:
             tcp = grasp.tcp_pose(pose)
             from .poses import rotation

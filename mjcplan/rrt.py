@@ -281,12 +281,12 @@ class RRT:
         t0 = time.perf_counter()
         rejections: Counter = Counter()
         empty = np.zeros((0, 7))
+        infos = {}
         for label, pose in (("start", start), ("goal", goal)):
-            ok, reason, _ = self.validity(pose)
+            ok, reason, infos[label] = self.validity(pose)
             if not ok:
                 return RRTResult(False, f"{label} pose is invalid: {reason}", empty, [], 0, 0, 0.0, 0.0, rejections)
-        ok, _, start_info = self.validity(start)
-        _, _, goal_info = self.validity(goal)
+        start_info, goal_info = infos["start"], infos["goal"]
 
         if s.bidirectional:
             found, segments, iteration, count = self._search_connect(start, start_info, goal, goal_info, rng, clock, rejections)

@@ -134,7 +134,7 @@ def _compile(path: Path) -> mujoco.MjModel:
         raise SceneError(f"{path} is not valid MJCF{where}: {first}") from None
 
 
-def _geom_mesh(model: mujoco.MjModel, geom_id: int) -> trimesh.Trimesh:
+def geom_mesh(model: mujoco.MjModel, geom_id: int) -> trimesh.Trimesh:
     """One geom as a mesh in its body's frame (boxes exactly; meshes as stored; other primitives tessellated)."""
     gtype = model.geom_type[geom_id]
     size = model.geom_size[geom_id]
@@ -251,7 +251,7 @@ def _object(model: mujoco.MjModel, path: Path) -> ObjectInfo:
     mass = float(model.body_mass[body])
     if not mass > 0:
         raise SceneError(f"{path}: body 'object' has mass {mass}: give its geoms a positive mass or density")
-    mesh = trimesh.util.concatenate([_geom_mesh(model, g) for g in geoms])
+    mesh = trimesh.util.concatenate([geom_mesh(model, g) for g in geoms])
     # body_ipos is the CoM in the body frame; the free joint's frame is the body frame.
     return ObjectInfo(
         body_id=body,

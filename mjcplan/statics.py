@@ -143,12 +143,6 @@ def _contact_frames(normals: np.ndarray, arms: np.ndarray) -> tuple[np.ndarray, 
     return frames, moments
 
 
-def pyramid_edges(normals: np.ndarray, mu: float, facets: int) -> np.ndarray:
-    """(n, facets, 3) edges of each contact's friction pyramid, inscribed in the cone of ``mu``."""
-    frames, _ = _contact_frames(np.asarray(normals, dtype=float), np.zeros((len(normals), 3)))
-    return np.matmul(_edge_template(mu, facets), frames)
-
-
 def solve_hand_force(
     mass: float,
     com: np.ndarray,
