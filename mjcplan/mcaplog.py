@@ -21,12 +21,16 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
+import mujoco
+import numpy as np
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
 from .errors import MjcplanError
+from .poses import rotation_angle
 
 _TIME = {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}}
 _VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
@@ -190,3 +194,162 @@ def read_log(path):
     except Exception as err:  # the mcap reader raises several types for damaged files
         raise MjcplanError(f"'{path}' is truncated or damaged MCAP: {type(err).__name__}: {err}".splitlines()[0]) from None
     return metadata, messages, schemas
+
+
+@dataclass(frozen=True, eq=False)
+class ReplaySample:
+    """What the replay measured at one log instant (world frame unless named otherwise)."""
+
+    time: float  # s
+    phase: str  # close | move | hold | release | rest
+    torque: np.ndarray  # (7,) arm actuator torques, N m
+    torque_limits: np.ndarray  # (7,) N m
+    predicted_torque: np.ndarray  # (7,) the motion stage's τ = g + Jᵀ w, N m
+    sensor_force: np.ndarray  # (3,) flange F/T force, world frame, N
+    sensor_torque: np.ndarray  # (3,) flange F/T torque, world frame, N m
+    hand_force: np.ndarray  # (3,) the hand's force on the object, N
+    predicted_force: np.ndarray  # (3,) the planner's hand force, N
+    payload_force: float  # N
+    object_pose: np.ndarray  # (7,)
+    planned_pose: np.ndarray  # (7,)
+    path_index: int
+    grasp_wrench: np.ndarray  # (6,) force, torque the fingers apply to the object at the TCP, gripper frame
+    in_hand_slip: float  # m, TCP offset in the object frame from the planned grasp
+    in_hand_rotation: float  # rad
+
+
+def json_list(values) -> str:
+    return "[" + ", ".join(f"{float(v):.4f}" for v in values) + "]"
+
+
+SCENE_EVERY = 5  # log samples between /scene updates
+
+
+class ReplayLogger:
+    """Turns replay samples into the channels of the module docstring, written through :class:`LogWriter`."""
+
+    def __init__(self, path, metadata: dict, model, scene):
+        self.model = model
+        robot = scene.robot
+        obj_body = model.body("object").id
+        self.obj_geoms = [int(g) for g in range(model.ngeom) if model.geom_bodyid[g] == obj_body]
+        robot_bodies = set(robot.body_ids)
+        self.env_geom_names = {}
+        for g in range(model.ngeom):
+            if model.geom_bodyid[g] != obj_body and model.geom_bodyid[g] not in robot_bodies:
+                self.env_geom_names[g] = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+        self.tcp = robot.tcp_site
+        self.writer = LogWriter(path, metadata)
+
+    @property
+    def counts(self) -> dict:
+        return self.writer.counts
+
+    def close(self, summary: dict | None = None) -> Path:
+        return self.writer.close(summary)
+
+    def abort(self) -> None:
+        self.writer.abort()
+
+    def log(self, data, sample: ReplaySample) -> None:
+        model, writer, t = self.model, self.writer, sample.time
+        ts = stamp(t)
+        joints = []
+        for j in range(model.njnt):
+            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+                continue
+            qa, va = model.jnt_qposadr[j], model.jnt_dofadr[j]
+            joints.append({"name": model.joint(j).name, "position": float(data.qpos[qa]), "velocity": float(data.qvel[va]),
+                           "effort": float(data.qfrc_actuator[va])})
+        writer.write("/joint_states", t, {"timestamp": ts, "joints": joints})
+        limits = np.asarray(sample.torque_limits)
+        writer.write("/joint_torques", t, {"timestamp": ts, "names": [f"joint{i}" for i in range(1, 8)],
+                                            "torque": np.asarray(sample.torque).tolist(), "limit": limits.tolist(),
+                                            "ratio": (np.abs(sample.torque) / limits).tolist(),
+                                            "predicted": np.asarray(sample.predicted_torque).tolist()})
+        writer.write("/hand_wrench", t, {"timestamp": ts, "sensor_force": vec3(sample.sensor_force),
+                                          "sensor_torque": vec3(sample.sensor_torque), "hand_force": vec3(sample.hand_force),
+                                          "hand_force_norm": float(np.linalg.norm(sample.hand_force)),
+                                          "predicted_force": vec3(sample.predicted_force),
+                                          "predicted_force_norm": float(np.linalg.norm(sample.predicted_force)),
+                                          "payload_force": float(sample.payload_force),
+                                          "grasp_force": vec3(sample.grasp_wrench[:3]),
+                                          "grasp_torque": vec3(sample.grasp_wrench[3:])})
+        obj_pose, planned = sample.object_pose, sample.planned_pose
+        writer.write("/object_pose", t, {"timestamp": ts, "phase": sample.phase,
+                                          "pose": {"position": vec3(obj_pose[:3]), "orientation": quat_wxyz(obj_pose[3:])},
+                                          "planned": {"position": vec3(planned[:3]), "orientation": quat_wxyz(planned[3:])},
+                                          "position_error": float(np.linalg.norm(obj_pose[:3] - planned[:3])),
+                                          "rotation_error": rotation_angle(obj_pose, planned),
+                                          "path_index": int(sample.path_index),
+                                          "in_hand_slip": float(sample.in_hand_slip),
+                                          "in_hand_rotation": float(sample.in_hand_rotation)})
+        contacts, arrows = [], []
+        total = np.zeros(3)
+        wrench = np.zeros(6)
+        obj_geoms = set(self.obj_geoms)
+        for i in range(data.ncon):
+            c = data.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if g1 in obj_geoms and g2 in self.env_geom_names:
+                env, sign = g2, -1.0
+            elif g2 in obj_geoms and g1 in self.env_geom_names:
+                env, sign = g1, 1.0
+            else:
+                continue
+            mujoco.mj_contactForce(model, data, i, wrench)
+            frame = c.frame.reshape(3, 3)
+            force = sign * (frame.T @ wrench[:3])  # environment on object
+            normal = sign * frame[0]
+            total += force
+            contacts.append({"geom": self.env_geom_names[env], "point": vec3(c.pos), "normal": vec3(normal), "force": vec3(force)})
+            arrows.append(_arrow(c.pos, force, (0.1, 0.5, 1.0, 1.0)))
+        writer.write("/contacts", t, {"timestamp": ts, "contacts": contacts, "total_force": vec3(total)})
+        tcp_pos = data.site_xpos[self.tcp].copy()
+        arrows.append(_arrow(tcp_pos, sample.hand_force, (1.0, 0.3, 0.1, 1.0)))
+        tcp_quat = np.zeros(4)
+        mujoco.mju_mat2Quat(tcp_quat, data.site_xmat[self.tcp])
+        base = model.body("base").id
+        writer.write("/tf", t, {"transforms": [
+            {"timestamp": ts, "parent_frame_id": "world", "child_frame_id": "base", "translation": vec3(data.xpos[base]),
+             "rotation": quat_wxyz(data.xquat[base])},
+            {"timestamp": ts, "parent_frame_id": "world", "child_frame_id": "object", "translation": vec3(obj_pose[:3]),
+             "rotation": quat_wxyz(obj_pose[3:])},
+            {"timestamp": ts, "parent_frame_id": "world", "child_frame_id": "tcp", "translation": vec3(tcp_pos),
+             "rotation": quat_wxyz(tcp_quat)},
+        ]})
+        if (writer.counts["/tf"] - 1) % SCENE_EVERY:
+            return  # the 3D scene at a fifth of the log rate: Foxglove keeps the entities in between
+        cubes = []
+        static = [g for g in self.env_geom_names if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX] if writer.counts["/scene"] == 0 else []
+        for g in list(self.obj_geoms) + static:
+            if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX:
+                continue
+            q = np.zeros(4)
+            mujoco.mju_mat2Quat(q, data.geom_xmat[g])
+            colour = model.geom_rgba[g]
+            cubes.append({"pose": {"position": vec3(data.geom_xpos[g]), "orientation": quat_wxyz(q)},
+                          "size": vec3(2 * model.geom_size[g]),
+                          "color": {"r": float(colour[0]), "g": float(colour[1]), "b": float(colour[2]), "a": float(colour[3])}})
+        # Entities replace those of the same id; lifetime 0 keeps them: the environment is sent once.
+        entities = [{"timestamp": ts, "frame_id": "world", "id": "object", "lifetime": {"sec": 0, "nsec": 0},
+                     "frame_locked": False, "cubes": cubes[: len(self.obj_geoms)], "arrows": arrows}]
+        if static:
+            entities.append({"timestamp": ts, "frame_id": "world", "id": "environment", "lifetime": {"sec": 0, "nsec": 0},
+                             "frame_locked": False, "cubes": cubes[len(self.obj_geoms):], "arrows": []})
+        writer.write("/scene", t, {"deletions": [], "entities": entities})
+
+
+def _arrow(origin, force, colour, scale=0.01):
+    """A Foxglove arrow from ``origin`` along ``force`` (1 cm per N)."""
+    length = float(np.linalg.norm(force))
+    direction = force / length if length > 1e-9 else np.array([1.0, 0.0, 0.0])
+    # Foxglove arrows point along their pose's +x: rotate x onto the direction.
+    quat = np.zeros(4)
+    mujoco.mju_quatZ2Vec(quat, direction)  # z onto direction ...
+    turn = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0])  # ... after x onto z (+90 deg about y)
+    out = np.zeros(4)
+    mujoco.mju_mulQuat(out, quat, turn)
+    return {"pose": {"position": vec3(origin), "orientation": quat_wxyz(out)}, "shaft_length": max(length * scale, 1e-3),
+            "shaft_diameter": 0.01, "head_length": 0.02, "head_diameter": 0.02,
+            "color": {"r": colour[0], "g": colour[1], "b": colour[2], "a": colour[3]}}

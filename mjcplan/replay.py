@@ -34,7 +34,7 @@ import mujoco
 import numpy as np
 
 from .errors import ParameterError
-from .mcaplog import LogWriter, quat_wxyz, stamp, vec3
+from .mcaplog import ReplayLogger, ReplaySample, json_list
 from .poses import rotation_angle
 from .scene import ARM_JOINTS, GRAVITY, Scene
 
@@ -49,7 +49,6 @@ BASE_SPEED = 0.05  # m/s
 # moment (tatami_unload J4 went 0.95 -> 1.11 of its limit). A real arm's reducers are compliant too.
 KP = np.array([1200.0, 1200.0, 900.0, 900.0, 600.0, 300.0, 300.0])  # N m/rad
 KD = np.array([66.0, 66.0, 44.0, 44.0, 27.0, 16.0, 16.0])  # N m s/rad
-SCENE_EVERY = 5  # log samples between /scene updates
 FEEDFORWARD_EVERY = 4  # physics steps (8 ms) between updates of the feed-forward torque
 GOAL_POSITION_TOLERANCE = 0.02  # m: the verdict's "at the goal"
 GOAL_ROTATION_TOLERANCE = np.radians(5.0)
@@ -214,7 +213,7 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", log_p
 
         meta["mjcplan"] = __version__
         meta.update(metadata or {})
-        writer = LogWriter(log_path, meta)
+        writer = ReplayLogger(log_path, meta, model, scene)
 
     limits = robot.torque_limits
     jacp = np.zeros((3, model.nv))
@@ -282,8 +281,8 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", log_p
             if progress and step % (log_every * 50) == 0:
                 progress(t, end_time)
             if writer is not None:
-                _log(writer, model, data, t, tau, limits, trajectory.predicted_torques[k], sensor_force, sensor_torque,
-                     hand_force, pred, robot.max_hand_force, obj_pose, planned, k, obj_geoms, env_geom_names, tcp)
+                writer.log(data, ReplaySample(t, "move", tau, limits, trajectory.predicted_torques[k], sensor_force, sensor_torque,
+                                              hand_force, pred, robot.max_hand_force, obj_pose, planned, k, np.zeros(6), 0.0, 0.0))
         final = data.qpos[obj_adr : obj_adr + 7].copy()
         wall = time.perf_counter() - wall0
         summary = None
@@ -314,98 +313,3 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", log_p
     )
 
 
-def json_list(values) -> str:
-    return "[" + ", ".join(f"{float(v):.4f}" for v in values) + "]"
-
-
-def _log(writer, model, data, t, tau, limits, predicted, sensor_force, sensor_torque, hand_force, pred, payload_force,
-         obj_pose, planned, k, obj_geoms, env_geom_names, tcp):
-    ts = stamp(t)
-    joints = []
-    for j in range(model.njnt):
-        if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
-            continue
-        qa, va = model.jnt_qposadr[j], model.jnt_dofadr[j]
-        joints.append({"name": model.joint(j).name, "position": float(data.qpos[qa]), "velocity": float(data.qvel[va]),
-                       "effort": float(data.qfrc_actuator[va])})
-    writer.write("/joint_states", t, {"timestamp": ts, "joints": joints})
-    writer.write("/joint_torques", t, {"timestamp": ts, "names": list(ARM_JOINTS), "torque": tau.tolist(),
-                                        "limit": limits.tolist(), "ratio": (np.abs(tau) / limits).tolist(),
-                                        "predicted": np.asarray(predicted).tolist()})
-    writer.write("/hand_wrench", t, {"timestamp": ts, "sensor_force": vec3(sensor_force), "sensor_torque": vec3(sensor_torque),
-                                      "hand_force": vec3(hand_force), "hand_force_norm": float(np.linalg.norm(hand_force)),
-                                      "predicted_force": vec3(pred), "predicted_force_norm": float(np.linalg.norm(pred)),
-                                      "payload_force": float(payload_force)})
-    writer.write("/object_pose", t, {"timestamp": ts,
-                                      "pose": {"position": vec3(obj_pose[:3]), "orientation": quat_wxyz(obj_pose[3:])},
-                                      "planned": {"position": vec3(planned[:3]), "orientation": quat_wxyz(planned[3:])},
-                                      "position_error": float(np.linalg.norm(obj_pose[:3] - planned[:3])),
-                                      "rotation_error": rotation_angle(obj_pose, planned), "path_index": int(k)})
-    contacts, arrows = [], []
-    total = np.zeros(3)
-    wrench = np.zeros(6)
-    for i in range(data.ncon):
-        c = data.contact[i]
-        g1, g2 = int(c.geom1), int(c.geom2)
-        if g1 in obj_geoms and g2 in env_geom_names:
-            env, sign = g2, -1.0
-        elif g2 in obj_geoms and g1 in env_geom_names:
-            env, sign = g1, 1.0
-        else:
-            continue
-        mujoco.mj_contactForce(model, data, i, wrench)
-        frame = c.frame.reshape(3, 3)
-        force = sign * (frame.T @ wrench[:3])  # environment on object
-        normal = sign * frame[0]
-        total += force
-        contacts.append({"geom": env_geom_names[env], "point": vec3(c.pos), "normal": vec3(normal), "force": vec3(force)})
-        arrows.append(_arrow(c.pos, force, (0.1, 0.5, 1.0, 1.0)))
-    writer.write("/contacts", t, {"timestamp": ts, "contacts": contacts, "total_force": vec3(total)})
-    tcp_pos = data.site_xpos[tcp].copy()
-    arrows.append(_arrow(tcp_pos, hand_force, (1.0, 0.3, 0.1, 1.0)))
-    tcp_quat = np.zeros(4)
-    mujoco.mju_mat2Quat(tcp_quat, data.site_xmat[tcp])
-    base = model.body("base").id
-    writer.write("/tf", t, {"transforms": [
-        {"timestamp": ts, "parent_frame_id": "world", "child_frame_id": "base", "translation": vec3(data.xpos[base]),
-         "rotation": quat_wxyz(data.xquat[base])},
-        {"timestamp": ts, "parent_frame_id": "world", "child_frame_id": "object", "translation": vec3(obj_pose[:3]),
-         "rotation": quat_wxyz(obj_pose[3:])},
-        {"timestamp": ts, "parent_frame_id": "world", "child_frame_id": "tcp", "translation": vec3(tcp_pos),
-         "rotation": quat_wxyz(tcp_quat)},
-    ]})
-    if (writer.counts["/tf"] - 1) % SCENE_EVERY:
-        return  # the 3D scene at a fifth of the log rate: Foxglove keeps the entities in between
-    cubes = []
-    static = [g for g in env_geom_names if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX] if writer.counts["/scene"] == 0 else []
-    for g in list(obj_geoms) + static:
-        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX:
-            continue
-        q = np.zeros(4)
-        mujoco.mju_mat2Quat(q, data.geom_xmat[g])
-        colour = model.geom_rgba[g]
-        cubes.append({"pose": {"position": vec3(data.geom_xpos[g]), "orientation": quat_wxyz(q)},
-                      "size": vec3(2 * model.geom_size[g]),
-                      "color": {"r": float(colour[0]), "g": float(colour[1]), "b": float(colour[2]), "a": float(colour[3])}})
-    # Entities replace those of the same id; lifetime 0 keeps them: the environment is sent once.
-    entities = [{"timestamp": ts, "frame_id": "world", "id": "object", "lifetime": {"sec": 0, "nsec": 0},
-                 "frame_locked": False, "cubes": cubes[: len(obj_geoms)], "arrows": arrows}]
-    if static:
-        entities.append({"timestamp": ts, "frame_id": "world", "id": "environment", "lifetime": {"sec": 0, "nsec": 0},
-                         "frame_locked": False, "cubes": cubes[len(obj_geoms):], "arrows": []})
-    writer.write("/scene", t, {"deletions": [], "entities": entities})
-
-
-def _arrow(origin, force, colour, scale=0.01):
-    """A Foxglove arrow from ``origin`` along ``force`` (1 cm per N)."""
-    length = float(np.linalg.norm(force))
-    direction = force / length if length > 1e-9 else np.array([1.0, 0.0, 0.0])
-    # Foxglove arrows point along their pose's +x: rotate x onto the direction.
-    quat = np.zeros(4)
-    mujoco.mju_quatZ2Vec(quat, direction)  # z onto direction ...
-    turn = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0])  # ... after x onto z (+90 deg about y)
-    out = np.zeros(4)
-    mujoco.mju_mulQuat(out, quat, turn)
-    return {"pose": {"position": vec3(origin), "orientation": quat_wxyz(out)}, "shaft_length": max(length * scale, 1e-3),
-            "shaft_diameter": 0.01, "head_length": 0.02, "head_diameter": 0.02,
-            "color": {"r": colour[0], "g": colour[1], "b": colour[2], "a": colour[3]}}
