@@ -54,6 +54,20 @@
       <default class="finger">
         <joint type="slide" axis="0 1 0" range="0 0.042" damping="5" armature="0.01"/>
         <geom rgba="0.2 0.2 0.2 1"/>
+        <!-- The pads: what holds the object. MuJoCo Menagerie's xArm pad boxes (F§3.4: 30 x 4 x 19 mm) and
+             their contact parameters (F§3.4 "Pad contact params (MEN)"): friction 0.6, the lower of
+             Menagerie's two pads (0.7 / 0.6), so the grasp is not credited more than the worse pad holds;
+             priority 1 so a pad-object contact takes the pad's friction, not the larger of the two; the
+             stiff solref 0.004 1 / solimp 0.95 0.99 0.001, so 30 N presses the pad about 0.1 mm in.
+             condim 3 on purpose: a pad face on an object face gives MuJoCo's box-box contact up to four
+             points at the pad's corners, whose normal forces shift towards an edge under a tilting moment
+             and whose tangential forces resist torsion at the corners' lever arms -- the pad's own limit
+             surface, which the planner's grasp model (statics.py) uses too. Torsional or rolling
+             friction per point (condim 4/6) would count that resistance twice. -->
+        <default class="pad">
+          <geom type="box" size="0.015 0.002 0.0095" friction="0.6 0.005 0.0001" condim="3" priority="1"
+                solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.1 0.1 0.1 1"/>
+        </default>
       </default>
     </default>
   </default>
@@ -157,15 +171,13 @@
                                 <inertial pos="0 0.016 0.14" mass="0.048304" diaginertia="1.88e-5 1.75e-5 3.57e-6"/>
                                 <!-- F§3.4: finger 32 mm wide; MEN pad boxes 30 x 4 x 19 mm; fingertip ~174 mm. -->
                                 <geom name="left_finger_link" class="finger" type="box" size="0.016 0.006 0.035" pos="0 0.012 0.138"/>
-                                <geom name="left_pad" class="finger" type="box" size="0.015 0.002 0.0095" pos="0 0.002 0.172"
-                                      rgba="0.1 0.1 0.1 1"/>
+                                <geom name="left_pad" class="pad" pos="0 0.002 0.172"/>
                               </body>
                               <body name="right_finger" pos="0 0 0">
                                 <joint name="right_finger" class="finger" axis="0 -1 0"/>
                                 <inertial pos="0 -0.016 0.14" mass="0.048304" diaginertia="1.88e-5 1.75e-5 3.57e-6"/>
                                 <geom name="right_finger_link" class="finger" type="box" size="0.016 0.006 0.035" pos="0 -0.012 0.138"/>
-                                <geom name="right_pad" class="finger" type="box" size="0.015 0.002 0.0095" pos="0 -0.002 0.172"
-                                      rgba="0.1 0.1 0.1 1"/>
+                                <geom name="right_pad" class="pad" pos="0 -0.002 0.172"/>
                               </body>
                               <!-- TCP: 172 mm from the flange along its z (F§3.1 Studio default TCP offset). Its
                                    z is the approach direction, its y the finger-closing axis. -->
@@ -196,10 +208,25 @@
     <motor name="joint5" joint="joint5" class="size2"/>
     <motor name="joint6" joint="joint6" class="size3"/>
     <motor name="joint7" joint="joint7" class="size3"/>
-    <!-- Fingers: 30 N clamping force (F§3.1); position servo on the half-opening. -->
-    <position name="left_finger" joint="left_finger" kp="1000" ctrlrange="0 0.042" forcerange="-30 30"/>
-    <position name="right_finger" joint="right_finger" kp="1000" ctrlrange="0 0.042" forcerange="-30 30"/>
+    <!-- The gripper: one motor drives both fingers (the real one has one motor and a linkage, F§3.5), a
+         position servo on the opening (tendon "opening", m between the pads) whose force is limited to the
+         30 N clamping force (F§3.1). The tendon's force acts on each finger joint with coefficient 1, so at
+         the limit each pad presses with 30 N; commanding an opening smaller than the object keeps it at
+         the limit, the way the real gripper squeezes what it holds. kp: 30 N at 3 mm of closing error. -->
+    <position name="gripper" tendon="opening" kp="10000" kv="100" ctrlrange="0 0.084" forcerange="-30 30"/>
   </actuator>
+
+  <tendon>
+    <fixed name="opening">
+      <joint joint="left_finger" coef="1"/>
+      <joint joint="right_finger" coef="1"/>
+    </fixed>
+  </tendon>
+
+  <equality>
+    <!-- The linkage couples the fingers: they open and close together (F§3.5, Menagerie's joint equality). -->
+    <joint name="finger_coupling" joint1="left_finger" joint2="right_finger" solref="0.005 1"/>
+  </equality>
 
   <sensor>
     <force name="hand_force" site="ft_sensor"/>

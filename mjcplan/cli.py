@@ -113,11 +113,16 @@ def _plan_summary(result) -> dict:
 
 
 def _report_dict(report) -> dict:
-    return {"variant": report.variant, "torque_limits": report.torque_limits_mode, "verdict": report.verdict,
+    return {"variant": report.variant, "torque_limits": report.torque_limits_mode, "grasp_model": report.grasp_model,
+            "grip_force": None if np.isnan(report.grip_force) else report.grip_force, "verdict": report.verdict,
+            "ok": report.ok, "failures": list(report.failures),
             "within_limits": report.within_limits, "peak_torque_ratio": report.peak_torque_ratio.round(4).tolist(),
             "peak_torque": report.peak_torque.round(3).tolist(), "peak_hand_force": round(report.peak_hand_force, 3),
             "peak_hand_force_predicted": round(report.peak_hand_force_predicted, 3),
             "goal_position_error": round(report.goal_position_error, 5), "goal_rotation_error": round(report.goal_rotation_error, 5),
+            "rest_position_error": round(report.rest_position_error, 5), "rest_rotation_error": round(report.rest_rotation_error, 5),
+            "in_hand_slip": round(report.in_hand_slip, 5), "in_hand_rotation": round(report.in_hand_rotation, 5),
+            "peak_grasp_wrench": report.peak_grasp_wrench.round(3).tolist(),
             "realtime_factor": round(report.realtime_factor, 1), "log": report.log_path}
 
 
@@ -156,10 +161,10 @@ def _format_plan(summary) -> str:
     return "\n".join(lines)
 
 
-def _replay(scene, result, remove, torque_limits, log_path, json_mode, trajectory=None):
+def _replay(scene, result, remove, torque_limits, log_path, json_mode, trajectory=None, grasp="friction", grip_force=None):
     from .replay import replay
 
-    bar = _bar(100, f"replay {'without ' + ', '.join(remove) if remove else 'with table'}", not json_mode)
+    bar = _bar(100, f"replay {'without ' + ', '.join(remove) if remove else 'with table'} ({grasp} grasp)", not json_mode)
 
     def progress(t, end):
         if bar is not None:
@@ -167,7 +172,7 @@ def _replay(scene, result, remove, torque_limits, log_path, json_mode, trajector
             bar.refresh()
 
     report = replay(scene, result, remove=remove, torque_limits=torque_limits, log_path=log_path, progress=progress,
-                    trajectory=trajectory)
+                    trajectory=trajectory, grasp=grasp, grip_force=grip_force)
     if bar is not None:
         bar.close()
     return report
@@ -186,22 +191,27 @@ def cmd_run(args) -> int:
     from .planfile import save_plan
 
     save_plan(result, scene.path, folder / f"{scene.name}.plan.npz")
-    reports = []
-    for remove, label in (((), "with_table"), ((args.remove,), f"without_{args.remove}")):
-        reports.append(_replay(scene, result, remove, args.torque_limits, folder / f"{scene.name}_{label}.mcap", args.json))
+    # With the support, the grasp the user asked for (the real one by default); without it, the paper's
+    # comparison: "the robot followed the same motion", held rigidly (weld), so only the torques differ.
+    with_table = _replay(scene, result, (), args.torque_limits, folder / f"{scene.name}_with_table.mcap", args.json,
+                         grasp=args.grasp, grip_force=args.grip_force)
+    without = _replay(scene, result, (args.remove,), args.torque_limits, folder / f"{scene.name}_without_{args.remove}.mcap",
+                      args.json, grasp="weld")
+    reports = [with_table, without]
     summary["replays"] = [_report_dict(r) for r in reports]
-    with_table, without = reports
-    supported = with_table.within_limits and with_table.at_goal
+    supported = with_table.ok
+    over = [f"joint{j + 1} {r:.2f}x" for j, r in enumerate(without.peak_torque_ratio) if r > 1.0]
     summary["verdict"] = (
-        f"{'PASS' if supported else 'FAIL'}: with the {args.remove} {with_table.verdict.split(': ', 1)[1]}; "
-        f"without it {without.verdict.split(': ', 1)[1].split(';')[0]}")
+        f"{'PASS' if supported else 'FAIL'}: with the {args.remove} ({with_table.grasp_model} grasp) {with_table.verdict}; "
+        f"without it (same motion, weld grasp) " + ("over the torque limits: " + ", ".join(over) if over else "torques within limits"))
     if args.json:
         print(json.dumps(summary))
     else:
         print(_format_plan(summary))
         for r in reports:
-            print(f"replay {r.variant:<18} peak |tau|/limit " + " ".join(f"{x:.2f}" for x in r.peak_torque_ratio)
-                  + f"  hand {r.peak_hand_force:.1f} N  ({r.realtime_factor:.0f}x real time)  log {r.log_path}")
+            print(f"replay {r.variant:<18} {r.grasp_model:<8} peak |tau|/limit " + " ".join(f"{x:.2f}" for x in r.peak_torque_ratio)
+                  + f"  hand {r.peak_hand_force:.1f} N  in-hand slip {r.in_hand_slip * 1000:.1f} mm"
+                  + f"  ({r.realtime_factor:.0f}x real time)  log {r.log_path}")
         print(summary["verdict"])
     return 0 if supported else 1
 
@@ -218,11 +228,12 @@ def cmd_replay(args) -> int:
     trajectory = result.baseline_trajectory if args.trajectory == "sequential" else result.robot_trajectory
     if trajectory is None:
         raise MjcplanError(f"the plan file has no {args.trajectory} trajectory")
-    report = _replay(scene, result, tuple(args.remove or ()), args.torque_limits, log, args.json, trajectory)
+    report = _replay(scene, result, tuple(args.remove or ()), args.torque_limits, log, args.json, trajectory,
+                     grasp=args.grasp, grip_force=args.grip_force)
     print(json.dumps(_report_dict(report)) if args.json else
           f"{report.verdict}\npeak |tau|/limit " + " ".join(f"{x:.2f}" for x in report.peak_torque_ratio)
           + (f"\nlog written to {report.log_path}" if report.log_path else ""))
-    return 0 if report.within_limits and report.at_goal else 1
+    return 0 if report.ok else 1
 
 
 def cmd_inspect(args) -> int:
@@ -354,6 +365,12 @@ def cmd_bench(args, rest) -> int:
     return bench_main(rest)
 
 
+def _grasp_args(p):
+    p.add_argument("--grasp", default="friction", choices=["friction", "weld"],
+                   help="how the hand holds the object in the replay: the fingers by friction (default) or a weld (idealisation)")
+    p.add_argument("--grip-force", type=float, default=None, help="grip force per pad in N (default: the robot MJCF's, 30 N)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="mjcplan", description="Plan and physically verify contact-rich manipulation of heavy objects.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -365,6 +382,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--out", default="logs", help="folder for the plan file and the two logs (default logs/)")
         p.add_argument("--remove", default="table", help="environment body to remove in the comparison (default table)")
         p.add_argument("--torque-limits", default="reported", choices=["reported", "enforced"])
+        _grasp_args(p)
     plan = sub.add_parser("plan", help="plan only, to a plan file")
     plan.add_argument("scene")
     _planning_args(plan)
@@ -374,6 +392,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--remove", action="append", help="environment body to remove (repeatable)")
     replay.add_argument("--torque-limits", default="reported", choices=["reported", "enforced"])
     replay.add_argument("--trajectory", default="optimised", choices=["optimised", "sequential"])
+    _grasp_args(replay)
     replay.add_argument("--log", default=None, help="MCAP log to write")
     replay.add_argument("--json", action="store_true")
     inspect = sub.add_parser("inspect", help="summarise MCAP logs, plot, export CSV")

@@ -25,9 +25,12 @@ def summarise(path) -> dict:
     within = bool(np.all(ratio <= 1.0))
     over = [f"joint{j + 1} {r:.2f}x" for j, r in enumerate(ratio) if r > 1.0]
     verdict = ("torques within limits" if within else "over the torque limits: " + ", ".join(over))
-    if "report.goal_position_error" in metadata:
-        verdict += (f"; object {float(metadata['report.goal_position_error']) * 100:.1f} cm / "
-                    f"{np.degrees(float(metadata['report.goal_rotation_error'])):.1f} deg from the goal")
+    if "report.verdict" in metadata:  # the replay's own verdict: torques, in-hand slip, payload, goal after hold and release
+        verdict = metadata["report.verdict"]
+    slip = [m.get("in_hand_slip", np.nan) for _, m in messages.get("/object_pose", []) if m.get("phase") in ("move", "hold")]
+    slip_rotation = [m.get("in_hand_rotation", np.nan) for _, m in messages.get("/object_pose", []) if m.get("phase") in ("move", "hold")]
+    grasp = [[m["grasp_force"][k] for k in "xyz"] + [m["grasp_torque"][k] for k in "xyz"]
+             for _, m in messages.get("/hand_wrench", []) if "grasp_force" in m]
     return {
         "path": str(path),
         "channels": {topic: {"schema": schemas.get(topic, ""), "messages": len(series)} for topic, series in sorted(messages.items())},
@@ -38,6 +41,10 @@ def summarise(path) -> dict:
         "peak_hand_force": float(max(hand)) if hand else float("nan"),
         "peak_hand_force_predicted": float(max(predicted)) if predicted else float("nan"),
         "within_limits": within,
+        "grasp_model": metadata.get("grasp_model", "?"),
+        "in_hand_slip": float(np.nanmax(slip)) if slip else float("nan"),
+        "in_hand_rotation": float(np.nanmax(slip_rotation)) if slip_rotation else float("nan"),
+        "peak_grasp_wrench": np.abs(np.array(grasp)).max(axis=0).tolist() if grasp else [float("nan")] * 6,
         "verdict": verdict,
     }
 
@@ -53,6 +60,10 @@ def format_summary(summary: dict) -> str:
         flag = "  OVER" if j["ratio"] > 1.0 else ""
         lines.append(f"{j['joint']:<8} {j['peak_torque']:>16.2f}  {j['limit']:>11.0f}  {j['ratio']:>5.2f}{flag}")
     lines.append(f"peak hand force: {summary['peak_hand_force']:.1f} N measured, {summary['peak_hand_force_predicted']:.1f} N planned")
+    lines.append(f"grasp ({summary['grasp_model']}): in-hand slip {summary['in_hand_slip'] * 1000:.1f} mm / "
+                 f"{np.degrees(summary['in_hand_rotation']):.1f} deg; peak wrench at the TCP (gripper frame) |F| "
+                 + " ".join(f"{v:.1f}" for v in summary["peak_grasp_wrench"][:3]) + " N, |tau| "
+                 + " ".join(f"{v:.2f}" for v in summary["peak_grasp_wrench"][3:]) + " N m")
     lines.append(f"verdict: {summary['verdict']}")
     return "\n".join(lines)
 

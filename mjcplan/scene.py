@@ -196,7 +196,7 @@ def _robot(model: mujoco.MjModel, path: Path) -> RobotInfo:
         numerics[name] = float(model.numeric_data[model.numeric_adr[nid]])
     limits = np.zeros(7)
     for i, jid in enumerate(arm):
-        act = [a for a in range(model.nu) if model.actuator_trnid[a, 0] == jid]
+        act = [a for a in range(model.nu) if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and model.actuator_trnid[a, 0] == jid]
         if not act:
             raise SceneError(f"{path}: arm joint '{ARM_JOINTS[i]}' has no actuator: its force range is the torque limit")
         limits[i] = float(np.max(np.abs(model.actuator_forcerange[act[0]])))

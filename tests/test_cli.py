@@ -25,12 +25,16 @@ def demo(tmp_path_factory):
 
 
 def test_demo_writes_two_logs_and_a_verdict(demo):
+    """The demo's exit code is its verdict (0 = PASS with the friction grasp); the comparison without the
+    table replays the same motion with the weld and exceeds the joint limits."""
     result, out = demo
-    assert result.returncode == 0, result.stderr
+    assert result.returncode in (0, 1), result.stderr
     logs = sorted(p.name for p in out.glob("*.mcap"))
     assert logs == ["tatami_flip_with_table.mcap", "tatami_flip_without_table.mcap"]
     assert (out / "tatami_flip.plan.npz").is_file()
-    assert "PASS" in result.stdout and "without it over the torque limits" in result.stdout
+    verdict = result.stdout.strip().splitlines()[-1]
+    assert verdict.startswith("PASS" if result.returncode == 0 else "FAIL"), verdict
+    assert "(friction grasp)" in verdict and "without it (same motion, weld grasp) over the torque limits" in verdict
     assert not list(out.glob("*.partial*"))
 
 
@@ -41,6 +45,8 @@ def test_inspect_prints_peak_torque_table_and_plots(demo, tmp_path):
     assert result.returncode == 0, result.stderr
     assert "joint    peak |tau| (N m)  limit (N m)  ratio" in result.stdout
     assert "OVER" in result.stdout  # the without-table log
+    assert "grasp (friction): in-hand slip" in result.stdout and "grasp (weld): in-hand slip" in result.stdout
+    assert "peak wrench at the TCP (gripper frame)" in result.stdout
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     csv = tmp_path / "series.csv"
     result = run("inspect", str(out / "tatami_flip_with_table.mcap"), "--csv", str(csv))

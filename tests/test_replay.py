@@ -21,31 +21,33 @@ def flip(scenes):
 
 
 @pytest.fixture(scope="module")
-def with_table(flip, tmp_path_factory):
+def with_table_weld(flip, tmp_path_factory):
+    """The flip replayed with the weld idealisation (the friction grasp is tested in test_grasp_physics.py
+    and, on the four tasks, in test_tasks_physics.py)."""
     scene, plan = flip
     path = tmp_path_factory.mktemp("logs") / "flip.mcap"
-    return replay(scene, plan, torque_limits="reported", log_path=path)
+    return replay(scene, plan, torque_limits="reported", grasp="weld", log_path=path)
 
 
-def test_flip_with_table_stays_within_limits_and_reaches_goal(with_table):
-    report = with_table
+def test_flip_with_table_and_weld_stays_within_limits_and_reaches_goal(with_table_weld):
+    report = with_table_weld
     assert report.within_limits, report.verdict
     assert report.goal_position_error < 0.02
     assert report.goal_rotation_error < np.radians(5)
     assert report.verdict.startswith("OK")
 
 
-def test_measured_hand_force_agrees_with_prediction(with_table):
+def test_measured_hand_force_agrees_with_prediction(with_table_weld):
     """Peak within 30 % (or 3 N) of the planner's, and 8 N RMS along the motion: the weld over-constrains
     the object a little (the residual sideways force of a rigid grasp on a compliant base)."""
-    report = with_table
+    report = with_table_weld
     assert abs(report.peak_hand_force - report.peak_hand_force_predicted) <= max(3.0, 0.3 * report.peak_hand_force_predicted)
     assert report.hand_force_error_rms < 8.0
     assert report.peak_hand_force < 34.32  # within the payload, as planned
 
 
-def test_log_reads_back_with_schemas_and_counts(with_table):
-    with open(with_table.log_path, "rb") as f:
+def test_log_reads_back_with_schemas_and_counts(with_table_weld):
+    with open(with_table_weld.log_path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
         schemas = {s.id: s for s in summary.schemas.values()}
@@ -58,21 +60,24 @@ def test_log_reads_back_with_schemas_and_counts(with_table):
         counts = summary.statistics.channel_message_counts
         n = counts[channels["/joint_torques"].id]
         # 25 Hz over the whole replay, one message per topic per sample; the 3D scene every fifth sample.
-        assert n == pytest.approx(with_table.sim_time * 25, abs=2)
+        assert n == pytest.approx(with_table_weld.sim_time * 25, abs=2)
         for topic, channel in channels.items():
             assert counts[channel.id] == (-(-n // 5) if topic == "/scene" else n), topic
-    metadata, messages, _ = read_log(with_table.log_path)
+    metadata, messages, _ = read_log(with_table_weld.log_path)
     assert metadata["scene"] == "tatami_flip" and metadata["thickness"] == "dynamic"
+    assert metadata["grasp_model"] == "weld"
+    phases = [m["phase"] for _, m in messages["/object_pose"]]
+    assert [p for i, p in enumerate(phases) if i == 0 or p != phases[i - 1]] == ["close", "move", "hold", "release", "rest"]
     first = messages["/joint_torques"][0][1]
     assert first["limit"] == [50, 50, 30, 30, 30, 20, 20]
-    assert np.max([m["ratio"] for _, m in messages["/joint_torques"]]) == pytest.approx(with_table.peak_torque_ratio.max(), rel=1e-6)
+    assert np.max([m["ratio"] for _, m in messages["/joint_torques"]]) == pytest.approx(with_table_weld.peak_torque_ratio.max(), rel=1e-6)
 
 
 def test_without_table_the_joints_exceed_their_limits(flip):
     scene, plan = flip
-    report = replay(scene, plan, remove=("table",), torque_limits="reported")
+    report = replay(scene, plan, remove=("table",), torque_limits="reported", grasp="weld")
     assert not report.within_limits
-    assert report.peak_hand_force > scene.robot.max_hand_force  # the arm now carries the tatami
+    assert report.peak_hand_force > 0.95 * scene.object.weight  # the arm now carries the whole tatami
 
 
 def test_interrupted_replay_leaves_no_file(flip, tmp_path):
@@ -96,7 +101,7 @@ def test_enforced_limits_saturate_without_the_table(flip):
     """With the motors' force ranges on, the arm cannot hold the tatami alone: motors saturate and the
     object does not reach the goal."""
     scene, plan = flip
-    report = replay(scene, plan, remove=("table",), torque_limits="enforced")
+    report = replay(scene, plan, remove=("table",), torque_limits="enforced", grasp="weld")
     assert report.peak_torque_ratio.max() == pytest.approx(1.0, abs=1e-3)
     assert not report.within_limits and not report.at_goal
     assert "saturated" in report.verdict
