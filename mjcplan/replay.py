@@ -12,7 +12,8 @@ environment bodies named in ``remove`` (``("table",)``) are deleted. The grasp i
   friction (0.6, priority 1, condim 3: up to four corner points per pad face). Contacts use elliptic
   friction cones (the planner's inscribed pyramids lie inside them) and MuJoCo's noslip solver
   (``NOSLIP_ITERATIONS``): MuJoCo's soft contacts otherwise let a static grasp creep under a steady
-  tangential load (measured: a 1 kg bar crept 2.9 mm in 5 s without it, < 0.1 mm with it);
+  tangential load (measured on the 1 kg bar of tests/test_grasp_physics.py held 5 s in the air: 4.4 mm
+  of creep without it, 0.13 mm with 5 iterations, 0.04 mm / 0.14 deg with 20);
 - ``"weld"``: the rigid-attachment idealisation: a weld between the gripper and the object transmits any
   force and torque, and the gripper does not collide with the object. The paper's table-removed
   comparison ("the robot followed the same motion") uses it; its report and log say ``grasp_model="weld"``.

@@ -65,7 +65,7 @@ def test_log_reads_back_with_schemas_and_counts(with_table_weld):
             assert counts[channel.id] == (-(-n // 5) if topic == "/scene" else n), topic
     metadata, messages, _ = read_log(with_table_weld.log_path)
     assert metadata["scene"] == "tatami_flip" and metadata["thickness"] == "dynamic"
-    assert metadata["grasp_model"] == "weld"
+    assert metadata["grasp_model"] == "weld" and metadata["grip_force"] == "nan"  # the weld has no grip force
     phases = [m["phase"] for _, m in messages["/object_pose"]]
     assert [p for i, p in enumerate(phases) if i == 0 or p != phases[i - 1]] == ["close", "move", "hold", "release", "rest"]
     first = messages["/joint_torques"][0][1]
