@@ -167,8 +167,11 @@ def annotate_grasps(
     params = dict(spacing=spacing, approach_step=approach_step, cone=cone, min_depth=min_depth,
                   target_depth=target_depth, max_depth=max_depth, samples_per_m2=samples_per_m2, seed=seed,
                   opening=scene.robot.gripper_max_opening, version=1)
+    # The key covers all the result depends on: the mesh, the parameters and the gripper's geometry.
+    boxes = _gripper_boxes(ArmModel(scene))
+    gripper_bytes = b"".join(size.round(9).tobytes() + np.asarray(pose).round(9).tobytes() for size, pose in boxes)
     key = hashlib.sha1(
-        mesh.vertices.round(9).tobytes() + mesh.faces.tobytes() + repr(sorted(params.items())).encode()
+        mesh.vertices.round(9).tobytes() + mesh.faces.tobytes() + repr(sorted(params.items())).encode() + gripper_bytes
     ).hexdigest()[:16]
     cache = _cache_dir() / f"grasps-{key}.npz"
     if use_cache and cache.is_file():
@@ -194,7 +197,6 @@ def annotate_grasps(
     fits = antipodal & (widths > 1e-3) & (widths <= max_width)
     infeasible_width = int(np.count_nonzero(antipodal & (widths > max_width)))
 
-    boxes = _gripper_boxes(ArmModel(scene))
     gripper = [fcl.CollisionObject(fcl.Box(*(2 * size)), fcl.Transform()) for size, _ in boxes]
     gripper_local = [pose for _, pose in boxes]
     reference = FclCrustModel(scene)

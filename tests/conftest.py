@@ -4,6 +4,12 @@ from pathlib import Path
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# The tests never write into the user's ~/.cache: the grasp cache goes to a folder of this run (the CLI
+# subprocesses inherit it), unless the caller chose one.
+if "MJCPLAN_CACHE" not in os.environ:
+    import tempfile
+
+    os.environ["MJCPLAN_CACHE"] = tempfile.mkdtemp(prefix="mjcplan-test-cache-")
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "mjcf" / "scenes"
