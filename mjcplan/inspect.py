@@ -39,6 +39,7 @@ def summarise(path) -> dict:
         "peak_hand_force_predicted": float(max(predicted)) if predicted else float("nan"),
         "within_limits": within,
         "verdict": verdict,
+        "nonfinite_values": int(metadata.get("report.nonfinite_values", 0)),
     }
 
 
@@ -53,6 +54,9 @@ def format_summary(summary: dict) -> str:
         flag = "  OVER" if j["ratio"] > 1.0 else ""
         lines.append(f"{j['joint']:<8} {j['peak_torque']:>16.2f}  {j['limit']:>11.0f}  {j['ratio']:>5.2f}{flag}")
     lines.append(f"peak hand force: {summary['peak_hand_force']:.1f} N measured, {summary['peak_hand_force_predicted']:.1f} N planned")
+    if summary["nonfinite_values"]:
+        lines.append(f"warning: the replay produced {summary['nonfinite_values']} NaN or infinite values; the log holds "
+                     "0 for a NaN and the largest float for an infinity")
     lines.append(f"verdict: {summary['verdict']}")
     return "\n".join(lines)
 
