@@ -6,6 +6,7 @@ import json
 import math
 import re
 import struct
+from pathlib import Path
 
 import jsonschema
 import mujoco
@@ -28,6 +29,7 @@ from mjcplan.mcaplog import (FORCE_SCALE, MIN_ARROW_FORCE, SCHEMAS, TOPICS, LogW
 from mjcplan.replay import replay
 from mjcplan.rrt import RRTLimits
 
+ROOT = Path(__file__).resolve().parents[1]
 ROBOT_FRAMES = ("base", *(f"link{i}" for i in range(1, 8)), "gripper_base", "left_finger", "right_finger")
 
 
@@ -381,3 +383,53 @@ def test_mesh_and_capsule_primitives():
     assert [capsule["cylinders"][0]["size"][k] for k in "xyz"] == pytest.approx([0.1, 0.1, 0.4])
     ends = sorted(s["pose"]["position"]["z"] for s in capsule["spheres"])
     assert ends == pytest.approx([0.0, 0.4])
+
+
+# --- The README's Foxglove section stays true ---------------------------------------------------------------
+
+_PATH_TOKEN = re.compile(r'\.(?P<field>\w+)|\[(?P<index>\d+)\]|\[:\]\{(?P<key>\w+)=="(?P<value>[^"]*)"\}')
+
+
+def resolve_message_path(messages: dict, path: str):
+    """The value a Foxglove message path (``/topic.field[3]``, ``/topic.list[:]{name=="x"}.field``) picks
+    from the topic's last message."""
+    topic, dot, rest = path.partition(".")
+    value = messages[topic][-1][1]
+    rest = dot + rest
+    at = 0
+    while at < len(rest):
+        token = _PATH_TOKEN.match(rest, at)
+        assert token, f"cannot parse {path!r} at {rest[at:]!r}"
+        if token["field"]:
+            value = value[token["field"]]
+        elif token["index"]:
+            value = value[int(token["index"])]
+        else:
+            matches = [item for item in value if str(item[token["key"]]) == token["value"]]
+            assert matches, f"{path}: no item with {token['key']} == {token['value']}"
+            value = matches[0]
+        at = token.end()
+    return value
+
+
+def test_readme_foxglove_section_names_what_the_log_holds(flip_log):
+    _, _, _, messages, _ = flip_log
+    readme = (ROOT / "README.md").read_text()
+    section = readme[readme.index("## Reading the logs in Foxglove") :]
+    section = section[: section.index("\n## ", 1)]
+    rows = [line for line in section.splitlines() if line.startswith("| **")]
+    assert {row.split("**")[1] for row in rows} >= {"3D", "Plot", "State Transitions", "Raw Messages"}
+    last_tf = messages["/tf"][-1][1]["transforms"]
+    names = {"world"} | {tf["child_frame_id"] for tf in last_tf} | {e["id"] for e in messages["/scene"][-1][1]["entities"]}
+    for row in rows:
+        panel, paths, _ = (cell.strip() for cell in row.strip("|").split("|"))
+        for path in re.findall(r"`([^`]+)`", paths):
+            value = resolve_message_path(messages, path)
+            if panel == "**Plot**":
+                assert isinstance(value, (int, float)), path
+        if panel.startswith("**3D"):
+            for name in re.findall(r"`(\w+)`", row.split("|")[3]):
+                assert name in names, f"README names {name!r}, not a frame or entity in the log"
+        if panel == "**State Transitions**":
+            for phase in ("close", "move", "hold", "release", "rest"):
+                assert phase in row
