@@ -421,10 +421,9 @@ class ReplayLogger:
         self.parents = model.body_parentid[1:].copy()
         self.frame_pairs = [(names[p], names[b]) for b, p in zip(self.bodies, self.parents)]
         self.tcp_frame = (names[model.site_bodyid[self.tcp]], "tcp", vec3(model.site_pos[self.tcp]), quat_wxyz(model.site_quat[self.tcp]))
-        self.writer = LogWriter(path, metadata)
         # /scene: one entity per body with collision geoms, in the body's frame. Static: serialised once,
         # without its timestamp, which each /scene message puts in front.
-        self.geometry = []
+        bodies = []
         for b in range(model.nbody):
             geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == b and (model.geom_contype[g] or model.geom_conaffinity[g])]
             shapes: dict = {}
@@ -436,7 +435,9 @@ class ReplayLogger:
                 geom_names = ", ".join(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}" for g in geoms)
                 body_entity = entity(None, names[b], names[b], True, {"part": part, "geoms": geom_names}, **shapes)
                 del body_entity["timestamp"]
-                self.geometry.append(self.writer.dumps("/scene", body_entity)[1:])  # '"frame_id":...}'
+                bodies.append(body_entity)
+        self.writer = LogWriter(path, metadata)
+        self.geometry = [self.writer.dumps("/scene", body_entity)[1:] for body_entity in bodies]  # '"frame_id":...}'
         self._quats = np.zeros((len(self.bodies), 4))
         self.samples = 0
 
