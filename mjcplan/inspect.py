@@ -46,6 +46,7 @@ def summarise(path) -> dict:
         "in_hand_rotation": float(np.nanmax(slip_rotation)) if slip_rotation else float("nan"),
         "peak_grasp_wrench": np.abs(np.array(grasp)).max(axis=0).tolist() if grasp else [float("nan")] * 6,
         "verdict": verdict,
+        "nonfinite_values": int(metadata.get("report.nonfinite_values", 0)),
     }
 
 
@@ -64,6 +65,9 @@ def format_summary(summary: dict) -> str:
                  f"{np.degrees(summary['in_hand_rotation']):.1f} deg; peak wrench at the TCP (gripper frame) |F| "
                  + " ".join(f"{v:.1f}" for v in summary["peak_grasp_wrench"][:3]) + " N, |tau| "
                  + " ".join(f"{v:.2f}" for v in summary["peak_grasp_wrench"][3:]) + " N m")
+    if summary["nonfinite_values"]:
+        lines.append(f"warning: the replay produced {summary['nonfinite_values']} NaN or infinite values; the log holds "
+                     "0 for a NaN and the largest float for an infinity")
     lines.append(f"verdict: {summary['verdict']}")
     return "\n".join(lines)
 

@@ -46,13 +46,12 @@ import mujoco
 import numpy as np
 
 from .errors import ParameterError
-from .mcaplog import ReplayLogger, ReplaySample, json_list
+from .mcaplog import PHASES, ReplayLogger, ReplaySample, json_list
 from .poses import compose, inverse, rotation_angle
 from .scene import ARM_JOINTS, GRAVITY, Scene
 
 TORQUE_MODES = ("enforced", "reported")
 GRASP_MODELS = ("friction", "weld")
-PHASES = ("close", "move", "hold", "release", "rest")
 OBJECT_SPEED = 0.05  # m/s
 OBJECT_TURN = 0.2  # rad/s
 JOINT_SPEED = 0.3  # rad/s
