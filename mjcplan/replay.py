@@ -46,7 +46,7 @@ import mujoco
 import numpy as np
 
 from .errors import ParameterError
-from .mcaplog import PHASES, ReplayLogger, ReplaySample, json_list
+from .mcaplog import ReplayLogger, ReplaySample, json_list
 from .poses import compose, inverse, rotation_angle
 from .scene import ARM_JOINTS, GRAVITY, Scene
 
