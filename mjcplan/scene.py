@@ -25,6 +25,7 @@ import trimesh
 
 from .errors import SceneError
 from .poses import as_pose
+from .tasks import scene_path
 
 ARM_JOINTS = tuple(f"joint{i}" for i in range(1, 8))
 COMPLIANCE_JOINTS = ("compliance_x", "compliance_y")
@@ -266,10 +267,9 @@ def _object(model: mujoco.MjModel, path: Path) -> ObjectInfo:
 
 
 def load_scene(path) -> Scene:
-    """Load and check a scene file; see the module docstring for what it must contain."""
-    path = Path(path)
-    if not path.is_file():
-        raise SceneError(f"scene file '{path}' not found: pass the path of an MJCF file such as mjcf/scenes/tatami_flip.xml")
+    """Load and check a scene file, or a built-in task by name (``"tatami_flip"``, see :mod:`mjcplan.tasks`);
+    see the module docstring for what a scene must contain."""
+    path = scene_path(path)
     model = _compile(path)
     obj = _object(model, path)
     robot = _robot(model, path)
