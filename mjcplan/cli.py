@@ -3,11 +3,13 @@
     mjcplan demo                      run on tatami_flip with the defaults (the README's main job)
     mjcplan run SCENE                 plan, optimise, replay with and without the table, logs in logs/
     mjcplan plan SCENE --out P.npz    plan only, to a plan file
+    mjcplan scenes                    the built-in tasks (SCENE is one of their names or an MJCF file)
     mjcplan replay P.npz [--remove table] [--torque-limits enforced|reported] [--log L.mcap]
     mjcplan inspect L.mcap [L2.mcap] [--plot out.png] [--csv out.csv]
     mjcplan render P.npz|L.mcap --out film.png
     mjcplan render-scenes             the pictures of mjcf/README.md
-    mjcplan bench thickness|components [...]
+    mjcplan bench thickness [--executor local|dask[://ADDRESS]|ray[://ADDRESS]] | components [...]
+    mjcplan --version;  -v / -vv (the library's log, logger "mjcplan") and -q (errors only, no bars) anywhere
 
 Errors a user can cause print one line (``mjcplan: error: ...``) and exit 2; no traceback.
 """
@@ -16,16 +18,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
 from .errors import MjcplanError, ParameterError
+from .tasks import builtin_scenes, mjcf_dir
 
-ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_SCENE = ROOT / "mjcf" / "scenes" / "tatami_flip.xml"
+ROOT = Path(__file__).resolve().parents[1]  # the source checkout, where there is one (benchmarks/)
+DEFAULT_SCENE = "tatami_flip"
+logger = logging.getLogger("mjcplan")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -33,12 +39,90 @@ class _Parser(argparse.ArgumentParser):
         raise ParameterError(f"{message} (see 'mjcplan {self.prog.split()[-1]} --help')" if " " in self.prog else message)
 
 
-def _bar(total, desc, enabled):
+_QUIET = False  # -q: no progress bars
+
+
+def _bar(total, desc, enabled, **options):
     try:
         from tqdm import tqdm
     except ImportError:
         return None
-    return tqdm(total=total, desc=desc, file=sys.stderr, disable=not (enabled and sys.stderr.isatty()), leave=False)
+    return tqdm(total=total, desc=desc, file=sys.stderr, disable=not (enabled and not _QUIET and sys.stderr.isatty()),
+                leave=False, **options)
+
+
+class _LogLines(logging.Handler):
+    """The library's log on stderr, written around any progress bar (tqdm.write) so neither breaks the other."""
+
+    def emit(self, record):
+        try:
+            text = self.format(record)
+            try:
+                from tqdm import tqdm
+
+                tqdm.write(text, file=sys.stderr)
+            except ImportError:
+                print(text, file=sys.stderr)
+        except Exception:  # a log line must never end the run
+            self.handleError(record)
+
+
+class _Format(logging.Formatter):
+    def format(self, record):
+        level = "" if record.levelno < logging.WARNING else f"{record.levelname.lower()}: "
+        return f"{record.name}: {level}{record.getMessage()}"
+
+
+def _configure_logging(verbose: int, quiet: bool) -> None:
+    """-q: errors only; default: warnings; -v: info (grasp loop, stages); -vv: debug (every grasp checked)."""
+    global _QUIET
+    _QUIET = quiet
+    level = logging.ERROR if quiet else {0: logging.WARNING, 1: logging.INFO}.get(verbose, logging.DEBUG)
+    for handler in [h for h in logger.handlers if isinstance(h, _LogLines)]:
+        logger.removeHandler(handler)
+    handler = _LogLines(level)
+    handler.setFormatter(_Format())
+    logger.addHandler(handler)
+    logger.setLevel(logging.DEBUG)  # the planning bar follows the debug-level stage records too
+
+
+class _PlanningProgress(logging.Handler):
+    """The planning bar: the time budget used (s of --max-time), the stage in its text (grasp filtering k/n,
+    grasp i/n object motion or robot motion, from the library's records marked ``mjcplan_stage``) and the
+    RRT's iterations and nodes."""
+
+    def __init__(self, budget: float, enabled: bool):
+        super().__init__(logging.DEBUG)
+        self.start = time.perf_counter()
+        self.bar = _bar(budget, "planning", enabled, bar_format="{desc}: {bar} {n:.1f}/{total:.0f} s{postfix}")
+        if self.bar is not None and not self.bar.disable:
+            logger.addHandler(self)
+        else:
+            self.bar = None
+
+    def emit(self, record):
+        if getattr(record, "mjcplan_stage", False):
+            self.show(stage=record.getMessage().rsplit(" (", 1)[0])  # the bar shows the time itself
+
+    def rrt(self, iteration, nodes):
+        self.show(postfix=f"iteration {iteration}, {nodes} nodes")
+
+    def show(self, stage=None, postfix=None):
+        if self.bar is None:
+            return
+        if stage is not None:
+            self.bar.set_description_str(stage, refresh=False)
+            self.bar.set_postfix_str("", refresh=False)
+        if postfix is not None:
+            self.bar.set_postfix_str(postfix, refresh=False)
+        self.bar.n = min(time.perf_counter() - self.start, self.bar.total)
+        self.bar.refresh()
+
+    def close(self):
+        logger.removeHandler(self)
+        if self.bar is not None:
+            self.bar.close()
+        super().close()
 
 
 def _thickness(args):
@@ -80,22 +164,20 @@ def _plan(args, scene):
 
     if args.max_iterations < 1 or args.max_time <= 0:
         raise ParameterError("--max-iterations must be >= 1 and --max-time > 0")
-    bar = _bar(args.max_iterations, "planning (iterations)", not args.json)
-
-    def progress(iteration, nodes):
-        if bar is not None:
-            bar.n = min(iteration, bar.total)
-            bar.set_postfix(nodes=nodes, refresh=False)
-            bar.refresh()
-
-    result = plan(scene, thickness=_thickness(args), sampler=args.sampler, seed=args.seed,
-                  limits=RRTLimits(args.max_iterations, 350, args.max_time), progress=progress)
-    if bar is not None:
+    bar = _PlanningProgress(args.max_time, not args.json)
+    try:
+        bar.show(stage="grasp filtering")
+        result = plan(scene, thickness=_thickness(args), sampler=args.sampler, seed=args.seed,
+                      limits=RRTLimits(args.max_iterations, 350, args.max_time), progress=bar.rrt)
+        if result.success:
+            bar.show(stage="sequential-IK baseline")
+            candidate = next(c for c in scene_candidates(scene) if c.grasp is result.grasp)
+            result.baseline_trajectory = optimise_robot_motion(scene, candidate, result.object_path, result.hand_forces,
+                                                               result.hand_torques, torque_limit=False)
+    finally:
         bar.close()
-    if result.success:
-        candidate = next(c for c in scene_candidates(scene) if c.grasp is result.grasp)
-        result.baseline_trajectory = optimise_robot_motion(scene, candidate, result.object_path, result.hand_forces,
-                                                           result.hand_torques, torque_limit=False)
+    logger.info("%s: %s in %.1f s, %s grasp(s) tried", scene.name, "planned" if result.success else "failed",
+                result.stats.get("time_total", 0.0), result.stats.get("grasps_tried"))
     return result
 
 
@@ -119,6 +201,29 @@ def _report_dict(report) -> dict:
             "peak_hand_force_predicted": round(report.peak_hand_force_predicted, 3),
             "goal_position_error": round(report.goal_position_error, 5), "goal_rotation_error": round(report.goal_rotation_error, 5),
             "realtime_factor": round(report.realtime_factor, 1), "log": report.log_path}
+
+
+def _saved_scene(scene_path, scene_name):
+    """The scene of a plan file or a log: its recorded path, or the built-in task of that name when the
+    file was written on another machine or by another install (the path is then gone)."""
+    from .scene import load_scene
+
+    if scene_path and Path(scene_path).is_file():
+        return load_scene(scene_path)
+    if scene_name in builtin_scenes():
+        return load_scene(scene_name)
+    return load_scene(scene_path or scene_name)
+
+
+def cmd_scenes(args) -> int:
+    names = builtin_scenes()
+    paths = {name: str(mjcf_dir() / "scenes" / f"{name}.xml") for name in names}
+    if args.json:
+        print(json.dumps(paths))
+    else:
+        width = max(len(n) for n in names)
+        print("\n".join(f"{name:<{width}}  {paths[name]}" for name in names))
+    return 0
 
 
 def cmd_plan(args) -> int:
@@ -208,10 +313,9 @@ def cmd_run(args) -> int:
 
 def cmd_replay(args) -> int:
     from .planfile import load_plan
-    from .scene import load_scene
 
     result, scene_path = load_plan(args.plan)
-    scene = load_scene(scene_path)
+    scene = _saved_scene(scene_path, result.scene_name)
     log = Path(args.log) if args.log else None
     if log is not None:
         _writable_dir(log.parent if str(log.parent) else Path("."))
@@ -251,7 +355,6 @@ def cmd_inspect(args) -> int:
 
 def cmd_render(args) -> int:
     from .render import filmstrip, render_qpos, save_png
-    from .scene import load_scene
 
     source = Path(args.source)
     out = Path(args.out)
@@ -269,7 +372,7 @@ def cmd_render(args) -> int:
         from .mcaplog import read_log
 
         metadata, messages, _ = read_log(source)
-        scene = load_scene(metadata.get("scene_path") or ROOT / "mjcf" / "scenes" / f"{metadata['scene']}.xml")
+        scene = _saved_scene(metadata.get("scene_path"), metadata.get("scene"))
         qpos_list = []
         for (_, joints), (_, pose) in zip(messages["/joint_states"], messages["/object_pose"]):
             qpos = scene.start_qpos.copy()
@@ -282,7 +385,7 @@ def cmd_render(args) -> int:
         from .planfile import load_plan
 
         result, scene_path = load_plan(source)
-        scene = load_scene(scene_path)
+        scene = _saved_scene(scene_path, result.scene_name)
         if result.robot_trajectory is None:
             raise MjcplanError("the plan file has no robot trajectory to render")
         qpos_list = list(result.robot_trajectory.qpos)
@@ -313,9 +416,9 @@ def cmd_render_scenes(args) -> int:
     from .render import filmstrip, render_qpos, save_png
     from .scene import load_scene
 
-    folder = _writable_dir(Path(args.out))
-    for path in sorted((ROOT / "mjcf" / "scenes").glob("*.xml")):
-        scene = load_scene(path)
+    folder = _writable_dir(Path(args.out or (mjcf_dir() / "images" if (mjcf_dir() / "images").is_dir() else "images")))
+    for name in builtin_scenes():
+        scene = load_scene(name)
         qs = []
         for pose in (scene.start_pose, scene.goal_pose):
             q = scene.start_qpos.copy()
@@ -344,8 +447,9 @@ def cmd_render_scenes(args) -> int:
 
 
 def cmd_bench(args, rest) -> int:
-    if not (ROOT / "benchmarks").is_dir():
-        raise MjcplanError("mjcplan bench needs the source checkout (its benchmarks/ folder)")
+    if not (ROOT / "benchmarks" / "thickness_table.py").is_file():
+        raise MjcplanError("mjcplan bench needs the source checkout (its benchmarks/ folder; cluster workers need only "
+                           "the package): run it from a clone installed with pip install -e .")
     sys.path.insert(0, str(ROOT))
     if args.which == "thickness":
         from benchmarks.thickness_table import main as bench_main
@@ -354,41 +458,70 @@ def cmd_bench(args, rest) -> int:
     return bench_main(rest)
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    from . import __version__
+
+    try:
+        return version("mjcplan")
+    except PackageNotFoundError:  # run from a checkout that is not installed
+        return __version__
+
+
+def _verbosity(parser, top=False):
+    """-v/-q before or after the subcommand; a subcommand's default never hides the top level's."""
+    default = 0 if top else argparse.SUPPRESS
+    parser.add_argument("-v", "--verbose", action="count", default=default,
+                        help="log the grasp loop and stages (-vv: every grasp checked)")
+    parser.add_argument("-q", "--quiet", action="store_true", default=False if top else argparse.SUPPRESS,
+                        help="errors only, no progress bars")
+
+
+SCENE_HELP = "a built-in task (see 'mjcplan scenes') or an MJCF scene file"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="mjcplan", description="Plan and physically verify contact-rich manipulation of heavy objects.")
+    parser.add_argument("--version", action="version", version=f"mjcplan {_version()}")
+    _verbosity(parser, top=True)
+    common = argparse.ArgumentParser(add_help=False)
+    _verbosity(common)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    demo = sub.add_parser("demo", help="run on tatami_flip with the defaults")
-    run = sub.add_parser("run", help="plan, optimise, replay with and without the table")
-    run.add_argument("scene")
+    demo = sub.add_parser("demo", parents=[common], help="run on tatami_flip with the defaults")
+    run = sub.add_parser("run", parents=[common], help="plan, optimise, replay with and without the table")
+    run.add_argument("scene", help=SCENE_HELP)
     for p in (demo, run):
         _planning_args(p)
         p.add_argument("--out", default="logs", help="folder for the plan file and the two logs (default logs/)")
         p.add_argument("--remove", default="table", help="environment body to remove in the comparison (default table)")
         p.add_argument("--torque-limits", default="reported", choices=["reported", "enforced"])
-    plan = sub.add_parser("plan", help="plan only, to a plan file")
-    plan.add_argument("scene")
+    plan = sub.add_parser("plan", parents=[common], help="plan only, to a plan file")
+    plan.add_argument("scene", help=SCENE_HELP)
     _planning_args(plan)
     plan.add_argument("--out", default="logs/plan.npz", help="plan file to write (.npz)")
-    replay = sub.add_parser("replay", help="replay a plan file in physics")
+    replay = sub.add_parser("replay", parents=[common], help="replay a plan file in physics")
     replay.add_argument("plan")
     replay.add_argument("--remove", action="append", help="environment body to remove (repeatable)")
     replay.add_argument("--torque-limits", default="reported", choices=["reported", "enforced"])
     replay.add_argument("--trajectory", default="optimised", choices=["optimised", "sequential"])
     replay.add_argument("--log", default=None, help="MCAP log to write")
     replay.add_argument("--json", action="store_true")
-    inspect = sub.add_parser("inspect", help="summarise MCAP logs, plot, export CSV")
+    inspect = sub.add_parser("inspect", parents=[common], help="summarise MCAP logs, plot, export CSV")
     inspect.add_argument("logs", nargs="+")
     inspect.add_argument("--plot", default=None, help="PNG of hand force and joint torques (Fig. 8 style)")
     inspect.add_argument("--csv", default=None, help="CSV of the time series (one log)")
     inspect.add_argument("--json", action="store_true")
-    render = sub.add_parser("render", help="filmstrip PNG of a plan file or a log")
+    render = sub.add_parser("render", parents=[common], help="filmstrip PNG of a plan file or a log")
     render.add_argument("source")
     render.add_argument("--out", required=True)
     render.add_argument("--frames", type=int, default=6)
-    scenes = sub.add_parser("render-scenes", help="start/goal pictures of every scene")
-    scenes.add_argument("--out", default=str(ROOT / "mjcf" / "images"))
+    listing = sub.add_parser("scenes", parents=[common], help="the built-in tasks, by name, with their files")
+    listing.add_argument("--json", action="store_true")
+    scenes = sub.add_parser("render-scenes", parents=[common], help="start/goal pictures of every built-in scene")
+    scenes.add_argument("--out", default=None, help="folder (default: mjcf/images of the checkout)")
     scenes.add_argument("--grasps", action="store_true", help="also the annotated grasps at the start pose (Fig. 5b colours)")
-    bench = sub.add_parser("bench", help="benchmarks: thickness (Table I) or components")
+    bench = sub.add_parser("bench", parents=[common], help="benchmarks: thickness (Table I, --executor local|dask[://ADDRESS]|ray[://ADDRESS]) or components")
     bench.add_argument("which", choices=["thickness", "components"])
     return parser
 
@@ -397,21 +530,26 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         parser = build_parser()
-        if argv[:1] == ["bench"]:
-            args, rest = parser.parse_known_args(argv)
+        args, rest = parser.parse_known_args(argv)
+        if args.command != "bench" and rest:
+            parser.parse_args(argv)  # the one-line error for what is not understood
+        _configure_logging(args.verbose, args.quiet)
+        if args.command == "bench":
             return cmd_bench(args, rest)
-        args = parser.parse_args(argv)
         if args.command == "demo":
-            args.scene = str(DEFAULT_SCENE)
+            args.scene = DEFAULT_SCENE
             return cmd_run(args)
         return {"run": cmd_run, "plan": cmd_plan, "replay": cmd_replay, "inspect": cmd_inspect, "render": cmd_render,
-                "render-scenes": cmd_render_scenes}[args.command](args)
+                "render-scenes": cmd_render_scenes, "scenes": cmd_scenes}[args.command](args)
     except MjcplanError as err:
         print(f"mjcplan: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("mjcplan: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `mjcplan scenes | head`: the reader left; say nothing more (Python's documented recipe)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

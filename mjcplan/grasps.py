@@ -35,6 +35,7 @@ zero for every grasp and does not rank them. Two terms rank them instead:
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -55,6 +56,7 @@ FEASIBLE, COLLIDED, UNREACHABLE, INFEASIBLE_WIDTH = "feasible", "collided", "unr
 WIDTH_CLEARANCE = 0.002  # m left between the open fingers and the material
 IK_POSITION_TOLERANCE = 1e-3
 IK_ROTATION_TOLERANCE = np.radians(0.5)
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True, eq=False)
@@ -350,7 +352,8 @@ def filter_grasps(scene: Scene, grasps: list | None = None, progress=None) -> Gr
     arm = ArmModel(scene)
     probes = probe_poses(scene)
     candidates, rejected = [], []
-    for grasp in grasps:
+    for number, grasp in enumerate(grasps):
+        logger.debug("grasp filtering %d/%d (#%d)", number + 1, len(grasps), grasp.index, extra={"mjcplan_stage": True})
         start = check_grasp(scene, grasp, scene.start_pose, arm)
         if start.status != FEASIBLE:
             rejected.append((grasp, "start", start))
@@ -370,6 +373,7 @@ def filter_grasps(scene: Scene, grasps: list | None = None, progress=None) -> Gr
         if progress:
             progress(len(candidates))
     candidates.sort(key=lambda c: (c.score, c.grasp.index))
+    logger.info("%s: %d of %d grasps feasible at start and goal", scene.name, len(candidates), len(grasps))
     return GraspReport(candidates, rejected, grasp_set.infeasible_width if grasp_set else 0)
 
 

@@ -14,6 +14,7 @@ call's time: grasp filtering, every grasp's RRT and motion share ``limits.max_ti
 
 from __future__ import annotations
 
+import logging
 import time
 import weakref
 from dataclasses import dataclass, field
@@ -29,6 +30,15 @@ from .samplers import ProjectSampler, UniformSampler
 from .scene import Scene
 
 SAMPLERS = ("project", "uniform")
+logger = logging.getLogger(__name__)
+
+
+def _log_stage(number: int, candidates: list, stage: str, t0: float, limits: RRTLimits, outcome: str = "") -> None:
+    """One line per grasp and stage (the loop of Fig. 2), with the time budget; a record marked
+    ``mjcplan_stage`` is a progress step (the CLI's planning bar shows it)."""
+    elapsed = time.perf_counter() - t0
+    logger.info("grasp %d/%d (#%d): %s%s (%.1f of %.0f s)", number + 1, len(candidates), candidates[number].grasp.index,
+                stage, f" {outcome}" if outcome else "", elapsed, limits.max_time, extra={"mjcplan_stage": not outcome})
 
 
 @dataclass
@@ -224,6 +234,7 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
         if remaining <= 0:
             result.grasp_outcomes.append({"grasp": candidate.grasp.index, "stage": "time", "reason": "time limit"})
             break
+        _log_stage(number, candidates, "object motion", t0, limits)
         rrt_result = plan_object_motion(scene, candidate, thickness, sampler, rng, limits, settings, remaining, progress)
         time_rrt += rrt_result.time_search + rrt_result.time_smoothing
         iterations += rrt_result.iterations
@@ -231,6 +242,7 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
                    "nodes": rrt_result.nodes, "time": rrt_result.time_search + rrt_result.time_smoothing,
                    "reason": rrt_result.reason}
         if not rrt_result.success:
+            _log_stage(number, candidates, "object motion", t0, limits, f"failed: {rrt_result.reason}")
             result.grasp_outcomes.append(outcome)
             if rrt_result.reason.startswith(("start pose is invalid", "goal pose is invalid")) and "force" not in rrt_result.reason and "reach" not in rrt_result.reason:
                 break  # the start or goal itself is not in contact: no grasp changes that
@@ -248,10 +260,12 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
         if optimise_motion:
             from .motion import optimise_robot_motion  # the stage below; imported late, it needs the path
 
+            _log_stage(number, candidates, "robot motion", t0, limits)
             t_motion = time.perf_counter()
             trajectory = optimise_robot_motion(scene, candidate, path, result.hand_forces, result.hand_torques)
             time_motion += time.perf_counter() - t_motion
             if not trajectory.success:
+                _log_stage(number, candidates, "robot motion", t0, limits, f"failed: {trajectory.reason}")
                 outcome.update(stage="robot motion", reason=trajectory.reason)
                 result.grasp_outcomes.append(outcome)
                 continue

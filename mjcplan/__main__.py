@@ -1,0 +1,7 @@
+"""``python -m mjcplan``: the same command line as ``mjcplan``."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())
