@@ -1,11 +1,14 @@
 """mjcplan installed and used like a library and a Python CLI: built-in scenes by name from any directory,
-``python -m mjcplan``, ``--version``, ``-v``/``-q``, the library's log."""
+``python -m mjcplan``, ``--version``, ``-v``/``-q``, the library's log; and the wheel itself, built and
+installed in a fresh venv (slow-marked; CI runs it)."""
 
 import json
 import logging
 import os
+import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -75,3 +78,67 @@ def test_library_logs_the_grasp_loop(caplog):
     stages = [r.getMessage() for r in caplog.records if getattr(r, "mjcplan_stage", False)]
     assert stages[0].startswith("grasp filtering 1/") and any("object motion" in s for s in stages)
     assert all(r.name.startswith("mjcplan.") for r in caplog.records)
+
+
+def _copy_source(dest: Path) -> Path:
+    """What a build needs, outside the checkout, so building writes nothing into it."""
+    dest.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy2(ROOT / name, dest / name)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "images")
+    for name in ("mjcplan", "mjcf"):
+        shutil.copytree(ROOT / name, dest / name, ignore=ignore)
+    return dest
+
+
+@pytest.mark.slow
+def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_path):
+    """Build sdist and wheel (the wheel from the sdist), install the wheel with its dependencies in a new venv,
+    and run the flip from an empty folder: only the installed package is there to find the scenes."""
+    timings = {}
+    start = time.perf_counter()
+    source = _copy_source(tmp_path / "src")
+    dist = tmp_path / "dist"
+    build = subprocess.run([sys.executable, "-m", "build", "--outdir", str(dist), str(source)], capture_output=True,
+                           text=True, env=_env(), timeout=600)
+    assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
+    wheel = next(dist.glob("mjcplan-*.whl"))
+    timings["build"] = time.perf_counter() - start
+
+    import zipfile
+
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for name in ["mjcplan/py.typed", "mjcplan/mjcf/mobile_xarm7.xml", "mjcplan/mjcf/common/environment.xml",
+                 *(f"mjcplan/mjcf/scenes/{s}.xml" for s in SCENE_NAMES)]:
+        assert name in names, name
+    assert not any("/images/" in n for n in names)
+
+    start = time.perf_counter()
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    python = venv / "bin" / "python"
+    install = subprocess.run([str(python), "-m", "pip", "install", "-q", str(wheel)], capture_output=True, text=True,
+                             env=_env(), timeout=900)
+    assert install.returncode == 0, install.stderr[-3000:]
+    timings["install"] = time.perf_counter() - start
+
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    listing = cli("scenes", "--json", cwd=empty, python=python)
+    assert listing.returncode == 0, listing.stderr
+    paths = json.loads(listing.stdout)
+    assert sorted(paths) == sorted(SCENE_NAMES)
+    assert all(Path(p).is_relative_to(venv) and Path(p).is_file() for p in paths.values()), paths
+
+    start = time.perf_counter()
+    out = tmp_path / "out"
+    env = _env(MJCPLAN_CACHE=str(tmp_path / "cache"))  # a fresh machine has no grasp cache either
+    run = subprocess.run([str(venv / "bin" / "mjcplan"), "run", "tatami_flip", "--out", str(out)], capture_output=True,
+                         text=True, cwd=empty, env=env, timeout=900)
+    timings["run"] = time.perf_counter() - start
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "PASS" in run.stdout
+    assert (out / "tatami_flip.plan.npz").is_file()
+    assert sorted(p.name for p in out.glob("*.mcap")) == ["tatami_flip_with_table.mcap", "tatami_flip_without_table.mcap"]
+    assert list(empty.iterdir()) == []  # nothing written where it ran
+    print("wheel test timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in timings.items()))
