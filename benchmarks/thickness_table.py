@@ -1,11 +1,25 @@
 """The paper's Table I: object-motion planning time and success rate against the crust thickness.
 
     python -m benchmarks.thickness_table [--jobs 2] [--trials 10] [--quick] [--out benchmarks/results]
+                                         [--executor local|dask[://ADDRESS]|ray[://ADDRESS]]
     mjcplan bench thickness ...        (the same)
 
 Every trial is a pure function of its :class:`TrialSpec` (task, thickness, sampler, seed, limits) that
-returns one row, so the executor is pluggable: local processes here (``--jobs``), any ``Executor``-like
-object with ``submit`` (Ray's or Dask's) elsewhere, without touching :func:`run_trial`.
+returns one row, so where it runs does not change the row (times aside). ``--executor`` chooses where:
+
+- ``local`` (default): ``--jobs`` processes on this machine (``concurrent.futures``);
+- ``dask``: a ``dask.distributed`` ``LocalCluster`` of ``--jobs`` single-threaded workers; ``dask://HOST:PORT``
+  (or ``dask://tls://...``) the scheduler of a running cluster (``Client.submit``, ``distributed.as_completed``);
+- ``ray``: a new local Ray (``ray.init(address="local", num_cpus=--jobs)``, no dashboard; with ``RAY_ADDRESS``
+  set, that cluster); ``ray://HOST:PORT`` a cluster's Ray Client server (``ray.remote``, ``ray.wait``, ``ray.get``).
+
+Executors made here are shut down when the run ends, by an error or Ctrl-C too (pending trials cancelled).
+
+Workers get only the spec (task name, thickness, sampler, seed, limits) and load the scene by its built-in
+name from the installed package, once per worker process (:func:`mjcplan.tasks.shared_scene`); this
+module's code travels with the task (cloudpickle by value), so a remote worker needs only
+``pip install mjcplan`` (with ``[dask]`` or ``[ray]``), not this checkout. :func:`run` also takes a
+``concurrent.futures.Executor`` or a ``dask.distributed.Client`` you made yourself.
 
 A trial is what Table I measures: the object-motion RRT of ``mjcplan.plan`` for the scene's best grasp
 candidate (the grasp loop and the robot-motion stage are not part of the table), with the paper's
@@ -24,13 +38,15 @@ import json
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import warnings
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+EXECUTORS = "local, dask, dask://ADDRESS, ray, ray://ADDRESS"
 TASKS = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright")
 THICKNESSES = ("0.005", "0.015", "0.03", "dynamic")
 SAMPLERS = ("uniform", "project")
@@ -57,17 +73,13 @@ class TrialSpec:
         return (self.task, self.thickness, self.sampler, self.seed)
 
 
-_SCENES: dict = {}
-
-
 def run_trial(spec: TrialSpec) -> dict:
     """One planning attempt -> one complete row (never raises for a planning failure)."""
     import mjcplan
     from mjcplan.pipeline import scene_candidates
+    from mjcplan.tasks import shared_scene
 
-    if spec.task not in _SCENES:
-        _SCENES[spec.task] = mjcplan.load_scene(ROOT / "mjcf" / "scenes" / f"{spec.task}.xml")
-    scene = _SCENES[spec.task]
+    scene = shared_scene(spec.task)  # the built-in task, from the installed package, once per process
     scene_candidates(scene)  # grasp filtering: once per process, not timed
     limits = mjcplan.RRTLimits(spec.max_iterations, spec.smoothing_iterations, spec.max_time)
     thickness = spec.thickness if spec.thickness == "dynamic" else float(spec.thickness)
@@ -95,6 +107,192 @@ def run_trial(spec: TrialSpec) -> dict:
     }
 
 
+def trial_row(fields: dict) -> dict:
+    """What a cluster worker runs: a spec as plain fields -> its row."""
+    return run_trial(TrialSpec(**fields))
+
+
+# ---------------------------------------------------------------------------------------------- executors
+
+
+class ExecutorError(Exception):
+    """An executor that cannot be made (unknown name, engine not installed, cluster unreachable): one line."""
+
+
+def _ship_by_value(cloudpickle) -> None:
+    """Let ``cloudpickle`` pickle this module's functions and classes by value, so workers need mjcplan but
+    not this checkout (Ray pickles remote functions with its own copy of cloudpickle)."""
+    module = sys.modules[__name__]
+    if __name__ != "__main__":  # __main__ is pickled by value already
+        cloudpickle.register_pickle_by_value(module)
+
+
+class ByValue:
+    """``fn``, pickled by value even by plain ``pickle``: it unpickles through ``cloudpickle.loads`` into the
+    function itself. dask.distributed pickles a task graph with plain pickle first, which would name the
+    function by its module (``benchmarks...``), and the scheduler and workers could not import it."""
+
+    def __init__(self, fn):
+        import cloudpickle
+
+        _ship_by_value(cloudpickle)
+        self.fn, self.payload = fn, cloudpickle.dumps(fn)
+        self.__name__ = fn.__name__  # dask names the task keys after it
+
+    def __call__(self, *args, **kwargs):
+        return self.fn(*args, **kwargs)
+
+    def __reduce__(self):
+        import cloudpickle
+
+        return cloudpickle.loads, (self.payload,)
+
+
+class LocalTrials:
+    """``--jobs`` processes here (one: in this process), or a ``concurrent.futures.Executor`` given."""
+
+    def __init__(self, jobs: int = 1, executor: Executor | None = None):
+        self.own = executor is None
+        self.pool = (ProcessPoolExecutor(max_workers=jobs) if jobs > 1 else None) if self.own else executor
+
+    def rows(self, todo):
+        if self.pool is None:
+            yield from (run_trial(s) for s in todo)
+            return
+        futures = [self.pool.submit(run_trial, s) for s in todo]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+
+    def close(self):
+        if self.own and self.pool is not None:
+            self.pool.shutdown(cancel_futures=True)
+
+
+class DaskTrials:
+    """A ``dask.distributed`` cluster: a ``LocalCluster`` of ``jobs`` workers, a scheduler address, or a client."""
+
+    def __init__(self, address: str | None = None, jobs: int = 1, client=None):
+        try:
+            import distributed
+        except ImportError:
+            raise ExecutorError("--executor dask needs dask.distributed: pip install mjcplan[dask]") from None
+        self.distributed = distributed
+        self.cluster = None
+        self.own = client is None
+        try:
+            if client is None and address is None:
+                self.cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                                                        dashboard_address=None)
+                client = distributed.Client(self.cluster)
+            elif client is None:
+                client = distributed.Client(address if "://" in address else f"tcp://{address}")
+        except (OSError, TimeoutError) as err:
+            self.close()
+            raise ExecutorError(f"cannot reach the dask scheduler at {address}: {err}") from None
+        self.client = client
+        self.trial = ByValue(trial_row)
+
+    def rows(self, todo):
+        futures = [self.client.submit(self.trial, asdict(s), pure=False) for s in todo]
+        try:
+            for future in self.distributed.as_completed(futures):
+                yield future.result()
+        finally:
+            self.client.cancel(futures)
+
+    def close(self):
+        if self.own and getattr(self, "client", None) is not None:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+class RayTrials:
+    """A Ray cluster: local (``ray.init(num_cpus=jobs)``, no dashboard) or a ``ray://HOST:PORT`` address."""
+
+    def __init__(self, address: str | None = None, jobs: int = 1):
+        try:
+            import ray
+        except ImportError:
+            raise ExecutorError("--executor ray needs Ray: pip install mjcplan[ray]") from None
+        self.ray = ray
+        self.own = not ray.is_initialized()
+        if self.own:
+            if address is not None:
+                options = dict(address=address)
+            elif os.environ.get("RAY_ADDRESS"):  # ray.init() joins that cluster; it takes no num_cpus then
+                options = {}
+            else:  # "local": a new instance, never a cluster an earlier `ray start` left recorded in /tmp/ray
+                options = dict(address="local", num_cpus=jobs, include_dashboard=False)
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")  # Ray's own UserWarnings repeat what the error line says
+                    ray.init(logging_level="ERROR", log_to_driver=False, **options)
+            except (ConnectionError, TimeoutError, RuntimeError, ValueError) as err:  # ValueError: no ray[client]
+                raise ExecutorError(f"cannot start or reach Ray{' at ' + address if address else ''}: {err}") from None
+        _ship_by_value(ray.cloudpickle)  # before the function is exported to the workers
+        self.remote = ray.remote(num_cpus=1, max_retries=0)(trial_row)
+
+    def rows(self, todo):
+        pending = [self.remote.remote(asdict(s)) for s in todo]
+        try:
+            while pending:
+                done, pending = self.ray.wait(pending, num_returns=1)
+                yield self.ray.get(done[0])
+        finally:
+            for ref in pending:
+                self.ray.cancel(ref)
+
+    def close(self):
+        if self.own:
+            self.ray.shutdown()
+
+
+def parse_executor(name: str | None) -> tuple[str, str | None]:
+    """``local`` | ``dask[://ADDRESS]`` | ``ray[://ADDRESS]`` -> (engine, address or None); checks that the
+    engine is installed, so a bad choice fails before any work."""
+    import importlib.util
+
+    name = name or "local"
+    engine, _, address = name.partition("://")
+    if name == "local":
+        return "local", None
+    if engine in ("dask", "ray") and (address or name == engine):
+        module, extra = ("distributed", "dask.distributed") if engine == "dask" else ("ray", "Ray")
+        if importlib.util.find_spec(module) is None:
+            raise ExecutorError(f"--executor {engine} needs {extra}: pip install mjcplan[{engine}]")
+        # Ray Client addresses keep their ray:// scheme; a dask address without one is tcp://
+        return engine, (name if engine == "ray" else address) if address else None
+    raise ExecutorError(f"unknown executor {name!r}: use one of {EXECUTORS}")
+
+
+def make_executor(name: str | None = "local", jobs: int = 1):
+    """An executor by name (see :func:`parse_executor`): an object with ``rows(specs)`` and ``close()``."""
+    engine, address = parse_executor(name)
+    if engine == "dask":
+        return DaskTrials(address, jobs)
+    if engine == "ray":
+        return RayTrials(address, jobs)
+    return LocalTrials(jobs)
+
+
+def _as_trials(executor, jobs):
+    if executor is None or isinstance(executor, str):
+        return make_executor(executor, jobs), True
+    if isinstance(executor, Executor):
+        return LocalTrials(executor=executor), True
+    if type(executor).__module__.startswith("distributed"):  # a dask.distributed.Client
+        return DaskTrials(client=executor), True
+    if hasattr(executor, "rows"):
+        return executor, False
+    raise ExecutorError(f"an executor is a name ({EXECUTORS}), a concurrent.futures.Executor or a dask Client, "
+                        f"not {type(executor).__name__}")
+
+
 def specs(tasks, thicknesses, samplers, trials, limits) -> list[TrialSpec]:
     return [TrialSpec(task, th, sampler, seed, *limits) for task in tasks for th in thicknesses
             for sampler in samplers for seed in range(trials)]
@@ -112,7 +310,10 @@ def load_rows(path: Path) -> list[dict]:
 
 
 def run(all_specs, jsonl: Path, jobs: int = 1, executor=None, progress=True) -> list[dict]:
-    """Run the trials not yet in ``jsonl``, appending each row as it completes."""
+    """Run the trials not yet in ``jsonl``, appending each row as it completes. ``executor``: a name
+    (``local``, the default with ``jobs`` processes; ``dask[://ADDRESS]``; ``ray[://ADDRESS]``), a
+    ``concurrent.futures.Executor``, a ``dask.distributed.Client``, or an object from :func:`make_executor`
+    (left open: its caller closes it). Executors made here are shut down on return, also on an error."""
     done = {(r["task"], r["thickness"], r["sampler"], r["seed"]) for r in load_rows(jsonl)}
     todo = [s for s in all_specs if s.key not in done]
     jsonl.parent.mkdir(parents=True, exist_ok=True)
@@ -124,17 +325,10 @@ def run(all_specs, jsonl: Path, jobs: int = 1, executor=None, progress=True) -> 
             bar = tqdm(total=len(todo), desc="trials", file=sys.stderr, disable=not sys.stderr.isatty())
         except ImportError:
             bar = None
-    own = executor is None
-    if own:
-        executor = ProcessPoolExecutor(max_workers=jobs) if jobs > 1 else None
+    trials, own = _as_trials(executor, jobs) if todo else (None, False)
     try:
         with open(jsonl, "a") as out:
-            if executor is None:
-                results = (run_trial(s) for s in todo)
-            else:
-                futures = [executor.submit(run_trial, s) for s in todo]
-                results = (f.result() for f in as_completed(futures))
-            for row in results:
+            for row in (trials.rows(todo) if todo else ()):
                 out.write(json.dumps(row) + "\n")
                 out.flush()
                 if bar is not None:
@@ -143,8 +337,8 @@ def run(all_specs, jsonl: Path, jobs: int = 1, executor=None, progress=True) -> 
                     print(f"{row['task']} {row['thickness']} {row['sampler']} seed {row['seed']}: "
                           f"{'ok' if row['success'] else 'failed'} {row['time']:.2f} s", file=sys.stderr)
     finally:
-        if own and executor is not None:
-            executor.shutdown()
+        if own:
+            trials.close()
         if bar is not None:
             bar.close()
     return load_rows(jsonl)
@@ -247,10 +441,18 @@ def figure(rows: list[dict], path: Path) -> None:
     os.replace(tmp, path)
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, as the mjcplan CLI's errors
+        print(f"mjcplan: error: {message} (see 'mjcplan bench thickness --help')", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="mjcplan bench thickness", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--jobs", type=int, default=max(1, os.cpu_count() or 1), help="parallel processes")
+    parser = _Parser(prog="mjcplan bench thickness", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--jobs", type=int, default=max(1, os.cpu_count() or 1),
+                        help="parallel processes (local), workers (a dask LocalCluster), CPUs (a local Ray)")
+    parser.add_argument("--executor", default="local", metavar="local|dask[://ADDRESS]|ray[://ADDRESS]",
+                        help="where the trials run (default local; see above)")
     parser.add_argument("--trials", type=int, default=10)
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
     parser.add_argument("--thicknesses", nargs="+", default=list(THICKNESSES), choices=THICKNESSES)
@@ -270,12 +472,18 @@ def main(argv=None) -> int:
         probe.write_text("")
         probe.unlink()
     except OSError as err:
-        print(f"mjcplan: cannot write to {out}: {err.strerror}: pass --out with a writable folder", file=sys.stderr)
+        print(f"mjcplan: error: cannot write to {out}: {err.strerror}: pass --out with a writable folder", file=sys.stderr)
         return 2
     from .machine import describe
 
     start = time.perf_counter()
-    rows = run(specs(tasks, thicknesses, samplers, trials, limits), out / f"{name}.jsonl", jobs=args.jobs)
+    try:
+        parse_executor(args.executor)
+        rows = run(specs(tasks, thicknesses, samplers, trials, limits), out / f"{name}.jsonl", jobs=args.jobs,
+                   executor=args.executor)  # made only if a trial is left to run, shut down after
+    except ExecutorError as err:
+        print(f"mjcplan: error: {err}", file=sys.stderr)
+        return 2
     wall = time.perf_counter() - start
     wanted = {s.key for s in specs(tasks, thicknesses, samplers, trials, limits)}
     rows = [r for r in rows if (r["task"], r["thickness"], r["sampler"], r["seed"]) in wanted]
