@@ -1,0 +1,29 @@
+"""The four tasks with the real grasp: planned (seed 0, dynamic thickness), then replayed with the fingers
+holding the object by friction at the gripper's 30 N. This is the physical truth the planner answers to:
+a task is marked xfail (strict, so it is noticed when it starts to pass) while its plan asks more than the
+grip, the payload or the joints give; the measured reasons are in benchmarks/results/replay.md."""
+
+import pytest
+
+import mjcplan
+from conftest import SCENE_NAMES
+
+# Measured with the planner of this commit (python -m benchmarks.replay_table): what fails, and why.
+KNOWN_FAILURES = {
+    "tatami_flip": "the flip's plan asks 4.2 N m of tilt of a grip that holds about 1 N m: the tatami turns in the hand",
+    "tatami_unload": "the tatami slides out of the pads while it bridges the table edge and the floor",
+    "cabinet_lower_table": "the cabinet turns in the hand and the hand carries more than the payload on a single corner support",
+    "cabinet_upright": "the cabinet turns 50 deg in the hand as it tips up",
+}
+
+
+@pytest.mark.parametrize("task", [
+    pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=KNOWN_FAILURES[name])) if name in KNOWN_FAILURES else name
+    for name in SCENE_NAMES
+])
+def test_task_holds_with_the_friction_grasp(scenes, task):
+    scene = scenes[task]
+    plan = mjcplan.plan(scene, thickness="dynamic", seed=0, limits=mjcplan.RRTLimits(max_time=60))
+    assert plan.success, plan.reason
+    report = mjcplan.replay(scene, plan, grasp="friction")
+    assert report.ok, report.verdict
