@@ -8,7 +8,9 @@ object to move. The loader recognises, by name:
 - the environment: every geom that belongs neither to the robot nor to the object;
 - keyframes ``start`` and ``goal``: the object's start and goal poses, and the robot's initial configuration;
 - the robot: joints ``base_x``, ``compliance_x``, ``compliance_y``, ``joint1``..``joint7``, sites ``tcp`` and
-  ``ft_sensor``, the arm actuators' force ranges (= joint torque limits) and ``<custom><numeric>`` parameters.
+  ``ft_sensor``, the arm actuators' force ranges (= joint torque limits) and ``<custom><numeric>`` parameters;
+  the finger pads, box geoms ``left_pad`` and ``right_pad``: their size in the TCP frame and their sliding
+  friction are the grasp model's numbers (:class:`~mjcplan.statics.GraspWrenchModel`).
 
 Anything missing raises :class:`~mjcplan.errors.SceneError` with one line that says what and how to fix it.
 """
@@ -29,6 +31,7 @@ from .poses import as_pose
 ARM_JOINTS = tuple(f"joint{i}" for i in range(1, 8))
 COMPLIANCE_JOINTS = ("compliance_x", "compliance_y")
 FINGER_JOINTS = ("left_finger", "right_finger")
+PAD_GEOMS = ("left_pad", "right_pad")
 ROBOT_NUMERICS = (
     "payload",
     "compliance_range_x",
@@ -60,7 +63,10 @@ class RobotInfo:
     base_step: float  # m, largest base_x change per path step
     tcp_reach: float  # m, TCP distance from the shoulder at full stretch
     gripper_max_opening: float  # m
-    gripper_grip_force: float  # N
+    gripper_grip_force: float  # N, what each finger pushes with
+    pad_half_size: np.ndarray  # (2,) m, half-extents of a pad's face along the TCP's x and z
+    pad_centre: np.ndarray  # (2,) m, the pad face's centre along the TCP's x and z
+    pad_friction: float  # sliding friction of the pads (the lower of the two geoms' friction[0])
     base_range: np.ndarray  # (2,) m, base_x joint range
     shoulder_offset: np.ndarray  # (3,) shoulder (J2 axis point) relative to the base_x carrier, m
     body_ids: frozenset
@@ -211,6 +217,7 @@ def _robot(model: mujoco.MjModel, path: Path) -> RobotInfo:
     mujoco.mj_kinematics(model, data)
     link2 = int(model.jnt_bodyid[arm[1]])
     shoulder = data.xpos[link2] - data.xpos[root]
+    pad_half_size, pad_centre, pad_friction = _pads(model, data, path, sites["tcp"], fingers)
     return RobotInfo(
         arm_qpos_adr=np.array([model.jnt_qposadr[j] for j in arm]),
         arm_dof_adr=np.array([model.jnt_dofadr[j] for j in arm]),
@@ -228,12 +235,43 @@ def _robot(model: mujoco.MjModel, path: Path) -> RobotInfo:
         tcp_reach=numerics["tcp_reach"],
         gripper_max_opening=numerics["gripper_max_opening"],
         gripper_grip_force=numerics["gripper_grip_force"],
+        pad_half_size=pad_half_size,
+        pad_centre=pad_centre,
+        pad_friction=pad_friction,
         base_range=model.jnt_range[base].copy(),
         shoulder_offset=shoulder.copy(),
         body_ids=frozenset(bodies),
         geom_ids=geoms,
         finger_geom_ids=finger_geoms,
     )
+
+
+def _pads(model: mujoco.MjModel, data: mujoco.MjData, path: Path, tcp_site: int, fingers: list) -> tuple:
+    """The pads' face in the TCP frame, from ``data`` at qpos0 (fingers at zero opening).
+
+    Each finger slides along the TCP's ±y by its joint value q; a pad's inner face must then lie at
+    y = ±q (at qpos0, y = 0), its face spanning the TCP's x and z: the grasp model puts the faces at
+    y = ±w/2 for a grasp of width w, so anything else is refused rather than modelled wrongly."""
+    tcp_rot = data.site_xmat[tcp_site].reshape(3, 3)
+    extents, centres, friction = [], [], []
+    for name, finger, side in zip(PAD_GEOMS, fingers, (1.0, -1.0)):
+        gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+        if gid < 0 or model.geom_type[gid] != mujoco.mjtGeom.mjGEOM_BOX:
+            raise SceneError(f"{path}: the finger pad '{name}' (a box geom) is missing: <include> mjcf/mobile_xarm7.xml")
+        relative = tcp_rot.T @ data.geom_xmat[gid].reshape(3, 3)
+        extent = np.abs(relative) @ model.geom_size[gid]  # half-extents along the TCP's axes
+        centre = tcp_rot.T @ (data.geom_xpos[gid] - data.site_xpos[tcp_site])
+        inner_face = centre[1] - side * extent[1]
+        axis = tcp_rot.T @ data.xmat[model.jnt_bodyid[finger]].reshape(3, 3) @ model.jnt_axis[finger]
+        if abs(inner_face) > 1e-6 or not np.allclose(axis, [0.0, side, 0.0], atol=1e-6):
+            raise SceneError(f"{path}: pad '{name}' must open along the TCP's {'+' if side > 0 else '-'}y with its inner "
+                             f"face at y = 0 when closed (found y = {inner_face * 1000:.1f} mm)")
+        extents.append(extent[[0, 2]])
+        centres.append(centre[[0, 2]])
+        friction.append(float(model.geom_friction[gid, 0]))
+    if not np.allclose(extents[0], extents[1]) or not np.allclose(centres[0], centres[1]):
+        raise SceneError(f"{path}: pads 'left_pad' and 'right_pad' must face each other with the same size")
+    return extents[0], centres[0], min(friction)
 
 
 def _object(model: mujoco.MjModel, path: Path) -> ObjectInfo:

@@ -200,3 +200,29 @@ def test_missing_keyframe(tmp_path):
 def test_non_positive_object_mass(tmp_path, mass):
     body = f'<body name="object"><freejoint/><geom type="box" size="0.1 0.1 0.1" mass="{mass}"/></body>'
     _one_line_error(_write(tmp_path, body), "non-positive mass")
+
+
+def test_pad_numbers_come_from_the_pad_geoms(scenes):
+    scene = scenes["tatami_flip"]
+    model, robot = scene.model, scene.robot
+    np.testing.assert_allclose(robot.pad_half_size, model.geom("left_pad").size[[0, 2]])  # 15 x 9.5 mm
+    np.testing.assert_allclose(robot.pad_centre, [0.0, 0.0], atol=1e-12)
+    assert robot.pad_friction == min(model.geom("left_pad").friction[0], model.geom("right_pad").friction[0])
+
+
+def test_pad_faces_are_at_half_the_width_in_the_tcp_frame(scenes):
+    """The MJCF convention the grasp model relies on: with each finger at q = w/2, the left pad's inner
+    face is at TCP y = +w/2 (so it pushes the object along −y), the right pad's at −w/2, both centred on
+    the TCP in x and z."""
+    width = 0.03
+    scene = scenes["tatami_flip"]
+    model = scene.model
+    data = mujoco.MjData(model)
+    data.qpos[scene.robot.finger_qpos_adr] = width / 2
+    mujoco.mj_kinematics(model, data)
+    tcp = data.site(scene.robot.tcp_site)
+    for name, side in (("left_pad", 1.0), ("right_pad", -1.0)):
+        centre = tcp.xmat.reshape(3, 3).T @ (data.geom(name).xpos - tcp.xpos)
+        inner = centre[1] - side * model.geom(name).size[1]
+        assert inner == pytest.approx(side * width / 2, abs=1e-9)
+        np.testing.assert_allclose(centre[[0, 2]], 0.0, atol=1e-9)
