@@ -6,8 +6,9 @@ For an object pose and a grasp, the TCP is ``pose ∘ grasp``. In order, cheapes
   :func:`~mjcplan.compliance.base_position_for_tcp` puts it;
 - :class:`CrustConstraint`: the object is in ``contact`` for the crust thickness, fixed or, in the
   dynamic mode, the base compliance's at that TCP (zero out of reach);
-- :class:`ForceConstraint`: the force QP finds a hand force within the payload (with the planning hand
-  torque bound of :mod:`mjcplan.statics`).
+- :class:`ForceConstraint`: the force QP finds a hand force within the payload and, given the grasp's
+  width, a hand wrench the two pads can transmit (:class:`~mjcplan.statics.GraspWrenchModel`; the TCP's
+  rotation is ``pose ∘ grasp``'s); without a width the hand is the paper's point force.
 
 :class:`ObjectMotionValidity` runs them and returns ``(ok, reason, NodeInfo)`` as the RRT expects.
 """
@@ -22,8 +23,9 @@ import numpy as np
 from .compliance import base_position_for_tcp, dynamic_thickness, shoulder_position, tcp_displacement
 from .contacts import ContactSet
 from .crust import COLLISION, CONTACT, crust_model
+from .errors import ParameterError
 from .scene import Scene
-from .statics import DEFAULT_FRICTION, PLANNING_HAND_TORQUE, solve_hand_force
+from .statics import DEFAULT_FRICTION, GraspWrenchModel, solve_hand_force
 
 DYNAMIC = "dynamic"
 
@@ -44,6 +46,15 @@ def tcp_position(pose: np.ndarray, grasp_position: np.ndarray) -> np.ndarray:
     out = np.zeros(3)
     mujoco.mju_rotVecQuat(out, grasp_position, pose[3:7])
     return out + pose[:3]
+
+
+def tcp_rotation(pose: np.ndarray, grasp_quat: np.ndarray) -> np.ndarray:
+    """World ← TCP rotation matrix (3, 3) for the object at ``pose``: ``pose ∘ grasp``, in MuJoCo's C."""
+    quat = np.empty(4)
+    mujoco.mju_mulQuat(quat, pose[3:7], grasp_quat)
+    matrix = np.empty(9)
+    mujoco.mju_quat2Mat(matrix, quat)
+    return matrix.reshape(3, 3)
 
 
 class ReachConstraint:
@@ -89,30 +100,42 @@ class CrustConstraint:
 
 
 class ForceConstraint:
-    """The least hand force that balances the object is within the payload."""
+    """The least hand force that balances the object is within the payload, and the grip transmits it.
 
-    def __init__(self, scene: Scene, mu: float = DEFAULT_FRICTION, hand_torque_limit: float | None = PLANNING_HAND_TORQUE):
+    ``grasp_in_object`` (7,) is the TCP in the object frame; with ``grasp_width`` (and ``grasp_depth``,
+    the material's reach behind the TCP) the hand's wrench is the scene's gripper's
+    (:class:`~mjcplan.statics.GraspWrenchModel`), otherwise a point force at the TCP."""
+
+    def __init__(self, scene: Scene, grasp_in_object: np.ndarray | None = None, mu: float = DEFAULT_FRICTION,
+                 grasp_width: float | None = None, grasp_depth: float | None = None):
         self.scene = scene
         self.mu = mu
-        self.hand_torque_limit = hand_torque_limit
         self.com_local = scene.object.com
+        self.grasp = None
+        if grasp_width is not None:
+            if grasp_in_object is None:
+                raise ParameterError("a grasp width needs grasp_in_object, the TCP pose in the object frame")
+            self.grasp_quat = np.asarray(grasp_in_object[3:7], dtype=float)
+            self.grasp = GraspWrenchModel.from_scene(scene, grasp_width, grasp_depth)
 
     def check(self, pose: np.ndarray, contacts: ContactSet, tcp: np.ndarray):
         com = tcp_position(pose, self.com_local)
+        rot = None if self.grasp is None else tcp_rotation(pose, self.grasp_quat)
         result = solve_hand_force(self.scene.object.mass, com, contacts, tcp, self.scene.robot.max_hand_force,
-                                  mu=self.mu, hand_torque_limit=self.hand_torque_limit)
+                                  mu=self.mu, grasp=self.grasp, tcp_rotation=rot)
         return result, ("" if result.feasible else f"force: {result.reason}")
 
 
 class ObjectMotionValidity:
-    """Reach, crust contact and force for one grasp: the RRT's validity callable."""
+    """Reach, crust contact and force for one grasp: the RRT's validity callable. Pass the grasp's
+    ``grasp_width`` (and ``grasp_depth``) to limit the hand to what the grip transmits."""
 
     def __init__(self, scene: Scene, grasp_in_object: np.ndarray, thickness, mu: float = DEFAULT_FRICTION,
-                 hand_torque_limit: float | None = PLANNING_HAND_TORQUE):
+                 grasp_width: float | None = None, grasp_depth: float | None = None):
         self.grasp_position = np.asarray(grasp_in_object[:3], dtype=float)
         self.reach = ReachConstraint(scene)
         self.crust = CrustConstraint(scene, thickness)
-        self.force = ForceConstraint(scene, mu, hand_torque_limit)
+        self.force = ForceConstraint(scene, grasp_in_object, mu, grasp_width, grasp_depth)
 
     def __call__(self, pose: np.ndarray):
         tcp = tcp_position(pose, self.grasp_position)

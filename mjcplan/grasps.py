@@ -49,7 +49,7 @@ from .errors import ParameterError
 from .kinematics import ArmModel
 from .poses import compose, make_pose, rotation
 from .scene import Scene
-from .statics import PLANNING_HAND_TORQUE, min_hand_force
+from .statics import min_hand_force
 
 FEASIBLE, COLLIDED, UNREACHABLE, INFEASIBLE_WIDTH = "feasible", "collided", "unreachable", "infeasible width"
 WIDTH_CLEARANCE = 0.002  # m left between the open fingers and the material
@@ -307,7 +307,8 @@ def _hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray) -> float:
     tcp = grasp.tcp_pose(pose)[:3]
     thickness = max(dynamic_thickness(scene, tcp), 1e-3)
     state = classify(scene, pose, thickness)
-    result = min_hand_force(scene, pose, state.contacts, tcp, hand_torque_limit=PLANNING_HAND_TORQUE)
+    result = min_hand_force(scene, pose, state.contacts, grasp_in_object=grasp.tcp_in_object, grasp_width=grasp.width,
+                            grasp_depth=grasp.depth)
     return result.hand_force_norm if result.feasible else np.inf
 
 

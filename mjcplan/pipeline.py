@@ -140,18 +140,20 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
 SLIP_PER_STEP = 1e-3  # m: a contact point moving more than this along the surface in one step slides
 
 
-def sliding_hand_forces(scene: Scene, path: np.ndarray, infos: list, mu: float | None = None):
-    """Hand force and torque along ``path`` with kinetic friction at the contacts that slide.
+def sliding_hand_forces(scene: Scene, path: np.ndarray, infos: list, mu: float | None = None, grasp=None):
+    """Hand force and torque along ``path`` with kinetic friction at the contacts that slide; with ``grasp``
+    (a :class:`~mjcplan.grasps.Grasp`) the hand's wrench is limited to what its pads transmit.
 
     For each pose, each contact's material point is carried to the next pose (the last pose looks back);
     if its tangential displacement exceeds ``SLIP_PER_STEP`` the contact slides and its friction opposes
     the slip (see :mod:`mjcplan.statics`). Where that QP has no solution within the payload the static
     force is kept; the count is returned as well."""
-    from .constraints import tcp_position
+    from .constraints import tcp_position, tcp_rotation
     from .poses import inverse, transform_points
-    from .statics import DEFAULT_FRICTION, PLANNING_HAND_TORQUE, solve_hand_force
+    from .statics import DEFAULT_FRICTION, GraspWrenchModel, solve_hand_force
 
     mu = DEFAULT_FRICTION if mu is None else mu
+    model = None if grasp is None else GraspWrenchModel.from_scene(scene, grasp.width, grasp.depth)
     forces = np.array([info.hand_force for info in infos])
     torques = np.array([info.hand_torque for info in infos])
     kept_static = 0
@@ -170,8 +172,9 @@ def sliding_hand_forces(scene: Scene, path: np.ndarray, infos: list, mu: float |
             continue
         directions = np.where((length > SLIP_PER_STEP)[:, None], slip / np.maximum(length, 1e-12)[:, None], 0.0)
         com = tcp_position(pose, scene.object.com)
+        rot = None if grasp is None else tcp_rotation(pose, grasp.tcp_in_object[3:7])
         result = solve_hand_force(scene.object.mass, com, contacts, info.tcp, scene.robot.max_hand_force, mu=mu,
-                                  hand_torque_limit=PLANNING_HAND_TORQUE, sliding_directions=directions)
+                                  sliding_directions=directions, grasp=model, tcp_rotation=rot)
         if result.feasible:
             forces[i], torques[i] = result.hand_force, result.hand_torque
         else:
@@ -183,7 +186,8 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, thickness, sampl
                        limits: RRTLimits, settings: RRTSettings | None, deadline: float, progress=None):
     """One RRT for one grasp; returns the RRT result."""
     grasp_pose = candidate.grasp.tcp_in_object
-    validity = ObjectMotionValidity(scene, grasp_pose, thickness)
+    validity = ObjectMotionValidity(scene, grasp_pose, thickness, grasp_width=candidate.grasp.width,
+                                    grasp_depth=candidate.grasp.depth)
     bounds = UniformSampler.around(scene.start_pose, scene.goal_pose)
     if sampler == "project":
         chooser = ProjectSampler(bounds.low, bounds.high, CrustConstraint(scene, thickness), grasp_pose[:3])
@@ -239,7 +243,7 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
         result.object_path = path
         result.grasp = candidate.grasp
         result.static_hand_forces = np.array([info.hand_force for info in infos])
-        result.hand_forces, result.hand_torques, kept_static = sliding_hand_forces(scene, path, infos)
+        result.hand_forces, result.hand_torques, kept_static = sliding_hand_forces(scene, path, infos, grasp=candidate.grasp)
         result.stats["sliding_steps_kept_static"] = kept_static
         result.thicknesses = np.array([info.thickness for info in infos])
         result.contact_counts = np.array([len(info.contacts) for info in infos])

@@ -1,31 +1,72 @@
-"""The force QP: the least hand force that holds the object with the environment's support (paper eq. 2).
+"""The force QP: the least hand force that holds the object with the environment's support (paper eq. 2),
+with the hand's wrench limited to what the parallel grip can transmit by friction.
 
-Variables: the hand force F_h (3), one support force f_i (3) per contact, and optionally a hand torque
-τ_h (3). With G = m g the object's weight applied at its centre of mass c, and moments taken about c::
+Variables: the hand force F_h (3), one support force f_i (3) per contact and, with a grasp model, the
+forces of the gripper's pads. With G = m g the object's weight applied at its centre of mass c, and
+moments taken about c::
 
-    minimise    ‖F_h‖² + ε Σ‖f_i‖² (+ ‖τ_h‖² / ℓ²)
-    subject to  F_h + Σ f_i + G = 0                          (force balance; the paper omits F_h, it belongs)
-                (r_h − c) × F_h + Σ (r_i − c) × f_i (+ τ_h) = 0   (moment balance about c: G has no moment)
+    minimise    ‖F_h‖² + ε (Σ‖f_i‖² + ‖pad forces‖²)
+    subject to  F_h + Σ f_i + G = 0                               (force balance; the paper omits F_h, it belongs)
+                (r_h − c) × F_h + τ_h + Σ (r_i − c) × f_i = 0     (moment balance about c: G has no moment)
                 f_i in the friction pyramid of contact i          (k facets, inscribed in the cone of μ)
-                |τ_h,j| ≤ τ_max                                   (only with the hand-torque option)
+                (F_h, τ_h) what two pads squeezed at the grip force transmit   (the grasp model, below)
 
-Each pyramid is written by its k edges, ``e_j = n + μ (cos φ_j t1 + sin φ_j t2)`` for φ_j = 2πj/k, which
-lie on the cone, so the pyramid is inscribed (every pyramid force is a cone force); a support force is
-``f_i = Σ_j λ_ij e_j`` with λ ≥ 0. The QP then has only bounds and six equalities (about 30 µs with daqp). The payload bound ‖F_h‖ ≤
-payload·g of the paper is checked on the optimum: the objective *is* ‖F_h‖², so if the least hand force
-exceeds the payload no admissible one exists. ε = 1e-9 makes the Hessian positive definite for solvers
-that need it; it changes the optimal hand force by far less than the 1e-6 N residual we accept.
+Without a grasp model the hand is the paper's point force at the TCP r_h: τ_h = 0.
 
-**Hand torque.** The paper models the hand as a point force. With a point force, no reachable grasp can
-flip the 1.64 m tatami lying across the 74 cm table: the hand holds one end, the supports lie on the
-pivot edge's 74 cm, and the roll moment about the tatami's long axis has nothing to balance it (measured:
-0 of 109 start/goal-feasible grasps balance a 10 % probe of the flip). A real gripper clamping a plate
-also resists torque, so planning lets the hand apply ``|τ_h,j| ≤ PLANNING_HAND_TORQUE`` (5 N m), priced at
-ℓ = 0.1 m (1 N m costs as much as 10 N) so it is used only where a point force cannot do. 5 N m is a
-choice: a quarter of the wrist joints' 20 N m, about what lifting a flip's first degrees at the tatami's
-corner needs (2 N m left the first 9° of the flip infeasible); the replay's weld grasp transmits it and
-the motion stage's torque limit counts it (τ = g + J_pᵀ F_h + J_rᵀ τ_h). Whether the real gripper's
-pads (30 N clamp) would hold that much without slipping is not modelled.
+**Support pyramids.** Each is written by its k edges, ``e_j = n + μ (cos φ_j t1 + sin φ_j t2)`` for
+φ_j = 2πj/k, which lie on the cone, so the pyramid is inscribed (every pyramid force is a cone force); a
+support force is ``f_i = Σ_j λ_ij e_j`` with λ ≥ 0. The payload bound ‖F_h‖ ≤ payload·g of the paper is
+checked on the optimum: the objective *is* ‖F_h‖², so if the least hand force exceeds the payload no
+admissible one exists. ε = 1e-9 makes the Hessian positive definite for solvers that need it; it changes
+the optimal hand force by far less than the 1e-6 N residual we accept.
+
+**The grasp** (:class:`GraspWrenchModel`, GUIDE §3 "The hand is a parallel grip"). In the TCP frame x and z
+span the pads' faces and y is the closing axis; for a grasp of width w the pad faces lie at y = ±w/2, the
+left pad (+y, its finger opens along +y) pushing the object along −y, the right pad along +y. A pad's
+face is a rectangle of half-sizes a (along x) and b (along z). The wrenches a rectangular contact of
+friction μ can transmit are exactly those of four point contacts at its corners, each with its friction
+cone (Caron, Pham, Nakamura, "Stability of surface contacts for humanoid robots: closed-form formulae of
+the contact wrench cone for rectangular support areas", ICRA 2015), and MuJoCo's box-box collision, which
+holds the object in the replay, puts its (up to four) contacts of a pad at those corners too. So each pad
+is its 4 corners p_c, and corner c carries ``f_c = N_c n_c + s_c`` with s_c in the x-z plane and::
+
+    N_c ≥ 0,     u_jᵀ s_c ≤ μ_pad cos(π/k) N_c     (j = 1..k, u_j at angles 2πj/k + π/k from x towards z)
+    Σ_c N_c = 2 F                                   (both pads, F the grip force of one finger)
+    F_h = R Σ_c f_c,    τ_h = R Σ_c p_c × f_c       (τ_h about the TCP; R = world ← TCP)
+
+The k facets u_j bound the same inscribed k-pyramid (edges at 2πj/k in the x-z plane) as the supports'.
+The normal sum is an equality because the replay's fingers are coupled by an equality and driven by one
+force-limited actuator: quasi-statically the pads press with 2F together, and one may take more than F
+when the hand pushes along the closing axis. The grasp's wrench in the TCP frame, (Σ f_c, Σ p_c × f_c),
+is returned as ``grasp_wrench``. Where the grasp holds material of depth d < b in from its edge (the edge
+at z = −d), the pad rectangle is clipped to the material, z ≥ −d.
+
+What the grip holds, for pads centred on the TCP (the tests check each against the QP, 1 % either side):
+
+- force along the closing axis: 2F (all of the squeeze on one pad);
+- shear along an in-plane direction u: 2μF times the k-gon's radial function, cos(π/k)/cos(ψ_u − ψ_facet)
+  (ψ_facet the nearest facet normal's angle): 2μF along a pyramid edge (x and z when 4 divides k);
+- torsion about y: 2μF r cos δ, r = √(a² + b²) the corner's lever and δ the angle between a corner's
+  swirl direction (z_c, −x_c)/r and the nearest pyramid edge (2μF r for the elliptic cone);
+- tilt about x: F (2b + μ w h_z), the normals moved to opposite edges (left pad at z = +b, right at −b:
+  a couple 2F·b) plus the shear couple across the width (μF on each pad, opposite, w apart); h_z =
+  max_j sin φ_j is 1 when 4 divides k. About z: F (2a + μ w h_x), h_x = 1.
+
+For the xArm's pads (a = 15 mm, b = 9.5 mm, μ = 0.6, F = 30 N) and a 30 mm plate: 60 N closing, 36 N
+shear, 0.62 N m torsion, 1.11 N m tilt about x, 1.44 N m about z. (A ±5 N m world-frame hand torque, as
+an earlier planner allowed, let plans ask 2-16 times that; replayed with friction fingers, three of four
+tasks slipped or dropped the object.)
+
+**Infeasibility.** With a point force, an infeasible QP is ``NO_EQUILIBRIUM``. A free hand wrench always
+balances (the hand alone can carry the weight), so with a grasp model an infeasible QP always means the
+grip is the limit: ``GRASP_LIMIT``. A least hand force above the payload is ``OVER_PAYLOAD``.
+
+**Speed.** The pads are written by their facets, not by edges as the supports are. daqp is a dual
+active-set method: it starts from the equality-constrained optimum and adds one violated constraint per
+iteration. In edge form nearly every pad λ ends at zero (a vertex of the grasp polytope), about 70
+iterations when the hand works; in facet form the uniform squeeze with no shear is interior and only the
+facets that bind enter (measured on the component benchmark's problems, 2 contacts: 43 instead of 75
+iterations). See ``benchmarks/components.py`` for the times.
 
 **Sliding contacts.** The paper's QP is static: every support force may lie anywhere in its cone. A contact
 that slides (the tatami pushed along the table) has kinetic friction instead, ``f = λ (n − μ ŝ)`` with
@@ -45,25 +86,24 @@ import functools
 import math
 from dataclasses import dataclass
 
+import daqp
 import numpy as np
 import qpsolvers
 import scipy.sparse
 
 from .contacts import ContactSet
 from .errors import ParameterError
-from .poses import as_pose, transform_points
+from .poses import as_pose, compose, rotation, transform_points
 from .scene import GRAVITY, Scene
 
 REGULARISER = 1e-9
 RESIDUAL_TOLERANCE = 1e-6
 DEFAULT_FRICTION = 0.5  # the lab's value in a related heavy-plate paper (GUIDE §3)
 DEFAULT_FACETS = 8
-PLANNING_HAND_TORQUE = 5.0  # N m, see "Hand torque" above
-TORQUE_LEVER = 0.1  # m: the price of hand torque against hand force
 # Backends that want sparse matrices, and tolerances tight enough for the 1e-6 N residual we check.
 # With a nearly singular Hessian (ε = 1e-9) plain daqp can report a feasible problem as infeasible (seen
 # on a plank held at 30°). Then we ask again in daqp's proximal-point mode, which is robust but stops at
-# about 1e-5 N, so it is only the fallback.
+# about 1e-5 N, so it is only the fallback. daqp is called directly (_solve_daqp), the others through qpsolvers.
 RETRY_OPTIONS = {"daqp": {"eps_prox": 1e-6}}
 SPARSE_SOLVERS = {"osqp", "clarabel", "scs", "highs", "piqp", "qpalm"}
 SOLVER_OPTIONS = {
@@ -72,21 +112,140 @@ SOLVER_OPTIONS = {
     "clarabel": {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10},
 }
 NO_EQUILIBRIUM = "no equilibrium: the contacts and a point force at the hand cannot balance the weight"
+GRASP_LIMIT = "the grasp cannot transmit the wrench the balance needs"
 OVER_PAYLOAD = "needs more than the payload"
+PAD_VARIABLES = 3  # per corner: the normal force N and the shear (s_x, s_z)
+
+
+@dataclass(frozen=True, eq=False)
+class GraspWrenchModel:
+    """Two pads squeezed at ``grip_force`` (each finger) on material of ``width``: what they can transmit.
+
+    See the module docstring for the model. Frame: the TCP's; pads centred at (x, z) = ``pad_centre``
+    with half-sizes ``pad_half_size`` (a, b), faces at y = ±width/2. ``depth``, when given, is how far the
+    material reaches behind the TCP (its edge at z = −depth): the pads touch only where it is.
+    """
+
+    grip_force: float  # N, one finger's push
+    pad_friction: float  # μ_pad
+    pad_half_size: tuple  # (a, b) m along the TCP's x and z
+    width: float  # m
+    pad_centre: tuple = (0.0, 0.0)  # m, along the TCP's x and z
+    depth: float | None = None  # m
+    facets: int = DEFAULT_FACETS
+
+    def __post_init__(self):
+        if not (self.grip_force > 0 and np.isfinite(self.grip_force)):
+            raise ParameterError(f"grip force must be > 0 N, got {self.grip_force}")
+        if not (self.pad_friction > 0 and np.isfinite(self.pad_friction)):
+            raise ParameterError(f"pad friction must be > 0, got {self.pad_friction}")
+        if not (self.width >= 0 and np.isfinite(self.width)):
+            raise ParameterError(f"grasp width must be >= 0 m, got {self.width}")
+        if self.facets < 3:
+            raise ParameterError(f"a friction pyramid needs at least 3 facets, got {self.facets}")
+        object.__setattr__(self, "pad_half_size", tuple(float(v) for v in self.pad_half_size))
+        object.__setattr__(self, "pad_centre", tuple(float(v) for v in self.pad_centre))
+        if min(self.pad_half_size) <= 0:
+            raise ParameterError(f"pad half-sizes must be > 0 m, got {self.pad_half_size}")
+        low, high = self.pad_z_range
+        if high - low <= 1e-6:
+            raise ParameterError(f"the pads do not reach the material: depth {self.depth} m, pad z from "
+                                 f"{self.pad_centre[1] - self.pad_half_size[1]:.4f} m")
+
+    @staticmethod
+    def from_scene(scene: Scene, width: float, depth: float | None = None, facets: int = DEFAULT_FACETS) -> "GraspWrenchModel":
+        """The scene's gripper (grip force, pad size and friction from the robot MJCF) at ``width``."""
+        robot = scene.robot
+        return _grasp_model(float(robot.gripper_grip_force), float(robot.pad_friction), tuple(robot.pad_half_size),
+                            float(width), tuple(robot.pad_centre), None if depth is None else float(depth), int(facets))
+
+    @property
+    def pad_z_range(self) -> tuple[float, float]:
+        """The pads' touching extent along z, clipped to the material."""
+        low = self.pad_centre[1] - self.pad_half_size[1]
+        if self.depth is not None:
+            low = max(low, -self.depth)
+        return low, self.pad_centre[1] + self.pad_half_size[1]
+
+    @functools.cached_property
+    def corners(self) -> np.ndarray:
+        """(8, 3) contact points in the TCP frame: left pad's 4 corners, then the right pad's."""
+        x0, a = self.pad_centre[0], self.pad_half_size[0]
+        low, high = self.pad_z_range
+        rectangle = [(x0 + a, high), (x0 - a, high), (x0 - a, low), (x0 + a, low)]
+        half = 0.5 * self.width
+        return np.array([(x, y, z) for y in (half, -half) for x, z in rectangle])
+
+    @functools.cached_property
+    def normals(self) -> np.ndarray:
+        """(8, 3) pad normals into the object: −y on the left pad, +y on the right."""
+        return np.repeat([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]], 4, axis=0)
+
+    @functools.cached_property
+    def wrench_map(self) -> np.ndarray:
+        """(6, 24): the grasp wrench (force, torque about the TCP; TCP frame) of the pad variables, which
+        are (N_c, s_x,c, s_z,c) per corner."""
+        columns = np.zeros((8, PAD_VARIABLES, 3))
+        columns[:, 0] = self.normals
+        columns[:, 1] = (1.0, 0.0, 0.0)
+        columns[:, 2] = (0.0, 0.0, 1.0)
+        torques = np.cross(self.corners[:, None, :], columns)
+        out = np.empty((6, 8 * PAD_VARIABLES))
+        out[:3] = columns.reshape(-1, 3).T
+        out[3:] = torques.reshape(-1, 3).T
+        return out
+
+    @functools.cached_property
+    def facet_rows(self) -> np.ndarray:
+        """(8k, 24): ``rows @ pad ≤ 0`` is every corner's friction pyramid."""
+        k = self.facets
+        angle = 2.0 * np.pi * np.arange(k) / k + np.pi / k
+        block = np.column_stack([np.full(k, -self.pad_friction * math.cos(math.pi / k)), np.cos(angle), np.sin(angle)])
+        rows = np.zeros((8 * k, 8 * PAD_VARIABLES))
+        for c in range(8):
+            rows[c * k : (c + 1) * k, c * PAD_VARIABLES : (c + 1) * PAD_VARIABLES] = block
+        return rows
+
+    @functools.cached_property
+    def grip_row(self) -> np.ndarray:
+        """(24,): ``grip_row @ pad`` is the sum of the normal forces, which must be 2F."""
+        row = np.zeros(8 * PAD_VARIABLES)
+        row[::PAD_VARIABLES] = 1.0
+        return row
+
+    def corner_forces(self, pad: np.ndarray) -> np.ndarray:
+        """(8, 3) corner forces on the object, TCP frame, from the pad variables (24,)."""
+        pad = np.asarray(pad).reshape(8, PAD_VARIABLES)
+        forces = pad[:, :1] * self.normals
+        forces[:, 0] += pad[:, 1]
+        forces[:, 2] += pad[:, 2]
+        return forces
+
+
+@functools.lru_cache(maxsize=1024)
+def _grasp_model(grip, friction, half_size, width, centre, depth, facets) -> GraspWrenchModel:
+    """One model per set of numbers: its matrices are computed once and reused by every check."""
+    return GraspWrenchModel(grip, friction, half_size, width, centre, depth, facets)
 
 
 @dataclass(frozen=True, eq=False)
 class HandForceResult:
-    """Outcome of the force QP. ``hand_force`` is the force the hand applies to the object (N)."""
+    """Outcome of the force QP. ``hand_force`` is the force the hand applies to the object (N), at the
+    TCP; ``hand_torque`` its moment about the TCP (N m), both in the world frame; ``grasp_wrench`` the
+    same (force, torque) in the TCP frame. ``pad_normal_forces`` are the left and right pad's normal
+    forces (N; NaN for a point force), ``corner_forces`` the pads' 8 corner forces (TCP frame)."""
 
     feasible: bool
     hand_force: np.ndarray  # (3,)
     support_forces: np.ndarray  # (n, 3), environment on object
-    hand_torque: np.ndarray  # (3,), zero unless the hand-torque option is on
+    hand_torque: np.ndarray  # (3,), zero for a point force
     force_residual: float  # N
     moment_residual: float  # N m
     reason: str  # "" when feasible
     solver: str
+    grasp_wrench: np.ndarray  # (6,)
+    pad_normal_forces: np.ndarray  # (2,)
+    corner_forces: np.ndarray  # (8, 3), NaN for a point force
 
     @property
     def hand_force_norm(self) -> float:
@@ -94,26 +253,61 @@ class HandForceResult:
 
 
 @functools.lru_cache(maxsize=256)
-def _hessian(nvar: int, nlam: int, use_torque: bool) -> np.ndarray:
-    """diag(1, 1, 1, ε ... ε[, 1/ℓ², 1/ℓ², 1/ℓ²]): the objective's Hessian, the same for every call of a
-    size. Shared between calls, so never modified (daqp needs a writable buffer, so it is not frozen)."""
+def _hessian(nvar: int) -> np.ndarray:
+    """diag(1, 1, 1, ε ... ε): the objective's Hessian, the same for every call of a size. Shared between
+    calls, so never modified (daqp needs a writable buffer, so it is not frozen)."""
     diagonal = np.full(nvar, REGULARISER)
     diagonal[0:3] = 1.0
-    if use_torque:
-        diagonal[3 + nlam :] = 1.0 / TORQUE_LEVER**2
     return np.diag(diagonal)
 
 
 @functools.lru_cache(maxsize=256)
-def _linear_and_bounds(nvar: int, nlam: int, hand_torque_limit: float | None):
-    """q = 0 and the bounds: λ ≥ 0, |τ_h| ≤ limit, F_h free. Shared between calls, never modified."""
+def _linear_and_bounds(nvar: int, nlam: int):
+    """q = 0 and the bounds: λ ≥ 0, pad normals N_c ≥ 0, F_h and shears free. Shared, never modified."""
     lb = np.full(nvar, -np.inf)
     ub = np.full(nvar, np.inf)
     lb[3 : 3 + nlam] = 0.0
-    if hand_torque_limit is not None:
-        lb[3 + nlam :] = -hand_torque_limit
-        ub[3 + nlam :] = hand_torque_limit
+    lb[3 + nlam :: PAD_VARIABLES] = 0.0  # empty without pads
     return np.zeros(nvar), lb, ub
+
+
+@functools.lru_cache(maxsize=256)
+def _grasp_rows(grasp: GraspWrenchModel, nlam: int):
+    """The constant parts of the grasp QP's constraints for ``nlam`` support edges, as one matrix: the 10
+    equality rows (their [I 0 0] rows 0-2 and 6-8 and the grip row 9 filled), then the 8k facet rows; and
+    the equalities' right-hand side with the grip 2F. Copied before use."""
+    npad = 8 * PAD_VARIABLES
+    nvar = 3 + nlam + npad
+    rows = np.zeros((10 + len(grasp.facet_rows), nvar))
+    rows[0:3, 0:3] = np.eye(3)
+    rows[6:9, 0:3] = np.eye(3)
+    rows[9, 3 + nlam :] = grasp.grip_row
+    rows[10:, 3 + nlam :] = grasp.facet_rows
+    b = np.zeros(10)
+    b[9] = 2.0 * grasp.grip_force
+    return rows, b
+
+
+@functools.lru_cache(maxsize=256)
+def _daqp_bounds(nvar: int, nlam: int, neq: int, nineq: int):
+    """daqp's ``bupper``/``blower``/``sense`` for the layout: the variable bounds, then the equality rows
+    (their values filled per call), then the inequalities ``≤ 0``. Shared, never modified."""
+    _, lb, ub = _linear_and_bounds(nvar, nlam)
+    upper = np.concatenate([np.minimum(ub, 1e30), np.zeros(neq + nineq)])
+    lower = np.concatenate([np.maximum(lb, -1e30), np.zeros(neq), np.full(nineq, -1e30)])
+    sense = np.zeros(len(upper), dtype=np.intc)
+    sense[nvar : nvar + neq] = 5  # equality
+    return upper, lower, sense
+
+
+def _solve_daqp(P, rows, b, nvar, nlam, **settings):
+    """daqp called directly (qpsolvers' wrapper rebuilds these arrays on every call: about 30 µs)."""
+    upper, lower, sense = _daqp_bounds(nvar, nlam, len(b), len(rows) - len(b))
+    upper, lower = upper.copy(), lower.copy()
+    upper[nvar : nvar + len(b)] = b
+    lower[nvar : nvar + len(b)] = b
+    x, _, exitflag, _ = daqp.solve(P, _linear_and_bounds(nvar, nlam)[0], rows, upper, lower, sense, **settings)
+    return x if exitflag > 0 else None
 
 
 @functools.lru_cache(maxsize=64)
@@ -143,6 +337,24 @@ def _contact_frames(normals: np.ndarray, arms: np.ndarray) -> tuple[np.ndarray, 
     return frames, moments
 
 
+def _support_columns(contacts: ContactSet, com: np.ndarray, mu: float, facets: int, sliding_directions):
+    """The supports' edges (n, k, 3) and their force and moment-about-c columns (3, nk) each."""
+    n = len(contacts)
+    template = _edge_template(mu, facets)
+    arms = contacts.points - com
+    frames, frame_moments = _contact_frames(contacts.normals, arms)
+    edges = np.matmul(template, frames)  # (n, k, 3)
+    if sliding_directions is not None:
+        slipping = np.linalg.norm(sliding_directions, axis=1) > 0
+        if np.any(slipping):
+            kinetic = contacts.normals[slipping] - mu * sliding_directions[slipping]
+            edges[slipping] = kinetic[:, None, :]  # every generator of a sliding contact is the same edge
+        moments = np.cross(np.broadcast_to(arms[:, None, :], edges.shape), edges)
+    else:
+        moments = np.matmul(template, frame_moments)
+    return edges, edges.reshape(n * facets, 3).T, moments.reshape(n * facets, 3).T
+
+
 def solve_hand_force(
     mass: float,
     com: np.ndarray,
@@ -152,94 +364,133 @@ def solve_hand_force(
     mu: float = DEFAULT_FRICTION,
     facets: int = DEFAULT_FACETS,
     solver: str = "daqp",
-    hand_torque_limit: float | None = None,
     gravity: float = GRAVITY,
     sliding_directions: np.ndarray | None = None,
+    grasp: GraspWrenchModel | None = None,
+    tcp_rotation: np.ndarray | None = None,
 ) -> HandForceResult:
-    """The QP of the module docstring, for an object of ``mass`` with its CoM at ``com`` (world frame)."""
+    """The QP of the module docstring, for an object of ``mass`` with its CoM at ``com`` (world frame).
+
+    ``hand_point`` is the TCP. With ``grasp`` the hand's wrench is limited to what the grip transmits;
+    ``tcp_rotation`` (3, 3), world ← TCP, is then required. Without it the hand is a point force."""
     if mu < 0 or not np.isfinite(mu):
         raise ParameterError(f"friction coefficient must be >= 0, got {mu}")
     if facets < 3:
         raise ParameterError(f"a friction pyramid needs at least 3 facets, got {facets}")
     if solver not in qpsolvers.available_solvers:
         raise ParameterError(f"QP solver '{solver}' is not installed; available: {', '.join(qpsolvers.available_solvers)}")
+    if grasp is not None and tcp_rotation is None:
+        raise ParameterError("a grasp model needs tcp_rotation, the (3, 3) rotation world <- TCP")
     n = len(contacts)
-    use_torque = hand_torque_limit is not None
     nlam = n * facets
-    nvar = 3 + nlam + (3 if use_torque else 0)
-    A = np.zeros((6, nvar))
-    A[0, 0] = A[1, 1] = A[2, 2] = 1.0
+    npad = 0 if grasp is None else 8 * PAD_VARIABLES
+    nvar = 3 + nlam + npad
     rx, ry, rz = hand_point - com
-    A[3:6, 0:3] = ((0.0, -rz, ry), (rz, 0.0, -rx), (-ry, rx, 0.0))
+    lever = ((0.0, -rz, ry), (rz, 0.0, -rx), (-ry, rx, 0.0))
+    if grasp is None:
+        rows = np.zeros((6, nvar))
+        rows[0, 0] = rows[1, 1] = rows[2, 2] = 1.0
+        b = np.array([0.0, 0.0, mass * gravity, 0.0, 0.0, 0.0])
+    else:
+        rows, b = _grasp_rows(grasp, nlam)
+        rows, b = rows.copy(), b.copy()
+        b[2] = mass * gravity
+        R = np.asarray(tcp_rotation, dtype=float)
+        rows[3:6, 3 + nlam :] = R @ grasp.wrench_map[3:]
+        rows[6:9, 3 + nlam :] = -(R @ grasp.wrench_map[:3])
+    rows[3:6, 0:3] = lever
     edges = None
     if n:
-        template = _edge_template(mu, facets)
-        arms = contacts.points - com
-        frames, frame_moments = _contact_frames(contacts.normals, arms)
-        edges = np.matmul(template, frames)  # (n, k, 3)
-        if sliding_directions is not None:
-            slipping = np.linalg.norm(sliding_directions, axis=1) > 0
-            if np.any(slipping):
-                kinetic = contacts.normals[slipping] - mu * sliding_directions[slipping]
-                edges[slipping] = kinetic[:, None, :]  # every generator of a sliding contact is the same edge
-        moments = np.cross(np.broadcast_to(arms[:, None, :], edges.shape), edges) if sliding_directions is not None else np.matmul(template, frame_moments)
-        A[0:3, 3 : 3 + nlam] = edges.reshape(nlam, 3).T
-        A[3:6, 3 : 3 + nlam] = moments.reshape(nlam, 3).T
-    if use_torque:
-        A[3:6, 3 + nlam :] = np.eye(3)
-    b = np.array([0.0, 0.0, mass * gravity, 0.0, 0.0, 0.0])  # minus the weight, no moment about the CoM
+        edges, force_columns, moment_columns = _support_columns(contacts, com, mu, facets, sliding_directions)
+        rows[0:3, 3 : 3 + nlam] = force_columns
+        rows[3:6, 3 : 3 + nlam] = moment_columns
+    A, G = rows[: len(b)], rows[len(b) :]  # equalities; the pads' facet inequalities G x ≤ 0
 
-    P = _hessian(nvar, nlam, use_torque)
-    q, lb, ub = _linear_and_bounds(nvar, nlam, hand_torque_limit)
-    if solver != "daqp":  # daqp copies what it needs; the others get private arrays
-        P, q, lb, ub = P.copy(), q.copy(), lb.copy(), ub.copy()
-
-    if solver in SPARSE_SOLVERS:
-        P, A = scipy.sparse.csc_matrix(P), scipy.sparse.csc_matrix(A)
-    problem = qpsolvers.Problem(P, q, None, None, A, b, lb, ub)
-    solution = qpsolvers.solve_problem(problem, solver=solver, **SOLVER_OPTIONS.get(solver, {}))
-    if not solution.found and solver in RETRY_OPTIONS:
-        solution = qpsolvers.solve_problem(problem, solver=solver, **RETRY_OPTIONS[solver])
-    x = solution.x
-    if not solution.found or x is None or not np.isfinite(x).all():
-        return _infeasible(n, NO_EQUILIBRIUM, solver)
-    residual = (A @ x - b).tolist()
-    force_res = max(abs(v) for v in residual[:3])
-    moment_res = max(abs(v) for v in residual[3:])
-    bounds_ok = nlam == 0 or float(x[3 : 3 + nlam].min()) >= -1e-9
-    if use_torque:
-        bounds_ok = bounds_ok and float(np.abs(x[3 + nlam :]).max()) <= hand_torque_limit + 1e-9
+    P = _hessian(nvar)
+    q, lb, ub = _linear_and_bounds(nvar, nlam)
+    if solver == "daqp":
+        x = _solve_daqp(P, rows, b, nvar, nlam)
+        if x is None:
+            x = _solve_daqp(P, rows, b, nvar, nlam, **RETRY_OPTIONS["daqp"])
+    else:
+        x = _solve_qpsolvers(P, q, A, b, G, lb, ub, solver)
+    infeasible = NO_EQUILIBRIUM if grasp is None else GRASP_LIMIT
+    if x is None or not np.isfinite(x).all():
+        return _infeasible(n, infeasible, solver)
+    residual = np.abs(A @ x - b)
+    force_res = float(max(residual[0:3].max(), residual[6:].max(initial=0.0)))
+    moment_res = float(residual[3:6].max())
+    # daqp meets bounds and inequalities to its primal tolerance (1e-6): a pad's N_c of −3e-9 N was seen.
+    bounds_ok = float((x - lb).min()) >= -RESIDUAL_TOLERANCE and (not len(G) or float((G @ x).max()) <= RESIDUAL_TOLERANCE)
     if force_res > RESIDUAL_TOLERANCE or moment_res > RESIDUAL_TOLERANCE or not bounds_ok:
-        return _infeasible(n, NO_EQUILIBRIUM, solver)
+        return _infeasible(n, infeasible, solver)
     hand = x[0:3].copy()
     lam = np.clip(x[3 : 3 + nlam], 0.0, None).reshape(n, facets)
     supports = np.matmul(lam[:, None, :], edges)[:, 0, :] if n else np.zeros((0, 3))
-    torque = x[3 + nlam :].copy() if use_torque else np.zeros(3)
+    if grasp is None:
+        wrench = np.concatenate([hand if tcp_rotation is None else np.asarray(tcp_rotation).T @ hand, np.zeros(3)])
+        torque, pads, corners = np.zeros(3), np.full(2, np.nan), np.full((8, 3), np.nan)
+    else:
+        pad = x[3 + nlam :]
+        wrench = grasp.wrench_map @ pad
+        torque = R @ wrench[3:]
+        normal = pad[::PAD_VARIABLES]
+        pads = np.array([normal[:4].sum(), normal[4:].sum()])
+        corners = grasp.corner_forces(pad)
     norm = math.sqrt(float(hand @ hand))
-    if norm > max_hand_force:
-        reason = f"{OVER_PAYLOAD}: {norm:.1f} N > {max_hand_force:.1f} N"
-        return HandForceResult(False, hand, supports, torque, force_res, moment_res, reason, solver)
-    return HandForceResult(True, hand, supports, torque, force_res, moment_res, "", solver)
+    reason = f"{OVER_PAYLOAD}: {norm:.1f} N > {max_hand_force:.1f} N" if norm > max_hand_force else ""
+    return HandForceResult(not reason, hand, supports, torque, force_res, moment_res, reason, solver, wrench, pads, corners)
+
+
+def _solve_qpsolvers(P, q, A, b, G, lb, ub, solver):
+    """Any other backend, through qpsolvers, on private (and, where wanted, sparse) copies."""
+    P, q, A, b, lb, ub = P.copy(), q.copy(), A.copy(), b.copy(), lb.copy(), ub.copy()
+    G, h = (G.copy(), np.zeros(len(G))) if len(G) else (None, None)
+    if solver in SPARSE_SOLVERS:
+        P, A = scipy.sparse.csc_matrix(P), scipy.sparse.csc_matrix(A)
+        G = None if G is None else scipy.sparse.csc_matrix(G)
+    problem = qpsolvers.Problem(P, q, G, h, A, b, lb, ub)
+    solution = qpsolvers.solve_problem(problem, solver=solver, **SOLVER_OPTIONS.get(solver, {}))
+    return solution.x if solution.found else None
 
 
 def _infeasible(n: int, reason: str, solver: str) -> HandForceResult:
     nan3 = np.full(3, np.nan)
-    return HandForceResult(False, nan3, np.full((n, 3), np.nan), nan3, np.inf, np.inf, reason, solver)
+    return HandForceResult(False, nan3, np.full((n, 3), np.nan), nan3, np.inf, np.inf, reason, solver,
+                           np.full(6, np.nan), np.full(2, np.nan), np.full((8, 3), np.nan))
 
 
 def min_hand_force(
     scene: Scene,
     pose,
     contacts: ContactSet,
-    hand_point,
+    hand_point=None,
     mu: float = DEFAULT_FRICTION,
     facets: int = DEFAULT_FACETS,
     solver: str = "daqp",
-    hand_torque_limit: float | None = None,
+    *,
+    grasp_in_object=None,
+    grasp_width: float | None = None,
+    grasp_depth: float | None = None,
 ) -> HandForceResult:
-    """The force QP for the scene's object at ``pose`` with ``contacts``, the hand at ``hand_point`` (world)."""
+    """The force QP for the scene's object at ``pose`` with ``contacts``.
+
+    Either ``hand_point`` (world): the paper's point force there; or ``grasp_in_object`` (7,), the TCP
+    pose in the object frame, with ``grasp_width`` (and optionally ``grasp_depth``, see
+    :class:`GraspWrenchModel`): the scene's gripper holding the object there."""
     pose = as_pose(pose)
     com = transform_points(pose, scene.object.com[None, :])[0]
+    grasp = tcp_rotation = None
+    if grasp_in_object is not None:
+        if hand_point is not None:
+            raise ParameterError("give either hand_point (a point force) or grasp_in_object (the grip), not both")
+        if grasp_width is None:
+            raise ParameterError("grasp_in_object needs grasp_width, the width of material between the pads (m)")
+        tcp = compose(pose, as_pose(grasp_in_object, name="grasp_in_object"))
+        hand_point, tcp_rotation = tcp[:3], rotation(tcp).as_matrix()
+        grasp = GraspWrenchModel.from_scene(scene, grasp_width, grasp_depth, facets)
+    elif hand_point is None:
+        raise ParameterError("min_hand_force needs hand_point (world) or grasp_in_object with grasp_width")
     return solve_hand_force(
         scene.object.mass,
         com,
@@ -249,5 +500,6 @@ def min_hand_force(
         mu=mu,
         facets=facets,
         solver=solver,
-        hand_torque_limit=hand_torque_limit,
+        grasp=grasp,
+        tcp_rotation=tcp_rotation,
     )

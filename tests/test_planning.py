@@ -12,7 +12,7 @@ from mjcplan.crust import CONTACT, classify
 from mjcplan.pipeline import scene_candidates
 from mjcplan.poses import rotation_angle
 from mjcplan.rrt import RRTLimits
-from mjcplan.statics import PLANNING_HAND_TORQUE, min_hand_force
+from mjcplan.statics import min_hand_force
 from conftest import SCENE_NAMES
 
 LIMITS = RRTLimits(max_time=60.0)
@@ -43,7 +43,8 @@ def test_plans_keep_contact_and_affordable_force(scenes, plans, name, thickness)
         t = compliance.dynamic_thickness(scene, tcp) if thickness == "dynamic" else thickness
         state = classify(scene, pose, t)
         assert state.status == CONTACT
-        force = min_hand_force(scene, pose, state.contacts, tcp, hand_torque_limit=PLANNING_HAND_TORQUE)
+        force = min_hand_force(scene, pose, state.contacts, grasp_in_object=grasp.tcp_in_object, grasp_width=grasp.width,
+                               grasp_depth=grasp.depth)
         assert force.feasible, force.reason
         assert force.hand_force_norm <= scene.robot.max_hand_force
     steps = np.linalg.norm(np.diff(path[:, :3], axis=0), axis=1)

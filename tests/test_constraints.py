@@ -1,0 +1,53 @@
+"""The RRT's validity check: the force constraint holds the object through the grasp's pads."""
+
+import numpy as np
+import pytest
+
+import mjcplan
+from mjcplan.constraints import ForceConstraint, ObjectMotionValidity, tcp_position, tcp_rotation
+from mjcplan.crust import classify
+from mjcplan.poses import compose, rotation
+from mjcplan.statics import GRASP_LIMIT, min_hand_force
+
+
+def test_tcp_frame_is_pose_compose_grasp():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        pose, grasp = (np.r_[rng.normal(size=3), q / np.linalg.norm(q)] for q in rng.normal(size=(2, 4)))
+        tcp = compose(pose, grasp)
+        np.testing.assert_allclose(tcp_position(pose, grasp[:3]), tcp[:3], atol=1e-12)
+        np.testing.assert_allclose(tcp_rotation(pose, grasp[3:]), rotation(tcp).as_matrix(), atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def lifted(scenes):
+    """The tatami a tenth of the way through its flip, resting on the table, and its best grasp."""
+    from mjcplan.grasps import probe_poses
+
+    scene = scenes["tatami_flip"]
+    pose = probe_poses(scene, fractions=(0.1,))[0]
+    return scene, pose, mjcplan.candidate_grasps(scene)[0].grasp, classify(scene, pose, 0.01).contacts
+
+
+def test_force_constraint_uses_the_grasp(lifted):
+    scene, pose, grasp, contacts = lifted
+    constraint = ForceConstraint(scene, grasp.tcp_in_object, grasp_width=grasp.width, grasp_depth=grasp.depth)
+    tcp = tcp_position(pose, grasp.tcp_in_object[:3])
+    result, reason = constraint.check(pose, contacts, tcp)
+    reference = min_hand_force(scene, pose, contacts, grasp_in_object=grasp.tcp_in_object, grasp_width=grasp.width,
+                               grasp_depth=grasp.depth)
+    assert result.feasible == reference.feasible
+    assert reason == ("" if reference.feasible else f"force: {reference.reason}")
+    if reference.feasible:
+        np.testing.assert_allclose(result.hand_force, reference.hand_force, atol=1e-9)
+        np.testing.assert_allclose(result.grasp_wrench, reference.grasp_wrench, atol=1e-9)
+
+
+def test_validity_without_a_width_is_the_point_force(lifted):
+    scene, pose, grasp, contacts = lifted
+    point = ObjectMotionValidity(scene, grasp.tcp_in_object, 0.01)
+    gripped = ObjectMotionValidity(scene, grasp.tcp_in_object, 0.01, grasp_width=grasp.width, grasp_depth=grasp.depth)
+    assert point.force.grasp is None and gripped.force.grasp is not None
+    assert gripped.force.grasp.width == grasp.width
+    ok, reason, _ = gripped(pose)
+    assert ok or "force" not in reason or GRASP_LIMIT in reason or "payload" in reason
