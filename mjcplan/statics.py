@@ -105,6 +105,11 @@ DEFAULT_FACETS = 8
 # on a plank held at 30°). Then we ask again in daqp's proximal-point mode, which is robust but stops at
 # about 1e-5 N, so it is only the fallback. daqp is called directly (_solve_daqp), the others through qpsolvers.
 RETRY_OPTIONS = {"daqp": {"eps_prox": 1e-6}}
+# When the retry cycles too (about 1 call in 1000 where the first try said infeasible, on the RRT's force
+# checks with the grasp limit), proxqp (a dependency already, through mink) decides; its answer is held
+# to the same residual checks.
+DAQP_INFEASIBLE = -1
+FALLBACK_SOLVER = "proxqp"
 SPARSE_SOLVERS = {"osqp", "clarabel", "scs", "highs", "piqp", "qpalm"}
 SOLVER_OPTIONS = {
     "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
@@ -301,13 +306,14 @@ def _daqp_bounds(nvar: int, nlam: int, neq: int, nineq: int):
 
 
 def _solve_daqp(P, rows, b, nvar, nlam, **settings):
-    """daqp called directly (qpsolvers' wrapper rebuilds these arrays on every call: about 30 µs)."""
+    """daqp called directly (qpsolvers' wrapper rebuilds these arrays on every call: about 30 µs).
+    Returns the solution or None, and daqp's exit flag (1 optimal, −1 infeasible, −2 cycling, ...)."""
     upper, lower, sense = _daqp_bounds(nvar, nlam, len(b), len(rows) - len(b))
     upper, lower = upper.copy(), lower.copy()
     upper[nvar : nvar + len(b)] = b
     lower[nvar : nvar + len(b)] = b
     x, _, exitflag, _ = daqp.solve(P, _linear_and_bounds(nvar, nlam)[0], rows, upper, lower, sense, **settings)
-    return x if exitflag > 0 else None
+    return (x if exitflag > 0 else None), exitflag
 
 
 @functools.lru_cache(maxsize=64)
@@ -409,9 +415,11 @@ def solve_hand_force(
     P = _hessian(nvar)
     q, lb, ub = _linear_and_bounds(nvar, nlam)
     if solver == "daqp":
-        x = _solve_daqp(P, rows, b, nvar, nlam)
+        x, _ = _solve_daqp(P, rows, b, nvar, nlam)
         if x is None:
-            x = _solve_daqp(P, rows, b, nvar, nlam, **RETRY_OPTIONS["daqp"])
+            x, exitflag = _solve_daqp(P, rows, b, nvar, nlam, **RETRY_OPTIONS["daqp"])
+            if x is None and exitflag != DAQP_INFEASIBLE:  # cycled or gave up: no verdict, ask another backend
+                x = _solve_qpsolvers(P, q, A, b, G, lb, ub, FALLBACK_SOLVER)
     else:
         x = _solve_qpsolvers(P, q, A, b, G, lb, ub, solver)
     infeasible = NO_EQUILIBRIUM if grasp is None else GRASP_LIMIT

@@ -367,8 +367,12 @@ def test_property_grasp_forces_are_physical(n, mass, seed):
     rotation = Rotation.random(random_state=seed).as_matrix()
     grasp = _grasp()
     result = solve_hand_force(mass, com, contacts, hand, PAYLOAD_FORCE, grasp=grasp, tcp_rotation=rotation)
+    # Backends' tolerances split borderline cases (clarabel once called a 1e-7 N optimum infeasible that
+    # daqp, osqp and proxqp solved): daqp must agree with clarabel or, where they differ, with osqp.
     other = solve_hand_force(mass, com, contacts, hand, PAYLOAD_FORCE, grasp=grasp, tcp_rotation=rotation, solver="clarabel")
-    assert other.feasible == result.feasible, f"daqp: {result.reason}; clarabel: {other.reason}"
+    if other.feasible != result.feasible:
+        other = solve_hand_force(mass, com, contacts, hand, PAYLOAD_FORCE, grasp=grasp, tcp_rotation=rotation, solver="osqp")
+    assert other.feasible == result.feasible, f"daqp: {result.reason}; clarabel and osqp: {other.reason}"
     if not result.feasible:
         assert result.reason == GRASP_LIMIT or OVER_PAYLOAD in result.reason
         return
