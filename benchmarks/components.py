@@ -1,6 +1,7 @@
-"""Component timings: crust classification, the force QP (and, once it exists, a motion step).
+"""Component timings: crust classification, the force QP (point force, and with the grasp wrench limit),
+and a motion step.
 
-    python -m benchmarks.components [--out benchmarks/results/components.md] [--quick]
+    python -m benchmarks.components [--out benchmarks/results/components.md] [--quick] [--only qp]
 
 Each timing is the median and 95th percentile of single calls (time.perf_counter), after a warm-up;
 each is measured in three rounds and the round with the lowest median is reported (as ``timeit``
@@ -18,7 +19,7 @@ import numpy as np
 import mjcplan
 from mjcplan.contacts import ContactSet
 from mjcplan.crust import CrustModel, FclCrustModel
-from mjcplan.statics import solve_hand_force
+from mjcplan.statics import GraspWrenchModel, solve_hand_force
 
 from .machine import describe
 
@@ -69,22 +70,34 @@ def crust_table(count: int) -> list[str]:
 
 
 def qp_table(count: int) -> list[str]:
+    """Random contact sets (normals within about 17° of up), 2.5 kg, the hand 0.9 m from the CoM; the grasp
+    columns add the xArm gripper's two pads (30 N, μ 0.6, 30 x 19 mm, 30 mm plate) at a random TCP rotation."""
     import qpsolvers
+    from scipy.spatial.transform import Rotation
 
     solvers = tuple(s for s in ("daqp", "proxqp", "osqp", "clarabel") if s in qpsolvers.available_solvers)
-    rows = ["| contacts | " + " | ".join(f"{s} median / p95 (µs)" for s in solvers) + " |", "|---" * (len(solvers) + 1) + "|"]
+    grasp_solvers = tuple(s for s in ("daqp", "clarabel") if s in solvers)
+    header = [f"{s} median / p95 (µs)" for s in solvers] + [f"{s} + grasp limit median / p95 (µs)" for s in grasp_solvers]
+    rows = ["| contacts | " + " | ".join(header) + " | grasp-feasible |", "|---" * (len(header) + 2) + "|"]
+    grasp = GraspWrenchModel(30.0, 0.6, (0.015, 0.0095), 0.03)
     rng = np.random.default_rng(1)
     for n in (2, 4, 8, 16):
-        problems = []
+        problems, rotations = [], []
         for _ in range(count):
             points = rng.uniform(-0.5, 0.5, size=(n, 3)) * [1, 1, 0.1]
             normals = rng.normal(scale=0.3, size=(n, 3)) + [0, 0, 1]
             problems.append((2.5, np.array([0.0, 0.0, 0.05]), ContactSet.from_points(points, normals), np.array([0.9, 0.1, 0.1]), 34.3))
+            rotations.append(Rotation.random(random_state=rng.integers(2**31)).as_matrix())
+        gripped = [(*p, r) for p, r in zip(problems, rotations)]
         cells = []
         for solver in solvers:
             median, p95 = _time(lambda *a, s=solver: solve_hand_force(*a, solver=s), problems)
             cells.append(f"{median:.0f} / {p95:.0f}")
-        rows.append(f"| {n} | " + " | ".join(cells) + " |")
+        for solver in grasp_solvers:
+            median, p95 = _time(lambda *a, s=solver: solve_hand_force(*a[:5], solver=s, grasp=grasp, tcp_rotation=a[5]), gripped)
+            cells.append(f"{median:.0f} / {p95:.0f}")
+        feasible = sum(solve_hand_force(*a[:5], grasp=grasp, tcp_rotation=a[5]).feasible for a in gripped)
+        rows.append(f"| {n} | " + " | ".join(cells) + f" | {feasible}/{len(gripped)} |")
     return rows
 
 
@@ -96,6 +109,9 @@ def motion_table() -> list[str]:
     for name in SCENES:
         scene = mjcplan.load_scene(ROOT / "mjcf" / "scenes" / f"{name}.xml")
         result = plan(scene, thickness="dynamic", seed=0, optimise_motion=False)
+        if not result.success:
+            rows.append(f"| {name} | no plan: {result.reason} | | |")
+            continue
         candidate = next(c for c in scene_candidates(scene) if c.grasp is result.grasp)
         cells = []
         for torque_limit in (True, False):
@@ -111,36 +127,49 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "components.md"))
     parser.add_argument("--quick", action="store_true", help="fewer samples (a smoke run)")
+    parser.add_argument("--only", nargs="*", choices=("crust", "qp", "motion"), default=("crust", "qp", "motion"),
+                        help="time only these sections")
     args = parser.parse_args(argv)
     count = 300 if args.quick else 3000
     import warnings
 
     warnings.filterwarnings("ignore")
+    command = "python -m benchmarks.components" + ("" if len(args.only) == 3 else " --only " + " ".join(args.only))
     lines = [
         "# Component timings",
         "",
         f"Machine: {describe()}.",
-        f"Command: `python -m benchmarks.components` ({count} samples per row, best of 3 rounds; medians and 95th percentiles of single calls).",
-        "",
-        "## Crust classification and contact extraction, per pose (t = 1.5 cm)",
-        "",
-        "Goal: MuJoCo path ≤ 30 µs median for the box objects.",
-        "",
-        *crust_table(count),
-        "",
-        "## Force QP, per solve (through qpsolvers)",
-        "",
-        "Goal: ≤ 100 µs median with daqp for up to 8 contacts.",
-        "",
-        *qp_table(count // 3),
-        "",
-        "## Robot motion, per path step (mink differential IK until 5 mm / 2 deg)",
-        "",
-        "Goal: ≤ 1 ms median per step with the torque limit.",
-        "",
-        *motion_table(),
+        f"Command: `{command}` ({count} samples per row, best of 3 rounds; medians and 95th percentiles of single calls).",
         "",
     ]
+    if "crust" in args.only:
+        lines += [
+            "## Crust classification and contact extraction, per pose (t = 1.5 cm)",
+            "",
+            "Goal: MuJoCo path ≤ 30 µs median for the box objects.",
+            "",
+            *crust_table(count),
+            "",
+        ]
+    if "qp" in args.only:
+        lines += [
+            "## Force QP, per solve (daqp called directly, the others through qpsolvers)",
+            "",
+            "Goal: ≤ 100 µs median with daqp for up to 8 contacts (point force); with the grasp limit (64 more",
+            "constraints, 24 more variables) well under 300 µs for 4 contacts.",
+            "",
+            *qp_table(count // 3),
+            "",
+        ]
+    if "motion" in args.only:
+        lines += [
+            "## Robot motion, per path step (mink differential IK until 5 mm / 2 deg)",
+            "",
+            "Goal: ≤ 1 ms median per step with the torque limit.",
+            "",
+            *motion_table(),
+            "",
+        ]
     text = "\n".join(lines)
     print(text)
     out = Path(args.out)
