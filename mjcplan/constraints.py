@@ -106,7 +106,7 @@ class ForceConstraint:
     the material's reach behind the TCP) the hand's wrench is the scene's gripper's
     (:class:`~mjcplan.statics.GraspWrenchModel`), otherwise a point force at the TCP."""
 
-    def __init__(self, scene: Scene, grasp_in_object: np.ndarray | None = None, mu: float = DEFAULT_FRICTION,
+    def __init__(self, scene: Scene, mu: float = DEFAULT_FRICTION, *, grasp_in_object: np.ndarray | None = None,
                  grasp_width: float | None = None, grasp_depth: float | None = None):
         self.scene = scene
         self.mu = mu
@@ -135,7 +135,8 @@ class ObjectMotionValidity:
         self.grasp_position = np.asarray(grasp_in_object[:3], dtype=float)
         self.reach = ReachConstraint(scene)
         self.crust = CrustConstraint(scene, thickness)
-        self.force = ForceConstraint(scene, grasp_in_object, mu, grasp_width, grasp_depth)
+        self.force = ForceConstraint(scene, mu, grasp_in_object=grasp_in_object, grasp_width=grasp_width,
+                                     grasp_depth=grasp_depth)
 
     def __call__(self, pose: np.ndarray):
         tcp = tcp_position(pose, self.grasp_position)

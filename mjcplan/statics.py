@@ -52,7 +52,7 @@ What the grip holds, for pads centred on the TCP (the tests check each against t
   a couple 2F·b) plus the shear couple across the width (μF on each pad, opposite, w apart); h_z =
   max_j sin φ_j is 1 when 4 divides k. About z: F (2a + μ w h_x), h_x = 1.
 
-For the xArm's pads (a = 15 mm, b = 9.5 mm, μ = 0.6, F = 30 N) and a 30 mm plate: 60 N closing, 36 N
+For the xArm's pads (a = 15 mm, b = 9.5 mm, menagerie's μ = 0.6, F = 30 N) and a 30 mm plate: 60 N closing, 36 N
 shear, 0.62 N m torsion, 1.11 N m tilt about x, 1.44 N m about z. (A ±5 N m world-frame hand torque, as
 an earlier planner allowed, let plans ask 2-16 times that; replayed with friction fingers, three of four
 tasks slipped or dropped the object.)
@@ -63,10 +63,12 @@ grip is the limit: ``GRASP_LIMIT``. A least hand force above the payload is ``OV
 
 **Speed.** The pads are written by their facets, not by edges as the supports are. daqp is a dual
 active-set method: it starts from the equality-constrained optimum and adds one violated constraint per
-iteration. In edge form nearly every pad λ ends at zero (a vertex of the grasp polytope), about 70
-iterations when the hand works; in facet form the uniform squeeze with no shear is interior and only the
-facets that bind enter (measured on the component benchmark's problems, 2 contacts: 43 instead of 75
-iterations). See ``benchmarks/components.py`` for the times.
+iteration. In edge form nearly every pad λ ends at zero (a vertex of the grasp polytope); in facet form
+the uniform squeeze with no shear is interior and only the facets that bind enter (the component
+benchmark's 2-contact problems: 43 iterations instead of 75). Measured with ``python -m
+benchmarks.components --only qp`` (2 shared cores): 125-230 µs median for 2-16 contacts, against 70-95 µs
+for the point force; on the RRT's own checks (mostly 1-2 contacts, 80 % of them beyond the grip on the
+flip) about 170 µs. An infeasible check costs about twice a feasible one: the proximal retry below.
 
 **Sliding contacts.** The paper's QP is static: every support force may lie anywhere in its cone. A contact
 that slides (the tatami pushed along the table) has kinetic friction instead, ``f = λ (n − μ ŝ)`` with
@@ -75,9 +77,11 @@ for contacts that stick) replaces those contacts' pyramids by that single edge. 
 the hand force along the final path, which the motion stage's torque limit and the replay's
 feed-forward then see.
 
-The QP is solved through :mod:`qpsolvers` (default ``daqp``; any installed backend by name). A solution is
-accepted only if the solver reports ``found`` *and* the balance residuals are below ``RESIDUAL_TOLERANCE``:
-some backends fill ``x`` with garbage on infeasible problems.
+The QP is solved by daqp, called directly, or by any backend :mod:`qpsolvers` has, by name. With a nearly
+singular Hessian daqp can call a feasible problem infeasible; it is then asked again in its proximal-point
+mode, and if that cycles instead of deciding, proxqp decides. A solution is accepted only if the
+balance residuals, bounds and facets hold to ``RESIDUAL_TOLERANCE``: some backends fill ``x`` with
+garbage on infeasible problems.
 """
 
 from __future__ import annotations
@@ -106,7 +110,7 @@ DEFAULT_FACETS = 8
 # about 1e-5 N, so it is only the fallback. daqp is called directly (_solve_daqp), the others through qpsolvers.
 RETRY_OPTIONS = {"daqp": {"eps_prox": 1e-6}}
 # When the retry cycles too (about 1 call in 1000 where the first try said infeasible, on the RRT's force
-# checks with the grasp limit), proxqp (a dependency already, through mink) decides; its answer is held
+# checks with the grasp limit), proxqp (already a dependency) decides; its answer is held
 # to the same residual checks.
 DAQP_INFEASIBLE = -1
 FALLBACK_SOLVER = "proxqp"
@@ -237,8 +241,9 @@ def _grasp_model(grip, friction, half_size, width, centre, depth, facets) -> Gra
 class HandForceResult:
     """Outcome of the force QP. ``hand_force`` is the force the hand applies to the object (N), at the
     TCP; ``hand_torque`` its moment about the TCP (N m), both in the world frame; ``grasp_wrench`` the
-    same (force, torque) in the TCP frame. ``pad_normal_forces`` are the left and right pad's normal
-    forces (N; NaN for a point force), ``corner_forces`` the pads' 8 corner forces (TCP frame)."""
+    same (force, torque) in the TCP frame (for a point force without ``tcp_rotation``, the world frame).
+    ``pad_normal_forces`` are the left and right pad's normal forces (N), ``corner_forces`` the pads' 8
+    corner forces (TCP frame, left pad first; see :attr:`GraspWrenchModel.corners`); NaN for a point force."""
 
     feasible: bool
     hand_force: np.ndarray  # (3,)

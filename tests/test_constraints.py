@@ -31,7 +31,7 @@ def lifted(scenes):
 
 def test_force_constraint_uses_the_grasp(lifted):
     scene, pose, grasp, contacts = lifted
-    constraint = ForceConstraint(scene, grasp.tcp_in_object, grasp_width=grasp.width, grasp_depth=grasp.depth)
+    constraint = ForceConstraint(scene, grasp_in_object=grasp.tcp_in_object, grasp_width=grasp.width, grasp_depth=grasp.depth)
     tcp = tcp_position(pose, grasp.tcp_in_object[:3])
     result, reason = constraint.check(pose, contacts, tcp)
     reference = min_hand_force(scene, pose, contacts, grasp_in_object=grasp.tcp_in_object, grasp_width=grasp.width,
