@@ -1,18 +1,20 @@
 """How many grasp candidates the real grip leaves each task, and whether the task still plans.
 
-    python -m benchmarks.grasp_feasibility [--scenes tatami_flip ...] [--no-plan] [--max-time 100]
+    python -m benchmarks.grasp_feasibility [--scenes tatami_flip ...] [--no-plan] [--max-time 100] [--pad-friction 0.6]
 
 For every candidate of ``candidate_grasps`` (reachable without collision at start and goal), the force QP
 at the start, the goal and the three probe poses of grasp scoring (10/50/90 % of the screw motion,
 lowered onto the environment), with the crust thickness the dynamic mode gives there: once with the
 paper's point force, once with the gripper's grasp wrench limit (:class:`mjcplan.statics.GraspWrenchModel`).
 Then ``mjcplan.plan(scene, seed=0)`` (dynamic thickness, project sampler, robot motion) with the grasp limit.
+``--pad-friction`` asks what-if with another pad friction than the MJCF's.
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
 import time
 import warnings
 from pathlib import Path
@@ -41,8 +43,10 @@ def _short(reason: str) -> str:
     return reason.split(":")[0] if reason else "ok"
 
 
-def scene_rows(name: str, plan: bool, max_time: float) -> list[str]:
+def scene_rows(name: str, plan: bool, max_time: float, pad_friction: float | None = None) -> list[str]:
     scene = mjcplan.load_scene(ROOT / "mjcf" / "scenes" / f"{name}.xml")
+    if pad_friction is not None:
+        scene = dataclasses.replace(scene, robot=dataclasses.replace(scene.robot, pad_friction=pad_friction))
     candidates = mjcplan.candidate_grasps(scene)
     probes = probe_poses(scene)
     poses = {"start": scene.start_pose, "goal": scene.goal_pose, **{f"probe{i + 1}": p for i, p in enumerate(probes)}}
@@ -75,12 +79,13 @@ def main(argv=None) -> int:
     parser.add_argument("--scenes", nargs="*", default=list(SCENES))
     parser.add_argument("--no-plan", action="store_true")
     parser.add_argument("--max-time", type=float, default=100.0, help="the planner's time limit per scene (s)")
+    parser.add_argument("--pad-friction", type=float, default=None, help="override the MJCF's pad friction")
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore")
     print("| scene | mode | candidates | start+goal feasible | + all 3 probes | most common failures |")
     print("|---|---|---|---|---|---|")
     for name in args.scenes:
-        for row in scene_rows(name, not args.no_plan, args.max_time):
+        for row in scene_rows(name, not args.no_plan, args.max_time, args.pad_friction):
             print(row, flush=True)
     return 0
 
