@@ -15,7 +15,7 @@ from .scene import Scene, load_scene
 from .contacts import Contact, ContactSet
 from .compliance import dynamic_thickness
 from .crust import CrustState, classify, expanded_mesh
-from .statics import HandForceResult, min_hand_force
+from .statics import GraspWrenchModel, HandForceResult, min_hand_force
 from .grasps import candidate_grasps
 from .rrt import RRTLimits, RRTSettings
 from .pipeline import ManipulationPlan, plan
@@ -26,6 +26,7 @@ __all__ = [
     "Contact",
     "ContactSet",
     "CrustState",
+    "GraspWrenchModel",
     "HandForceResult",
     "MjcplanError",
     "ParameterError",
