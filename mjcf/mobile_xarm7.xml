@@ -9,7 +9,7 @@
     base_slide (slide base_x along world x, actuated: the wheeled base)
       compliance_frame_x (hinge compliance_x about x, at floor level: passive spring, paper's virtual joint)
         compliance_frame_y (hinge compliance_y about y, at floor level)
-          base (chassis) -> link_base at z = 0.446 -> link1 .. link7 -> gripper (flange F/T site) -> tcp
+          base (chassis) -> link_base at z = 0.6 -> link1 .. link7 -> gripper (flange F/T site) -> tcp
 -->
 <mujoco model="mobile_xarm7">
   <compiler angle="radian" autolimits="true"/>
@@ -99,9 +99,14 @@
                  0.436 m tall cylinder of 30 kg, 1 cm above the floor (the wheels are not modelled). -->
             <geom name="base_chassis" type="cylinder" size="0.25 0.218" pos="0 0 0.228" mass="30"
                   rgba="0.3 0.3 0.32 1"/>
-            <!-- ASSUMPTION: arm mounted at 0.446 m (the authors' WRS model of this robot; F§1.1 "make it a
-                 model parameter"). A vertical arm then puts the TCP about 1.7 m above the hinges. -->
-            <body name="link_base" pos="0 0 0.446">
+            <!-- ASSUMPTION: arm mounted at 0.6 m (the Water2's top-plate height is unpublished, F§1.1 "make it a
+                 model parameter"). Chosen from the paper's own numbers: its compliance measurement (15 mm at
+                 0.5 deg, 25 mm at 0.859 deg, F§4) puts the TCP of the vertically posed arm 1.67-1.72 m above
+                 the floor, and at 0.6 m ours is there. The first choice, 0.446 m (the authors' WRS model),
+                 leaves the arm about 15 cm short of that and cannot reach the top of the tatami flip: the
+                 flip's grasped edge rises 82 cm above the 75.5 cm table, and IK missed it by 0.37-0.43 m at
+                 0.446 m, by 0-0.07 m at 0.6 m. -->
+            <body name="link_base" pos="0 0 0.6">
               <!-- F§2.1 link_base inertial (URDF set xarm7_type7_HT_BR2). -->
               <inertial pos="-0.021131 -0.0016302 0.056488" mass="0.88556"
                         fullinertia="0.0030595 0.0037783 0.0020125 0.00012259 -0.00062705 0.00027023"/>

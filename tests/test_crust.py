@@ -163,7 +163,8 @@ def test_paper_vertical_pose_reproduces_15_and_25_mm(scenes):
 
 
 def test_our_robots_vertical_pose_thickness(scenes):
-    """The arm straight up on this model: TCP ~1.6 m above the hinges, thickness ~28 mm (15 mm-order per axis)."""
+    """The arm straight up on this model (mounted at 0.6 m): the TCP ~1.7 m above the hinges, so the hinges at
+    their ranges move it by the paper's measured 15 mm (about x) and 25 mm (about y), to within 10 %."""
     import mujoco
 
     scene = scenes["tatami_flip"]
@@ -174,9 +175,9 @@ def test_our_robots_vertical_pose_thickness(scenes):
     data.qpos[scene.robot.arm_qpos_adr] = [0, 0, 0, np.pi - 0.2, 0, 0.2 + np.pi / 2 - np.pi / 2, 0]
     mujoco.mj_kinematics(model, data)
     tcp = data.site_xpos[scene.robot.tcp_site].copy()
-    assert tcp[2] > 1.45
+    assert tcp[2] > 1.6
     displacement = compliance.tcp_displacement(scene, tcp, base_x=0.0)
-    assert 0.010 < abs(displacement[1]) < 0.016 and 0.017 < abs(displacement[0]) < 0.026
+    assert abs(displacement[1]) == pytest.approx(0.015, rel=0.1) and abs(displacement[0]) == pytest.approx(0.025, rel=0.1)
 
 
 @pytest.mark.parametrize("name", SCENE_NAMES)
