@@ -9,8 +9,9 @@ from conftest import ROOT
 import pytest
 
 
-@pytest.mark.xfail(strict=True, reason="with the friction grasp the plan asks more wrench than two pads at 30 N hold "
-                   "(the planner's world-frame hand-torque box); the grasp wrench limit in the force QP fixes it")
+@pytest.mark.xfail(strict=True, reason="the plank slides: pushed at its near edge against kinetic friction it turns "
+                   "14 deg in the pads; the planner checks kinetic friction only after the search (57 of 57 sliding steps "
+                   "kept their static forces), not on the RRT's edges")
 def test_readme_example_task(tmp_path):
     readme = (ROOT / "README.md").read_text()
     xml = re.search(r"```xml\n(.*?)```", readme, re.S).group(1)
