@@ -155,7 +155,7 @@ def test_bad_thickness_is_a_clear_error(scenes, thickness):
 
 def test_paper_vertical_pose_reproduces_15_and_25_mm(scenes):
     scene = scenes["tatami_flip"]
-    # The paper's levers (F§4): 15 mm at 0.5 deg needs 1.719 m, 25 mm at 0.859 deg 1.667 m.
+    # The paper's levers ([paper Sec. VI.A]): 15 mm at 0.5 deg needs 1.719 m, 25 mm at 0.859 deg 1.667 m.
     about_x = compliance.tcp_displacement(scene, np.array([0.0, 0.0, 1.719]), base_x=0.0)
     about_y = compliance.tcp_displacement(scene, np.array([0.0, 0.0, 1.667]), base_x=0.0)
     assert abs(about_x[1]) == pytest.approx(0.015, abs=1e-4)  # the x hinge moves the TCP along y
