@@ -2,7 +2,7 @@
 
 Reference implementation of Nakatsuru, Wan, Harada, "Implicit Contact-Rich Manipulation Planning for a
 Manipulator with Insufficient Payload". The modules follow the boxes of the paper's Fig. 2, top to bottom:
-``scene`` -> ``grasps`` -> ``compliance`` -> ``crust`` -> ``statics`` -> ``rrt`` -> ``motion`` -> ``replay``.
+``scene`` -> ``grasps`` -> ``compliance`` -> ``crust`` -> ``statics`` -> ``rrt`` -> ``motion`` -> ``envs`` -> ``replay``.
 """
 
 import os as _os
@@ -21,6 +21,7 @@ from .rrt import RRTLimits, RRTSettings
 from .pipeline import ManipulationPlan, plan
 from .motion import RobotTrajectory
 from .replay import ReplayReport, replay
+from . import envs  # mjcplan.envs.load(scene), mjcplan.envs.PlanPolicy(scene, plan): the dm_control interface
 
 __all__ = [
     "Contact",
