@@ -20,11 +20,12 @@ hand backs off 5 cm along its approach axis), ``rest`` (1 s: the object must sta
 The base holds ``base_x`` with its position actuator. The replay runs the whole schedule: an object that
 drops does not end it (``drop_terminates=False``), so the report says where the object ended.
 
-**Measurement** (:class:`Measurements`, from the environment's observations ``log_rate`` times a second,
-after an ``mj_forward`` so that the sensors match the state): joint torques are the arm actuators' forces;
-the hand wrench comes from the F/T sensor at the flange, moved to the TCP and corrected for the gripper's own
-weight; the in-hand pose is the TCP pose in the object frame against the planned grasp. Anyone's controller
-run in the same environment is measured the same way: feed its observations to :class:`Measurements`.
+**Measurement** (:class:`Measurements`): of the environment's observations, ``log_rate`` times a second,
+exactly as a plain ``dm_env`` loop receives them (so anyone's controller run in the environment is measured
+the same way): joint torques are the arm actuators' forces; the hand wrench comes from the F/T sensor at the
+flange, moved to the TCP and corrected for the gripper's own weight; the in-hand pose is the TCP pose in
+the object frame against the planned grasp. Forces are those of the step that led to the instant (dm_control's
+``legacy_step``); the log's contacts are read after an ``mj_forward`` at the state reached.
 :class:`ReplayReport` summarises them; its verdict says whether the plan held.
 """
 
@@ -339,11 +340,11 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", grasp
                 measure.after_step(timestep.observation, policy)
                 if step % log_every and step != steps - 1:
                     continue
-                physics.forward()  # the sensors (and the log's contacts) at the state the step reached
-                sample = measure.sample(env.task.get_observation(physics), policy)
+                sample = measure.sample(timestep.observation, policy)
                 if progress and step % (log_every * 50) == 0:
                     progress(data.time, policy.end_time)
                 if writer is not None:
+                    physics.forward()  # the log reads the contacts and their forces from the state reached
                     writer.log(data, sample)
         report = measure.report(timestep.observation, remove, torque_limits, grasp, force, time.perf_counter() - wall0)
         if writer is not None:
