@@ -365,6 +365,48 @@ def cmd_bench(args, rest) -> int:
     return bench_main(rest)
 
 
+def cmd_view(args) -> int:
+    """dm_control's viewer on the task of a scene (planned first, seed 0) or of a plan file, the plan as its policy."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise MjcplanError("no display to open the viewer on (DISPLAY is not set): 'mjcplan render' draws pictures without one")
+    if os.environ.get("MUJOCO_GL") != "glfw" or "PYOPENGL_PLATFORM" in os.environ:
+        # ``import mjcplan`` chose EGL (headless rendering) for OpenGL in this process; the window needs GLFW's.
+        env = {k: v for k, v in os.environ.items() if k != "PYOPENGL_PLATFORM"}
+        argv = ["view", args.source, "--grasp", args.grasp] + (["--grip-force", str(args.grip_force)] if args.grip_force is not None else [])
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.execve(sys.executable, [sys.executable, "-m", "mjcplan.cli", *argv], dict(env, MUJOCO_GL="glfw"))
+    from . import envs
+    from .scene import load_scene
+
+    source = Path(args.source)
+    if source.suffix == ".npz":
+        from .planfile import load_plan
+
+        result, scene_path = load_plan(source)
+        scene = load_scene(scene_path)
+    else:
+        from .pipeline import plan
+
+        scene = load_scene(source)
+        result = plan(scene, seed=0)
+        if not result.success:
+            raise MjcplanError(f"{scene.name}: planning failed: {result.reason}")
+    policy = envs.PlanPolicy(scene, result, grasp=args.grasp)
+    import warnings
+
+    warnings.filterwarnings("ignore", module="glfw")  # GLFW warns as well as failing (and again at exit): one line says it
+    try:
+        from dm_control.viewer import application
+
+        app = application.Application(title=f"mjcplan view: {scene.name}", width=1280, height=800)
+    except Exception as err:
+        raise MjcplanError(f"no display the viewer can open a window on (DISPLAY={os.environ.get('DISPLAY')}): {err}") from None
+    app.launch(lambda: envs.load(scene, grasp=args.grasp, time_limit=policy.end_time, grip_force=args.grip_force,
+                                 initial_qpos=policy.initial_qpos), policy=policy)
+    return 0
+
+
 def _grasp_args(p):
     p.add_argument("--grasp", default="friction", choices=["friction", "weld"],
                    help="how the hand holds the object in the replay: the fingers by friction (default) or a weld (idealisation)")
@@ -409,6 +451,9 @@ def build_parser() -> argparse.ArgumentParser:
     scenes.add_argument("--grasps", action="store_true", help="also the annotated grasps at the start pose (Fig. 5b colours)")
     bench = sub.add_parser("bench", help="benchmarks: thickness (Table I) or components")
     bench.add_argument("which", choices=["thickness", "components"])
+    view = sub.add_parser("view", help="dm_control's viewer on a scene (planned first) or a plan file, the plan driving")
+    view.add_argument("source", help="scene .xml or plan .npz")
+    _grasp_args(view)
     return parser
 
 
@@ -424,7 +469,7 @@ def main(argv=None) -> int:
             args.scene = str(DEFAULT_SCENE)
             return cmd_run(args)
         return {"run": cmd_run, "plan": cmd_plan, "replay": cmd_replay, "inspect": cmd_inspect, "render": cmd_render,
-                "render-scenes": cmd_render_scenes}[args.command](args)
+                "render-scenes": cmd_render_scenes, "view": cmd_view}[args.command](args)
     except MjcplanError as err:
         print(f"mjcplan: error: {err}", file=sys.stderr)
         return 2

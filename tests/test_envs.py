@@ -273,3 +273,13 @@ def test_import_mjcplan_does_not_load_dm_controls_mujoco_wrapper():
     code = "import sys, mjcplan; print('dm_control.mujoco' in sys.modules)"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert result.returncode == 0 and result.stdout.strip() == "False", result.stderr
+
+
+def test_view_without_a_display_says_so_in_one_line():
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    result = subprocess.run([sys.executable, "-m", "mjcplan.cli", "view", str(SCENES / "tatami_flip.xml")],
+                            capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("mjcplan: error:") and "no display" in lines[0], result.stderr
+    assert "Traceback" not in result.stderr and result.stdout == ""
