@@ -155,8 +155,7 @@ def test_plan_policy_in_the_environment_gives_the_replay_report(episodes, grasp)
     assert last.last() and last.discount == 1.0  # the time limit, not a drop
     assert mine.sim_time == pytest.approx(reference.sim_time)
     np.testing.assert_allclose(mine.peak_torque, reference.peak_torque, rtol=0.01)
-    assert mine.failures == reference.failures and mine.ok == reference.ok
-    assert mine.verdict.split(":")[0] == reference.verdict.split(":")[0]
+    assert mine.failures == reference.failures and mine.verdict == reference.verdict
     assert mine.in_hand_slip == pytest.approx(reference.in_hand_slip, rel=0.01)
     assert mine.goal_position_error == pytest.approx(reference.goal_position_error, rel=0.01)
     assert mine.peak_hand_force == pytest.approx(reference.peak_hand_force, rel=0.05)
