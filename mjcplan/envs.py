@@ -16,8 +16,8 @@ controller as a policy on ``TimeStep``s; :func:`mjcplan.replay` runs that policy
   the fingers had at reset, and let go when it opens past that.
 
 **Observations** (float64, SI, world frame unless said): ``time`` (1,) s; ``joint_positions``,
-``joint_velocities`` (12,) of ``JOINT_NAMES`` (``base_x`` m, the compliance hinges and ``joint1..7`` rad,
-the fingers' half-openings m); ``joint_torques`` (7,) N m, what the arm motors applied; ``ft_wrench`` (6,)
+``joint_velocities`` (12,) of ``JOINT_NAMES`` (``base_x`` m; the compliance hinges, the base's lean that a
+real robot would need an IMU for, and ``joint1..7`` rad; the fingers' half-openings m); ``joint_torques`` (7,) N m, what the arm motors applied; ``ft_wrench`` (6,)
 the flange F/T sensor, force N and torque N m in the sensor's frame (what the flange exerts on the gripper);
 ``tcp_pose``, ``object_pose`` (7,) ``[x y z qw qx qy qz]``; ``tcp_in_object`` (7,) the in-hand pose (the TCP
 in the object's frame); ``contact_forces`` (2, 3) N, the gripper's and every other contact's (the table, the
@@ -49,8 +49,8 @@ the observed joint state) and the planner's hand wrench as feed-forward, refresh
 ``move``, ``hold``, ``release``, ``rest`` (:class:`ReplayTiming`). The same schedule (``phase``,
 ``reference``, ``path_index``) tells :class:`mjcplan.replay.Measurements` what an observation was meant to be.
 
-Speed: the replay steps this environment some 15000 times; the per-step code (:meth:`Physics.step`, the
-task's hooks, the policy) is written to keep dm_control's interface within ~20 % of a bare ``mj_step`` loop.
+Speed: a replay steps this environment some 15000 times, so the per-step code (the ``Physics.step`` below,
+the task's hooks, the policy) is written to cost about what the former bare ``mj_step`` loop's controller did.
 dm_control's MuJoCo wrapper (and with it a rendering backend) is imported when an environment is made.
 """
 
