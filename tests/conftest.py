@@ -26,3 +26,18 @@ def scenes():
     import mjcplan
 
     return {name: mjcplan.load_scene(SCENES / f"{name}.xml") for name in SCENE_NAMES}
+
+
+# The task the replay, log and environment tests run on: it plans in about a second and holds with the
+# friction grasp (tests/test_tasks_physics.py tracks the others).
+SUPPORTED_TASK = "cabinet_upright"
+
+
+@pytest.fixture(scope="session")
+def supported_plan(scenes):
+    import mjcplan
+
+    scene = scenes[SUPPORTED_TASK]
+    plan = mjcplan.plan(scene, thickness="dynamic", seed=0, limits=mjcplan.RRTLimits(max_time=60))
+    assert plan.success, plan.reason
+    return scene, plan

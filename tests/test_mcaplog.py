@@ -21,24 +21,20 @@ from mcap.records import SummaryOffset
 from mcap.stream_reader import StreamReader
 from scipy.spatial.transform import Rotation
 
-import mjcplan
 from mjcplan.foxglove_schemas import FOXGLOVE_SCHEMAS
 from mjcplan.inspect import format_summary, summarise
 from mjcplan.mcaplog import (FORCE_SCALE, MIN_ARROW_FORCE, SCHEMAS, TOPICS, LogWriter, geom_primitives, read_log,
                              x_onto)
 from mjcplan.replay import replay
-from mjcplan.rrt import RRTLimits
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT_FRAMES = ("base", *(f"link{i}" for i in range(1, 8)), "gripper_base", "left_finger", "right_finger")
 
 
 @pytest.fixture(scope="module")
-def flip_log(scenes, tmp_path_factory):
-    scene = scenes["tatami_flip"]
-    plan = mjcplan.plan(scene, thickness="dynamic", seed=0, limits=RRTLimits(max_time=60))
-    assert plan.success, plan.reason
-    report = replay(scene, plan, torque_limits="reported", log_path=tmp_path_factory.mktemp("logs") / "flip.mcap")
+def task_log(supported_plan, tmp_path_factory):
+    scene, plan = supported_plan
+    report = replay(scene, plan, torque_limits="reported", log_path=tmp_path_factory.mktemp("logs") / "task.mcap")
     metadata, messages, schemas = read_log(report.log_path)
     return scene, report, metadata, messages, schemas
 
@@ -114,8 +110,8 @@ def test_the_parser_rejects_what_foxglove_rejects():
     parse_like_foxglove(FOXGLOVE_SCHEMAS["foxglove.SceneUpdate"], "foxglove.SceneUpdate")
 
 
-def test_every_embedded_schema_parses_and_foxglove_ones_are_official(flip_log):
-    _, report, _, _, _ = flip_log
+def test_every_embedded_schema_parses_and_foxglove_ones_are_official(task_log):
+    _, report, _, _, _ = task_log
     embedded = embedded_schemas(report.log_path)
     assert set(embedded) == set(TOPICS)
     for topic, schema in embedded.items():
@@ -159,8 +155,8 @@ def as_sdk(cls, value: dict):
     return cls(**kwargs)
 
 
-def test_foxglove_messages_match_the_official_definitions(flip_log):
-    _, _, _, messages, schemas = flip_log
+def test_foxglove_messages_match_the_official_definitions(task_log):
+    _, _, _, messages, schemas = task_log
     for topic, name in TOPICS.items():
         if not name.startswith("foxglove."):
             continue
@@ -172,8 +168,8 @@ def test_foxglove_messages_match_the_official_definitions(flip_log):
             assert as_sdk(_ROOT_CLASSES[name], message).encode()
 
 
-def test_mjcplan_messages_validate_and_their_schemas_require_fields(flip_log):
-    _, report, _, messages, _ = flip_log
+def test_mjcplan_messages_validate_and_their_schemas_require_fields(task_log):
+    _, report, _, messages, _ = task_log
     embedded = embedded_schemas(report.log_path)
     for topic, name in TOPICS.items():
         if not name.startswith("mjcplan."):
@@ -204,8 +200,8 @@ def _assert_described(node: dict, path: str) -> None:
             _assert_described(sub["items"], where + "[]")
 
 
-def test_no_nan_or_inf_in_the_log(flip_log):
-    _, report, _, _, _ = flip_log
+def test_no_nan_or_inf_in_the_log(task_log):
+    _, report, _, _, _ = task_log
     with open(report.log_path, "rb") as f:
         for _, channel, message in make_reader(f).iter_messages():
             json.loads(message.data, parse_constant=lambda c: pytest.fail(f"{channel.topic}: {c} in the log"))
@@ -226,10 +222,10 @@ def test_nonfinite_numbers_are_sanitised_and_counted(tmp_path):
     assert "3 NaN or infinite values" in format_summary(summarise(path))
 
 
-def test_summary_offsets_point_at_non_empty_groups(flip_log):
+def test_summary_offsets_point_at_non_empty_groups(task_log):
     """Strict checkers flag a summary offset to an empty group (it was the attachment index): every offset
     must cover at least one record, all of the group's opcode."""
-    _, report, _, _, _ = flip_log
+    _, report, _, _, _ = task_log
     with open(report.log_path, "rb") as f:
         raw = f.read()
     records = list(StreamReader(io.BytesIO(raw), validate_crcs=True).records)
@@ -270,8 +266,8 @@ def test_x_onto_takes_x_to_the_direction(v):
     assert np.allclose(rotated, direction, atol=1e-9)
 
 
-def test_every_arrow_points_along_its_logged_force(flip_log):
-    scene, _, _, messages, _ = flip_log
+def test_every_arrow_points_along_its_logged_force(task_log):
+    scene, _, _, messages, _ = task_log
     contacts = {t: m["contacts"] for t, m in messages["/contacts"]}
     hand = {t: m["hand_force"] for t, m in messages["/hand_wrench"]}
     supports = hands = 0
@@ -307,10 +303,10 @@ def _compose(transforms: list) -> dict:
     return world
 
 
-def test_tf_has_every_body_and_matches_the_logged_state(flip_log):
+def test_tf_has_every_body_and_matches_the_logged_state(task_log):
     """Rebuild MuJoCo's state from /joint_states and /object_pose: every body's world pose from the /tf
     chain is MuJoCo's, and the TCP frame is the site's."""
-    scene, _, _, messages, _ = flip_log
+    scene, _, _, messages, _ = task_log
     model = scene.model
     data = mujoco.MjData(model)
     bodies = [model.body(b).name for b in range(1, model.nbody)]
@@ -334,8 +330,8 @@ def test_tf_has_every_body_and_matches_the_logged_state(flip_log):
         assert np.allclose(world["tcp"][0], data.site_xpos[scene.robot.tcp_site], atol=1e-9)
 
 
-def test_scene_holds_robot_object_and_environment_geometry_in_every_message(flip_log):
-    scene, _, _, messages, _ = flip_log
+def test_scene_holds_robot_object_and_environment_geometry_in_every_message(task_log):
+    scene, _, _, messages, _ = task_log
     model = scene.model
     for t, update in messages["/scene"]:
         entities = {e["id"]: e for e in update["entities"]}
@@ -412,8 +408,8 @@ def resolve_message_path(messages: dict, path: str):
     return value
 
 
-def test_readme_foxglove_section_names_what_the_log_holds(flip_log):
-    _, _, _, messages, _ = flip_log
+def test_readme_foxglove_section_names_what_the_log_holds(task_log):
+    _, _, _, messages, _ = task_log
     readme = (ROOT / "README.md").read_text()
     section = readme[readme.index("## Reading the logs in Foxglove") :]
     section = section[: section.index("\n## ", 1)]

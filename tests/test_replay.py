@@ -1,4 +1,4 @@
-"""Physical replay: the flip with the table, the MCAP log, interrupted runs."""
+"""Physical replay on the supported task (conftest.SUPPORTED_TASK): with the table, without it, the MCAP log, interrupted runs."""
 
 import json
 
@@ -9,30 +9,23 @@ from mcap.reader import make_reader
 import mjcplan
 from mjcplan.mcaplog import TOPICS, read_log
 from mjcplan.replay import replay
-from mjcplan.rrt import RRTLimits
-from conftest import FLIP_LAYOUT
-
-pytestmark = pytest.mark.xfail(reason=FLIP_LAYOUT, strict=False)  # every test here replays the flip
 
 
 @pytest.fixture(scope="module")
-def flip(scenes):
-    scene = scenes["tatami_flip"]
-    plan = mjcplan.plan(scene, thickness="dynamic", seed=0, limits=RRTLimits(max_time=60))
-    assert plan.success, plan.reason
-    return scene, plan
+def planned(supported_plan):
+    return supported_plan
 
 
 @pytest.fixture(scope="module")
-def with_table_weld(flip, tmp_path_factory):
-    """The flip replayed with the weld idealisation (the friction grasp is tested in test_grasp_physics.py
+def with_table_weld(planned, tmp_path_factory):
+    """The supported task replayed with the weld idealisation (the friction grasp is tested in test_grasp_physics.py
     and, on the four tasks, in test_tasks_physics.py)."""
-    scene, plan = flip
-    path = tmp_path_factory.mktemp("logs") / "flip.mcap"
+    scene, plan = planned
+    path = tmp_path_factory.mktemp("logs") / "planned.mcap"
     return replay(scene, plan, torque_limits="reported", grasp="weld", log_path=path)
 
 
-def test_flip_with_table_and_weld_stays_within_limits_and_reaches_goal(with_table_weld):
+def test_with_table_and_weld_it_stays_within_limits_and_reaches_goal(with_table_weld):
     report = with_table_weld
     assert report.within_limits, report.verdict
     assert report.goal_position_error < 0.02
@@ -67,7 +60,7 @@ def test_log_reads_back_with_schemas_and_counts(with_table_weld):
         for topic, channel in channels.items():
             assert counts[channel.id] == (-(-n // 5) if topic == "/scene" else n), topic
     metadata, messages, _ = read_log(with_table_weld.log_path)
-    assert metadata["scene"] == "tatami_flip" and metadata["thickness"] == "dynamic"
+    assert metadata["scene"] == "cabinet_upright" and metadata["thickness"] == "dynamic"
     assert metadata["grasp_model"] == "weld" and metadata["grip_force"] == "nan"  # the weld has no grip force
     phases = [m["phase"] for _, m in messages["/object_pose"]]
     assert [p for i, p in enumerate(phases) if i == 0 or p != phases[i - 1]] == ["close", "move", "hold", "release", "rest"]
@@ -76,15 +69,15 @@ def test_log_reads_back_with_schemas_and_counts(with_table_weld):
     assert np.max([m["ratio"] for _, m in messages["/joint_torques"]]) == pytest.approx(with_table_weld.peak_torque_ratio.max(), rel=1e-6)
 
 
-def test_without_table_the_joints_exceed_their_limits(flip):
-    scene, plan = flip
+def test_without_table_the_joints_exceed_their_limits(planned):
+    scene, plan = planned
     report = replay(scene, plan, remove=("table",), torque_limits="reported", grasp="weld")
     assert not report.within_limits
     assert report.peak_hand_force > 0.95 * scene.object.weight  # the arm now carries the whole tatami
 
 
-def test_interrupted_replay_leaves_no_file(flip, tmp_path):
-    scene, plan = flip
+def test_interrupted_replay_leaves_no_file(planned, tmp_path):
+    scene, plan = planned
     path = tmp_path / "broken.mcap"
     with pytest.raises(RuntimeError, match="interrupted"):
         replay(scene, plan, log_path=path, fail_after_steps=500)
@@ -92,18 +85,18 @@ def test_interrupted_replay_leaves_no_file(flip, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_bad_replay_arguments(flip):
-    scene, plan = flip
+def test_bad_replay_arguments(planned):
+    scene, plan = planned
     with pytest.raises(mjcplan.ParameterError, match="cannot remove"):
         replay(scene, plan, remove=("sofa",))
     with pytest.raises(mjcplan.ParameterError, match="torque_limits"):
         replay(scene, plan, torque_limits="sometimes")
 
 
-def test_enforced_limits_saturate_without_the_table(flip):
+def test_enforced_limits_saturate_without_the_table(planned):
     """With the motors' force ranges on, the arm cannot hold the tatami alone: motors saturate and the
     object does not reach the goal."""
-    scene, plan = flip
+    scene, plan = planned
     report = replay(scene, plan, remove=("table",), torque_limits="enforced", grasp="weld")
     assert report.peak_torque_ratio.max() == pytest.approx(1.0, abs=1e-3)
     assert not report.within_limits and not report.at_goal
