@@ -21,14 +21,14 @@ def test_tatami_flat_on_table_contacts_at_support_corners(scenes):
     scene = scenes["tatami_flip"]
     state = classify(scene, scene.start_pose, thickness=0.01)
     assert state.status == CONTACT
-    # The tatami overhangs both long sides of the table: the support region is the overlap rectangle
-    # x in [-0.82, 0], y in [0.88, 1.62] on the table top (z = 0.755), and its four corners are the contacts.
-    assert len(state.contacts) == 4
-    corners = {(round(p[0], 3), round(p[1], 3)) for p in state.contacts.points}
-    assert corners == {(-0.82, 0.88), (-0.82, 1.62), (0.0, 0.88), (0.0, 1.62)}
+    # The tatami (x in [-0.835, -0.015], y in [0.38, 2.02]) lies across the seam (x = -0.12) of the two table
+    # tops (y from 0.44): each overlap rectangle's four corners are contacts, on z = 0.755.
+    assert len(state.contacts) == 8
+    corners = {(scene.geom_name(g), round(p[0], 3), round(p[1], 3)) for g, p in zip(state.contacts.geoms, state.contacts.points)}
+    assert corners == {(top, x, y) for top, xs in (("table2_top", (-0.835, -0.12)), ("table_top", (-0.12, -0.015)))
+                       for x in xs for y in (0.44, 2.02)}
     np.testing.assert_allclose(state.contacts.points[:, 2], 0.755, atol=1e-6)
-    np.testing.assert_allclose(state.contacts.normals, np.tile([0, 0, 1.0], (4, 1)), atol=1e-9)
-    assert all(scene.geom_name(g) == "table_top" for g in state.contacts.geoms)
+    np.testing.assert_allclose(state.contacts.normals, np.tile([0, 0, 1.0], (8, 1)), atol=1e-9)
 
 
 @pytest.mark.parametrize("name", SCENE_NAMES)

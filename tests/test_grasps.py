@@ -85,11 +85,11 @@ def test_rejections_say_why(reports):
 
 def test_grasp_under_the_table_is_collided(scenes):
     scene = scenes["tatami_flip"]
-    # TCP inside the table top, approaching upwards, under the tatami's middle.
+    # TCP inside the work table's top (x > -0.12), approaching upwards, under the tatami.
     frame = np.column_stack([[0, 1, 0], [1, 0, 0], [0, 0, -1.0]])
     from scipy.spatial.transform import Rotation
 
-    tcp_world = make_pose([-0.3, 1.1, 0.74], Rotation.from_matrix(frame))
+    tcp_world = make_pose([-0.06, 1.1, 0.74], Rotation.from_matrix(frame))
     from mjcplan.poses import compose, inverse
 
     grasp = Grasp(compose(inverse(scene.start_pose), tcp_world), 0.03, 0.015, -1)
