@@ -14,11 +14,6 @@ if "MJCPLAN_CACHE" not in os.environ:
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "mjcf" / "scenes"
 SCENE_NAMES = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright")
-# The flip's first layout asks more of the hand than two pads at 30 N transmit (GUIDE §2, "The four tasks"):
-# with the grasp wrench limit in the force QP no candidate's probe poses hold, most grasps find no object
-# path, and the first that does is one the arm cannot follow. Tests that need a whole flip plan with robot
-# motion expect to fail until the task is re-laid.
-FLIP_LAYOUT = "tatami_flip's layout needs more than the 30 N grip transmits (GUIDE §2): no flip plan until it is re-laid"
 
 
 @pytest.fixture(scope="session")

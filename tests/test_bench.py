@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from conftest import FLIP_LAYOUT, ROOT
+from conftest import ROOT
 
 sys.path.insert(0, str(ROOT))
 
@@ -16,7 +16,6 @@ FIELDS = {"task", "thickness", "sampler", "seed", "max_iterations", "smoothing_i
           "thickness_mean", "reason"}
 
 
-@pytest.mark.xfail(reason=FLIP_LAYOUT + " (the quick run includes the flip)", strict=False)
 def test_quick_run_rows_table_and_figure(tmp_path, capsys):
     assert thickness_table.main(["--quick", "--jobs", "1", "--out", str(tmp_path)]) == 0
     rows = [json.loads(line) for line in (tmp_path / "thickness_quick.jsonl").read_text().splitlines()]

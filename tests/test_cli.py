@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from conftest import FLIP_LAYOUT, ROOT
+from conftest import ROOT
 
 CLI = [sys.executable, "-m", "mjcplan.cli"]
 
@@ -24,7 +24,6 @@ def demo(tmp_path_factory):
     return result, out
 
 
-@pytest.mark.xfail(reason=FLIP_LAYOUT + " (the demo is the flip)", strict=False)
 def test_demo_writes_two_logs_and_a_verdict(demo):
     """The demo's exit code is its verdict (0 = PASS with the friction grasp); the comparison without the
     table replays the same motion with the weld and exceeds the joint limits."""
@@ -39,7 +38,6 @@ def test_demo_writes_two_logs_and_a_verdict(demo):
     assert not list(out.glob("*.partial*"))
 
 
-@pytest.mark.xfail(reason=FLIP_LAYOUT + " (the demo is the flip)", strict=False)
 def test_inspect_prints_peak_torque_table_and_plots(demo, tmp_path):
     _, out = demo
     png = tmp_path / "fig8.png"
@@ -55,7 +53,6 @@ def test_inspect_prints_peak_torque_table_and_plots(demo, tmp_path):
     assert result.returncode == 0 and csv.read_text().startswith("time,tau_joint1")
 
 
-@pytest.mark.xfail(reason=FLIP_LAYOUT + " (the demo is the flip)", strict=False)
 def test_json_outputs_parse(demo, tmp_path):
     _, out = demo
     summary = json.loads(run("inspect", str(out / "tatami_flip_with_table.mcap"), "--json").stdout)
@@ -66,7 +63,6 @@ def test_json_outputs_parse(demo, tmp_path):
     assert replayed["within_limits"] is True
 
 
-@pytest.mark.xfail(reason=FLIP_LAYOUT + " (the demo is the flip)", strict=False)
 def test_render_filmstrip(demo, tmp_path):
     _, out = demo
     png = tmp_path / "film.png"

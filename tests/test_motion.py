@@ -10,7 +10,7 @@ from mjcplan.limits import JointTorqueLimit
 from mjcplan.motion import POSITION_TOLERANCE, ROTATION_TOLERANCE, optimise_robot_motion
 from mjcplan.pipeline import scene_candidates
 from mjcplan.rrt import RRTLimits
-from conftest import FLIP_LAYOUT, SCENE_NAMES
+from conftest import SCENE_NAMES
 
 
 def _pendulum():
@@ -68,8 +68,7 @@ def trajectories(scenes):
     return out
 
 
-@pytest.mark.parametrize("name", [pytest.param(name, marks=pytest.mark.xfail(reason=FLIP_LAYOUT, strict=False))
-                                  if name == "tatami_flip" else name for name in SCENE_NAMES])
+@pytest.mark.parametrize("name", SCENE_NAMES)
 def test_trajectory_respects_limits(scenes, trajectories, name, record_property):
     scene = scenes[name]
     plan, baseline = trajectories[name]

@@ -10,9 +10,6 @@ import mjcplan
 from mjcplan.mcaplog import TOPICS, read_log
 from mjcplan.replay import replay
 from mjcplan.rrt import RRTLimits
-from conftest import FLIP_LAYOUT
-
-pytestmark = pytest.mark.xfail(reason=FLIP_LAYOUT, strict=False)  # every test here replays the flip
 
 
 @pytest.fixture(scope="module")
