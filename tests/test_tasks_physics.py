@@ -10,7 +10,6 @@ from conftest import SCENE_NAMES
 
 # Measured with the planner of this commit (python -m benchmarks.replay_table): what fails, and why.
 KNOWN_FAILURES = {  # measured with the grasp-limited force QP, the arm at 0.6 m, seed 0
-    "tatami_flip": "no plan: with the tatami across the table no grasp's probe poses hold within the grip's limit",
     "tatami_unload": "the tatami turns 9 deg in the pads and ends 5 cm off the goal",
     "cabinet_lower_table": "the cabinet turns 41 deg in the pads; the hand force reaches 56 N, over the payload",
 }
