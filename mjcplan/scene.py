@@ -7,14 +7,22 @@ object to move. The loader recognises, by name:
   its geoms (boxes or meshes) are the object model, also returned as one ``trimesh.Trimesh``;
 - the environment: every geom that belongs neither to the robot nor to the object;
 - keyframes ``start`` and ``goal``: the object's start and goal poses, and the robot's initial configuration;
+  each must give every qpos number (MuJoCo would pad a short one with the model's defaults, which silently
+  puts the object back at its body pose), all finite, every limited joint within its range;
 - the robot: joints ``base_x``, ``compliance_x``, ``compliance_y``, ``joint1``..``joint7``, sites ``tcp`` and
   ``ft_sensor``, the arm actuators' force ranges (= joint torque limits) and ``<custom><numeric>`` parameters.
 
 Anything missing raises :class:`~mjcplan.errors.SceneError` with one line that says what and how to fix it.
+
+:attr:`Scene.fingerprint` is a digest of the compiled model (bodies, joints, geoms, meshes, actuators,
+keyframes, parameters; not colours, not file paths): a plan file records it, and a replay refuses a
+plan made for another scene, or for this scene before an edit.
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -117,6 +125,42 @@ class Scene:
     def environment_body_names(self) -> tuple[str, ...]:
         names = {self.body_of_geom(g) for g in self.environment_geom_ids}
         return tuple(sorted(names))
+
+    @property
+    def removable_bodies(self) -> tuple[str, ...]:
+        """The environment bodies a replay may remove (``remove=``): every one but ``world``."""
+        return tuple(name for name in self.environment_body_names if name != "world")
+
+    @functools.cached_property
+    def fingerprint(self) -> str:
+        """A digest of the compiled model (see the module docstring)."""
+        return model_fingerprint(self.model)
+
+
+_FINGERPRINT_FIELDS = (
+    "body_parentid", "body_pos", "body_quat", "body_mass", "body_ipos", "body_inertia",
+    "jnt_type", "jnt_bodyid", "jnt_pos", "jnt_axis", "jnt_range", "jnt_limited", "jnt_stiffness", "dof_damping",
+    "geom_type", "geom_bodyid", "geom_size", "geom_pos", "geom_quat", "geom_friction", "geom_contype",
+    "geom_conaffinity", "geom_condim", "geom_priority", "geom_solref", "geom_solimp", "geom_margin", "geom_dataid",
+    "mesh_vert", "mesh_face", "site_pos", "site_quat", "site_bodyid",
+    "actuator_trntype", "actuator_trnid", "actuator_gear", "actuator_forcerange", "actuator_ctrlrange",
+    "actuator_gainprm", "actuator_biasprm", "key_qpos", "numeric_data", "eq_type", "eq_data",
+)
+
+
+def model_fingerprint(model: mujoco.MjModel) -> str:
+    """16 hex digits of SHA-256 over the model's physical arrays, floats rounded to 1e-9 (so the same file
+    compiled on another machine gives the same digest) and its element names (not the model's name)."""
+    digest = hashlib.sha256()
+    digest.update(np.array([model.nq, model.nv, model.nu, model.nbody, model.njnt, model.ngeom, model.nkey]).tobytes())
+    digest.update(np.round(np.concatenate([model.opt.gravity, [model.opt.timestep]]), 9).tobytes())
+    for name in _FINGERPRINT_FIELDS:
+        values = np.asarray(getattr(model, name, np.zeros(0)))
+        if values.dtype.kind == "f":
+            values = np.round(values.astype(np.float64), 9) + 0.0  # + 0.0: -0.0 and 0.0 alike
+        digest.update(name.encode() + values.tobytes())
+    digest.update(bytes(model.names).split(b"\0", 1)[-1])  # element names; not the model's own name
+    return digest.hexdigest()[:16]
 
 
 def _compile(path: Path) -> mujoco.MjModel:
@@ -266,21 +310,78 @@ def _object(model: mujoco.MjModel, path: Path) -> ObjectInfo:
     )
 
 
+def _qpos_names(model: mujoco.MjModel) -> list[str]:
+    """A name for every qpos number: the joint's, with the component for free and ball joints."""
+    names = [""] * model.nq
+    for j in range(model.njnt):
+        joint = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint #{j}"
+        adr = int(model.jnt_qposadr[j])
+        kind = int(model.jnt_type[j])
+        if kind == int(mujoco.mjtJoint.mjJNT_FREE):
+            parts = ("x", "y", "z", "qw", "qx", "qy", "qz")
+        elif kind == int(mujoco.mjtJoint.mjJNT_BALL):
+            parts = ("qw", "qx", "qy", "qz")
+        else:
+            parts = ("",)
+        for k, part in enumerate(parts):
+            names[adr + k] = f"{joint} {part}".strip()
+    return names
+
+
+_SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+RANGE_TOLERANCE = 1e-6  # rad or m: keyframes written with rounded limits (0.042 of a 0.042 range) pass
+
+
+def _check_keyframes(model: mujoco.MjModel, path: Path) -> dict[str, np.ndarray]:
+    """The 'start' and 'goal' qpos, checked: every number given, finite, each limited joint within range."""
+    try:  # MuJoCo pads a short keyframe with qpos0; only the parsed spec still knows how many were written
+        written = {key.name: len(key.qpos) for key in mujoco.MjSpec.from_file(str(path)).keys}
+    except Exception:  # noqa: BLE001 - the model compiled, so the file parses; be lenient if the spec API differs
+        written = {}
+    names = _qpos_names(model)
+    keys = {}
+    for name in ("start", "goal"):
+        kid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, name)
+        if kid < 0:
+            raise SceneError(f"{path} has no keyframe '{name}': add <key name='{name}' qpos='...'/> with the object's {name} pose")
+        count = written.get(name, model.nq)
+        if count != model.nq:
+            missing = ", ".join(names[count:][:7]) + (", ..." if model.nq - count > 7 else "")
+            raise SceneError(f"{path.name}: keyframe '{name}' has {count} qpos numbers, the model has {model.nq}"
+                             + (f" (missing: {missing})" if count < model.nq else "")
+                             + ": write exactly one number per qpos (MuJoCo would fill missing ones with defaults)")
+        qpos = model.key_qpos[kid].copy()
+        bad = np.flatnonzero(~np.isfinite(qpos))
+        if bad.size:
+            raise SceneError(f"{path.name}: keyframe '{name}' qpos[{bad[0]}] ({names[bad[0]]}) is {qpos[bad[0]]}: "
+                             "give finite numbers")
+        for j in range(model.njnt):
+            if not model.jnt_limited[j] or int(model.jnt_type[j]) not in _SCALAR_JOINTS:
+                continue
+            value = qpos[model.jnt_qposadr[j]]
+            low, high = model.jnt_range[j]
+            if not low - RANGE_TOLERANCE <= value <= high + RANGE_TOLERANCE:
+                joint = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
+                raise SceneError(f"{path.name}: keyframe '{name}' sets {joint} = {value:g}, outside its range "
+                                 f"[{low:g}, {high:g}]: move it within the range")
+        keys[name] = qpos
+    return keys
+
+
 def load_scene(path) -> Scene:
     """Load and check a scene file, or a built-in task by name (``"tatami_flip"``, see :mod:`mjcplan.tasks`);
     see the module docstring for what a scene must contain."""
+    if not isinstance(path, (str, Path)):
+        raise SceneError(f"a scene is a built-in task name or an MJCF file path, not {type(path).__name__} {path!r}")
+    if Path(path).is_dir():
+        raise SceneError(f"scene '{path}' is a folder: pass an MJCF file or a built-in task name")
     path = scene_path(path)
     model = _compile(path)
     obj = _object(model, path)
     robot = _robot(model, path)
     if robot.body_ids & {obj.body_id}:
         raise SceneError(f"{path}: body 'object' is inside the robot's tree: make it a child of <worldbody>")
-    keys = {}
-    for name in ("start", "goal"):
-        kid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, name)
-        if kid < 0:
-            raise SceneError(f"{path} has no keyframe '{name}': add <key name='{name}' qpos='...'/> with the object's {name} pose")
-        keys[name] = model.key_qpos[kid].copy()
+    keys = _check_keyframes(model, path)
     poses = {
         name: as_pose(qpos[obj.qpos_adr : obj.qpos_adr + 7], name=f"{path.name}: keyframe '{name}' object pose")
         for name, qpos in keys.items()

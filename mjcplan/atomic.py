@@ -1,0 +1,230 @@
+"""Outputs that are whole or absent: atomic writes, output locks, and signals that end a run cleanly.
+
+**Atomic writes.** :func:`temp_path` names a temporary file beside its target (the same folder, so the
+rename is atomic), unique to the process and the call: ``.plan.npz.4711-1f3a9c.partial.npz``; it keeps the
+target's suffix, which writers that infer a format from the name need. :func:`atomic_write` yields such a
+path and renames it onto the target when the block ends without an error; on any error, Ctrl-C included,
+it removes it. Two writers of one target never share a temporary file, so neither can rename or delete
+the other's: the last rename wins and each file is whole. Temporary files of that target left by a
+process that no longer runs (killed with SIGKILL) are removed the next time it is written.
+
+**Output locks.** :class:`OutputLock` takes an exclusive ``flock`` on a lock file beside each target
+(``.plan.npz.lock``, holding the owner's pid) without waiting: a second run that would write the same
+outputs gets :class:`OutputBusy`, one line naming the other process, before it starts any work. The kernel
+drops the lock when its process ends, however it ends; the lock files are removed on release (a
+SIGKILL leaves one, which the next run takes over). One lock per output file, not per folder, so two runs
+of different tasks can share ``logs/``.
+
+**Signals.** :func:`signals_as_interrupt` makes SIGTERM and SIGHUP raise :class:`Interrupted` (a
+``KeyboardInterrupt``), as Ctrl-C does: the same cleanup runs for all three (partial files removed,
+worker pools shut down), and a second signal during that cleanup is ignored.
+
+:func:`check_output` refuses an output path that cannot be a file (a directory, a folder that is a file)
+before any work starts.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import fcntl
+import os
+import secrets
+import signal
+import threading
+from pathlib import Path
+
+from .errors import MjcplanError, ParameterError
+
+PARTIAL = ".partial"
+
+
+def temp_path(target) -> Path:
+    """A unique temporary name beside ``target`` (see the module docstring)."""
+    target = Path(target)
+    return target.with_name(f".{target.name}.{os.getpid()}-{secrets.token_hex(3)}{PARTIAL}{target.suffix}")
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_temps(target) -> list[Path]:
+    """Remove the temporary files of ``target`` whose process is gone; return them."""
+    target = Path(target)
+    removed = []
+    if not target.parent.is_dir():
+        return removed
+    for candidate in target.parent.glob(f".{target.name}.*{PARTIAL}*"):
+        owner = candidate.name[len(target.name) + 2 :].split("-", 1)[0]
+        if owner.isdigit() and int(owner) != os.getpid() and not _pid_alive(int(owner)):
+            with contextlib.suppress(OSError):
+                candidate.unlink()
+                removed.append(candidate)
+    return removed
+
+
+@contextlib.contextmanager
+def atomic_write(target):
+    """Yield a temporary path beside ``target``; rename it onto ``target`` when the block succeeds, remove it
+    when it raises. Raises :class:`OutputError` (one line) when the target cannot be written."""
+    target = Path(target)
+    check_output(target)
+    remove_stale_temps(target)
+    tmp = temp_path(target)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    except OSError as err:
+        _unlink(tmp)
+        raise OutputError(f"cannot write {target}: {err.strerror or err}: free some space or choose another output") from None
+    except BaseException:
+        _unlink(tmp)
+        raise
+
+
+def _unlink(path: Path) -> None:
+    with contextlib.suppress(OSError):
+        path.unlink()
+
+
+class OutputError(MjcplanError, OSError):
+    """An output cannot be written (a directory in its place, no space left, no permission)."""
+
+
+class OutputBusy(MjcplanError):
+    """Another process holds the lock of an output this run would write."""
+
+
+def check_output(target, what: str = "output") -> Path:
+    """``target`` as a Path, if it can become a file: not a directory, not below a file. Creates nothing."""
+    target = Path(target)
+    if target.is_dir():
+        raise ParameterError(f"{what} '{target}' is a directory: give a file name inside it, e.g. {target / ('out' + target.suffix)}")
+    for parent in target.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ParameterError(f"{what} '{target}': '{parent}' is a file, not a folder")
+            break
+    return target
+
+
+class OutputLock:
+    """Exclusive locks on the outputs ``targets`` (see the module docstring); a context manager."""
+
+    def __init__(self, targets, holder: str = "mjcplan"):
+        self.targets = sorted({Path(t).resolve() for t in targets})
+        self.holder = holder
+        self._held: list[tuple[Path, int]] = []
+
+    @staticmethod
+    def lock_path(target) -> Path:
+        target = Path(target)
+        return target.with_name(f".{target.name}.lock")
+
+    def acquire(self) -> "OutputLock":
+        try:
+            for target in self.targets:
+                self._held.append(self._lock_one(target))
+        except BaseException:
+            self.release()
+            raise
+        return self
+
+    def _lock_one(self, target: Path) -> tuple[Path, int]:
+        path = self.lock_path(target)
+        for _ in range(20):  # the lock file may be replaced by its releasing owner under us: retry
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as err:
+                raise OutputError(f"cannot write to '{path.parent}': {err.strerror or err}: choose a writable output folder") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as err:
+                owner = _read_owner(fd)
+                os.close(fd)
+                if err.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                    raise OutputBusy(f"'{target}' is being written by another {owner or 'mjcplan run'}: wait for it to "
+                                     "finish or choose another output") from None
+                raise OutputError(f"cannot lock '{path}': {err.strerror or err}") from None
+            try:
+                same = os.stat(path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if not same:  # released and unlinked between our open and our lock: take the new file
+                os.close(fd)
+                continue
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{self.holder} (pid {os.getpid()})\n".encode())
+            remove_stale_temps(target)
+            return path, fd
+        raise OutputBusy(f"'{target}' is being locked and released by other runs in a loop: try again")
+
+    def release(self) -> None:
+        while self._held:
+            path, fd = self._held.pop()
+            with contextlib.suppress(OSError):
+                os.unlink(path)  # while still holding the lock: see _lock_one for the other side
+            os.close(fd)
+
+    def __enter__(self):
+        return self.acquire()
+
+    def __exit__(self, *exc):
+        self.release()
+        return False
+
+
+def _read_owner(fd: int) -> str:
+    try:
+        return os.pread(fd, 200, 0).decode(errors="replace").strip()
+    except OSError:
+        return ""
+
+
+# ---------------------------------------------------------------------------------------------- signals
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised where the program is, as Ctrl-C raises KeyboardInterrupt."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+TERMINATING = tuple(s for s in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s is not None)
+
+
+@contextlib.contextmanager
+def signals_as_interrupt():
+    """Within the block, SIGTERM and SIGHUP raise :class:`Interrupted` once (later ones are ignored, so the
+    cleanup they start is not cut short). Outside the main thread, a no-op. The old handlers come back."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    raised = []
+
+    def handler(signum, frame):
+        if not raised:
+            raised.append(signum)
+            raise Interrupted(signum)
+
+    previous = {s: signal.signal(s, handler) for s in TERMINATING}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+def exit_code(interrupt: BaseException) -> int:
+    """The shell's code for a run ended by a signal: 128 + its number (130 for Ctrl-C)."""
+    return 128 + getattr(interrupt, "signum", signal.SIGINT)
