@@ -34,7 +34,7 @@ import signal
 import threading
 from pathlib import Path
 
-from .errors import MjcplanError, ParameterError
+from .errors import Interrupted, OutputBusy, OutputError, ParameterError
 
 PARTIAL = ".partial"
 
@@ -81,6 +81,9 @@ def atomic_write(target):
     try:
         yield tmp
         os.replace(tmp, target)
+    except OutputError:
+        _unlink(tmp)
+        raise
     except OSError as err:
         _unlink(tmp)
         raise OutputError(f"cannot write {target}: {err.strerror or err}: free some space or choose another output") from None
@@ -92,14 +95,6 @@ def atomic_write(target):
 def _unlink(path: Path) -> None:
     with contextlib.suppress(OSError):
         path.unlink()
-
-
-class OutputError(MjcplanError, OSError):
-    """An output cannot be written (a directory in its place, no space left, no permission)."""
-
-
-class OutputBusy(MjcplanError):
-    """Another process holds the lock of an output this run would write."""
 
 
 def check_output(target, what: str = "output") -> Path:
@@ -190,14 +185,6 @@ def _read_owner(fd: int) -> str:
 
 
 # ---------------------------------------------------------------------------------------------- signals
-
-
-class Interrupted(KeyboardInterrupt):
-    """SIGTERM or SIGHUP, raised where the program is, as Ctrl-C raises KeyboardInterrupt."""
-
-    def __init__(self, signum: int):
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
 
 
 TERMINATING = tuple(s for s in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s is not None)

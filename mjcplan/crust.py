@@ -62,7 +62,10 @@ class CrustState:
 
 
 def check_thickness(thickness) -> float:
-    value = float(thickness)
+    try:
+        value = float(thickness)
+    except (TypeError, ValueError):
+        raise ParameterError(f"crust thickness must be a finite number >= 0 m, got {thickness!r}") from None
     if not np.isfinite(value) or value < 0:
         raise ParameterError(f"crust thickness must be a finite number >= 0 m, got {thickness!r}")
     return value

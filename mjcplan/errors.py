@@ -1,9 +1,15 @@
-"""Exception types of mjcplan.
+"""Exception types of mjcplan, and the checks of plain arguments that raise them.
 
 Every error a user can cause (a bad scene file, a malformed pose, an out-of-range parameter) raises a
 subclass of :class:`MjcplanError` whose message is one line: what is wrong, and what to do about it.
 The CLI prints that line and exits non-zero; it never shows a traceback for these.
 """
+
+from __future__ import annotations
+
+import math
+import numbers
+import signal
 
 
 class MjcplanError(Exception):
@@ -20,3 +26,45 @@ class PoseError(MjcplanError, ValueError):
 
 class ParameterError(MjcplanError, ValueError):
     """A parameter is out of its documented range (a negative thickness, an unknown solver, ...)."""
+
+
+class PlanFileError(MjcplanError):
+    """A plan file that is missing, not a plan file, malformed, or made for another scene."""
+
+
+class OutputError(MjcplanError, OSError):
+    """An output cannot be written (a directory in its place, no space left, no permission)."""
+
+
+class OutputBusy(MjcplanError):
+    """Another process holds the lock of an output this run would write (:class:`mjcplan.atomic.OutputLock`)."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised where the program is, as Ctrl-C raises KeyboardInterrupt
+    (:func:`mjcplan.atomic.signals_as_interrupt`)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def check_number(value, name: str, minimum: float | None = None, inclusive: bool = True, what: str = "") -> float:
+    """``value`` as a finite float (at least ``minimum``, or above it when not ``inclusive``), else a
+    :class:`ParameterError` naming ``name``."""
+    described = what or ("a finite number" + (f" {'>=' if inclusive else '>'} {minimum:g}" if minimum is not None else ""))
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(f"{name} must be {described}, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number) or (minimum is not None and (number < minimum if inclusive else number <= minimum)):
+        raise ParameterError(f"{name} must be {described}, got {value!r}")
+    return number
+
+
+def check_int(value, name: str, minimum: int | None = None) -> int:
+    """``value`` as an int (not a bool, not a float with a fraction), at least ``minimum``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ParameterError(f"{name} must be an integer{f' >= {minimum}' if minimum is not None else ''}, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise ParameterError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)

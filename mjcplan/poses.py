@@ -20,7 +20,10 @@ UNIT_QUAT_TOLERANCE = 1e-6
 
 def as_pose(pose, name: str = "pose") -> np.ndarray:
     """Return ``pose`` as a float (7,) array, or raise :class:`PoseError` saying what is wrong."""
-    arr = np.asarray(pose, dtype=float)
+    try:
+        arr = np.asarray(pose, dtype=float)
+    except (TypeError, ValueError):  # "abc", a dict, [0, 0, "z", ...]: not numbers at all
+        raise PoseError(f"{name} must be 7 numbers [x, y, z, qw, qx, qy, qz], got {type(pose).__name__} {str(pose)[:60]}") from None
     if arr.shape != (7,):
         raise PoseError(f"{name} must be 7 numbers [x, y, z, qw, qx, qy, qz], got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):

@@ -40,7 +40,15 @@ from .poses import interpolate, rotation_angle, screw_path
 class RRTLimits:
     max_iterations: int = 10000
     smoothing_iterations: int = 350
-    max_time: float = 100.0  # s
+    max_time: float = 100.0  # s, finite: a limit that bounds nothing is refused
+
+    def __post_init__(self):
+        from .errors import check_int, check_number
+
+        check_int(self.max_iterations, "RRTLimits.max_iterations", minimum=1)
+        check_int(self.smoothing_iterations, "RRTLimits.smoothing_iterations", minimum=0)
+        check_number(self.max_time, "RRTLimits.max_time", minimum=0, inclusive=False,
+                     what="a finite number of seconds > 0")
 
 
 @dataclass(frozen=True)
