@@ -1,69 +1,215 @@
-"""Plan files: a :class:`~mjcplan.pipeline.ManipulationPlan` saved as ``.npz`` (arrays + a JSON header) so
-``mjcplan replay`` and ``mjcplan render`` can use it later. Written under a temporary name and renamed."""
+"""Plan files: a :class:`~mjcplan.pipeline.ManipulationPlan` saved as ``.npz`` so ``mjcplan replay`` and
+``mjcplan render`` can use it later.
+
+Format (version 2): a JSON ``header`` (``format``, ``version``, the scene's path, name and
+:attr:`~mjcplan.scene.Scene.fingerprint`, the plan's scalars, the grasp's and each trajectory's scalars)
+and every array of the plan (``plan_<field>``: object path, hand forces and torques, the static QP's
+hand forces, thicknesses, contact counts), of the grasp (``grasp_tcp_in_object``) and of each
+trajectory (``trajectory_<field>``, ``baseline_<field>``). Arrays are taken from the dataclasses'
+fields, so a field added there is saved too.
+
+:func:`load_plan` checks what it reads: the header's keys and types, every array numeric, the known
+ones of the right shape (poses of 7 numbers, one row per path step) and finite where NaN would replay
+as nonsense; a malformed file is one :class:`PlanFileError` line. :func:`check_scene` refuses a scene
+whose fingerprint is not the plan's (another scene, or this one edited since), and a trajectory whose
+width is not the scene's ``nq``. Version 1 files (no version, no fingerprint) still load; their scene
+cannot be checked and a warning says so. The file is written under a unique temporary name and
+renamed (:func:`mjcplan.atomic.atomic_write`).
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import json
-import os
+import logging
 from pathlib import Path
 
 import numpy as np
 
-from .errors import MjcplanError
+from .atomic import atomic_write
+from .errors import PlanFileError
 from .grasps import Grasp
 from .motion import RobotTrajectory
 from .pipeline import ManipulationPlan
 
-_TRAJECTORY_ARRAYS = ("qpos", "arm_q", "predicted_torques", "torque_limits", "hand_forces", "hand_torques",
-                      "position_errors", "rotation_errors", "step_times")
-_PLAN_ARRAYS = ("object_path", "hand_forces", "hand_torques", "thicknesses", "contact_counts")
+FORMAT = "mjcplan-plan"
+VERSION = 2
+logger = logging.getLogger(__name__)
+
+# Known arrays: trailing shape (None = any length), whether they must be finite, whether one row per step.
+_SHAPES = {
+    "object_path": ((7,), True, True), "hand_forces": ((3,), True, True), "hand_torques": ((3,), True, True),
+    "static_hand_forces": ((3,), True, True), "thicknesses": ((), True, True), "contact_counts": ((), False, True),
+    "qpos": ((None,), True, True), "arm_q": ((None,), True, True), "predicted_torques": ((7,), False, True),
+    "torque_limits": ((7,), True, False), "position_errors": ((), False, True), "rotation_errors": ((), False, True),
+    "step_times": ((), False, True),
+}
+_HEADER_TYPES = {"scene_name": str, "success": bool, "reason": str, "thickness_mode": str, "sampler": str,
+                 "stats": dict, "grasp_outcomes": list}
 
 
-def save_plan(plan: ManipulationPlan, scene_path, path) -> Path:
+def _array_fields(cls) -> list[str]:
+    """The fields of a dataclass that hold arrays (by their default or their annotation)."""
+    names = []
+    for f in dataclasses.fields(cls):
+        default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        if isinstance(default, np.ndarray) or "ndarray" in str(f.type):
+            names.append(f.name)
+    return names
+
+
+def save_plan(plan: ManipulationPlan, scene, path) -> Path:
+    """Write ``plan`` to ``path``. ``scene``: the :class:`~mjcplan.scene.Scene` it was planned in (or its
+    file, which is then loaded to take its fingerprint)."""
+    from .scene import Scene, load_scene
+
     path = Path(path)
-    arrays = {f"plan_{k}": getattr(plan, k) for k in _PLAN_ARRAYS}
-    header = {"scene_path": str(Path(scene_path).resolve()), "scene_name": plan.scene_name, "success": plan.success,
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    arrays = {f"plan_{k}": np.asarray(getattr(plan, k)) for k in _array_fields(ManipulationPlan)}
+    header = {"format": FORMAT, "version": VERSION, "scene_path": str(Path(scene.path).resolve()),
+              "scene_fingerprint": scene.fingerprint, "scene_name": plan.scene_name, "success": plan.success,
               "reason": plan.reason, "thickness_mode": plan.thickness_mode, "sampler": plan.sampler, "seed": plan.seed,
               "stats": plan.stats, "grasp_outcomes": plan.grasp_outcomes}
     if plan.grasp is not None:
-        arrays["grasp_tcp_in_object"] = plan.grasp.tcp_in_object
+        arrays["grasp_tcp_in_object"] = np.asarray(plan.grasp.tcp_in_object)
         header["grasp"] = {"width": plan.grasp.width, "depth": plan.grasp.depth, "index": plan.grasp.index}
     for label, trajectory in (("trajectory", plan.robot_trajectory), ("baseline", plan.baseline_trajectory)):
         if trajectory is not None:
-            for k in _TRAJECTORY_ARRAYS:
-                arrays[f"{label}_{k}"] = getattr(trajectory, k)
-            header[label] = {"success": trajectory.success, "reason": trajectory.reason, "torque_limited": trajectory.torque_limited}
-    arrays["header"] = np.frombuffer(json.dumps(header, default=float).encode(), dtype=np.uint8)
-    tmp = path.with_name(path.name + ".partial.npz")
-    try:
-        np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-    except OSError as err:
-        Path(tmp).unlink(missing_ok=True)
-        raise MjcplanError(f"cannot write the plan {path}: {err.strerror}: choose a writable folder") from None
+            for k in _array_fields(RobotTrajectory):
+                arrays[f"{label}_{k}"] = np.asarray(getattr(trajectory, k))
+            header[label] = {f.name: getattr(trajectory, f.name) for f in dataclasses.fields(RobotTrajectory)
+                             if f.name not in _array_fields(RobotTrajectory)}
+    arrays["header"] = np.frombuffer(json.dumps(header, default=_plain).encode(), dtype=np.uint8)
+    with atomic_write(path) as tmp, open(tmp, "wb") as f:  # a file object: np.savez would append .npz to a name
+        np.savez(f, **arrays)
     return path
 
 
-def load_plan(path) -> tuple[ManipulationPlan, str]:
-    """(plan, scene path) from a plan file; one-line errors for a missing or foreign file."""
+def _plain(value):
+    """JSON for numpy scalars and arrays in stats."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return float(value)
+
+
+def load_plan(path, scene=None) -> tuple[ManipulationPlan, str]:
+    """(plan, scene path) from a plan file, checked (see the module docstring); with ``scene``, also
+    :func:`check_scene`. One-line :class:`PlanFileError` for a missing, foreign or malformed file."""
     path = Path(path)
+    if path.is_dir():
+        raise PlanFileError(f"plan file '{path}' is a folder: pass the .npz written by 'mjcplan plan'")
     if not path.is_file():
-        raise MjcplanError(f"plan file '{path}' not found: write one with 'mjcplan plan SCENE --out PLAN.npz'")
+        raise PlanFileError(f"plan file '{path}' not found: write one with 'mjcplan plan SCENE --out PLAN.npz'")
+    foreign = f"'{path}' is not an mjcplan plan file (.npz written by 'mjcplan plan')"
     try:
-        data = np.load(path, allow_pickle=False)
-        header = json.loads(bytes(data["header"]).decode())
-    except Exception:
-        raise MjcplanError(f"'{path}' is not an mjcplan plan file (.npz written by 'mjcplan plan')") from None
+        with np.load(path, allow_pickle=False) as data:
+            header = json.loads(bytes(data["header"]).decode())
+            arrays = {}
+            for k in data.files:
+                if k != "header":
+                    try:
+                        arrays[k] = data[k]
+                    except ValueError:  # an object array: it would need pickle, which a plan file never uses
+                        raise PlanFileError(f"{path}: array '{k}' is not numeric: write the plan again with 'mjcplan plan'") from None
+    except PlanFileError:
+        raise
+    except Exception:  # noqa: BLE001 - not a zip, no header, not JSON: all mean "not ours"
+        raise PlanFileError(foreign) from None
+    plan = _build(path, header, arrays)
+    if scene is not None:
+        check_scene(plan, scene, path)
+    return plan, header.get("scene_path", "")
+
+
+def _malformed(path, what) -> PlanFileError:
+    return PlanFileError(f"{path} is malformed: {what}: write it again with 'mjcplan plan'")
+
+
+def _checked(path, name: str, value, steps: int | None) -> np.ndarray:
+    """``value`` as a numeric array of the shape ``name`` must have (``steps`` rows for per-step arrays)."""
+    if value.dtype.kind not in "biuf":
+        raise _malformed(path, f"array '{name}' holds {value.dtype} values, not numbers")
+    field = name.split("_", 1)[1]
+    trailing, finite, per_step = _SHAPES.get(field, (None, False, False))
+    if trailing is not None:
+        rest = value.shape[1:] if per_step else value.shape
+        if value.ndim != len(trailing) + per_step or any(want is not None and have != want for have, want in zip(rest, trailing)):
+            raise _malformed(path, f"array '{name}' has shape {value.shape}")
+        optional = field == "static_hand_forces" and len(value) == 0  # plans made without the static QP's forces
+        if per_step and steps is not None and len(value) != steps and not optional:
+            raise _malformed(path, f"array '{name}' has {len(value)} rows, the object path {steps}")
+    if finite and value.dtype.kind == "f" and not np.all(np.isfinite(value)):
+        raise _malformed(path, f"array '{name}' contains NaN or infinite values")
+    return value
+
+
+def _build(path, header, arrays) -> ManipulationPlan:
+    if not isinstance(header, dict):
+        raise _malformed(path, "its header is not a JSON object")
+    version = header.get("version", 1)
+    if header.get("format", FORMAT) != FORMAT or not isinstance(version, int):
+        raise PlanFileError(f"'{path}' is not an mjcplan plan file (format {header.get('format')!r})")
+    if version > VERSION:
+        raise PlanFileError(f"{path} is a version {version} plan file, this mjcplan reads up to version {VERSION}: upgrade mjcplan")
+    for key, kind in _HEADER_TYPES.items():
+        if not isinstance(header.get(key), kind):
+            raise _malformed(path, f"header '{key}' is {'missing' if key not in header else type(header[key]).__name__}")
+    seed = header.get("seed")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+        raise _malformed(path, f"header 'seed' is {seed!r}")
+    if "plan_object_path" not in arrays:
+        raise _malformed(path, "the array 'plan_object_path' is missing")
+    steps = len(_checked(path, "plan_object_path", arrays["plan_object_path"], None))
     plan = ManipulationPlan(header["success"], header["reason"], header["scene_name"], header["thickness_mode"],
-                            header["sampler"], header["seed"], stats=header["stats"], grasp_outcomes=header["grasp_outcomes"])
-    for k in _PLAN_ARRAYS:
-        setattr(plan, k, data[f"plan_{k}"])
+                            header["sampler"], seed, stats=header["stats"], grasp_outcomes=header["grasp_outcomes"])
+    for k in _array_fields(ManipulationPlan):
+        if f"plan_{k}" in arrays:
+            setattr(plan, k, _checked(path, f"plan_{k}", arrays[f"plan_{k}"], steps))
+        elif k != "static_hand_forces":  # version 1 files did not save it; its default (no rows) stands
+            raise _malformed(path, f"the array 'plan_{k}' is missing")
     if "grasp" in header:
-        g = header["grasp"]
-        plan.grasp = Grasp(data["grasp_tcp_in_object"], g["width"], g["depth"], g["index"])
+        grasp = header["grasp"]
+        tcp = arrays.get("grasp_tcp_in_object")
+        if not isinstance(grasp, dict) or tcp is None or tcp.shape != (7,) or tcp.dtype.kind != "f" or not np.all(np.isfinite(tcp)):
+            raise _malformed(path, "the grasp is not a finite pose of 7 numbers with width, depth and index")
+        try:
+            plan.grasp = Grasp(tcp, float(grasp["width"]), float(grasp["depth"]), int(grasp["index"]))
+        except (KeyError, TypeError, ValueError):
+            raise _malformed(path, f"the grasp header is {grasp!r}") from None
+    trajectory_arrays = _array_fields(RobotTrajectory)
     for label, attribute in (("trajectory", "robot_trajectory"), ("baseline", "baseline_trajectory")):
-        if label in header:
-            arrays = {k: data[f"{label}_{k}"] for k in _TRAJECTORY_ARRAYS}
-            setattr(plan, attribute, RobotTrajectory(success=header[label]["success"], reason=header[label]["reason"],
-                                                     torque_limited=header[label]["torque_limited"], **arrays))
-    return plan, header["scene_path"]
+        if label not in header:
+            continue
+        scalars = header[label]
+        if not isinstance(scalars, dict):
+            raise _malformed(path, f"header '{label}' is {scalars!r}")
+        values = {}
+        for k in trajectory_arrays:
+            if f"{label}_{k}" not in arrays:
+                raise _malformed(path, f"the array '{label}_{k}' is missing")
+            values[k] = _checked(path, f"{label}_{k}", arrays[f"{label}_{k}"], steps)
+        try:
+            setattr(plan, attribute, RobotTrajectory(**scalars, **values))
+        except TypeError as err:
+            raise _malformed(path, f"the {label}: {err}") from None
+    plan.scene_fingerprint = header.get("scene_fingerprint")  # for check_scene; not a ManipulationPlan field
+    return plan
+
+
+def check_scene(plan: ManipulationPlan, scene, path="the plan") -> None:
+    """Refuse ``scene`` if it is not the one ``plan`` (loaded from a file) was made in."""
+    expected = getattr(plan, "scene_fingerprint", None)
+    if expected is None:
+        logger.warning("%s has no scene fingerprint (a version 1 plan file): cannot check that %s is the scene it "
+                       "was planned in", path, scene.path)
+    elif expected != scene.fingerprint:
+        raise PlanFileError(f"{path} was planned in another scene than {scene.path} (fingerprint {expected}, the "
+                            f"scene's {scene.fingerprint}; edited since?): plan again with 'mjcplan plan {scene.path}'")
+    for label in ("robot_trajectory", "baseline_trajectory"):
+        trajectory = getattr(plan, label)
+        if trajectory is not None and trajectory.qpos.ndim == 2 and trajectory.qpos.shape[1] != scene.model.nq:
+            raise PlanFileError(f"{path}: the trajectory has {trajectory.qpos.shape[1]} numbers per step, the scene's "
+                                f"qpos {scene.model.nq}: plan again")
