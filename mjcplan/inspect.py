@@ -1,13 +1,14 @@
-"""Read MCAP logs back: summaries, peaks against limits, the paper's Fig. 8 plot, CSV export."""
+"""Read MCAP logs back: summaries, peaks against limits, the paper's Fig. 8 plot, CSV export (each
+output written whole or not at all, :func:`mjcplan.atomic.atomic_write`)."""
 
 from __future__ import annotations
 
 import csv
-import os
 from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_write
 from .mcaplog import read_log
 from .scene import ARM_JOINTS
 
@@ -115,23 +116,22 @@ def plot(paths, out) -> Path:
         axes[-1, col].set_xlabel("time (s)")
     fig.tight_layout()
     out = Path(out)
-    tmp = out.with_name(out.stem + ".partial.png")
-    fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    os.replace(tmp, out)
+    try:
+        with atomic_write(out) as tmp:
+            fig.savefig(tmp, dpi=100, format="png")
+    finally:
+        plt.close(fig)
     return out
 
 
 def export_csv(path, out) -> Path:
     t, torques, limits, hand, predicted, payload, error = _series(path)
     out = Path(out)
-    tmp = out.with_name(out.name + ".partial")
-    with open(tmp, "w", newline="") as f:
+    with atomic_write(out) as tmp, open(tmp, "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["time"] + [f"tau_{n}" for n in ARM_JOINTS] + ["hand_fx", "hand_fy", "hand_fz", "hand_force",
                                                                        "planned_hand_force", "object_position_error"])
         for i in range(len(t)):
             writer.writerow([f"{t[i]:.4f}", *[f"{v:.4f}" for v in torques[i]], *[f"{v:.4f}" for v in hand[i]],
                              f"{np.linalg.norm(hand[i]):.4f}", f"{predicted[i]:.4f}", f"{error[i]:.5f}"])
-    os.replace(tmp, out)
     return out

@@ -25,9 +25,10 @@ total as ``nonfinite_values`` in the ``mjcplan.report`` metadata. The summary ca
 group (no attachment index: the logs have no attachments), which strict MCAP checkers flag.
 
 Plan metadata (scene, seed, thickness mode, sampler, grasp, variant, versions) goes in a metadata record
-``mjcplan``. :class:`LogWriter` writes to ``<name>.partial`` and renames on :meth:`LogWriter.close`, so an
-interrupted run never leaves a file that looks whole; used as a context manager, an exception removes
-the partial file.
+``mjcplan``. :class:`LogWriter` writes to a temporary name unique to the writer beside the log
+(:func:`mjcplan.atomic.temp_path`) and renames on :meth:`LogWriter.close`, so an interrupted run never
+leaves a file that looks whole, and two writers of one log never share a file; used as a context manager,
+an exception removes the partial file.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap.writer import IndexType, Writer
 
-from .errors import MjcplanError
+from .errors import MjcplanError, OutputError
 from .foxglove_schemas import FOXGLOVE_SCHEMAS
 from .poses import rotation_angle
 
@@ -178,10 +179,13 @@ class LogWriter:
     """Write an MCAP log under a temporary name; :meth:`close` renames it into place."""
 
     def __init__(self, path, metadata: dict):
-        self.path = Path(path)
-        self.partial = self.path.with_name(self.path.name + ".partial")
+        from .atomic import check_output, remove_stale_temps, temp_path
+
+        self.path = check_output(Path(path), "log")
+        self.partial = temp_path(self.path)  # unique: two writers of one log never share it
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
+            remove_stale_temps(self.path)
             self._file = open(self.partial, "wb")
         except OSError as err:
             raise MjcplanError(f"cannot write the log {self.path}: {err.strerror}: choose a writable folder") from None
@@ -212,23 +216,37 @@ class LogWriter:
     def write_json(self, topic: str, seconds: float, text: str) -> None:
         """Write a message already serialised by :meth:`dumps` (or assembled from such pieces)."""
         ns = int(round(seconds * 1e9))
-        self._writer.add_message(self._channels[topic], log_time=ns, publish_time=ns, data=text.encode())
+        try:
+            self._writer.add_message(self._channels[topic], log_time=ns, publish_time=ns, data=text.encode())
+        except OSError as err:  # a full disk: say which file, in one line (the caller's abort removes it)
+            raise OutputError(f"cannot write the log {self.path}: {err.strerror or err}: free some space or choose "
+                              "another folder") from None
         self.counts[topic] += 1
 
     def close(self, summary: dict | None = None) -> Path:
         """Finish the file (adding a ``mjcplan.report`` metadata record from ``summary``) and rename it."""
         report = dict(summary or {})
-        if report or any(self.nonfinite.values()):
-            report["nonfinite_values"] = sum(self.nonfinite.values())
-            self._writer.add_metadata("mjcplan.report", {k: str(v) for k, v in report.items()})
-        self._writer.finish()
-        self._file.close()
-        os.replace(self.partial, self.path)
+        try:
+            if report or any(self.nonfinite.values()):
+                report["nonfinite_values"] = sum(self.nonfinite.values())
+                self._writer.add_metadata("mjcplan.report", {k: str(v) for k, v in report.items()})
+            self._writer.finish()
+            self._file.close()
+            os.replace(self.partial, self.path)
+        except OSError as err:  # a full disk at the end: no partial file left, one line
+            self.abort()
+            raise OutputError(f"cannot write the log {self.path}: {err.strerror or err}: free some space or choose "
+                              "another folder") from None
+        except BaseException:  # Ctrl-C: no partial file left either
+            self.abort()
+            raise
         return self.path
 
     def abort(self) -> None:
         try:
             self._file.close()
+        except OSError:
+            pass  # flushing what is left fails on a full disk: the file goes anyway
         finally:
             self.partial.unlink(missing_ok=True)
 

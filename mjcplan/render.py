@@ -42,10 +42,14 @@ def filmstrip(frames: list[np.ndarray], columns: int | None = None) -> np.ndarra
 
 
 def save_png(image: np.ndarray, path) -> None:
-    """Write an RGB array as PNG (through matplotlib, already a dependency)."""
+    """Write an RGB array as PNG (through matplotlib, already a dependency), whole or not at all
+    (:func:`mjcplan.atomic.atomic_write`)."""
     import matplotlib.image
 
-    matplotlib.image.imsave(str(path), image)
+    from .atomic import atomic_write
+
+    with atomic_write(path) as tmp:
+        matplotlib.image.imsave(str(tmp), image, format="png")
 
 
 GRASP_COLOURS = {  # the paper's Fig. 5b: original colour = feasible, red = collided, yellow = unreachable
