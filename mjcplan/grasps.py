@@ -37,6 +37,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,10 +54,24 @@ from .scene import Scene
 from .statics import PLANNING_HAND_TORQUE, min_hand_force
 
 FEASIBLE, COLLIDED, UNREACHABLE, INFEASIBLE_WIDTH = "feasible", "collided", "unreachable", "infeasible width"
+# Annotation costs about 0.12 ms and 25 kB per object face (measured: 16k faces 2.4 s, 99k faces 12.5 s and
+# 2.1 GB); meshes above this are refused with a one-line message that says how to decimate them.
+MAX_ANNOTATION_FACES = 20000
 WIDTH_CLEARANCE = 0.002  # m left between the open fingers and the material
 IK_POSITION_TOLERANCE = 1e-3
 IK_ROTATION_TOLERANCE = np.radians(0.5)
 logger = logging.getLogger(__name__)
+
+
+class GraspFilteringTimeout(Exception):
+    """The deadline given to :func:`filter_grasps` (the planner's ``max_time``) passed before it finished;
+    the message says how far it got. The planner turns it into a failed plan with that reason."""
+
+
+def _check_deadline(deadline: float | None, stage: str) -> None:
+    if deadline is not None and time.perf_counter() > deadline:
+        raise GraspFilteringTimeout(f"time limit reached during grasp {stage}: raise max_time (--max-time); a scene's "
+                                    "first grasp filtering takes longest, later plans of the same scene reuse it")
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,8 +176,12 @@ def annotate_grasps(
     samples_per_m2: float = 6000.0,
     seed: int = 0,
     use_cache: bool = True,
+    max_faces: int = MAX_ANNOTATION_FACES,
+    deadline: float | None = None,
 ) -> GraspSet:
-    """Antipodal grasps on the object mesh; see the module docstring."""
+    """Antipodal grasps on the object mesh; see the module docstring. A mesh of more than ``max_faces``
+    faces is refused (:class:`ParameterError`); past ``deadline`` (``time.perf_counter()`` seconds),
+    :class:`GraspFilteringTimeout`."""
     if not 0 < approach_step <= np.pi:
         raise ParameterError(f"approach_step must be in (0, pi] rad, got {approach_step}")
     mesh = scene.object.mesh
@@ -183,6 +202,14 @@ def annotate_grasps(
             return GraspSet(grasps, int(stored["infeasible_width"]), params)
         except (OSError, KeyError, ValueError):
             pass  # a damaged cache file is rebuilt
+    faces = len(mesh.faces)
+    if faces > max_faces:
+        raise ParameterError(
+            f"the object mesh of {scene.name} has {faces} faces, over grasp annotation's budget of {max_faces} (about "
+            f"{faces * 0.12e-3:.0f} s and {faces * 25e-6:.1f} GB): decimate it to at most {max_faces} faces, e.g. "
+            f"trimesh's mesh.simplify_quadric_decimation(face_count={max_faces}) (pip install fast-simplification) or "
+            "Blender's Decimate modifier")
+    _check_deadline(deadline, "annotation")
 
     rng = np.random.default_rng(seed)
     count = max(500, int(mesh.area * samples_per_m2))
@@ -221,6 +248,8 @@ def annotate_grasps(
     approaches = (np.cos(theta)[None, :, None] * u0[:, None, :] + np.sin(theta)[None, :, None] * u1[:, None, :]).reshape(-1, 3)
     ray_centres = np.repeat(centres, steps, axis=0)
     exits, exit_ray, _ = mesh.ray.intersects_location(ray_centres, -approaches, multiple_hits=False)
+    exits = np.reshape(exits, (-1, 3))  # no ray at all (nothing fits the gripper) gives shape (0,)
+    _check_deadline(deadline, "annotation")
     depths = np.full(len(ray_centres), np.inf)
     depths[exit_ray] = np.linalg.norm(exits - ray_centres[exit_ray], axis=1)
     best: dict = {}
@@ -234,6 +263,7 @@ def annotate_grasps(
     # The gripper's own geometry only for the bins' winners (the expensive test).
     kept = {}
     for bin_key, (centre, axis, approach, depth, width) in best.items():
+        _check_deadline(deadline, "annotation")
         frame = np.column_stack([np.cross(axis, approach), axis, approach])
         tcp = make_pose(centre, _rot_from_mat(frame))
         if not _gripper_hits_object(tcp, gripper, gripper_local, object_parts):
@@ -345,16 +375,18 @@ def probe_poses(scene: Scene, fractions=(0.1, 0.5, 0.9), thickness: float = 0.01
     return probes
 
 
-def filter_grasps(scene: Scene, grasps: list | None = None, progress=None) -> GraspReport:
-    """Check every grasp at start and goal; return the candidates (best first) and the rejections."""
+def filter_grasps(scene: Scene, grasps: list | None = None, progress=None, deadline: float | None = None) -> GraspReport:
+    """Check every grasp at start and goal; return the candidates (best first) and the rejections. Past
+    ``deadline`` (``time.perf_counter()`` seconds), :class:`GraspFilteringTimeout`."""
     grasp_set = None
     if grasps is None:
-        grasp_set = annotate_grasps(scene)
+        grasp_set = annotate_grasps(scene, deadline=deadline)
         grasps = grasp_set.grasps
     arm = ArmModel(scene)
     probes = probe_poses(scene)
     candidates, rejected = [], []
     for number, grasp in enumerate(grasps):
+        _check_deadline(deadline, f"filtering ({number} of {len(grasps)} grasps checked)")
         logger.debug("grasp filtering %d/%d (#%d)", number + 1, len(grasps), grasp.index, extra={"mjcplan_stage": True})
         start = check_grasp(scene, grasp, scene.start_pose, arm)
         if start.status != FEASIBLE:

@@ -9,7 +9,8 @@ forces of the paper's QP are kept in ``plan.static_hand_forces``.
 
 ``plan(scene, thickness="dynamic" | metres, sampler="project" | "uniform", seed=0)`` returns a
 :class:`ManipulationPlan`. Limits (the paper's by default) bound each RRT's iterations and the whole
-call's time: grasp filtering, every grasp's RRT and motion share ``limits.max_time``.
+call's time: grasp filtering (annotation included), every grasp's RRT and motion share ``limits.max_time``.
+Every argument is checked first (:class:`~mjcplan.errors.ParameterError`, one line).
 """
 
 from __future__ import annotations
@@ -23,8 +24,8 @@ import numpy as np
 
 from .constraints import DYNAMIC, CrustConstraint, ObjectMotionValidity
 from .crust import COMPILED_MARGIN
-from .errors import ParameterError
-from .grasps import GraspCandidate, filter_grasps
+from .errors import ParameterError, check_int
+from .grasps import GraspCandidate, GraspFilteringTimeout, filter_grasps
 from .rrt import RRT, RRTLimits, RRTSettings
 from .samplers import ProjectSampler, UniformSampler
 from .scene import Scene
@@ -69,7 +70,10 @@ def check_thickness_mode(thickness) -> str | float:
         if thickness != DYNAMIC:
             raise ParameterError(f"thickness must be 'dynamic' or a number of metres, got {thickness!r}")
         return DYNAMIC
-    value = float(thickness)
+    try:
+        value = float(thickness)
+    except (TypeError, ValueError):
+        raise ParameterError(f"thickness must be 'dynamic' or a number of metres, got {thickness!r}") from None
     if not np.isfinite(value) or value <= 0:
         raise ParameterError(f"crust thickness must be > 0 m (or 'dynamic'), got {thickness!r}")
     if value > COMPILED_MARGIN:
@@ -80,11 +84,27 @@ def check_thickness_mode(thickness) -> str | float:
 _GRASPS: "weakref.WeakKeyDictionary[Scene, list]" = weakref.WeakKeyDictionary()
 
 
-def scene_candidates(scene: Scene) -> list:
-    """The scene's grasp candidates, filtered once per loaded scene."""
+def scene_candidates(scene: Scene, deadline: float | None = None) -> list:
+    """The scene's grasp candidates, filtered once per loaded scene (a filtering cut short by ``deadline``
+    raises :class:`~mjcplan.grasps.GraspFilteringTimeout` and is not kept)."""
     if scene not in _GRASPS:
-        _GRASPS[scene] = filter_grasps(scene).candidates
+        _GRASPS[scene] = filter_grasps(scene, deadline=deadline).candidates
     return _GRASPS[scene]
+
+
+def _check_plan_arguments(scene, seed, limits, max_grasps):
+    """plan()'s arguments, before any work: (seed as an int; a Generator gives one draw of it)."""
+    if not isinstance(scene, Scene):
+        raise ParameterError(f"plan() takes a Scene, not {type(scene).__name__} {scene!r}: load it with "
+                             "mjcplan.load_scene(name_or_path) first")
+    if isinstance(seed, np.random.Generator):  # GUIDE: a seed or a Generator; the plan records an int
+        seed = int(seed.integers(2**63))
+    seed = check_int(seed, "seed", minimum=0)
+    if not isinstance(limits, RRTLimits):
+        raise ParameterError(f"limits must be an RRTLimits(max_iterations, smoothing_iterations, max_time), not {limits!r}")
+    if max_grasps is not None:
+        check_int(max_grasps, "max_grasps", minimum=1)
+    return seed
 
 
 def rotation_weight(scene: Scene) -> float:
@@ -212,13 +232,19 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
          limits: RRTLimits = RRTLimits(), settings: RRTSettings | None = None, grasps: list | None = None,
          optimise_motion: bool = True, max_grasps: int | None = None, progress=None) -> ManipulationPlan:
     """Plan the object motion and the robot motion for ``scene``; see the module docstring."""
+    seed = _check_plan_arguments(scene, seed, limits, max_grasps)
     thickness = check_thickness_mode(thickness)
     if sampler not in SAMPLERS:
         raise ParameterError(f"unknown sampler {sampler!r}: use one of {', '.join(SAMPLERS)}")
     t0 = time.perf_counter()
     mode = DYNAMIC if thickness == DYNAMIC else f"{thickness:g}"
     result = ManipulationPlan(False, "", scene.name, mode, sampler, int(seed))
-    candidates = scene_candidates(scene) if grasps is None else list(grasps)
+    try:  # the one deadline covers grasp filtering too
+        candidates = scene_candidates(scene, deadline=t0 + limits.max_time) if grasps is None else list(grasps)
+    except GraspFilteringTimeout as timeout:
+        result.reason = str(timeout)
+        result.stats.update(time_grasps=time.perf_counter() - t0, time_total=time.perf_counter() - t0, grasps_tried=0)
+        return result
     result.stats["time_grasps"] = time.perf_counter() - t0
     result.stats["candidates"] = len(candidates)
     if not candidates:
