@@ -503,6 +503,41 @@ def variant_name(remove) -> str:
     return ("without " + ", ".join(remove)) if remove else "with everything"
 
 
+def _check_replay_arguments(scene, plan, remove, trajectory, log_rate, grip_force):
+    """replay()'s arguments, each checked before any work: (remove as a tuple of names, the trajectory)."""
+    from .errors import check_number
+
+    if not isinstance(scene, Scene):
+        raise ParameterError(f"scene must be a Scene (mjcplan.load_scene), not {type(scene).__name__}")
+    if not hasattr(plan, "robot_trajectory") or not hasattr(plan, "object_path"):
+        raise ParameterError(f"plan must be a ManipulationPlan (mjcplan.plan, or planfile.load_plan for a file), not {type(plan).__name__}")
+    if isinstance(remove, str):
+        raise ParameterError(f"remove is a tuple of body names, e.g. remove=({remove!r},), not the string {remove!r}")
+    try:
+        remove = tuple(dict.fromkeys(remove or ()))  # None: nothing removed; a name given twice: once
+    except TypeError:
+        raise ParameterError(f"remove is a tuple of environment body names, not {remove!r}") from None
+    for name in remove:
+        if name not in scene.removable_bodies:
+            raise ParameterError(f"cannot remove {name!r}: the scene's environment bodies are {', '.join(scene.removable_bodies)}")
+    trajectory = trajectory or plan.robot_trajectory
+    if trajectory is None or len(trajectory.qpos) == 0 or plan.grasp is None:
+        raise ParameterError("the plan has no robot trajectory to replay: plan with optimise_motion=True and check plan.success")
+    if plan.scene_name != scene.name:
+        raise ParameterError(f"the plan was made for scene {plan.scene_name!r}, not {scene.name!r}: replay it in its own scene")
+    qpos = np.asarray(trajectory.qpos)
+    if qpos.ndim != 2 or qpos.shape[1] != scene.model.nq or len(qpos) != len(plan.object_path):
+        raise ParameterError(f"the trajectory's qpos has shape {qpos.shape}, the scene needs ({len(plan.object_path)}, "
+                             f"{scene.model.nq}): one row per object path step, in the scene's qpos layout")
+    for name, values in (("trajectory qpos", qpos), ("object path", plan.object_path), ("hand forces", plan.hand_forces)):
+        if not np.all(np.isfinite(np.asarray(values, dtype=float))):
+            raise ParameterError(f"the plan's {name} contains NaN or infinite values: it cannot be replayed; plan again")
+    check_number(log_rate, "log_rate", minimum=0, inclusive=False, what="a positive number of samples per second")
+    if grip_force is not None:
+        check_number(grip_force, "grip_force", minimum=0, inclusive=False, what="a positive force in N")
+    return remove, trajectory
+
+
 def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", grasp: str = "friction",
            grip_force: float | None = None, log_path=None, trajectory=None, log_rate: float = 25.0,
            timing: ReplayTiming = ReplayTiming(), progress=None, metadata=None,
@@ -510,14 +545,7 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", grasp
     """Replay ``plan`` (its ``robot_trajectory``, or ``trajectory``) in physics; see the module docstring.
 
     ``fail_after_steps`` raises after that many physics steps (for testing interrupted logs)."""
-    trajectory = trajectory or plan.robot_trajectory
-    if trajectory is None or len(trajectory.qpos) == 0 or plan.grasp is None:
-        raise ParameterError("the plan has no robot trajectory to replay: plan with optimise_motion=True and check plan.success")
-    if not (np.isfinite(log_rate) and log_rate > 0):
-        raise ParameterError(f"log_rate must be a positive number of samples per second, got {log_rate!r}")
-    if grip_force is not None and not (np.isfinite(grip_force) and grip_force > 0):
-        raise ParameterError(f"grip_force must be a positive force in N, got {grip_force!r}")
-    remove = tuple(remove)
+    remove, trajectory = _check_replay_arguments(scene, plan, remove, trajectory, log_rate, grip_force)
     model = build_physics_model(scene, remove, torque_limits, grasp, grip_force)
     data = mujoco.MjData(model)
     force = float(model.actuator_forcerange[model.actuator("gripper").id, 1]) if grasp == "friction" else float("nan")
