@@ -11,7 +11,12 @@
     mjcplan bench thickness [--executor local|dask[://ADDRESS]|ray[://ADDRESS]] | components [...]
     mjcplan --version;  -v / -vv (the library's log, logger "mjcplan") and -q (errors only, no bars) anywhere
 
-Errors a user can cause print one line (``mjcplan: error: ...``) and exit 2; no traceback.
+Errors a user can cause print one line (``mjcplan: error: ...``) and exit 2; no traceback. Every argument
+is checked before any work starts (the scene loaded, then ``--remove`` against its bodies, the output
+paths against directories), and a run takes an exclusive lock on each output it will write
+(:class:`mjcplan.atomic.OutputLock`): a second run writing the same files is refused, in one line.
+SIGTERM and SIGHUP end a run as Ctrl-C does (exit 128 + the signal's number), partial files removed. An
+error writing a file (a full disk) is one line too.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import OutputLock, check_output, exit_code, signals_as_interrupt
 from .errors import MjcplanError, ParameterError
 from .tasks import builtin_scenes, mjcf_dir
 
@@ -136,6 +142,35 @@ def _thickness(args):
         raise ParameterError(f"--thickness must be 'dynamic' or metres (e.g. 0.015), got {args.thickness!r}") from None
 
 
+def _check_planning_args(args) -> None:
+    """Every planning argument, before any work (argparse has made them ints and floats already)."""
+    if args.seed < 0:
+        raise ParameterError(f"--seed must be an integer >= 0, got {args.seed}")
+    if args.max_iterations < 1:
+        raise ParameterError(f"--max-iterations must be >= 1, got {args.max_iterations}")
+    if not (np.isfinite(args.max_time) and args.max_time > 0):
+        raise ParameterError(f"--max-time must be a finite number of seconds > 0, got {args.max_time}")
+    from .pipeline import check_thickness_mode
+
+    check_thickness_mode(_thickness(args))
+
+
+def _check_grip_force(args) -> None:
+    if args.grip_force is not None and not (np.isfinite(args.grip_force) and args.grip_force > 0):
+        raise ParameterError(f"--grip-force must be a positive force in N, got {args.grip_force}")
+
+
+def _check_removable(scene, names) -> None:
+    for name in names:
+        if name not in scene.removable_bodies:
+            raise ParameterError(f"--remove {name}: not an environment body of {scene.name}; its environment bodies "
+                                 f"are {', '.join(scene.removable_bodies) or 'none'}")
+
+
+def _parent(path: Path) -> Path:
+    return path.parent if str(path.parent) else Path(".")
+
+
 def _writable_dir(folder: Path) -> Path:
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -162,8 +197,7 @@ def _plan(args, scene):
     from .pipeline import plan, scene_candidates
     from .rrt import RRTLimits
 
-    if args.max_iterations < 1 or args.max_time <= 0:
-        raise ParameterError("--max-iterations must be >= 1 and --max-time > 0")
+    _check_planning_args(args)
     bar = _PlanningProgress(args.max_time, not args.json)
     try:
         bar.show(stage="grasp filtering")
@@ -234,16 +268,18 @@ def cmd_scenes(args) -> int:
 def cmd_plan(args) -> int:
     from .scene import load_scene
 
+    _check_planning_args(args)
+    out = check_output(Path(args.out), "--out")
     scene = load_scene(args.scene)
-    out = Path(args.out)
-    _writable_dir(out.parent if str(out.parent) else Path("."))
-    result = _plan(args, scene)
-    from .planfile import save_plan
+    _writable_dir(_parent(out))
+    with OutputLock([out]):
+        result = _plan(args, scene)
+        from .planfile import save_plan
 
-    summary = _plan_summary(result)
-    if result.success:
-        save_plan(result, scene.path, out)
-        summary["plan_file"] = str(out)
+        summary = _plan_summary(result)
+        if result.success:
+            save_plan(result, scene, out)
+            summary["plan_file"] = str(out)
     if args.json:
         print(json.dumps(summary))
     else:
@@ -276,18 +312,35 @@ def _replay(scene, result, remove, torque_limits, log_path, json_mode, trajector
             bar.n = int(100 * t / end)
             bar.refresh()
 
-    report = replay(scene, result, remove=remove, torque_limits=torque_limits, log_path=log_path, progress=progress,
-                    trajectory=trajectory, grasp=grasp, grip_force=grip_force)
-    if bar is not None:
-        bar.close()
-    return report
+    try:
+        return replay(scene, result, remove=remove, torque_limits=torque_limits, log_path=log_path, progress=progress,
+                      trajectory=trajectory, grasp=grasp, grip_force=grip_force,
+                      metadata={"scene_fingerprint": scene.fingerprint})
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def cmd_run(args) -> int:
     from .scene import load_scene
 
+    _check_planning_args(args)
+    _check_grip_force(args)
+    folder = Path(args.out)
+    if folder.exists() and not folder.is_dir():
+        raise ParameterError(f"--out '{folder}' is a file: give a folder for the plan file and the two logs")
     scene = load_scene(args.scene)
-    folder = _writable_dir(Path(args.out))
+    _check_removable(scene, [args.remove])
+    outputs = [folder / f"{scene.name}.plan.npz", folder / f"{scene.name}_with_table.mcap",
+               folder / f"{scene.name}_without_{args.remove}.mcap"]
+    for output in outputs:
+        check_output(output)
+    _writable_dir(folder)
+    with OutputLock(outputs):
+        return _run(args, scene, *outputs)
+
+
+def _run(args, scene, plan_path, with_log, without_log) -> int:
     result = _plan(args, scene)
     summary = _plan_summary(result)
     if not result.success:
@@ -295,17 +348,17 @@ def cmd_run(args) -> int:
         return 1
     from .planfile import save_plan
 
-    save_plan(result, scene.path, folder / f"{scene.name}.plan.npz")
+    save_plan(result, scene, plan_path)
     # With the support, the grasp the user asked for (the real one by default); without it, the paper's
     # comparison: "the robot followed the same motion", held rigidly (weld), so only the torques differ.
-    with_table = _replay(scene, result, (), args.torque_limits, folder / f"{scene.name}_with_table.mcap", args.json,
-                         grasp=args.grasp, grip_force=args.grip_force)
-    without = _replay(scene, result, (args.remove,), args.torque_limits, folder / f"{scene.name}_without_{args.remove}.mcap",
-                      args.json, grasp="weld")
+    with_table = _replay(scene, result, (), args.torque_limits, with_log, args.json, grasp=args.grasp,
+                         grip_force=args.grip_force)
+    without = _replay(scene, result, (args.remove,), args.torque_limits, without_log, args.json, grasp="weld")
     reports = [with_table, without]
     summary["replays"] = [_report_dict(r) for r in reports]
     supported = with_table.ok
-    over = [f"joint{j + 1} {r:.2f}x" for j, r in enumerate(without.peak_torque_ratio) if r > 1.0]
+    # "not r <= 1": a NaN peak (physics that blew up) counts as over, never as within the limits
+    over = [f"joint{j + 1} {r:.2f}x" for j, r in enumerate(without.peak_torque_ratio) if not r <= 1.0]
     summary["verdict"] = (
         f"{'PASS' if supported else 'FAIL'}: with the {args.remove} ({with_table.grasp_model} grasp) {with_table.verdict}; "
         f"without it (same motion, weld grasp) " + ("over the torque limits: " + ", ".join(over) if over else "torques within limits"))
@@ -321,19 +374,30 @@ def cmd_run(args) -> int:
     return 0 if supported else 1
 
 
-def cmd_replay(args) -> int:
-    from .planfile import load_plan
+def _plan_and_scene(path):
+    """A plan file and the scene it was planned in (checked: see mjcplan.planfile.check_scene)."""
+    from .planfile import check_scene, load_plan
 
-    result, scene_path = load_plan(args.plan)
+    result, scene_path = load_plan(path)
     scene = _saved_scene(scene_path, result.scene_name)
-    log = Path(args.log) if args.log else None
-    if log is not None:
-        _writable_dir(log.parent if str(log.parent) else Path("."))
+    check_scene(result, scene, path)
+    return result, scene
+
+
+def cmd_replay(args) -> int:
+    _check_grip_force(args)
+    log = check_output(Path(args.log), "--log") if args.log else None
+    result, scene = _plan_and_scene(args.plan)
+    remove = tuple(dict.fromkeys(args.remove or ()))  # --remove table --remove table: once
+    _check_removable(scene, remove)
     trajectory = result.baseline_trajectory if args.trajectory == "sequential" else result.robot_trajectory
     if trajectory is None:
         raise MjcplanError(f"the plan file has no {args.trajectory} trajectory")
-    report = _replay(scene, result, tuple(args.remove or ()), args.torque_limits, log, args.json, trajectory,
-                     grasp=args.grasp, grip_force=args.grip_force)
+    if log is not None:
+        _writable_dir(_parent(log))
+    with OutputLock([log] if log is not None else []):
+        report = _replay(scene, result, remove, args.torque_limits, log, args.json, trajectory,
+                         grasp=args.grasp, grip_force=args.grip_force)
     print(json.dumps(_report_dict(report)) if args.json else
           f"{report.verdict}\npeak |tau|/limit " + " ".join(f"{x:.2f}" for x in report.peak_torque_ratio)
           + (f"\nlog written to {report.log_path}" if report.log_path else ""))
@@ -343,15 +407,15 @@ def cmd_replay(args) -> int:
 def cmd_inspect(args) -> int:
     from . import inspect as inspection
 
+    if args.csv and len(args.logs) != 1:
+        raise ParameterError("--csv exports one log at a time")
+    outputs = [check_output(Path(output), flag) for output, flag in ((args.plot, "--plot"), (args.csv, "--csv")) if output]
     summaries = [inspection.summarise(p) for p in args.logs]
-    for output in (args.plot, args.csv):
-        if output:
-            _writable_dir(Path(output).parent if str(Path(output).parent) else Path("."))
+    for output in outputs:
+        _writable_dir(_parent(output))
     if args.plot:
         inspection.plot(args.logs, args.plot)
     if args.csv:
-        if len(args.logs) != 1:
-            raise ParameterError("--csv exports one log at a time")
         inspection.export_csv(args.logs[0], args.csv)
     if args.json:
         print(json.dumps(summaries if len(summaries) > 1 else summaries[0]))
@@ -368,10 +432,12 @@ def cmd_render(args) -> int:
     from .render import filmstrip, render_qpos, save_png
 
     source = Path(args.source)
-    out = Path(args.out)
+    out = check_output(Path(args.out), "--out")
     video = out.suffix.lower() == ".mp4"
     if out.suffix.lower() not in (".png", ".mp4"):
         raise ParameterError(f"--out must end in .png (filmstrip) or .mp4 (video), got {out.name}")
+    if args.frames < 1:
+        raise ParameterError(f"--frames must be >= 1, got {args.frames}")
     if video:
         try:
             import imageio  # noqa: F401
@@ -384,6 +450,8 @@ def cmd_render(args) -> int:
 
         metadata, messages, _ = read_log(source)
         scene = _saved_scene(metadata.get("scene_path"), metadata.get("scene"))
+        if metadata.get("scene_fingerprint", scene.fingerprint) != scene.fingerprint:
+            raise MjcplanError(f"{source} was replayed in another scene than {scene.path} (edited since?): replay the plan again")
         qpos_list = []
         for (_, joints), (_, pose) in zip(messages["/joint_states"], messages["/object_pose"]):
             qpos = scene.start_qpos.copy()
@@ -393,10 +461,7 @@ def cmd_render(args) -> int:
             qpos[scene.object.qpos_adr : scene.object.qpos_adr + 7] = [p["x"], p["y"], p["z"], o["w"], o["x"], o["y"], o["z"]]
             qpos_list.append(qpos)
     else:
-        from .planfile import load_plan
-
-        result, scene_path = load_plan(source)
-        scene = _saved_scene(scene_path, result.scene_name)
+        result, scene = _plan_and_scene(source)
         if result.robot_trajectory is None:
             raise MjcplanError("the plan file has no robot trajectory to render")
         qpos_list = list(result.robot_trajectory.qpos)
@@ -411,11 +476,11 @@ def cmd_render(args) -> int:
     if video:
         import imageio
 
-        tmp = out.with_name(out.stem + ".partial.mp4")
-        with imageio.get_writer(tmp, fps=25, codec="libx264", quality=7) as writer:
+        from .atomic import atomic_write
+
+        with atomic_write(out) as tmp, imageio.get_writer(tmp, fps=25, codec="libx264", quality=7) as writer:
             for image in images:
                 writer.append_data(image)
-        os.replace(tmp, out)
         print(f"video of {len(images)} frames written to {out}")
         return 0
     save_png(filmstrip(images, columns=min(args.frames, 3)), out)
@@ -545,30 +610,43 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _dispatch(argv) -> int:
+    parser = build_parser()
+    args, rest = parser.parse_known_args(argv)
+    if args.command != "bench" and rest:
+        parser.parse_args(argv)  # the one-line error for what is not understood
+    _configure_logging(args.verbose, args.quiet)
+    if args.command == "bench":
+        return cmd_bench(args, rest)
+    if args.command == "demo":
+        args.scene = DEFAULT_SCENE
+        return cmd_run(args)
+    return {"run": cmd_run, "plan": cmd_plan, "replay": cmd_replay, "inspect": cmd_inspect, "render": cmd_render,
+            "render-scenes": cmd_render_scenes, "scenes": cmd_scenes}[args.command](args)
+
+
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        parser = build_parser()
-        args, rest = parser.parse_known_args(argv)
-        if args.command != "bench" and rest:
-            parser.parse_args(argv)  # the one-line error for what is not understood
-        _configure_logging(args.verbose, args.quiet)
-        if args.command == "bench":
-            return cmd_bench(args, rest)
-        if args.command == "demo":
-            args.scene = DEFAULT_SCENE
-            return cmd_run(args)
-        return {"run": cmd_run, "plan": cmd_plan, "replay": cmd_replay, "inspect": cmd_inspect, "render": cmd_render,
-                "render-scenes": cmd_render_scenes, "scenes": cmd_scenes}[args.command](args)
+        with signals_as_interrupt():  # SIGTERM, SIGHUP: the KeyboardInterrupt path below, cleanup included
+            code = _dispatch(argv)
+            sys.stdout.flush()  # a reader that left (`| head`) shows here, not at the interpreter's exit
+            return code
     except MjcplanError as err:
         print(f"mjcplan: error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("mjcplan: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as interrupt:
+        name = getattr(interrupt, "signum", None)
+        print("mjcplan: interrupted" + (f" ({interrupt})" if name else ""), file=sys.stderr)
+        return exit_code(interrupt)
     except BrokenPipeError:  # `mjcplan scenes | head`: the reader left; say nothing more (Python's documented recipe)
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as err:  # a full disk, a file vanished under us: what and where, in one line
+        where = f" {err.filename}" if err.filename else ""
+        print(f"mjcplan: error: cannot write or read{where}: {err.strerror or err}: free some space or choose "
+              "another output", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
