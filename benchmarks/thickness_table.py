@@ -13,7 +13,9 @@ returns one row, so where it runs does not change the row (times aside). ``--exe
 - ``ray``: a new local Ray (``ray.init(address="local", num_cpus=--jobs)``, no dashboard; with ``RAY_ADDRESS``
   set, that cluster); ``ray://HOST:PORT`` a cluster's Ray Client server (``ray.remote``, ``ray.wait``, ``ray.get``).
 
-Executors made here are shut down when the run ends, by an error or Ctrl-C too (pending trials cancelled).
+Executors made here are shut down when the run ends, by an error, Ctrl-C, SIGTERM or SIGHUP too: queued
+trials are cancelled, running ones ended (local worker processes are terminated; they also end by themselves
+when the driver dies, even by SIGKILL), and every row finished by then is kept.
 
 Workers get only the spec (task name, thickness, sampler, seed, limits) and load the scene by its built-in
 name from the installed package, once per worker process (:func:`mjcplan.tasks.shared_scene`); this
@@ -27,8 +29,11 @@ limits (10000 iterations, 350 smoothing iterations, 100 s). Its time is the RRT'
 the grasp filtering, done once per scene and process, is not counted.
 
 Rows go to ``thickness_table.jsonl`` as they finish (one JSON object per line); a rerun skips the trials
-already there, so an interrupted run resumes. ``thickness_table.md`` and ``thickness_table.png`` are made
-from all rows present.
+already there, so an interrupted run resumes. A torn last line (a run killed while writing it) is repaired
+first: cut off if it is not a whole row, ended with its newline if it is; lines that are not rows are
+skipped (their trials run again) and a trial present twice counts once. One run at a time writes a
+results file: a second bench into the same ``--out`` is refused (:class:`mjcplan.atomic.OutputLock`).
+``thickness_table.md`` and ``thickness_table.png`` are made from all rows present, written whole or not at all.
 """
 
 from __future__ import annotations
@@ -36,7 +41,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 import time
 import warnings
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
@@ -56,6 +63,9 @@ PAPER = {
     "tatami_unload": {"0.005": (8.39, 20), "0.015": (5.81, 40), "0.03": (2.40, 60), "dynamic": (2.92, 50)},
 }
 PAPER_DYNAMIC_RANGE = {"tatami_flip": "2.60-3.35 cm, avg 3.00", "tatami_unload": "1.91-2.38 cm, avg 2.09"}
+# What a row read back must hold to count (the table and the figure use them all).
+ROW_FIELDS = ("task", "thickness", "sampler", "seed", "success", "time", "reason", "thickness_min", "thickness_max",
+              "thickness_mean")
 
 
 @dataclass(frozen=True)
@@ -148,28 +158,79 @@ class ByValue:
         return cloudpickle.loads, (self.payload,)
 
 
+def _worker_start(driver: int) -> None:
+    """In each local worker process: Ctrl-C is the driver's to handle (it ends the workers); SIGTERM and
+    SIGHUP end the worker (not the driver's Python handlers, inherited through fork); and the worker ends
+    when the driver does, even by SIGKILL (Linux: PR_SET_PDEATHSIG; elsewhere a thread watching the parent)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for signum in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if signum is not None:
+            signal.signal(signum, signal.SIG_DFL)
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != driver:  # the driver died before prctl took effect
+        os._exit(1)
+
+    def watch():
+        while os.getppid() == driver:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="driver-watch").start()
+
+
 class LocalTrials:
     """``--jobs`` processes here (one: in this process), or a ``concurrent.futures.Executor`` given."""
 
     def __init__(self, jobs: int = 1, executor: Executor | None = None):
         self.own = executor is None
-        self.pool = (ProcessPoolExecutor(max_workers=jobs) if jobs > 1 else None) if self.own else executor
+        if self.own:
+            self.pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_start, initargs=(os.getpid(),)) if jobs > 1 else None
+        else:
+            self.pool = executor
+        self._unreported: set = set()
 
     def rows(self, todo):
         if self.pool is None:
             yield from (run_trial(s) for s in todo)
             return
         futures = [self.pool.submit(run_trial, s) for s in todo]
+        self._unreported = set(futures)
         try:
             for future in as_completed(futures):
+                self._unreported.discard(future)
                 yield future.result()
         finally:
             for future in futures:
                 future.cancel()
 
+    def finished(self) -> list[dict]:
+        """Rows of trials that finished but were not yet handed out (to keep them when the run is interrupted)."""
+        done = [f for f in self._unreported if f.done() and not f.cancelled() and f.exception() is None]
+        self._unreported.clear()
+        return [f.result() for f in done]
+
     def close(self):
         if self.own and self.pool is not None:
             self.pool.shutdown(cancel_futures=True)
+
+    def terminate(self):
+        """Cancel what is queued and end the running trials now (their rows were not finished: a rerun redoes them)."""
+        if not (self.own and self.pool is not None):
+            return
+        processes = list((getattr(self.pool, "_processes", None) or {}).values())
+        self.pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.terminate()
+        for process in processes:
+            process.join(timeout=5)
+            if process.is_alive():
+                process.kill()
+                process.join(timeout=5)
 
 
 class DaskTrials:
@@ -298,37 +359,90 @@ def specs(tasks, thicknesses, samplers, trials, limits) -> list[TrialSpec]:
             for sampler in samplers for seed in range(trials)]
 
 
+def _row(line: bytes) -> dict | None:
+    """The row on one line, or None for anything that is not a whole row."""
+    try:
+        row = json.loads(line.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    if not isinstance(row, dict) or any(k not in row for k in ROW_FIELDS):
+        return None
+    try:
+        hash((row["task"], row["thickness"], row["sampler"], row["seed"]))
+    except TypeError:
+        return None
+    return row
+
+
+def _key(row: dict) -> tuple:
+    return (row["task"], row["thickness"], row["sampler"], row["seed"])
+
+
 def load_rows(path: Path) -> list[dict]:
-    rows = []
+    """The rows of a results file: whole rows only (a torn or foreign line is skipped, so its trial runs
+    again), each trial once (the first row of it)."""
+    rows, seen = [], set()
     if path.is_file():
-        for line in path.read_text().splitlines():
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue  # a line cut by an interruption: that trial runs again
+        for line in path.read_bytes().split(b"\n"):
+            row = _row(line)
+            if row is not None and _key(row) not in seen:
+                seen.add(_key(row))
+                rows.append(row)
     return rows
+
+
+def repair_tail(path: Path) -> None:
+    """Make the file end with a newline before rows are appended: a last line that is a whole row gets
+    its newline, a torn one (or NUL bytes a crash left) is cut off. Otherwise the next row would be glued
+    onto it and both lost."""
+    if not path.is_file():
+        return
+    with open(path, "r+b") as f:
+        data = f.read()
+        if not data or data.endswith(b"\n"):
+            return
+        start = data.rfind(b"\n") + 1
+        if _row(data[start:]) is not None:
+            f.write(b"\n")
+        else:
+            f.truncate(start)
 
 
 def run(all_specs, jsonl: Path, jobs: int = 1, executor=None, progress=True) -> list[dict]:
     """Run the trials not yet in ``jsonl``, appending each row as it completes. ``executor``: a name
     (``local``, the default with ``jobs`` processes; ``dask[://ADDRESS]``; ``ray[://ADDRESS]``), a
     ``concurrent.futures.Executor``, a ``dask.distributed.Client``, or an object from :func:`make_executor`
-    (left open: its caller closes it). Executors made here are shut down on return, also on an error."""
-    done = {(r["task"], r["thickness"], r["sampler"], r["seed"]) for r in load_rows(jsonl)}
-    todo = [s for s in all_specs if s.key not in done]
+    (left open: its caller closes it). Executors made here are shut down on return, also on an error; on
+    an interrupt (Ctrl-C, SIGTERM, SIGHUP: :class:`KeyboardInterrupt`) the rows finished by then are
+    written and the executor is ended without waiting. Raises :class:`mjcplan.errors.OutputBusy` when
+    another run writes ``jsonl``."""
+    from mjcplan.atomic import OutputLock, check_output
+
+    jsonl = check_output(Path(jsonl), "results file")
     jsonl.parent.mkdir(parents=True, exist_ok=True)
+    with OutputLock([jsonl], holder="mjcplan bench"):
+        repair_tail(jsonl)
+        done = {_key(r) for r in load_rows(jsonl)}
+        todo = [s for s in all_specs if s.key not in done]
+        if todo:
+            _run_trials(todo, jsonl, jobs, executor, progress)
+        return load_rows(jsonl)
+
+
+def _run_trials(todo, jsonl: Path, jobs, executor, progress) -> None:
     bar = None
-    if progress and todo:
+    if progress:
         try:
             from tqdm import tqdm
 
             bar = tqdm(total=len(todo), desc="trials", file=sys.stderr, disable=not sys.stderr.isatty())
         except ImportError:
             bar = None
-    trials, own = _as_trials(executor, jobs) if todo else (None, False)
+    trials, own = _as_trials(executor, jobs)
+    interrupted = False
     try:
         with open(jsonl, "a") as out:
-            for row in (trials.rows(todo) if todo else ()):
+            def write(row):
                 out.write(json.dumps(row) + "\n")
                 out.flush()
                 if bar is not None:
@@ -336,12 +450,22 @@ def run(all_specs, jsonl: Path, jobs: int = 1, executor=None, progress=True) -> 
                 elif progress:
                     print(f"{row['task']} {row['thickness']} {row['sampler']} seed {row['seed']}: "
                           f"{'ok' if row['success'] else 'failed'} {row['time']:.2f} s", file=sys.stderr)
+
+            rows = trials.rows(todo)
+            try:
+                for row in rows:
+                    write(row)
+            except KeyboardInterrupt:
+                interrupted = True
+                rows.close()  # cancels what is queued
+                for row in getattr(trials, "finished", list)():
+                    write(row)  # finished before the interrupt: kept
+                raise
     finally:
         if own:
-            trials.close()
+            (getattr(trials, "terminate", trials.close) if interrupted else trials.close)()
         if bar is not None:
             bar.close()
-    return load_rows(jsonl)
 
 
 def _cell(rows):
@@ -435,10 +559,13 @@ def figure(rows: list[dict], path: Path) -> None:
             axes[row, col].grid(alpha=0.3)
         axes[0, col].legend(fontsize=8)
     fig.tight_layout()
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
+    from mjcplan.atomic import atomic_write
+
+    try:
+        with atomic_write(path) as tmp:
+            fig.savefig(tmp, dpi=110, format="png")
+    finally:
+        plt.close(fig)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -448,6 +575,27 @@ class _Parser(argparse.ArgumentParser):
 
 
 def main(argv=None) -> int:
+    """The command line; every argument is checked before any trial runs. SIGTERM and SIGHUP end the run
+    as Ctrl-C does (rows kept, workers ended)."""
+    from mjcplan.atomic import exit_code, signals_as_interrupt
+    from mjcplan.errors import MjcplanError
+
+    try:
+        with signals_as_interrupt():
+            return _main(argv)
+    except (MjcplanError, ExecutorError) as err:
+        print(f"mjcplan: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt as interrupt:
+        print("mjcplan: interrupted: the rows finished so far are kept; run the same command again to resume",
+              file=sys.stderr)
+        return exit_code(interrupt)
+
+
+def _main(argv) -> int:
+    from mjcplan.atomic import atomic_write, check_output
+    from mjcplan.errors import ParameterError
+
     parser = _Parser(prog="mjcplan bench thickness", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--jobs", type=int, default=max(1, os.cpu_count() or 1),
                         help="parallel processes (local), workers (a dask LocalCluster), CPUs (a local Ray)")
@@ -460,38 +608,39 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results"), help="folder for the results")
     parser.add_argument("--quick", action="store_true", help="a one-minute smoke run (2 tasks, 2 thicknesses, project, 1 trial, 2000 iterations)")
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        raise ParameterError(f"--jobs must be >= 1, got {args.jobs}")
+    if args.trials < 1:
+        raise ParameterError(f"--trials must be >= 1, got {args.trials}")
     limits = (10000, 350, 100.0)
     tasks, thicknesses, samplers, trials = args.tasks, args.thicknesses, args.samplers, args.trials
     name = "thickness_table"
     if args.quick:
         tasks, thicknesses, samplers, trials, limits, name = ["tatami_flip", "tatami_unload"], ["0.015", "dynamic"], ["project"], 1, (2000, 50, 10.0), "thickness_quick"
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"--out '{out}' is a file: pass --out with a folder")
+    outputs = [check_output(out / f"{name}{suffix}") for suffix in (".jsonl", ".md", ".png")]
+    parse_executor(args.executor)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".write-test"
+        probe = out / f".write-test.{os.getpid()}"
         probe.write_text("")
         probe.unlink()
     except OSError as err:
-        print(f"mjcplan: error: cannot write to {out}: {err.strerror}: pass --out with a writable folder", file=sys.stderr)
-        return 2
+        raise ParameterError(f"cannot write to {out}: {err.strerror}: pass --out with a writable folder") from None
     from .machine import describe
 
     start = time.perf_counter()
-    try:
-        parse_executor(args.executor)
-        rows = run(specs(tasks, thicknesses, samplers, trials, limits), out / f"{name}.jsonl", jobs=args.jobs,
-                   executor=args.executor)  # made only if a trial is left to run, shut down after
-    except ExecutorError as err:
-        print(f"mjcplan: error: {err}", file=sys.stderr)
-        return 2
+    rows = run(specs(tasks, thicknesses, samplers, trials, limits), outputs[0], jobs=args.jobs,
+               executor=args.executor)  # made only if a trial is left to run, shut down after
     wall = time.perf_counter() - start
     wanted = {s.key for s in specs(tasks, thicknesses, samplers, trials, limits)}
-    rows = [r for r in rows if (r["task"], r["thickness"], r["sampler"], r["seed"]) in wanted]
+    rows = [r for r in rows if _key(r) in wanted]
     text = table(rows, describe(), wall)
-    tmp = out / f"{name}.md.tmp"
-    tmp.write_text(text)
-    os.replace(tmp, out / f"{name}.md")
-    figure(rows, out / f"{name}.png")
+    with atomic_write(outputs[1]) as tmp:
+        tmp.write_text(text)
+    figure(rows, outputs[2])
     print(text)
     return 0
 
