@@ -21,8 +21,10 @@ plan made for another scene, or for this scene before an edit.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
+import logging
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,6 +50,7 @@ ROBOT_NUMERICS = (
     "gripper_grip_force",
 )
 GRAVITY = 9.80665
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True, eq=False)
@@ -163,9 +166,25 @@ def model_fingerprint(model: mujoco.MjModel) -> str:
     return digest.hexdigest()[:16]
 
 
-def _compile(path: Path) -> mujoco.MjModel:
+@contextlib.contextmanager
+def _mujoco_warnings():
+    """Collect MuJoCo's warnings (instead of its printing them and writing MUJOCO_LOG.TXT into the user's
+    folder); the previous handler comes back after."""
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)
     try:
-        return mujoco.MjModel.from_xml_path(str(path))
+        yield messages
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def _compile(path: Path) -> tuple[mujoco.MjModel, list[str]]:
+    """The compiled model and MuJoCo's warnings while compiling it (shown once the keyframes are checked:
+    a NaN there has a clearer error of its own)."""
+    try:
+        with _mujoco_warnings() as warnings:
+            return mujoco.MjModel.from_xml_path(str(path)), warnings
     except ValueError as err:
         text = str(err)
         first = " ".join(text.strip().splitlines()[:1])
@@ -332,10 +351,12 @@ _SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SL
 RANGE_TOLERANCE = 1e-6  # rad or m: keyframes written with rounded limits (0.042 of a 0.042 range) pass
 
 
-def _check_keyframes(model: mujoco.MjModel, path: Path) -> dict[str, np.ndarray]:
-    """The 'start' and 'goal' qpos, checked: every number given, finite, each limited joint within range."""
+def _check_keyframes(model: mujoco.MjModel, path: Path, warnings=()) -> dict[str, np.ndarray]:
+    """The 'start' and 'goal' qpos, checked: every number given, finite, each limited joint within range;
+    then MuJoCo's ``warnings`` from compiling are logged."""
     try:  # MuJoCo pads a short keyframe with qpos0; only the parsed spec still knows how many were written
-        written = {key.name: len(key.qpos) for key in mujoco.MjSpec.from_file(str(path)).keys}
+        with _mujoco_warnings():  # the same warnings as the compile's
+            written = {key.name: len(key.qpos) for key in mujoco.MjSpec.from_file(str(path)).keys}
     except Exception:  # noqa: BLE001 - the model compiled, so the file parses; be lenient if the spec API differs
         written = {}
     names = _qpos_names(model)
@@ -365,6 +386,8 @@ def _check_keyframes(model: mujoco.MjModel, path: Path) -> dict[str, np.ndarray]
                 raise SceneError(f"{path.name}: keyframe '{name}' sets {joint} = {value:g}, outside its range "
                                  f"[{low:g}, {high:g}]: move it within the range")
         keys[name] = qpos
+    for message in dict.fromkeys(warnings):
+        logger.warning("%s: MuJoCo: %s", path.name, message)
     return keys
 
 
@@ -376,12 +399,12 @@ def load_scene(path) -> Scene:
     if Path(path).is_dir():
         raise SceneError(f"scene '{path}' is a folder: pass an MJCF file or a built-in task name")
     path = scene_path(path)
-    model = _compile(path)
+    model, warnings = _compile(path)
     obj = _object(model, path)
     robot = _robot(model, path)
     if robot.body_ids & {obj.body_id}:
         raise SceneError(f"{path}: body 'object' is inside the robot's tree: make it a child of <worldbody>")
-    keys = _check_keyframes(model, path)
+    keys = _check_keyframes(model, path, warnings)
     poses = {
         name: as_pose(qpos[obj.qpos_adr : obj.qpos_adr + 7], name=f"{path.name}: keyframe '{name}' object pose")
         for name, qpos in keys.items()
