@@ -47,7 +47,7 @@ import trimesh
 
 from .compliance import base_position_for_tcp, dynamic_thickness, shoulder_position
 from .crust import FclCrustModel, classify
-from .errors import ParameterError
+from .errors import MjcplanError, ParameterError
 from .kinematics import ArmModel
 from .poses import compose, make_pose, rotation
 from .scene import Scene
@@ -216,7 +216,7 @@ def annotate_grasps(
     points, faces = trimesh.sample.sample_surface(mesh, count, seed=int(rng.integers(2**31)))
     normals = mesh.face_normals[faces]
     origins = points - normals * 1e-6
-    hit_points, ray_ids, hit_faces = mesh.ray.intersects_location(origins, -normals, multiple_hits=False)
+    hit_points, ray_ids, hit_faces = _first_hits(mesh, origins, -normals, deadline)
     widths = np.full(count, np.inf)
     opposite = np.zeros((count, 3))
     widths[ray_ids] = np.linalg.norm(hit_points - points[ray_ids], axis=1)
@@ -247,9 +247,7 @@ def annotate_grasps(
     theta = np.arange(steps) * approach_step
     approaches = (np.cos(theta)[None, :, None] * u0[:, None, :] + np.sin(theta)[None, :, None] * u1[:, None, :]).reshape(-1, 3)
     ray_centres = np.repeat(centres, steps, axis=0)
-    exits, exit_ray, _ = mesh.ray.intersects_location(ray_centres, -approaches, multiple_hits=False)
-    exits = np.reshape(exits, (-1, 3))  # no ray at all (nothing fits the gripper) gives shape (0,)
-    _check_deadline(deadline, "annotation")
+    exits, exit_ray, _ = _first_hits(mesh, ray_centres, -approaches, deadline)
     depths = np.full(len(ray_centres), np.inf)
     depths[exit_ray] = np.linalg.norm(exits - ray_centres[exit_ray], axis=1)
     best: dict = {}
@@ -272,13 +270,34 @@ def annotate_grasps(
     ordered = [best[k] for k in sorted(best)]
     grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(ordered)]
     if use_cache:
-        cache.parent.mkdir(parents=True, exist_ok=True)
-        tmp = cache.with_name(cache.name + f".{os.getpid()}.tmp.npz")
-        np.savez(tmp, poses=np.array([g.tcp_in_object for g in grasps]).reshape(-1, 7),
-                 widths=np.array([g.width for g in grasps]), depths=np.array([g.depth for g in grasps]),
-                 infeasible_width=infeasible_width)
-        os.replace(tmp, cache)
+        from .atomic import atomic_write
+
+        try:  # a cache: a full disk or a read-only home costs the next run this annotation, nothing more
+            cache.parent.mkdir(parents=True, exist_ok=True)
+            with atomic_write(cache) as tmp, open(tmp, "wb") as f:
+                np.savez(f, poses=np.array([g.tcp_in_object for g in grasps]).reshape(-1, 7),
+                         widths=np.array([g.width for g in grasps]), depths=np.array([g.depth for g in grasps]),
+                         infeasible_width=infeasible_width)
+        except (OSError, MjcplanError) as err:
+            logger.warning("grasp cache not written (%s): the next run annotates again", err)
     return GraspSet(grasps, infeasible_width, params)
+
+
+RAY_CHUNK = 4000  # rays per query: about 0.2 s each, so the deadline is checked that often
+
+
+def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None):
+    """trimesh's first hit of every ray (locations (k, 3), ray indices, faces), queried in chunks with the
+    deadline checked between them (each ray's hit is independent of the others, so chunks change nothing)."""
+    points, rays, faces = [np.zeros((0, 3))], [np.zeros(0, dtype=int)], [np.zeros(0, dtype=int)]
+    for start in range(0, len(origins), RAY_CHUNK):
+        _check_deadline(deadline, "annotation")
+        hit, ray, face = mesh.ray.intersects_location(origins[start : start + RAY_CHUNK],
+                                                      directions[start : start + RAY_CHUNK], multiple_hits=False)
+        points.append(np.reshape(hit, (-1, 3)))  # no hit at all comes back with shape (0,)
+        rays.append(np.asarray(ray, dtype=int) + start)
+        faces.append(np.asarray(face, dtype=int))
+    return np.concatenate(points), np.concatenate(rays), np.concatenate(faces)
 
 
 def _gripper_hits_object(tcp: np.ndarray, gripper, gripper_local, object_parts) -> bool:
