@@ -831,6 +831,24 @@ def _():
     return "clean", f"{elapsed:.2f} s: {result.reason}"
 
 
+@case("deadline", "grasp annotation inside max_time (nothing cached)")
+def _():
+    scene = mjcplan.load_scene("tatami_unload")
+    cache = os.environ["MJCPLAN_CACHE"]
+    os.environ["MJCPLAN_CACHE"] = str(workdir())  # empty: the annotation itself runs (about 4 s here)
+    start = time.perf_counter()
+    try:
+        result = mjcplan.plan(scene, limits=mjcplan.RRTLimits(max_time=0.3), optimise_motion=False)
+    except Exception as err:  # noqa: BLE001
+        return "traceback", f"{type(err).__name__}: {err}"
+    finally:
+        os.environ["MJCPLAN_CACHE"] = cache
+    elapsed = time.perf_counter() - start
+    if elapsed > 1.0:
+        return "hang", f"max_time 0.3 s, the call took {elapsed:.1f} s"
+    return ("wrong result", "planned?") if result.success else ("clean", f"{elapsed:.2f} s: {result.reason[:80]}")
+
+
 @functools.lru_cache(maxsize=None)
 def big_mesh_scene() -> Path:
     import trimesh
@@ -1227,6 +1245,21 @@ def _():
     if run.code == 1 and run.exc is None and "planning failed" in run.out:
         return "clean", run.out.strip()[-120:]
     return one_line_error(run, folder, allowed=("ball.stl", "ball.xml", "cache"))
+
+
+@case("cli", "a grasp cache folder that cannot be written")
+def _():
+    folder = workdir()
+    (folder / "file").write_text("not a folder")
+    cache = os.environ["MJCPLAN_CACHE"]
+    os.environ["MJCPLAN_CACHE"] = str(folder / "file" / "cache")
+    try:
+        run = cli("plan", SCENE, "--out", folder / "p.npz", "-q")
+    finally:
+        os.environ["MJCPLAN_CACHE"] = cache
+    if run.code == 0 and run.exc is None and (folder / "p.npz").is_file():
+        return "clean", "planned without the cache"
+    return one_line_error(run, folder, allowed=("file",))
 
 
 @case("cli", "a non-MCAP log")
