@@ -37,6 +37,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,17 +47,31 @@ import trimesh
 
 from .compliance import base_position_for_tcp, dynamic_thickness, shoulder_position
 from .crust import FclCrustModel, classify
-from .errors import ParameterError
+from .errors import MjcplanError, ParameterError
 from .kinematics import ArmModel
 from .poses import compose, make_pose, rotation
 from .scene import Scene
 from .statics import min_hand_force
 
 FEASIBLE, COLLIDED, UNREACHABLE, INFEASIBLE_WIDTH = "feasible", "collided", "unreachable", "infeasible width"
+# Annotation costs about 0.12 ms and 25 kB per object face (measured: 16k faces 2.4 s, 99k faces 12.5 s and
+# 2.1 GB); meshes above this are refused with a one-line message that says how to decimate them.
+MAX_ANNOTATION_FACES = 20000
 WIDTH_CLEARANCE = 0.002  # m left between the open fingers and the material
 IK_POSITION_TOLERANCE = 1e-3
 IK_ROTATION_TOLERANCE = np.radians(0.5)
 logger = logging.getLogger(__name__)
+
+
+class GraspFilteringTimeout(Exception):
+    """The deadline given to :func:`filter_grasps` (the planner's ``max_time``) passed before it finished;
+    the message says how far it got. The planner turns it into a failed plan with that reason."""
+
+
+def _check_deadline(deadline: float | None, stage: str) -> None:
+    if deadline is not None and time.perf_counter() > deadline:
+        raise GraspFilteringTimeout(f"time limit reached during grasp {stage}: raise max_time (--max-time); a scene's "
+                                    "first grasp filtering takes longest, later plans of the same scene reuse it")
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,8 +176,12 @@ def annotate_grasps(
     samples_per_m2: float = 6000.0,
     seed: int = 0,
     use_cache: bool = True,
+    max_faces: int = MAX_ANNOTATION_FACES,
+    deadline: float | None = None,
 ) -> GraspSet:
-    """Antipodal grasps on the object mesh; see the module docstring."""
+    """Antipodal grasps on the object mesh; see the module docstring. A mesh of more than ``max_faces``
+    faces is refused (:class:`ParameterError`); past ``deadline`` (``time.perf_counter()`` seconds),
+    :class:`GraspFilteringTimeout`."""
     if not 0 < approach_step <= np.pi:
         raise ParameterError(f"approach_step must be in (0, pi] rad, got {approach_step}")
     mesh = scene.object.mesh
@@ -183,13 +202,21 @@ def annotate_grasps(
             return GraspSet(grasps, int(stored["infeasible_width"]), params)
         except (OSError, KeyError, ValueError):
             pass  # a damaged cache file is rebuilt
+    faces = len(mesh.faces)
+    if faces > max_faces:
+        raise ParameterError(
+            f"the object mesh of {scene.name} has {faces} faces, over grasp annotation's budget of {max_faces} (about "
+            f"{faces * 0.12e-3:.0f} s and {faces * 25e-6:.1f} GB): decimate it to at most {max_faces} faces, e.g. "
+            f"trimesh's mesh.simplify_quadric_decimation(face_count={max_faces}) (pip install fast-simplification) or "
+            "Blender's Decimate modifier")
+    _check_deadline(deadline, "annotation")
 
     rng = np.random.default_rng(seed)
     count = max(500, int(mesh.area * samples_per_m2))
     points, faces = trimesh.sample.sample_surface(mesh, count, seed=int(rng.integers(2**31)))
     normals = mesh.face_normals[faces]
     origins = points - normals * 1e-6
-    hit_points, ray_ids, hit_faces = mesh.ray.intersects_location(origins, -normals, multiple_hits=False)
+    hit_points, ray_ids, hit_faces = _first_hits(mesh, origins, -normals, deadline)
     widths = np.full(count, np.inf)
     opposite = np.zeros((count, 3))
     widths[ray_ids] = np.linalg.norm(hit_points - points[ray_ids], axis=1)
@@ -220,7 +247,7 @@ def annotate_grasps(
     theta = np.arange(steps) * approach_step
     approaches = (np.cos(theta)[None, :, None] * u0[:, None, :] + np.sin(theta)[None, :, None] * u1[:, None, :]).reshape(-1, 3)
     ray_centres = np.repeat(centres, steps, axis=0)
-    exits, exit_ray, _ = mesh.ray.intersects_location(ray_centres, -approaches, multiple_hits=False)
+    exits, exit_ray, _ = _first_hits(mesh, ray_centres, -approaches, deadline)
     depths = np.full(len(ray_centres), np.inf)
     depths[exit_ray] = np.linalg.norm(exits - ray_centres[exit_ray], axis=1)
     best: dict = {}
@@ -234,6 +261,7 @@ def annotate_grasps(
     # The gripper's own geometry only for the bins' winners (the expensive test).
     kept = {}
     for bin_key, (centre, axis, approach, depth, width) in best.items():
+        _check_deadline(deadline, "annotation")
         frame = np.column_stack([np.cross(axis, approach), axis, approach])
         tcp = make_pose(centre, _rot_from_mat(frame))
         if not _gripper_hits_object(tcp, gripper, gripper_local, object_parts):
@@ -242,13 +270,34 @@ def annotate_grasps(
     ordered = [best[k] for k in sorted(best)]
     grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(ordered)]
     if use_cache:
-        cache.parent.mkdir(parents=True, exist_ok=True)
-        tmp = cache.with_name(cache.name + f".{os.getpid()}.tmp.npz")
-        np.savez(tmp, poses=np.array([g.tcp_in_object for g in grasps]).reshape(-1, 7),
-                 widths=np.array([g.width for g in grasps]), depths=np.array([g.depth for g in grasps]),
-                 infeasible_width=infeasible_width)
-        os.replace(tmp, cache)
+        from .atomic import atomic_write
+
+        try:  # a cache: a full disk or a read-only home costs the next run this annotation, nothing more
+            cache.parent.mkdir(parents=True, exist_ok=True)
+            with atomic_write(cache) as tmp, open(tmp, "wb") as f:
+                np.savez(f, poses=np.array([g.tcp_in_object for g in grasps]).reshape(-1, 7),
+                         widths=np.array([g.width for g in grasps]), depths=np.array([g.depth for g in grasps]),
+                         infeasible_width=infeasible_width)
+        except (OSError, MjcplanError) as err:
+            logger.warning("grasp cache not written (%s): the next run annotates again", err)
     return GraspSet(grasps, infeasible_width, params)
+
+
+RAY_CHUNK = 4000  # rays per query: about 0.2 s each, so the deadline is checked that often
+
+
+def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None):
+    """trimesh's first hit of every ray (locations (k, 3), ray indices, faces), queried in chunks with the
+    deadline checked between them (each ray's hit is independent of the others, so chunks change nothing)."""
+    points, rays, faces = [np.zeros((0, 3))], [np.zeros(0, dtype=int)], [np.zeros(0, dtype=int)]
+    for start in range(0, len(origins), RAY_CHUNK):
+        _check_deadline(deadline, "annotation")
+        hit, ray, face = mesh.ray.intersects_location(origins[start : start + RAY_CHUNK],
+                                                      directions[start : start + RAY_CHUNK], multiple_hits=False)
+        points.append(np.reshape(hit, (-1, 3)))  # no hit at all comes back with shape (0,)
+        rays.append(np.asarray(ray, dtype=int) + start)
+        faces.append(np.asarray(face, dtype=int))
+    return np.concatenate(points), np.concatenate(rays), np.concatenate(faces)
 
 
 def _gripper_hits_object(tcp: np.ndarray, gripper, gripper_local, object_parts) -> bool:
@@ -346,16 +395,18 @@ def probe_poses(scene: Scene, fractions=(0.1, 0.5, 0.9), thickness: float = 0.01
     return probes
 
 
-def filter_grasps(scene: Scene, grasps: list | None = None, progress=None) -> GraspReport:
-    """Check every grasp at start and goal; return the candidates (best first) and the rejections."""
+def filter_grasps(scene: Scene, grasps: list | None = None, progress=None, deadline: float | None = None) -> GraspReport:
+    """Check every grasp at start and goal; return the candidates (best first) and the rejections. Past
+    ``deadline`` (``time.perf_counter()`` seconds), :class:`GraspFilteringTimeout`."""
     grasp_set = None
     if grasps is None:
-        grasp_set = annotate_grasps(scene)
+        grasp_set = annotate_grasps(scene, deadline=deadline)
         grasps = grasp_set.grasps
     arm = ArmModel(scene)
     probes = probe_poses(scene)
     candidates, rejected = [], []
     for number, grasp in enumerate(grasps):
+        _check_deadline(deadline, f"filtering ({number} of {len(grasps)} grasps checked)")
         logger.debug("grasp filtering %d/%d (#%d)", number + 1, len(grasps), grasp.index, extra={"mjcplan_stage": True})
         start = check_grasp(scene, grasp, scene.start_pose, arm)
         if start.status != FEASIBLE:
