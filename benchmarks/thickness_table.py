@@ -84,8 +84,10 @@ def run_trial(spec: TrialSpec) -> dict:
     limits = mjcplan.RRTLimits(spec.max_iterations, spec.smoothing_iterations, spec.max_time)
     thickness = spec.thickness if spec.thickness == "dynamic" else float(spec.thickness)
     start = time.perf_counter()
+    # Table I is the paper's planner: its static force QP, without the kinetic edge checks (issue #14)
+    # that plan() adds by default.
     plan = mjcplan.plan(scene, thickness=thickness, sampler=spec.sampler, seed=spec.seed, limits=limits,
-                        optimise_motion=False, max_grasps=1)
+                        optimise_motion=False, max_grasps=1, friction="static")
     wall = time.perf_counter() - start
     path = plan.object_path
     length = float(np.linalg.norm(np.diff(path[:, :3], axis=0), axis=1).sum()) if len(path) > 1 else 0.0

@@ -11,10 +11,21 @@ For an object pose and a grasp, the TCP is ``pose ∘ grasp``. In order, cheapes
   rotation is ``pose ∘ grasp``'s); without a width the hand is the paper's point force.
 
 :class:`ObjectMotionValidity` runs them and returns ``(ok, reason, NodeInfo)`` as the RRT expects.
+
+**Motion** (:meth:`ObjectMotionValidity.motion`, the RRT's edge hook): the pose checks above are the
+paper's static QP, in which a support's force may lie anywhere in its cone. Along an edge the object
+moves, and a contact whose material point slides (more than :data:`SLIP_PER_STEP` along the surface
+between two consecutive poses, in the order the robot executes them) has kinetic friction: one force
+``λ (n − μ ŝ)`` against the slip ŝ (:mod:`mjcplan.statics`). An edge is valid only if every step's
+kinetic QP is feasible within the payload and the grasp: nothing falls back to the static force. Where a
+single contact carries the object alone (a corner on an edge), that step is checked with friction
+``μ − SINGLE_SUPPORT_MARGIN``: such a balance lives on the edge of its cone and a little less friction in
+physics would tip it. Counts of what was checked are in :attr:`ObjectMotionValidity.motion_stats`.
 """
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 
 import mujoco
@@ -28,6 +39,32 @@ from .scene import Scene
 from .statics import DEFAULT_FRICTION, GraspWrenchModel, solve_hand_force
 
 DYNAMIC = "dynamic"
+SLIP_PER_STEP = 1e-3  # m: a contact point moving more than this along the surface in one step slides
+SINGLE_SUPPORT_MARGIN = 0.1  # friction taken off where one contact carries the object alone
+
+
+def _rotation_matrix(quat: np.ndarray) -> np.ndarray:
+    matrix = np.empty(9)
+    mujoco.mju_quat2Mat(matrix, np.ascontiguousarray(quat, dtype=float))
+    return matrix.reshape(3, 3)
+
+
+def slip_directions(pose: np.ndarray, next_pose: np.ndarray, contacts: ContactSet,
+                    threshold: float = SLIP_PER_STEP) -> np.ndarray | None:
+    """(n, 3) unit slip directions of the contacts' material points when the object moves from ``pose``
+    to ``next_pose`` (zero rows where a point moves at most ``threshold`` along the surface), or ``None``
+    when no contact slides. The motion normal to the surface is removed first."""
+    if len(contacts) == 0:
+        return None
+    relative = _rotation_matrix(next_pose[3:7]) @ _rotation_matrix(pose[3:7]).T
+    moved = (contacts.points - pose[:3]) @ relative.T + next_pose[:3]
+    slip = moved - contacts.points
+    slip -= np.sum(slip * contacts.normals, axis=1, keepdims=True) * contacts.normals
+    length = np.linalg.norm(slip, axis=1)
+    sliding = length > threshold
+    if not np.any(sliding):
+        return None
+    return np.where(sliding[:, None], slip / np.maximum(length, 1e-12)[:, None], 0.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,12 +155,31 @@ class ForceConstraint:
             self.grasp_quat = np.asarray(grasp_in_object[3:7], dtype=float)
             self.grasp = GraspWrenchModel.from_scene(scene, grasp_width, grasp_depth)
 
-    def check(self, pose: np.ndarray, contacts: ContactSet, tcp: np.ndarray):
+    def check(self, pose: np.ndarray, contacts: ContactSet, tcp: np.ndarray, sliding_directions=None,
+              mu: float | None = None):
+        """(the QP's result, reason or ""); ``sliding_directions`` (n, 3) gives the sliding contacts
+        kinetic friction, ``mu`` overrides the friction coefficient."""
         com = tcp_position(pose, self.com_local)
         rot = None if self.grasp is None else tcp_rotation(pose, self.grasp_quat)
         result = solve_hand_force(self.scene.object.mass, com, contacts, tcp, self.scene.robot.max_hand_force,
-                                  mu=self.mu, grasp=self.grasp, tcp_rotation=rot)
+                                  mu=self.mu if mu is None else mu, grasp=self.grasp, tcp_rotation=rot,
+                                  sliding_directions=sliding_directions)
         return result, ("" if result.feasible else f"force: {result.reason}")
+
+    def step(self, pose: np.ndarray, next_pose: np.ndarray, contacts: ContactSet, tcp: np.ndarray):
+        """The force QP for the step ``pose`` -> ``next_pose``: kinetic friction at the contacts that
+        slide, ``μ − SINGLE_SUPPORT_MARGIN`` where one contact carries the object alone. Returns (result
+        or None when the step needs nothing beyond the static check, reason or "", sliding)."""
+        directions = slip_directions(pose, next_pose, contacts)
+        single = len(contacts) == 1
+        if directions is None and not single:
+            return None, "", False
+        mu = max(0.0, self.mu - SINGLE_SUPPORT_MARGIN) if single else self.mu
+        result, reason = self.check(pose, contacts, tcp, sliding_directions=directions, mu=mu)
+        if reason:
+            what = "kinetic friction" if directions is not None else f"one support at mu {mu:g}"
+            reason = f"{what}: {result.reason}"
+        return result, reason, directions is not None
 
 
 class ObjectMotionValidity:
@@ -137,6 +193,24 @@ class ObjectMotionValidity:
         self.crust = CrustConstraint(scene, thickness)
         self.force = ForceConstraint(scene, mu, grasp_in_object=grasp_in_object, grasp_width=grasp_width,
                                      grasp_depth=grasp_depth)
+        self.motion_stats: Counter = Counter()
+
+    def motion(self, poses: list, infos: list):
+        """The RRT's edge hook: ``poses`` in the order they are executed, each already valid with its
+        ``infos``; every step ``poses[j] -> poses[j + 1]`` must pass :meth:`ForceConstraint.step`.
+        Returns (ok, reason)."""
+        stats = self.motion_stats
+        for j in range(len(poses) - 1):
+            info = infos[j]
+            result, reason, sliding = self.force.step(poses[j], poses[j + 1], info.contacts, info.tcp)
+            stats["steps"] += 1
+            if result is None:
+                continue
+            stats["sliding" if sliding else "single_support"] += 1
+            if reason:
+                stats["rejected"] += 1
+                return False, reason
+        return True, ""
 
     def __call__(self, pose: np.ndarray):
         tcp = tcp_position(pose, self.grasp_position)

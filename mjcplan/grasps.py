@@ -26,7 +26,9 @@ zero for every grasp and does not rank them. Two terms rank them instead:
 
 - *lever*: the least hand force (force QP, as a fraction of the payload) at three probe poses, 10 %,
   50 % and 90 % of the way along the screw motion from start to goal, each lowered onto the environment
-  until it rests in the crust; a probe whose TCP is out of reach costs 10. A grasp next to the pivot of the first move needs a huge force
+  until it rests in the crust, with kinetic friction at the contacts that slide towards the next probe
+  1 % further on (a grasp off the line of a sliding object's friction must twist it: the planner's edge
+  checks reject it, so it goes to the back); a probe whose TCP is out of reach costs 10. A grasp next to the pivot of the first move needs a huge force
   there (a flip held at its hinge) and goes to the back; a probe beyond the payload costs 10;
 - *posture*: the largest joint-torque ratio max_j |g(q) + Jᵀ F|_j / τ_max,j at the start and goal IK
   solutions with F = min(payload, half the weight) upward: how hard the arm works holding such a load.
@@ -307,13 +309,29 @@ def check_grasp(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmMod
     return PoseCheck(UNREACHABLE, "IK did not reach the TCP within 1 mm and 0.5 deg")
 
 
-def _hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray) -> float:
+def _hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray, next_pose: np.ndarray | None = None) -> float:
+    """The least hand force at ``pose``; with ``next_pose`` the contacts that slide on the way there have
+    kinetic friction (what the grip must overcome when the object is pushed along its support)."""
+    from .constraints import slip_directions
+
     tcp = grasp.tcp_pose(pose)[:3]
     thickness = max(dynamic_thickness(scene, tcp), 1e-3)
     state = classify(scene, pose, thickness)
+    directions = None if next_pose is None else slip_directions(pose, next_pose, state.contacts)
     result = min_hand_force(scene, pose, state.contacts, grasp_in_object=grasp.tcp_in_object, grasp_width=grasp.width,
-                            grasp_depth=grasp.depth)
+                            grasp_depth=grasp.depth, sliding_directions=directions)
     return result.hand_force_norm if result.feasible else np.inf
+
+
+PROBE_STEP = 0.01  # fraction of the start -> goal motion that gives a probe its direction of motion
+
+
+def probe_motions(scene: Scene, fractions=(0.1, 0.5, 0.9), thickness: float = 0.01) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Each probe pose of :func:`probe_poses` and where it goes next: moved by the step of the screw
+    motion from ``f`` to ``f + PROBE_STEP`` (its slip direction for kinetic friction)."""
+    here = probe_poses(scene, fractions, thickness)
+    ahead = probe_poses(scene, tuple(f + PROBE_STEP for f in fractions), thickness)
+    return list(zip(here, ahead))
 
 
 def _lower_onto_environment(scene: Scene, pose: np.ndarray, thickness: float) -> tuple[np.ndarray, float]:
@@ -353,7 +371,7 @@ def filter_grasps(scene: Scene, grasps: list | None = None, progress=None) -> Gr
         grasp_set = annotate_grasps(scene)
         grasps = grasp_set.grasps
     arm = ArmModel(scene)
-    probes = probe_poses(scene)
+    probes = probe_motions(scene)
     candidates, rejected = [], []
     for number, grasp in enumerate(grasps):
         logger.debug("grasp filtering %d/%d (#%d)", number + 1, len(grasps), grasp.index, extra={"mjcplan_stage": True})
@@ -369,8 +387,8 @@ def filter_grasps(scene: Scene, grasps: list | None = None, progress=None) -> Gr
         design = np.array([0.0, 0.0, min(scene.robot.max_hand_force, scene.object.weight / 2)])
         limits = scene.robot.torque_limits
         posture = max(np.max(np.abs(arm.joint_torques(check.q, design)) / limits) for check in (start, goal))
-        lever = max(min(_hand_force(scene, grasp, probe) / scene.robot.max_hand_force, 10.0) for probe in probes)
-        lever += sum(10.0 for probe in probes if not reach_possible(scene, grasp.tcp_pose(probe)[:3]))
+        lever = max(min(_hand_force(scene, grasp, probe, ahead) / scene.robot.max_hand_force, 10.0) for probe, ahead in probes)
+        lever += sum(10.0 for probe, _ in probes if not reach_possible(scene, grasp.tcp_pose(probe)[:3]))
         score = posture + lever + (10.0 if not np.isfinite(max(f_start, f_goal)) else 0.0)
         candidates.append(GraspCandidate(grasp, start, goal, f_start, f_goal, score))
         if progress:

@@ -4,8 +4,14 @@ next grasp.
 
 Between the two stages the object path is made executable: each pose is lowered onto its support
 (:func:`settle_path`; the crust tolerates gaps a stiff arm would not close) and the hand wrench is
-recomputed with kinetic friction where contacts slide (:func:`sliding_hand_forces`); the static
+recomputed as it will be executed (:func:`executed_hand_forces`); the static
 forces of the paper's QP are kept in ``plan.static_hand_forces``.
+
+With ``friction="kinetic"`` (the default) the RRT's edges are checked with kinetic friction too
+(:meth:`~mjcplan.constraints.ObjectMotionValidity.motion`), and a settled step without a balance fails
+the grasp; ``friction="static"`` is the paper's planner (static QP only), whose executed forces keep the
+static force where the kinetic QP fails, counted in ``plan.stats["executed_infeasible"]``. After settling,
+only supports within :data:`SUPPORT_GAP` (2 mm) carry load.
 
 ``plan(scene, thickness="dynamic" | metres, sampler="project" | "uniform", seed=0)`` returns a
 :class:`ManipulationPlan`. Limits (the paper's by default) bound each RRT's iterations and the whole
@@ -22,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .constraints import DYNAMIC, CrustConstraint, ObjectMotionValidity
+from .contacts import ContactSet
 from .crust import COMPILED_MARGIN
 from .errors import ParameterError
 from .grasps import GraspCandidate, filter_grasps
@@ -30,6 +37,10 @@ from .samplers import ProjectSampler, UniformSampler
 from .scene import Scene
 
 SAMPLERS = ("project", "uniform")
+# "kinetic": every RRT edge's steps are checked with kinetic friction where contacts slide and a settled
+# step without a balance fails the grasp; "static": the paper's QP only, and where the executed (kinetic)
+# balance has no solution the static force is kept, counted in ``plan.stats["executed_infeasible"]``.
+FRICTION_MODELS = ("kinetic", "static")
 logger = logging.getLogger(__name__)
 
 
@@ -147,53 +158,61 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
     return np.array(settled), settled_infos
 
 
-SLIP_PER_STEP = 1e-3  # m: a contact point moving more than this along the surface in one step slides
+SUPPORT_GAP = 2e-3  # m: after settling, a support farther than this touches nothing and carries no force
 
 
-def sliding_hand_forces(scene: Scene, path: np.ndarray, infos: list, mu: float | None = None, grasp=None):
-    """Hand force and torque along ``path`` with kinetic friction at the contacts that slide; with ``grasp``
-    (a :class:`~mjcplan.grasps.Grasp`) the hand's wrench is limited to what its pads transmit.
+def touching(contacts: ContactSet, gap: float = SUPPORT_GAP) -> ContactSet:
+    """The contacts within ``gap`` of the object: the supports that carry load in what is executed."""
+    keep = contacts.distances <= gap
+    if np.all(keep):
+        return contacts
+    return ContactSet(contacts.points[keep], contacts.normals[keep], contacts.distances[keep], contacts.geoms[keep])
 
-    For each pose, each contact's material point is carried to the next pose (the last pose looks back);
-    if its tangential displacement exceeds ``SLIP_PER_STEP`` the contact slides and its friction opposes
-    the slip (see :mod:`mjcplan.statics`). Where that QP has no solution within the payload the static
-    force is kept; the count is returned as well."""
-    from .constraints import tcp_position, tcp_rotation
-    from .poses import inverse, transform_points
-    from .statics import DEFAULT_FRICTION, GraspWrenchModel, solve_hand_force
 
-    mu = DEFAULT_FRICTION if mu is None else mu
-    model = None if grasp is None else GraspWrenchModel.from_scene(scene, grasp.width, grasp.depth)
-    forces = np.array([info.hand_force for info in infos])
-    torques = np.array([info.hand_torque for info in infos])
-    kept_static = 0
+@dataclass(frozen=True)
+class ExecutedForces:
+    """The hand wrench along a settled path, as it will be executed. ``infeasible`` lists the steps whose
+    QP (kinetic where contacts slide, only the touching supports) has no solution within the payload and
+    the grasp: nothing falls back to the static force."""
+
+    hand_forces: np.ndarray  # (N, 3)
+    hand_torques: np.ndarray  # (N, 3)
+    infeasible: tuple  # step indices
+    reasons: tuple  # one per infeasible step
+    sliding: int  # steps with a sliding contact
+    dropped_supports: int  # contacts beyond SUPPORT_GAP, over the whole path
+
+
+def executed_hand_forces(path: np.ndarray, infos: list, validity: ObjectMotionValidity,
+                         gap: float = SUPPORT_GAP) -> ExecutedForces:
+    """Hand force and torque along ``path`` with what physics will have: only the supports within ``gap``
+    carry load, and each step ``path[i] -> path[i + 1]`` is :meth:`ForceConstraint.step`'s (kinetic
+    friction where contacts slide, the single-support margin); the last pose is at rest (static QP)."""
+    forces = np.zeros((len(path), 3))
+    torques = np.zeros((len(path), 3))
+    infeasible, reasons = [], []
+    sliding = dropped = 0
     for i, (pose, info) in enumerate(zip(path, infos)):
-        contacts = info.contacts
-        if len(contacts) == 0 or len(path) < 2:
-            continue
-        other = path[i + 1] if i + 1 < len(path) else path[i - 1]
-        sign = 1.0 if i + 1 < len(path) else -1.0
-        local = transform_points(inverse(pose), contacts.points)
-        moved = transform_points(other, local)
-        slip = sign * (moved - contacts.points)
-        slip -= np.sum(slip * contacts.normals, axis=1, keepdims=True) * contacts.normals
-        length = np.linalg.norm(slip, axis=1)
-        if not np.any(length > SLIP_PER_STEP):
-            continue
-        directions = np.where((length > SLIP_PER_STEP)[:, None], slip / np.maximum(length, 1e-12)[:, None], 0.0)
-        com = tcp_position(pose, scene.object.com)
-        rot = None if grasp is None else tcp_rotation(pose, grasp.tcp_in_object[3:7])
-        result = solve_hand_force(scene.object.mass, com, contacts, info.tcp, scene.robot.max_hand_force, mu=mu,
-                                  sliding_directions=directions, grasp=model, tcp_rotation=rot)
-        if result.feasible:
-            forces[i], torques[i] = result.hand_force, result.hand_torque
+        contacts = touching(info.contacts, gap)
+        dropped += len(info.contacts) - len(contacts)
+        result = None
+        if i + 1 < len(path):
+            result, reason, slides = validity.force.step(pose, path[i + 1], contacts, info.tcp)
+            sliding += bool(slides)
+        if result is None:
+            result, reason = validity.force.check(pose, contacts, info.tcp)
+        if reason:
+            infeasible.append(i)
+            reasons.append(reason)
+            forces[i], torques[i] = info.hand_force, info.hand_torque
         else:
-            kept_static += 1
-    return forces, torques, kept_static
+            forces[i], torques[i] = result.hand_force, result.hand_torque
+    return ExecutedForces(forces, torques, tuple(infeasible), tuple(reasons), sliding, dropped)
 
 
 def plan_object_motion(scene: Scene, candidate: GraspCandidate, thickness, sampler: str, rng: np.random.Generator,
-                       limits: RRTLimits, settings: RRTSettings | None, deadline: float, progress=None):
+                       limits: RRTLimits, settings: RRTSettings | None, deadline: float, progress=None,
+                       friction: str = "kinetic"):
     """One RRT for one grasp; returns the RRT result."""
     grasp_pose = candidate.grasp.tcp_in_object
     validity = ObjectMotionValidity(scene, grasp_pose, thickness, grasp_width=candidate.grasp.width,
@@ -205,20 +224,23 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, thickness, sampl
         chooser = bounds
     # The paper's planner (uniform) steers in a straight line; ours (project) along screw motions.
     settings = settings or RRTSettings(rotation_weight=rotation_weight(scene), steer="screw" if sampler == "project" else "linear")
-    rrt = RRT(chooser, validity, settings, limits, progress)
+    rrt = RRT(chooser, validity, settings, limits, progress, motion=validity.motion if friction == "kinetic" else None)
     result = rrt.plan(scene.start_pose, scene.goal_pose, seed=rng, deadline=deadline)
     if result.success:
         result.path, result.infos = settle_path(scene, result.path, result.infos, validity)
-    return result
+    return result, validity
 
 
 def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int = 0,
          limits: RRTLimits = RRTLimits(), settings: RRTSettings | None = None, grasps: list | None = None,
-         optimise_motion: bool = True, max_grasps: int | None = None, progress=None) -> ManipulationPlan:
+         optimise_motion: bool = True, max_grasps: int | None = None, progress=None,
+         friction: str = "kinetic") -> ManipulationPlan:
     """Plan the object motion and the robot motion for ``scene``; see the module docstring."""
     thickness = check_thickness_mode(thickness)
     if sampler not in SAMPLERS:
         raise ParameterError(f"unknown sampler {sampler!r}: use one of {', '.join(SAMPLERS)}")
+    if friction not in FRICTION_MODELS:
+        raise ParameterError(f"unknown friction model {friction!r}: use one of {', '.join(FRICTION_MODELS)}")
     t0 = time.perf_counter()
     mode = DYNAMIC if thickness == DYNAMIC else f"{thickness:g}"
     result = ManipulationPlan(False, "", scene.name, mode, sampler, int(seed))
@@ -239,7 +261,8 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
             result.grasp_outcomes.append({"grasp": candidate.grasp.index, "stage": "time", "reason": "time limit"})
             break
         _log_stage(number, candidates, "object motion", t0, limits)
-        rrt_result = plan_object_motion(scene, candidate, thickness, sampler, rng, limits, settings, remaining, progress)
+        rrt_result, validity = plan_object_motion(scene, candidate, thickness, sampler, rng, limits, settings, remaining, progress,
+                                                  friction)
         time_rrt += rrt_result.time_search + rrt_result.time_smoothing
         iterations += rrt_result.iterations
         outcome = {"grasp": candidate.grasp.index, "stage": "object motion", "iterations": rrt_result.iterations,
@@ -255,8 +278,21 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
         result.object_path = path
         result.grasp = candidate.grasp
         result.static_hand_forces = np.array([info.hand_force for info in infos])
-        result.hand_forces, result.hand_torques, kept_static = sliding_hand_forces(scene, path, infos, grasp=candidate.grasp)
-        result.stats["sliding_steps_kept_static"] = kept_static
+        executed = executed_hand_forces(path, infos, validity)
+        result.stats.update({f"motion_{k}": v for k, v in validity.motion_stats.items()})
+        result.stats.update(executed_steps=len(path), executed_sliding=executed.sliding,
+                            executed_infeasible=len(executed.infeasible), supports_beyond_gap=executed.dropped_supports)
+        if executed.infeasible and friction == "static":
+            logger.warning("%s: %d of %d steps keep the static hand force: no kinetic balance (first, step %d: %s)",
+                           scene.name, len(executed.infeasible), len(path), executed.infeasible[0], executed.reasons[0])
+        elif executed.infeasible:
+            outcome.update(stage="executed forces", reason=f"{len(executed.infeasible)} of {len(path)} settled steps have "
+                           f"no force balance with kinetic friction and the touching supports (first, step "
+                           f"{executed.infeasible[0]}: {executed.reasons[0]})")
+            _log_stage(number, candidates, "object motion", t0, limits, f"failed: {outcome['reason']}")
+            result.grasp_outcomes.append(outcome)
+            continue
+        result.hand_forces, result.hand_torques = executed.hand_forces, executed.hand_torques
         result.thicknesses = np.array([info.thickness for info in infos])
         result.contact_counts = np.array([len(info.contacts) for info in infos])
         result.stats.update(iterations=rrt_result.iterations, nodes=rrt_result.nodes,

@@ -4,6 +4,10 @@ sampler and a validity checker).
 - ``sampler.sample(rng)`` draws a random pose; ``sampler.refine(pose, rng)`` may move a steered pose
   before it is checked (the crust projection) or return ``None`` to drop it;
 - ``validity(pose)`` returns ``(ok, reason, info)``; ``info`` is stored with the node;
+- ``motion(poses, infos)``, optional, returns ``(ok, reason)`` for a whole edge whose poses each passed
+  ``validity``: ``poses`` (with their ``infos``) in the order the path will execute them, the edge's
+  start included. A tree grown from the goal executes its edges backwards, so they are passed reversed
+  (a check of consecutive pairs, such as kinetic friction against the motion, needs the direction);
 - poses are compared by ``|Δp| + rotation_weight · angle`` and steered by at most
   ``max_translation_step`` and ``max_rotation_step``, either along a straight line + slerp
   (``steer="linear"``) or along the screw motion towards the target (``steer="screw"``): steering two
@@ -67,6 +71,7 @@ class Sampler(Protocol):
 
 
 Validity = Callable[[np.ndarray], "tuple[bool, str, Any]"]
+Motion = Callable[[list, list], "tuple[bool, str]"]
 
 
 @dataclass
@@ -119,9 +124,11 @@ def _coarse_to_fine(n: int) -> list[int]:
     return order
 
 
-def _edge_valid(a, b, validity, settings, rejections, end_info=None) -> list | None:
+def _edge_valid(a, b, validity, settings, rejections, end_info=None, motion=None, a_info=None,
+                reverse=False) -> list | None:
     """The (pose, info) list of a valid edge a -> b (a excluded), or None. ``end_info``: b is already
-    known valid with this info (it is not checked again)."""
+    known valid with this info (it is not checked again). With ``motion`` the whole edge, ``a`` (with
+    ``a_info``) first, is checked too, in execution order: reversed when ``reverse``."""
     poses = edge_poses(a, b, settings)
     infos = [None] * len(poses)
     order = _coarse_to_fine(len(poses))
@@ -134,13 +141,22 @@ def _edge_valid(a, b, validity, settings, rejections, end_info=None) -> list | N
             rejections["edge: " + reason] += 1
             return None
         infos[i] = info
+    if motion is not None:
+        sequence, sequence_infos = [a] + poses, [a_info] + infos
+        if reverse:
+            sequence, sequence_infos = sequence[::-1], sequence_infos[::-1]
+        ok, reason = motion(sequence, sequence_infos)
+        if not ok:
+            rejections["edge: " + reason] += 1
+            return None
     return list(zip(poses, infos))
 
 
 class _Tree:
     """Nodes (poses), parents, and for each node the checked (pose, info) list of the edge into it."""
 
-    def __init__(self, root: np.ndarray, info):
+    def __init__(self, root: np.ndarray, info, forward: bool = True):
+        self.forward = forward  # False: its edges are executed from child to parent (a goal tree)
         self.nodes = np.zeros((256, 7))
         self.nodes[0] = root
         self.parents = [-1]
@@ -182,9 +198,11 @@ class RRT:
     """See the module docstring."""
 
     def __init__(self, sampler: Sampler, validity: Validity, settings: RRTSettings = RRTSettings(),
-                 limits: RRTLimits = RRTLimits(), progress: Callable[[int, int], None] | None = None):
+                 limits: RRTLimits = RRTLimits(), progress: Callable[[int, int], None] | None = None,
+                 motion: Motion | None = None):
         self.sampler = sampler
         self.validity = validity
+        self.motion = motion
         self.settings = settings
         self.limits = limits
         self.progress = progress
@@ -217,7 +235,8 @@ class RRT:
             current = tree.nodes[near]
             if (np.linalg.norm(current[:3] - target[:3]) < s.goal_translation_tolerance
                     and rotation_angle(current, target) < s.goal_rotation_tolerance):
-                edge = _edge_valid(current, target, self.validity, s, rejections)
+                edge = _edge_valid(current, target, self.validity, s, rejections, motion=self.motion,
+                                   a_info=tree.edges[near][-1][1], reverse=not tree.forward)
                 if edge is not None:
                     return tree.add(target.copy(), near, edge), True
             proposal = self.sampler.refine(self.steer(current, target), rng)
@@ -228,7 +247,8 @@ class RRT:
             if not ok:
                 rejections[reason] += 1
                 break
-            edge = _edge_valid(current, proposal, self.validity, s, rejections, end_info=info)
+            edge = _edge_valid(current, proposal, self.validity, s, rejections, end_info=info, motion=self.motion,
+                               a_info=tree.edges[near][-1][1], reverse=not tree.forward)
             if edge is None:
                 break
             near = last = tree.add(proposal, near, edge)
@@ -252,7 +272,7 @@ class RRT:
     def _search_connect(self, start, start_info, goal, goal_info, rng, clock, rejections):
         """RRT-Connect (Kuffner and LaValle 2000): grow one tree towards a sample, the other greedily
         towards the new node, swap."""
-        trees = [_Tree(start, start_info), _Tree(goal, goal_info)]
+        trees = [_Tree(start, start_info), _Tree(goal, goal_info, forward=False)]
         iteration = 0
         for iteration in range(1, self.limits.max_iterations + 1):
             if clock.passed():
@@ -308,7 +328,8 @@ class RRT:
             i, j = sorted(rng.choice(len(waypoints), size=2, replace=False))
             if j - i < 2:
                 continue
-            shortcut = _edge_valid(waypoints[i], waypoints[j], self.validity, s, Counter())
+            shortcut = _edge_valid(waypoints[i], waypoints[j], self.validity, s, Counter(), motion=self.motion,
+                                   a_info=segments[i][-1][1])
             if shortcut is None:
                 continue
             waypoints = waypoints[: i + 1] + waypoints[j:]

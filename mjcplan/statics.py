@@ -423,7 +423,9 @@ def solve_hand_force(
         x, _ = _solve_daqp(P, rows, b, nvar, nlam)
         if x is None:
             x, exitflag = _solve_daqp(P, rows, b, nvar, nlam, **RETRY_OPTIONS["daqp"])
-            if x is None and exitflag != DAQP_INFEASIBLE:  # cycled or gave up: no verdict, ask another backend
+            # Cycled or gave up: no verdict, ask another backend. proxsuite is a test extra, not a run-time
+            # dependency: without it the undecided problem counts as infeasible (the conservative answer).
+            if x is None and exitflag != DAQP_INFEASIBLE and FALLBACK_SOLVER in qpsolvers.available_solvers:
                 x = _solve_qpsolvers(P, q, A, b, G, lb, ub, FALLBACK_SOLVER)
     else:
         x = _solve_qpsolvers(P, q, A, b, G, lb, ub, solver)
@@ -485,8 +487,10 @@ def min_hand_force(
     grasp_in_object=None,
     grasp_width: float | None = None,
     grasp_depth: float | None = None,
+    sliding_directions: np.ndarray | None = None,
 ) -> HandForceResult:
-    """The force QP for the scene's object at ``pose`` with ``contacts``.
+    """The force QP for the scene's object at ``pose`` with ``contacts``; ``sliding_directions`` (n, 3)
+    gives contacts that slide kinetic friction (see :func:`solve_hand_force`).
 
     Either ``hand_point`` (world): the paper's point force there; or ``grasp_in_object`` (7,), the TCP
     pose in the object frame, with ``grasp_width`` (and optionally ``grasp_depth``, see
@@ -515,4 +519,5 @@ def min_hand_force(
         solver=solver,
         grasp=grasp,
         tcp_rotation=tcp_rotation,
+        sliding_directions=sliding_directions,
     )

@@ -11,6 +11,7 @@ from mjcplan.motion import POSITION_TOLERANCE, ROTATION_TOLERANCE, optimise_robo
 from mjcplan.pipeline import scene_candidates
 from mjcplan.rrt import RRTLimits
 from conftest import FLIP_LAYOUT, SCENE_NAMES
+from test_planning import STATIC_ONLY
 
 
 def _pendulum():
@@ -58,7 +59,8 @@ def trajectories(scenes):
     out = {}
     for name in SCENE_NAMES:
         scene = scenes[name]
-        plan = mjcplan.plan(scene, thickness="dynamic", seed=0, limits=RRTLimits(max_time=60.0))
+        plan = mjcplan.plan(scene, thickness="dynamic", seed=0, limits=RRTLimits(max_time=60.0),
+                            friction="static" if name in STATIC_ONLY else "kinetic")
         baseline = None  # a scene that does not plan fails its own test, not every scene's
         if plan.success:
             candidate = next(c for c in scene_candidates(scene) if c.grasp is plan.grasp)

@@ -142,14 +142,15 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
     start = time.perf_counter()
     out = tmp_path / "out"
     env = _env(MJCPLAN_CACHE=str(tmp_path / "cache"))  # a fresh machine has no grasp cache either
-    # The weld grasp: this test is about the installed package doing the whole job (plan, optimise, two
-    # replays, logs, verdict); whether the flip holds with the friction grasp is test_tasks_physics.py's.
-    run = subprocess.run([str(venv / "bin" / "mjcplan"), "run", "tatami_flip", "--out", str(out), "--grasp", "weld"],
+    # The installed package doing the whole job (plan, optimise, two replays, logs, verdict) on the task
+    # that holds with the friction grasp (with the kinetic edge checks of issue #14 the flip has no plan
+    # until it is re-laid).
+    run = subprocess.run([str(venv / "bin" / "mjcplan"), "run", "tatami_unload", "--out", str(out)],
                          capture_output=True, text=True, cwd=empty, env=env, timeout=900)
     timings["run"] = time.perf_counter() - start
     assert run.returncode == 0, run.stdout + run.stderr
     assert "PASS" in run.stdout
-    assert (out / "tatami_flip.plan.npz").is_file()
-    assert sorted(p.name for p in out.glob("*.mcap")) == ["tatami_flip_with_table.mcap", "tatami_flip_without_table.mcap"]
+    assert (out / "tatami_unload.plan.npz").is_file()
+    assert sorted(p.name for p in out.glob("*.mcap")) == ["tatami_unload_with_table.mcap", "tatami_unload_without_table.mcap"]
     assert list(empty.iterdir()) == []  # nothing written where it ran
     print("wheel test timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in timings.items()))

@@ -16,6 +16,12 @@ from mjcplan.statics import min_hand_force
 from conftest import SCENE_NAMES
 
 LIMITS = RRTLimits(max_time=60.0)
+# Scenes whose layout has no plan once the RRT's edges carry kinetic friction (issue #14): the tatami
+# flip's pivot edge slides on the table beyond what the grip twists (being re-laid), and the cabinet
+# slid to the lower table with the hand off its friction's line (its static plan dropped the cabinet in
+# the friction replay: 16 mm / 41 deg in the pads). They are planned here with the paper's static QP,
+# which these tests are about; tests/test_kinetic.py checks the kinetic planner.
+STATIC_ONLY = {"tatami_flip", "cabinet_lower_table"}
 
 
 @pytest.fixture(scope="session")
@@ -24,7 +30,8 @@ def plans(scenes):
     for name in SCENE_NAMES:
         for thickness in (0.03, "dynamic"):
             out[name, thickness] = mjcplan.plan(scenes[name], thickness=thickness, sampler="project", seed=0,
-                                                limits=LIMITS, optimise_motion=False)
+                                                limits=LIMITS, optimise_motion=False,
+                                                friction="static" if name in STATIC_ONLY else "kinetic")
     return out
 
 
@@ -65,7 +72,8 @@ def test_cabinet_is_never_lifted_free(scenes, plans):
 
 
 def test_same_seed_same_path(scenes, plans):
-    again = mjcplan.plan(scenes["tatami_flip"], thickness=0.03, sampler="project", seed=0, limits=LIMITS, optimise_motion=False)
+    again = mjcplan.plan(scenes["tatami_flip"], thickness=0.03, sampler="project", seed=0, limits=LIMITS, optimise_motion=False,
+                        friction="static")
     np.testing.assert_array_equal(again.object_path, plans["tatami_flip", 0.03].object_path)
 
 

@@ -11,9 +11,7 @@ from conftest import SCENE_NAMES
 # Measured with the planner of this commit (python -m benchmarks.replay_table): what fails, and why.
 KNOWN_FAILURES = {  # peak torques the weld carried at the TCP (gripper x, y, z), against the ~0.6-1.5 N m two pads hold
     "tatami_flip": "the plan asks 4.1 / 3.1 / 3.1 N m of the hand: the tatami turns 28 deg in the pads",
-    "tatami_unload": "the plan asks 5.5 / 5.9 / 5.6 N m: the tatami slides out of the pads",
     "cabinet_lower_table": "the plan asks 7.5 / 9.3 / 8.9 N m and more than the payload (J3 1.31x even with the weld)",
-    "cabinet_upright": "the plan asks 6.3 / 5.8 / 4.6 N m: the cabinet turns 50 deg in the pads as it tips up",
 }
 
 
