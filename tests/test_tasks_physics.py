@@ -10,8 +10,8 @@ from conftest import SCENE_NAMES
 
 # Measured with the planner of this commit (python -m benchmarks.replay_table): what fails, and why.
 KNOWN_FAILURES = {  # measured with the grasp-limited force QP, the arm at 0.6 m, seed 0
-    "tatami_unload": "the tatami turns 9 deg in the pads and ends 5 cm off the goal",
-    "cabinet_lower_table": "the cabinet turns 41 deg in the pads; the hand force reaches 56 N, over the payload",
+    "cabinet_lower_table": "no plan with kinetic friction on the RRT's edges (the cabinet would slide with the hand off "
+                           "its friction's line); the paper's static plan turns it 41 deg in the pads in physics",
 }
 
 
