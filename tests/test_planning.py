@@ -72,7 +72,7 @@ def test_cabinet_is_never_lifted_free(scenes, plans):
 
 def test_same_seed_same_path(scenes, plans):
     again = mjcplan.plan(scenes["tatami_flip"], thickness=0.03, sampler="project", seed=0, limits=LIMITS, optimise_motion=False,
-                        friction="static")
+                        friction="static" if "tatami_flip" in STATIC_ONLY else "kinetic")
     np.testing.assert_array_equal(again.object_path, plans["tatami_flip", 0.03].object_path)
 
 
