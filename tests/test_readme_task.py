@@ -9,9 +9,9 @@ from conftest import ROOT
 import pytest
 
 
-@pytest.mark.xfail(strict=True, reason="the plank slides: pushed at its near edge against kinetic friction it turns "
-                   "14 deg in the pads; the planner checks kinetic friction only after the search (57 of 57 sliding steps "
-                   "kept their static forces), not on the RRT's edges")
+@pytest.mark.xfail(strict=True, reason="the plank slides: pushed at its near edge against kinetic friction it would "
+                   "turn in the pads (14 deg in physics with the static planner); with kinetic friction on the RRT's "
+                   "edges no grasp of 5 plans (the grasp cannot transmit the twist): the example needs a new layout")
 def test_readme_example_task(tmp_path):
     readme = (ROOT / "README.md").read_text()
     xml = re.search(r"```xml\n(.*?)```", readme, re.S).group(1)
