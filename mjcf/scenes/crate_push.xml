@@ -1,0 +1,31 @@
+<!-- Example (pushing): slide the crate 40 cm along the work table, the hand on the rim of its trailing end.
+  The crate (4.9 kg, 48 N) is heavier than the payload (34.3 N): the table carries its weight and the hand
+  only overcomes the table's kinetic friction (0.5 x 48 N = 24 N).
+
+  Layout:
+  - the work table's 180 cm length along world x, centre (0, 0.77): near long edge at y = 0.40;
+  - start: the crate upright, its centre line at y = 0.60, x = -0.30; goal: the same crate at x = 0.10.
+  How it was found: pushed along its own centre line from the middle of its -x end's rim, the hand is on
+  the line of the friction's resultant, so the pads need no twist about the vertical (the README's first
+  plank, pushed at its side, needed more twist than two pads at 30 N hold).
+-->
+<mujoco model="crate_push">
+  <include file="../mobile_xarm7.xml"/>
+  <include file="../common/environment.xml"/>
+
+  <worldbody>
+    <frame pos="0 0.77 0">
+      <include file="../common/work_table.xml"/>
+    </frame>
+    <frame pos="-0.3 0.6 0.755">
+      <include file="../common/crate.xml"/>
+    </frame>
+  </worldbody>
+
+  <keyframe>
+    <key name="start" qpos="0 0 0 1.5708 -0.5 0 0.8 0 1.3 0 0.042 0.042
+                            -0.3 0.6 0.755 1 0 0 0"/>
+    <key name="goal" qpos="0 0 0 1.5708 -0.5 0 0.8 0 1.3 0 0.042 0.042
+                           0.1 0.6 0.755 1 0 0 0"/>
+  </keyframe>
+</mujoco>
