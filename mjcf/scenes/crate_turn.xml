@@ -14,7 +14,7 @@
   the hand on the rim near the opposite corner (0.5 m away) balances the three sliding corners' moment
   with about 12 N, and the screw motion from start to goal is exactly that turn. With the crate 8 cm further
   from the robot (centre y = 0.8) few grasps were reachable and the pads, closed where the arm reaches far,
-  started 5.9 mm off the planned grasp (the slip limit is 5 mm); at y = 0.72 they start 2.7 mm off.
+  started 5.9 mm off the planned grasp (the slip limit is 5 mm); at y = 0.72 the largest slip is 2.7 mm.
 -->
 <mujoco model="crate_turn">
   <include file="../mobile_xarm7.xml"/>
