@@ -14,6 +14,8 @@ if "MJCPLAN_CACHE" not in os.environ:
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "mjcf" / "scenes"
 SCENE_NAMES = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright")
+# The example tasks (one kind of contact each, mjcf/README.md): built-in too, tested by tests/test_examples.py.
+EXAMPLE_SCENES = ("crate_push", "crate_turn", "crate_tumble", "board_lean", "plank_pivot")
 
 
 @pytest.fixture(scope="session")

@@ -13,10 +13,12 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, SCENE_NAMES
+from conftest import EXAMPLE_SCENES, ROOT, SCENE_NAMES
 
 import mjcplan
 from mjcplan import tasks
+
+BUILTIN = sorted(SCENE_NAMES + EXAMPLE_SCENES)  # the paper's four tasks and the examples, as `mjcplan scenes` lists them
 
 
 def _env(**extra):
@@ -30,12 +32,12 @@ def cli(*args, cwd, python=sys.executable, timeout=600):
 
 
 def test_builtin_scenes_and_scene_path(tmp_path):
-    assert tasks.builtin_scenes() == sorted(SCENE_NAMES)
+    assert tasks.builtin_scenes() == BUILTIN
     assert tasks.scene_path("tatami_flip") == tasks.mjcf_dir() / "scenes" / "tatami_flip.xml"
     own = tmp_path / "tatami_flip"  # a user's file wins over the built-in name
     own.write_text("<mujoco/>")
     assert tasks.scene_path(own) == own
-    with pytest.raises(mjcplan.SceneError, match="built-in tasks are cabinet_lower_table, cabinet_upright, tatami_flip"):
+    with pytest.raises(mjcplan.SceneError, match=f"built-in tasks are {', '.join(BUILTIN)}"):
         tasks.scene_path("tatami_flop")
     with pytest.raises(mjcplan.SceneError, match="not found.*built-in task"):
         tasks.scene_path(tmp_path / "missing.xml")
@@ -48,12 +50,12 @@ def test_cli_conventions_from_another_directory(tmp_path):
     listing = cli("scenes", "--json", cwd=tmp_path)
     assert listing.returncode == 0
     paths = json.loads(listing.stdout)
-    assert sorted(paths) == sorted(SCENE_NAMES) and all(Path(p).is_file() for p in paths.values())
+    assert sorted(paths) == BUILTIN and all(Path(p).is_file() for p in paths.values())
     unknown = cli("plan", "tatami_flop", "--out", "p.npz", cwd=tmp_path)
     assert unknown.returncode == 2 and "Traceback" not in unknown.stderr
     assert unknown.stderr.strip().splitlines() == [
-        "mjcplan: error: unknown scene 'tatami_flop': built-in tasks are cabinet_lower_table, cabinet_upright, "
-        "tatami_flip, tatami_unload (see 'mjcplan scenes'), or pass an MJCF file"]
+        f"mjcplan: error: unknown scene 'tatami_flop': built-in tasks are {', '.join(BUILTIN)} "
+        "(see 'mjcplan scenes'), or pass an MJCF file"]
     assert not (tmp_path / "p.npz").exists()
 
 
@@ -118,7 +120,7 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
 
     names = set(zipfile.ZipFile(wheel).namelist())
     for name in ["mjcplan/py.typed", "mjcplan/mjcf/mobile_xarm7.xml", "mjcplan/mjcf/common/environment.xml",
-                 *(f"mjcplan/mjcf/scenes/{s}.xml" for s in SCENE_NAMES)]:
+                 *(f"mjcplan/mjcf/scenes/{s}.xml" for s in BUILTIN)]:
         assert name in names, name
     assert not any("/images/" in n for n in names)
 
@@ -136,7 +138,7 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
     listing = cli("scenes", "--json", cwd=empty, python=python)
     assert listing.returncode == 0, listing.stderr
     paths = json.loads(listing.stdout)
-    assert sorted(paths) == sorted(SCENE_NAMES)
+    assert sorted(paths) == BUILTIN
     assert all(Path(p).is_relative_to(venv) and Path(p).is_file() for p in paths.values()), paths
 
     start = time.perf_counter()
