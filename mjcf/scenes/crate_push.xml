@@ -1,13 +1,16 @@
-<!-- Example (pushing): slide the crate 40 cm along the work table, the hand on the rim of its trailing end.
-  The crate (4.9 kg, 48 N) is heavier than the payload (34.3 N): the table carries its weight and the hand
-  only overcomes the table's kinetic friction (0.5 x 48 N = 24 N).
+<!-- Example (pushing): slide the crate 40 cm along the work table by the rim of one of its end walls.
+  The crate (4.15 kg, 40.7 N) is heavier than the payload (34.3 N): the table carries its weight and the
+  hand only overcomes the table's kinetic friction (0.5 x 40.7 N = 20 N).
 
   Layout:
   - the work table's 180 cm length along world x, centre (0, 0.77): near long edge at y = 0.40;
   - start: the crate upright, its centre line at y = 0.60, x = -0.30; goal: the same crate at x = 0.10.
-  How it was found: pushed along its own centre line from the middle of its -x end's rim, the hand is on
-  the line of the friction's resultant, so the pads need no twist about the vertical (the README's first
-  plank, pushed at its side, needed more twist than two pads at 30 N hold).
+  How it was found: held on an end wall's rim near the crate's centre line, the hand pulls (or pushes)
+  along the line of the friction's resultant, so the pads need little twist about the vertical (the
+  README's first plank, pushed at its side, needed more twist than two pads at 30 N hold). The planner
+  picks the leading (+x) end's rim, 5 cm off the centre line: it pulls. With 18 mm walls (4.9 kg) the
+  replay passed with 4.7 mm of the 5 mm slip allowance; with 15 mm walls (common/crate.xml) 4.3 mm, most
+  of it already there when the fingers close (the compliant base sags under the arm reaching 0.6 m out).
 -->
 <mujoco model="crate_push">
   <include file="../mobile_xarm7.xml"/>
