@@ -20,7 +20,7 @@ from .grasps import candidate_grasps
 from .rrt import RRTLimits, RRTSettings
 from .pipeline import ManipulationPlan, plan
 from .motion import RobotTrajectory
-from .replay import ReplayReport, replay
+from .replaying import ReplayReport, replay
 from . import envs  # mjcplan.envs.load(scene), mjcplan.envs.PlanPolicy(scene, plan): the dm_control interface
 
 __all__ = [

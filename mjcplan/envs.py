@@ -47,7 +47,7 @@ the observed joint state) and the planner's hand wrench as feed-forward, refresh
 ``FEEDFORWARD_EVERY`` steps, and a moderately stiff joint PD along the time-parameterised trajectory (see
 ``KP``) every step; the base tracks the planned ``base_x``; the gripper command follows the phases ``close``,
 ``move``, ``hold``, ``release``, ``rest`` (:class:`ReplayTiming`). The same schedule (``phase``,
-``reference``, ``path_index``) tells :class:`mjcplan.replay.Measurements` what an observation was meant to be.
+``reference``, ``path_index``) tells :class:`mjcplan.replaying.Measurements` what an observation was meant to be.
 
 Speed: a replay steps this environment some 15000 times, so the per-step code (the ``Physics.step`` below,
 the task's hooks, the policy) is written to cost about what the former bare ``mj_step`` loop's controller did.
@@ -67,7 +67,7 @@ from dm_control.rl import control
 from dm_env import specs
 
 from .errors import ParameterError
-from .poses import compose, rotation_angle
+from .poses import compose, quat_angle, rotation_angle
 from .scene import ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, Scene, load_scene
 
 TORQUE_MODES = ("enforced", "reported")
@@ -263,12 +263,6 @@ def _as_slice(indices):
     return indices
 
 
-def _angle(quat_a: np.ndarray, quat_b: np.ndarray, scratch: np.ndarray) -> float:
-    """rad between two unit quaternions (MuJoCo's quaternion difference; cheaper than poses.rotation_angle)."""
-    mujoco.mju_subQuat(scratch, quat_a, quat_b)
-    return math.hypot(scratch[0], scratch[1], scratch[2])
-
-
 @functools.cache
 def _physics_class():
     """dm_control's MuJoCo ``Physics`` with a leaner ``step`` (defined on first use: importing dm_control's
@@ -341,7 +335,6 @@ class ManipulationTask(control.Task):
             np.where(limited, model.actuator_ctrlrange[:, 1], mujoco.mjMAXVAL), name="\t".join(ACTION_NAMES))
         self._observation_spec = {name: specs.Array(shape, np.float64, name=name) for name, shape in OBSERVATION_SHAPES.items()}
         self._layout(model)
-        self._scratch = np.zeros(3)
         self._reset_state()
 
     def _layout(self, model: mujoco.MjModel) -> None:
@@ -428,7 +421,7 @@ class ManipulationTask(control.Task):
             if self.grip_reference is None:  # the hand just took hold: slip counts from here
                 self.grip_reference, self.slip_max = (pos, quat.copy()), 0.0
             ref_pos, ref_quat = self.grip_reference
-            offset = math.dist(pos, ref_pos) + SLIP_ROTATION_LENGTH * _angle(quat, ref_quat, self._scratch)
+            offset = math.dist(pos, ref_pos) + SLIP_ROTATION_LENGTH * quat_angle(ref_quat, quat)
             self.slip = (offset - self.slip_max) / SLIP_SCALE if offset > self.slip_max else 0.0
             self.slip_max = max(self.slip_max, offset)
         else:
@@ -438,7 +431,7 @@ class ManipulationTask(control.Task):
     def _goal_error(self) -> float:
         sensors, at = self._sensordata, self._object_pos
         error = (math.dist(sensors[at : at + 3].tolist(), self._goal_position)
-                 + self.radius * _angle(sensors[at + 3 : at + 7], self._goal_quat, self._scratch))
+                 + self.radius * quat_angle(self._goal_quat, sensors[at + 3 : at + 7]))
         return max(error, 1e-6)
 
     def get_observation(self, physics):

@@ -21,8 +21,9 @@ import mink
 import mujoco
 import numpy as np
 
-from .poses import rotation
-from .scene import ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, Scene
+from .limits import JointTorqueLimit
+from .poses import compose, inverse, quat_angle, rotation, to_se3
+from .scene import ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, OBJECT_BODY, Scene, body_geoms, robot_bodies
 
 GRIPPER_BODIES = ("gripper_base", "left_finger", "right_finger")
 
@@ -34,10 +35,6 @@ class IKResult:
     position_error: float  # m
     rotation_error: float  # rad
     iterations: int
-
-
-def _se3(pose: np.ndarray) -> mink.SE3:
-    return mink.SE3(np.concatenate([pose[3:7], pose[:3]]))
 
 
 class ArmModel:
@@ -65,18 +62,13 @@ class ArmModel:
         self.finger_opening = scene.robot.gripper_max_opening
         self.tcp_site = self.model.site("tcp").id
         self.object_mocap = int(self.model.body("object").mocapid[0])
-        robot_root = self.model.body("base_slide").id
-        robot_bodies = {robot_root}
-        for b in range(robot_root + 1, self.model.nbody):
-            if self.model.body_parentid[b] in robot_bodies:
-                robot_bodies.add(b)
-        self.robot_bodies = robot_bodies
-        self.robot_geoms = np.array([g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] in robot_bodies])
+        self.robot_bodies = robot_bodies(self.model)
+        self.robot_geoms = body_geoms(self.model, self.robot_bodies)
         self.is_robot_geom = np.zeros(self.model.ngeom, dtype=bool)
         self.is_robot_geom[self.robot_geoms] = True
-        gripper = {self.model.body(b).id for b in GRIPPER_BODIES}
-        self.gripper_geoms = np.array([g for g in self.robot_geoms if self.model.geom_bodyid[g] in gripper])
-        self.object_geoms = np.array([g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] == self.model.body("object").id])
+        self.gripper_geoms = body_geoms(self.model, [self.model.body(b).id for b in GRIPPER_BODIES])
+        self.object_geoms = body_geoms(self.model, [self.model.body(OBJECT_BODY).id])
+        self._torques = JointTorqueLimit(self.model, "tcp", self.arm_dof, scene.robot.torque_limits)
         self.configuration = mink.Configuration(self.model)
         self.q_rest = self.rest_configuration()
         self.joint_range = self.model.jnt_range[[self.model.joint(n).id for n in ("base_x",) + ARM_JOINTS]].copy()
@@ -124,10 +116,7 @@ class ArmModel:
         self.data.qpos[:] = q
         mujoco.mj_kinematics(self.model, self.data)
         pos = self.data.site_xpos[self.tcp_site]
-        mat = self.data.site_xmat[self.tcp_site].reshape(3, 3)
-        target_mat = rotation(target).as_matrix()
-        cos = (np.trace(target_mat.T @ mat) - 1.0) / 2.0
-        return float(np.linalg.norm(pos - target[:3])), float(np.arccos(np.clip(cos, -1.0, 1.0)))
+        return float(np.linalg.norm(pos - target[:3])), quat_angle(target[3:7], _mat_to_quat(self.data.site_xmat[self.tcp_site]))
 
     # ------------------------------------------------------------------ IK
 
@@ -145,7 +134,7 @@ class ArmModel:
         config = self.configuration
         config.update(self.with_fingers(q_init))
         frame = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3)
-        frame.set_target(_se3(target))
+        frame.set_target(to_se3(target))
         posture = mink.PostureTask(self.model, cost=posture_cost)
         posture.set_target(self.q_rest)
         limits = [mink.ConfigurationLimit(self.model)]
@@ -164,19 +153,10 @@ class ArmModel:
     # ------------------------------------------------------------------ statics
 
     def joint_torques(self, q: np.ndarray, hand_force: np.ndarray) -> np.ndarray:
-        """Static arm torques τ(q) = g(q) + J(q)ᵀ F_h (7,), F_h the force the hand applies to the object.
-
-        The object pushes back on the hand with −F_h, which the joints must hold: hence + Jᵀ F_h."""
-        data = self.data
-        data.qpos[:] = q
-        data.qvel[:] = 0.0
-        mujoco.mj_kinematics(self.model, data)
-        mujoco.mj_comPos(self.model, data)
-        gravity = np.zeros(self.model.nv)
-        mujoco.mj_rne(self.model, data, 0, gravity)
-        jacp = np.zeros((3, self.model.nv))
-        mujoco.mj_jacSite(self.model, data, jacp, None, self.tcp_site)
-        return (gravity + jacp.T @ np.asarray(hand_force, dtype=float))[self.arm_dof]
+        """Static arm torques τ(q) = g(q) + J(q)ᵀ F_h (7,), F_h the force the hand applies to the object
+        (:meth:`mjcplan.limits.JointTorqueLimit.torques` with no hand torque)."""
+        self._torques.set_wrench(hand_force)
+        return self._torques.torques(q)
 
     # ------------------------------------------------------------------ collisions
 
@@ -203,8 +183,6 @@ class ArmModel:
     def gripper_collisions_at(self, tcp_pose: np.ndarray, object_pose: np.ndarray | None = None) -> list[str]:
         """Environment geoms the gripper alone would penetrate with its TCP at ``tcp_pose`` (no arm, no IK):
         a cheap first test before solving IK."""
-        from .poses import compose, inverse
-
         self.set_object(object_pose if object_pose is not None else np.array([0, 0, -100.0, 1, 0, 0, 0]))
         self.data.qpos[:] = self.q_rest
         mujoco.mj_kinematics(self.model, self.data)

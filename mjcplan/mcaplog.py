@@ -48,6 +48,7 @@ from mcap.writer import IndexType, Writer
 from .errors import MjcplanError, OutputError
 from .foxglove_schemas import FOXGLOVE_SCHEMAS
 from .poses import rotation_angle
+from .scene import OBJECT_BODY, body_geoms, environment_geoms, robot_bodies
 
 PHASES = ("close", "move", "hold", "release", "rest")
 
@@ -423,13 +424,11 @@ class ReplayLogger:
     def __init__(self, path, metadata: dict, model, scene):
         self.model = model
         robot = scene.robot
-        obj_body = model.body("object").id
-        self.obj_geoms = [int(g) for g in range(model.ngeom) if model.geom_bodyid[g] == obj_body]
-        robot_bodies = set(robot.body_ids)
-        self.env_geom_names = {}
-        for g in range(model.ngeom):
-            if model.geom_bodyid[g] != obj_body and model.geom_bodyid[g] not in robot_bodies:
-                self.env_geom_names[g] = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+        obj_body = model.body(OBJECT_BODY).id
+        self.obj_geoms = [int(g) for g in body_geoms(model, [obj_body])]
+        robot_parts = robot_bodies(model)
+        self.env_geom_names = {int(g): mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+                               for g in environment_geoms(model)}
         self.tcp = robot.tcp_site
         self.joints = [(model.joint(j).name, int(model.jnt_qposadr[j]), int(model.jnt_dofadr[j])) for j in range(model.njnt)
                        if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_FREE]
@@ -449,7 +448,7 @@ class ReplayLogger:
                 for kind, items in geom_primitives(model, g).items():
                     shapes.setdefault(kind, []).extend(items)
             if shapes:
-                part = "robot" if b in robot_bodies else "object" if b == obj_body else "environment"
+                part = "robot" if b in robot_parts else "object" if b == obj_body else "environment"
                 geom_names = ", ".join(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}" for g in geoms)
                 body_entity = entity(None, names[b], names[b], True, {"part": part, "geoms": geom_names}, **shapes)
                 del body_entity["timestamp"]

@@ -1,21 +1,49 @@
 """Object poses: 7-vectors ``[x, y, z, qw, qx, qy, qz]`` in the world frame (MuJoCo's order).
 
-All rotation algebra goes through library code: :class:`scipy.spatial.transform.Rotation`, and for the
-two functions the planner calls hundreds of thousands of times (:func:`rotation_angle`,
-:func:`interpolate`) MuJoCo's C quaternion routines (``mju_subQuat``, ``mju_quatIntegrate``), which are
-about 30 times faster than building scipy rotations. This module converts between MuJoCo's scalar-first
-quaternions and scipy's scalar-last ones, and validates user input.
+The algebra is mink's Lie groups (:class:`mink.SE3`, :class:`mink.SO3`, parameters ``[qw, qx, qy, qz,
+x, y, z]``); :func:`to_se3` / :func:`from_se3` convert, and every pose this module returns has
+``qw >= 0`` (``q`` and ``-q`` are the same rotation). With ``T_a``, ``T_b`` the poses as transforms:
+
+- ``compose(a, b) = T_a T_b``, ``inverse(a) = T_a^{-1}``;
+- ``rotation_angle(a, b) = ‖log(R_a^{-1} R_b)‖`` in [0, π], the shortest arc;
+- ``interpolate(a, b, s)``: ``p_a + s (p_b - p_a)`` and ``R_a exp(s log(R_a^{-1} R_b))`` (slerp);
+- ``screw_interpolate(a, b, s) = T_a exp(s ξ)`` with the twist ``ξ = [v, ω] = log(T_a^{-1} T_b)``
+  (:func:`screw_twist`): the screw motion (Chasles) from a to b, a turn about one fixed line with a slide
+  along it. It is mink's ``SE3.interpolate``. An object pivoting on an edge moves exactly like this, so the
+  edge stays put at every fraction (a straight line plus slerp about the object's origin would lift it).
+  ``long_way`` turns the other way round the same line: ``ω' = ω (θ - 2π)/θ`` with ``θ = ‖ω‖`` and
+  ``v' = J_l(ω')^{-1} t`` (``J_l`` SO(3)'s left Jacobian, ``t`` the relative translation), so that
+  ``exp(ξ') = exp(ξ)``; for a half turn the two senses are equally short and only the scene can tell.
+
+Two functions have a vectorised numpy path, because the RRT calls them per edge and per nearest-node
+query (measured on 2 loaded cores: 50 screw poses in one call 150 µs, against 50 × 87 µs through
+``SE3.exp``; the angle from 2000 tree nodes 47 µs, against 2000 × 1.4 µs one by one):
+
+- :func:`screw_path`, the screw at many fractions: ``exp(s ξ)`` has the closed form rotation
+  ``exp(s ω)`` and translation ``s v + c_1(s) ω × v + c_2(s) ω × (ω × v)`` with
+  ``c_1 = (1 - cos sθ)/θ²``, ``c_2 = (sθ - sin sθ)/θ³`` (``J_l(sω) s v`` expanded);
+- :func:`quat_angles`, the angle between one quaternion and many: for unit 4-vectors ``p``, ``q`` with
+  ``p·q ≥ 0`` (else ``-q``) at an angle α in R⁴, the rotation angle is ``2α = 4 arcsin(‖p - q‖ / 2)``
+  (the chord form stays accurate near 0, where ``2 arccos(p·q)`` loses half the digits).
+
+The tests check both against mink to 1e-12. :func:`quat_angle` is MuJoCo's ``mju_subQuat`` (the C
+routine mink's own ``SO3`` is built on), ten times faster than the same through ``SO3`` objects.
 """
 
 from __future__ import annotations
 
+import math
+
+import mink
 import mujoco
 import numpy as np
+from mink.lie.utils import skew
 from scipy.spatial.transform import Rotation
 
 from .errors import PoseError
 
 UNIT_QUAT_TOLERANCE = 1e-6
+SMALL_ANGLE = 1e-9  # rad: below it a relative rotation is none (the screw degenerates to a slide)
 
 
 def as_pose(pose, name: str = "pose") -> np.ndarray:
@@ -36,8 +64,23 @@ def as_pose(pose, name: str = "pose") -> np.ndarray:
     return arr
 
 
+# ---------------------------------------------------------------------- conversions
+
+
+def to_se3(pose: np.ndarray) -> mink.SE3:
+    """A pose as mink's transform."""
+    return mink.SE3(np.concatenate([pose[3:7], pose[:3]]).astype(float))
+
+
+def from_se3(transform: mink.SE3) -> np.ndarray:
+    """mink's transform as a pose, ``qw >= 0``."""
+    params = transform.wxyz_xyz
+    quat = params[:4] if params[0] >= 0 else -params[:4]
+    return np.concatenate([params[4:], quat])
+
+
 def rotation(pose: np.ndarray) -> Rotation:
-    """The rotation part of a pose."""
+    """The rotation part of a pose, as scipy's (for batches of points and its conversions)."""
     qw, qx, qy, qz = pose[3:7]
     return Rotation.from_quat([qx, qy, qz, qw])
 
@@ -56,82 +99,97 @@ def transform_points(pose: np.ndarray, points_local: np.ndarray) -> np.ndarray:
     return rotation(pose).apply(points_local) + pose[:3]
 
 
+# ---------------------------------------------------------------------- group operations
+
+
 def compose(pose_a: np.ndarray, pose_b: np.ndarray) -> np.ndarray:
     """``a ∘ b``: pose ``b`` (expressed in frame ``a``) in the world frame."""
-    rot_a = rotation(pose_a)
-    return make_pose(rot_a.apply(pose_b[:3]) + pose_a[:3], rot_a * rotation(pose_b))
+    return from_se3(to_se3(pose_a) @ to_se3(pose_b))
 
 
 def inverse(pose: np.ndarray) -> np.ndarray:
     """The inverse transform of a pose."""
-    rot_inv = rotation(pose).inv()
-    return make_pose(-rot_inv.apply(pose[:3]), rot_inv)
+    return from_se3(to_se3(pose).inverse())
+
+
+def quat_angle(quat_a: np.ndarray, quat_b: np.ndarray) -> float:
+    """Angle (rad, [0, π]) of the rotation from unit quaternion ``quat_a`` to ``quat_b`` (``[qw, qx, qy, qz]``)."""
+    relative = np.empty(3)
+    mujoco.mju_subQuat(relative, np.ascontiguousarray(quat_b, dtype=float), np.ascontiguousarray(quat_a, dtype=float))
+    return math.hypot(relative[0], relative[1], relative[2])
+
+
+def quat_angles(quats: np.ndarray, quat: np.ndarray) -> np.ndarray:
+    """:func:`quat_angle` from each row of ``quats`` (N, 4) to ``quat`` (4,), vectorised (module docstring)."""
+    quats = np.asarray(quats, dtype=float)
+    difference = quats - np.copysign(1.0, quats @ quat)[:, None] * quat
+    chord = np.sqrt(np.einsum("ij,ij->i", difference, difference))
+    return 4.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))
 
 
 def rotation_angle(pose_a: np.ndarray, pose_b: np.ndarray) -> float:
     """Angle (rad) of the relative rotation between two poses (shortest arc)."""
-    relative = np.empty(3)
-    mujoco.mju_subQuat(relative, np.ascontiguousarray(pose_b[3:7], dtype=float), np.ascontiguousarray(pose_a[3:7], dtype=float))
-    return float(np.linalg.norm(relative))
+    return quat_angle(pose_a[3:7], pose_b[3:7])
+
+
+def matrix_angle(rotation_a: np.ndarray, rotation_b: np.ndarray) -> float:
+    """:func:`quat_angle` for rotations given as matrices (3×3 or MuJoCo's flat 9), e.g. ``site_xmat``."""
+    quat_a, quat_b = np.empty(4), np.empty(4)
+    mujoco.mju_mat2Quat(quat_a, np.ascontiguousarray(rotation_a, dtype=float).ravel())
+    mujoco.mju_mat2Quat(quat_b, np.ascontiguousarray(rotation_b, dtype=float).ravel())
+    return quat_angle(quat_a, quat_b)
+
+
+# ---------------------------------------------------------------------- interpolation
 
 
 def interpolate(pose_a: np.ndarray, pose_b: np.ndarray, fraction: float) -> np.ndarray:
     """Straight line in position, shortest-arc slerp in rotation; ``fraction`` in [0, 1]."""
-    relative = np.empty(3)  # q_b = q_a * exp(relative), in q_a's frame
-    quat_a = np.ascontiguousarray(pose_a[3:7], dtype=float)
-    mujoco.mju_subQuat(relative, np.ascontiguousarray(pose_b[3:7], dtype=float), quat_a)
-    quat = quat_a.copy()
-    mujoco.mju_quatIntegrate(quat, relative, float(fraction))
-    if quat[0] < 0:
-        quat = -quat
-    return np.concatenate([pose_a[:3] + fraction * (pose_b[:3] - pose_a[:3]), quat])
+    rot_a = mink.SO3(np.asarray(pose_a[3:7], dtype=float))
+    turn = (rot_a.inverse() @ mink.SO3(np.asarray(pose_b[3:7], dtype=float))).log()
+    quat = (rot_a @ mink.SO3.exp(fraction * turn)).wxyz
+    position = pose_a[:3] + fraction * (pose_b[:3] - pose_a[:3])
+    return np.concatenate([position, quat if quat[0] >= 0 else -quat])
+
+
+def screw_twist(pose_a: np.ndarray, pose_b: np.ndarray, long_way: bool = False) -> np.ndarray:
+    """The twist ``[v, ω]`` (6,) in ``a``'s frame with ``T_a exp(ξ) = T_b`` (module docstring)."""
+    relative = to_se3(pose_a).inverse() @ to_se3(pose_b)
+    twist = relative.log()
+    angle = float(np.linalg.norm(twist[3:]))
+    if long_way and angle >= SMALL_ANGLE:
+        omega = twist[3:] * (angle - 2.0 * np.pi) / angle
+        twist = np.concatenate([mink.SO3.ljacinv(omega) @ relative.translation(), omega])
+    return twist
 
 
 def screw_interpolate(pose_a: np.ndarray, pose_b: np.ndarray, fraction: float, long_way: bool = False) -> np.ndarray:
-    """Interpolate along the screw motion (Chasles) that takes ``pose_a`` to ``pose_b``: a rotation about a
-    fixed line plus a slide along it. An object pivoting on an edge moves exactly like this, so the edge
-    stays put at every fraction (a straight line plus slerp about the object's origin would lift it).
-
-    ``long_way`` turns the other way round the same axis (angle θ - 2π instead of θ): for a half turn the
-    two are equally short and only the scene can tell which one is meant.
-    """
-    rel = rotation(pose_b) * rotation(pose_a).inv()  # world-frame rotation from a to b
-    rotvec = rel.as_rotvec()
-    angle = float(np.linalg.norm(rotvec))
-    translation = pose_b[:3] - rel.apply(pose_a[:3])  # x_b = rel(x_a) + translation for every point
-    if angle < 1e-9:
-        return make_pose(pose_a[:3] + fraction * (pose_b[:3] - pose_a[:3]), rotation(pose_a))
-    axis = rotvec / angle
-    slide = float(axis @ translation)
-    # A point c on the screw axis: (I - R) c = translation - slide * axis (least squares: I - R is singular along the axis).
-    matrix = np.eye(3) - rel.as_matrix()
-    centre = np.linalg.lstsq(matrix, translation - slide * axis, rcond=None)[0]
-    turn = (angle - 2.0 * np.pi if long_way else angle) * fraction
-    step = Rotation.from_rotvec(axis * turn)
-    position = step.apply(pose_a[:3] - centre) + centre + fraction * slide * axis
-    return make_pose(position, step * rotation(pose_a))
+    """The screw motion from ``a`` to ``b`` at ``fraction`` (module docstring); ``long_way`` turns the other
+    way round the same line. Without rotation it is the straight line."""
+    twist = screw_twist(pose_a, pose_b, long_way)
+    if np.linalg.norm(twist[3:]) < SMALL_ANGLE:
+        return np.concatenate([pose_a[:3] + fraction * (pose_b[:3] - pose_a[:3]), pose_a[3:7]])
+    return from_se3(to_se3(pose_a) @ mink.SE3.exp(fraction * twist))
 
 
 def screw_path(pose_a: np.ndarray, pose_b: np.ndarray, fractions: np.ndarray, long_way: bool = False) -> np.ndarray:
-    """:func:`screw_interpolate` at many fractions at once: (len(fractions), 7). One batch of rotations
-    instead of one scipy call per pose (the RRT's edges need hundreds of thousands)."""
+    """:func:`screw_interpolate` at many fractions at once: (len(fractions), 7), by the closed form of the
+    module docstring in one numpy pass (the RRT's edges need hundreds of thousands of poses)."""
     fractions = np.asarray(fractions, dtype=float)
-    rot_a = rotation(pose_a)
-    rel = rotation(pose_b) * rot_a.inv()
-    rotvec = rel.as_rotvec()
-    angle = float(np.linalg.norm(rotvec))
-    if angle < 1e-9:
+    twist = screw_twist(pose_a, pose_b, long_way)
+    v, omega = twist[:3], twist[3:]
+    angle = float(np.linalg.norm(omega))
+    if angle < SMALL_ANGLE:
         positions = pose_a[:3] + fractions[:, None] * (pose_b[:3] - pose_a[:3])
-        quats = np.tile(pose_a[3:7], (len(fractions), 1))
-        return np.hstack([positions, quats])
-    translation = pose_b[:3] - rel.apply(pose_a[:3])
-    axis = rotvec / angle
-    slide = float(axis @ translation)
-    centre = np.linalg.lstsq(np.eye(3) - rel.as_matrix(), translation - slide * axis, rcond=None)[0]
-    turns = (angle - 2.0 * np.pi if long_way else angle) * fractions
-    steps = Rotation.from_rotvec(axis[None, :] * turns[:, None])
-    positions = steps.apply(pose_a[:3] - centre) + centre + fractions[:, None] * slide * axis
-    xyzw = (steps * rot_a).as_quat()
+        return np.hstack([positions, np.tile(pose_a[3:7], (len(fractions), 1))])
+    turns = fractions * angle
+    c1 = (1.0 - np.cos(turns)) / angle**2
+    c2 = (turns - np.sin(turns)) / angle**3
+    w_v = skew(omega) @ v  # ω × v (np.cross costs 10 µs on 3-vectors)
+    local = fractions[:, None] * v + c1[:, None] * w_v + c2[:, None] * (skew(omega) @ w_v)
+    rot_a = rotation(pose_a)
+    positions = rot_a.apply(local) + pose_a[:3]
+    xyzw = (rot_a * Rotation.from_rotvec(fractions[:, None] * omega)).as_quat()
     quats = np.column_stack([xyzw[:, 3], xyzw[:, :3]])
     quats[quats[:, 0] < 0] *= -1.0
     return np.hstack([positions, quats])

@@ -39,6 +39,8 @@ from .errors import SceneError
 from .poses import as_pose
 from .tasks import scene_path
 
+OBJECT_BODY = "object"
+ROBOT_ROOT_JOINT = "base_x"  # the robot's root body is the one this joint moves
 ARM_JOINTS = tuple(f"joint{i}" for i in range(1, 8))
 COMPLIANCE_JOINTS = ("compliance_x", "compliance_y")
 FINGER_JOINTS = ("left_finger", "right_finger")
@@ -232,12 +234,42 @@ def geom_mesh(model: mujoco.MjModel, geom_id: int) -> trimesh.Trimesh:
     return mesh
 
 
-def _subtree_bodies(model: mujoco.MjModel, root: int) -> set[int]:
+# ---------------------------------------------------------------------- which geom is whose
+# One rule each, for every model built from a scene (the scene as written, the planning models, the replay
+# model with bodies removed): they go by name, because an edited model renumbers its bodies.
+
+
+def robot_root(model: mujoco.MjModel) -> int:
+    """Body id of the robot's root, the body carrying joint ``base_x`` (the whole robot hangs from it);
+    -1 when the model has no robot (the crust's planning model)."""
+    joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, ROBOT_ROOT_JOINT)
+    return int(model.jnt_bodyid[joint]) if joint >= 0 else -1
+
+
+def robot_bodies(model: mujoco.MjModel) -> frozenset:
+    """Body ids of the robot: the subtree of :func:`robot_root` (bodies are numbered parents first)."""
+    root = robot_root(model)
+    if root < 0:
+        return frozenset()
     bodies = {root}
     for body in range(root + 1, model.nbody):
         if model.body_parentid[body] in bodies:
             bodies.add(body)
-    return bodies
+    return frozenset(bodies)
+
+
+def body_geoms(model: mujoco.MjModel, bodies) -> np.ndarray:
+    """Ids of the geoms attached to any of ``bodies`` (ids), ascending."""
+    return np.flatnonzero(np.isin(model.geom_bodyid, np.fromiter(bodies, dtype=int))).astype(int)
+
+
+def environment_geoms(model: mujoco.MjModel) -> np.ndarray:
+    """Ids of the environment's geoms: every geom that belongs neither to the robot nor to body ``object``."""
+    others = set(robot_bodies(model))
+    obj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
+    if obj >= 0:
+        others.add(obj)
+    return np.flatnonzero(~np.isin(model.geom_bodyid, np.fromiter(others, dtype=int))).astype(int)
 
 
 def _joint(model: mujoco.MjModel, path: Path, name: str) -> int:
@@ -270,9 +302,9 @@ def _robot(model: mujoco.MjModel, path: Path) -> RobotInfo:
         if not act:
             raise SceneError(f"{path}: arm joint '{ARM_JOINTS[i]}' has no actuator: its force range is the torque limit")
         limits[i] = float(np.max(np.abs(model.actuator_forcerange[act[0]])))
-    root = int(model.jnt_bodyid[base])
-    bodies = _subtree_bodies(model, root)
-    geoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in bodies], dtype=int)
+    root = robot_root(model)
+    bodies = robot_bodies(model)
+    geoms = body_geoms(model, bodies)
     finger_bodies = {int(model.jnt_bodyid[j]) for j in fingers}
     finger_geoms = np.array([g for g in geoms if model.geom_bodyid[g] in finger_bodies], dtype=int)
     # The shoulder (a point on the J2 axis) relative to the base_x carrier, with the hinges at zero.
@@ -339,7 +371,7 @@ def _pads(model: mujoco.MjModel, data: mujoco.MjData, path: Path, tcp_site: int,
 
 
 def _object(model: mujoco.MjModel, path: Path) -> ObjectInfo:
-    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
     if body < 0:
         raise SceneError(f"{path} has no body named 'object': name the body of the object to move 'object'")
     joints = [j for j in range(model.njnt) if model.jnt_bodyid[j] == body]
@@ -347,7 +379,7 @@ def _object(model: mujoco.MjModel, path: Path) -> ObjectInfo:
         raise SceneError(f"{path}: body 'object' needs exactly one free joint: add <freejoint/> to it")
     if any(model.body_parentid[b] == body for b in range(model.nbody)):
         raise SceneError(f"{path}: body 'object' has child bodies: put all of the object's geoms in that one body")
-    geoms = np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] == body], dtype=int)
+    geoms = body_geoms(model, [body])
     if geoms.size == 0:
         raise SceneError(f"{path}: body 'object' has no geoms: its geoms are the object model")
     mass = float(model.body_mass[body])
@@ -447,10 +479,7 @@ def load_scene(path) -> Scene:
         name: as_pose(qpos[obj.qpos_adr : obj.qpos_adr + 7], name=f"{path.name}: keyframe '{name}' object pose")
         for name, qpos in keys.items()
     }
-    env = np.array(
-        [g for g in range(model.ngeom) if model.geom_bodyid[g] != obj.body_id and model.geom_bodyid[g] not in robot.body_ids],
-        dtype=int,
-    )
+    env = environment_geoms(model)
     if env.size == 0:
         raise SceneError(f"{path} has no environment geoms: the object needs something to rest on")
     return Scene(

@@ -12,7 +12,7 @@ from conftest import ROOT
 from mjcplan.grasps import Grasp, GraspCandidate, check_grasp
 from mjcplan.motion import optimise_robot_motion
 from mjcplan.pipeline import ManipulationPlan
-from mjcplan.replay import ReplayTiming, replay
+from mjcplan.replaying import ReplayTiming, replay
 from mjcplan.scene import GRAVITY
 
 BAR = ROOT / "tests" / "scenes" / "held_bar.xml"

@@ -8,7 +8,7 @@ from mcap.reader import make_reader
 
 import mjcplan
 from mjcplan.mcaplog import TOPICS, read_log
-from mjcplan.replay import replay
+from mjcplan.replaying import replay
 
 
 @pytest.fixture(scope="module")

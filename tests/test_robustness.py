@@ -730,7 +730,7 @@ def _():
     plan.robot_trajectory.qpos = plan.robot_trajectory.qpos[:2]  # a short replay: None must mean nothing removed
     plan.object_path = plan.object_path[:2]
     try:
-        from mjcplan.replay import ReplayTiming
+        from mjcplan.replaying import ReplayTiming
 
         report = mjcplan.replay(scene, plan, remove=None, timing=ReplayTiming(0, 0, 0, 0, 0, 0))
     except MjcplanError as err:
