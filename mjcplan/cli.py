@@ -303,7 +303,7 @@ def _format_plan(summary) -> str:
 
 
 def _replay(scene, result, remove, torque_limits, log_path, json_mode, trajectory=None, grasp="friction", grip_force=None):
-    from .replay import replay
+    from .replaying import replay
 
     bar = _bar(100, f"replay {'without ' + ', '.join(remove) if remove else 'with table'} ({grasp} grasp)", not json_mode)
 
@@ -405,7 +405,7 @@ def cmd_replay(args) -> int:
 
 
 def cmd_inspect(args) -> int:
-    from . import inspect as inspection
+    from . import mcapinspect as inspection
 
     if args.csv and len(args.logs) != 1:
         raise ParameterError("--csv exports one log at a time")
