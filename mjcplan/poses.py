@@ -132,14 +132,6 @@ def rotation_angle(pose_a: np.ndarray, pose_b: np.ndarray) -> float:
     return quat_angle(pose_a[3:7], pose_b[3:7])
 
 
-def matrix_angle(rotation_a: np.ndarray, rotation_b: np.ndarray) -> float:
-    """:func:`quat_angle` for rotations given as matrices (3×3 or MuJoCo's flat 9), e.g. ``site_xmat``."""
-    quat_a, quat_b = np.empty(4), np.empty(4)
-    mujoco.mju_mat2Quat(quat_a, np.ascontiguousarray(rotation_a, dtype=float).ravel())
-    mujoco.mju_mat2Quat(quat_b, np.ascontiguousarray(rotation_b, dtype=float).ravel())
-    return quat_angle(quat_a, quat_b)
-
-
 # ---------------------------------------------------------------------- interpolation
 
 

@@ -384,51 +384,16 @@ def solve_hand_force(
 
     ``hand_point`` is the TCP. With ``grasp`` the hand's wrench is limited to what the grip transmits;
     ``tcp_rotation`` (3, 3), world ← TCP, is then required. Without it the hand is a point force."""
-    if mu < 0 or not np.isfinite(mu):
-        raise ParameterError(f"friction coefficient must be >= 0, got {mu}")
-    if facets < 3:
-        raise ParameterError(f"a friction pyramid needs at least 3 facets, got {facets}")
-    if solver not in qpsolvers.available_solvers:
-        raise ParameterError(f"QP solver '{solver}' is not installed; available: {', '.join(qpsolvers.available_solvers)}")
-    if grasp is not None and tcp_rotation is None:
-        raise ParameterError("a grasp model needs tcp_rotation, the (3, 3) rotation world <- TCP")
+    _check_parameters(mu, facets, solver, grasp, tcp_rotation)
     n = len(contacts)
     nlam = n * facets
-    npad = 0 if grasp is None else 8 * PAD_VARIABLES
-    nvar = 3 + nlam + npad
-    rx, ry, rz = hand_point - com
-    lever = ((0.0, -rz, ry), (rz, 0.0, -rx), (-ry, rx, 0.0))
-    if grasp is None:
-        rows = np.zeros((6, nvar))
-        rows[0, 0] = rows[1, 1] = rows[2, 2] = 1.0
-        b = np.array([0.0, 0.0, mass * gravity, 0.0, 0.0, 0.0])
-    else:
-        rows, b = _grasp_rows(grasp, nlam)
-        rows, b = rows.copy(), b.copy()
-        b[2] = mass * gravity
-        R = np.asarray(tcp_rotation, dtype=float)
-        rows[3:6, 3 + nlam :] = R @ grasp.wrench_map[3:]
-        rows[6:9, 3 + nlam :] = -(R @ grasp.wrench_map[:3])
-    rows[3:6, 0:3] = lever
-    edges = None
-    if n:
-        edges, force_columns, moment_columns = _support_columns(contacts, com, mu, facets, sliding_directions)
-        rows[0:3, 3 : 3 + nlam] = force_columns
-        rows[3:6, 3 : 3 + nlam] = moment_columns
+    rows, b, edges = _equilibrium_rows(mass * gravity, com, contacts, hand_point, mu, facets, sliding_directions,
+                                       grasp, tcp_rotation)
+    nvar = rows.shape[1]
     A, G = rows[: len(b)], rows[len(b) :]  # equalities; the pads' facet inequalities G x ≤ 0
-
     P = _hessian(nvar)
     q, lb, ub = _linear_and_bounds(nvar, nlam)
-    if solver == "daqp":
-        x, _ = _solve_daqp(P, rows, b, nvar, nlam)
-        if x is None:
-            x, exitflag = _solve_daqp(P, rows, b, nvar, nlam, **RETRY_OPTIONS["daqp"])
-            # Cycled or gave up: no verdict, ask another backend. proxsuite is a test extra, not a run-time
-            # dependency: without it the undecided problem counts as infeasible (the conservative answer).
-            if x is None and exitflag != DAQP_INFEASIBLE and FALLBACK_SOLVER in qpsolvers.available_solvers:
-                x = _solve_qpsolvers(P, q, A, b, G, lb, ub, FALLBACK_SOLVER)
-    else:
-        x = _solve_qpsolvers(P, q, A, b, G, lb, ub, solver)
+    x = _solve(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver)
     infeasible = NO_EQUILIBRIUM if grasp is None else GRASP_LIMIT
     if x is None or not np.isfinite(x).all():
         return _infeasible(n, infeasible, solver)
@@ -448,13 +413,66 @@ def solve_hand_force(
     else:
         pad = x[3 + nlam :]
         wrench = grasp.wrench_map @ pad
-        torque = R @ wrench[3:]
+        torque = np.asarray(tcp_rotation, dtype=float) @ wrench[3:]
         normal = pad[::PAD_VARIABLES]
         pads = np.array([normal[:4].sum(), normal[4:].sum()])
         corners = grasp.corner_forces(pad)
     norm = math.sqrt(float(hand @ hand))
     reason = f"{OVER_PAYLOAD}: {norm:.1f} N > {max_hand_force:.1f} N" if norm > max_hand_force else ""
     return HandForceResult(not reason, hand, supports, torque, force_res, moment_res, reason, solver, wrench, pads, corners)
+
+
+def _check_parameters(mu, facets, solver, grasp, tcp_rotation) -> None:
+    if mu < 0 or not np.isfinite(mu):
+        raise ParameterError(f"friction coefficient must be >= 0, got {mu}")
+    if facets < 3:
+        raise ParameterError(f"a friction pyramid needs at least 3 facets, got {facets}")
+    if solver not in qpsolvers.available_solvers:
+        raise ParameterError(f"QP solver '{solver}' is not installed; available: {', '.join(qpsolvers.available_solvers)}")
+    if grasp is not None and tcp_rotation is None:
+        raise ParameterError("a grasp model needs tcp_rotation, the (3, 3) rotation world <- TCP")
+
+
+def _equilibrium_rows(weight, com, contacts, hand_point, mu, facets, sliding_directions, grasp, tcp_rotation):
+    """(rows, b, friction edges): the equalities (force, moment, with a grasp the pads' wrench) and after
+    them the pads' facet inequalities, over x = [F_h, λ (facets per contact), pad variables]."""
+    n = len(contacts)
+    nlam = n * facets
+    nvar = 3 + nlam + (0 if grasp is None else 8 * PAD_VARIABLES)
+    rx, ry, rz = hand_point - com
+    lever = ((0.0, -rz, ry), (rz, 0.0, -rx), (-ry, rx, 0.0))
+    if grasp is None:
+        rows = np.zeros((6, nvar))
+        rows[0, 0] = rows[1, 1] = rows[2, 2] = 1.0
+        b = np.array([0.0, 0.0, weight, 0.0, 0.0, 0.0])
+    else:
+        rows, b = _grasp_rows(grasp, nlam)
+        rows, b = rows.copy(), b.copy()
+        b[2] = weight
+        R = np.asarray(tcp_rotation, dtype=float)
+        rows[3:6, 3 + nlam :] = R @ grasp.wrench_map[3:]
+        rows[6:9, 3 + nlam :] = -(R @ grasp.wrench_map[:3])
+    rows[3:6, 0:3] = lever
+    edges = None
+    if n:
+        edges, force_columns, moment_columns = _support_columns(contacts, com, mu, facets, sliding_directions)
+        rows[0:3, 3 : 3 + nlam] = force_columns
+        rows[3:6, 3 : 3 + nlam] = moment_columns
+    return rows, b, edges
+
+
+def _solve(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver):
+    """x, or None when infeasible or undecided."""
+    if solver != "daqp":
+        return _solve_qpsolvers(P, q, A, b, G, lb, ub, solver)
+    x, _ = _solve_daqp(P, rows, b, nvar, nlam)
+    if x is None:
+        x, exitflag = _solve_daqp(P, rows, b, nvar, nlam, **RETRY_OPTIONS["daqp"])
+        # Cycled or gave up: no verdict, ask another backend. proxsuite is a test extra, not a run-time
+        # dependency: without it the undecided problem counts as infeasible (the conservative answer).
+        if x is None and exitflag != DAQP_INFEASIBLE and FALLBACK_SOLVER in qpsolvers.available_solvers:
+            x = _solve_qpsolvers(P, q, A, b, G, lb, ub, FALLBACK_SOLVER)
+    return x
 
 
 def _solve_qpsolvers(P, q, A, b, G, lb, ub, solver):
