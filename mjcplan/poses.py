@@ -5,7 +5,8 @@ x, y, z]``); :func:`to_se3` / :func:`from_se3` convert, and every pose this modu
 ``qw >= 0`` (``q`` and ``-q`` are the same rotation). With ``T_a``, ``T_b`` the poses as transforms:
 
 - ``compose(a, b) = T_a T_b``, ``inverse(a) = T_a^{-1}``;
-- ``rotation_angle(a, b) = ‖log(R_a^{-1} R_b)‖`` in [0, π], the shortest arc;
+- ``rotation_angle(a, b) = ‖log(R_a^{-1} R_b)‖`` in [0, π], the shortest arc (:func:`rotation_log`: an
+  exact half turn is the one place mink's ``SO3.log`` gets wrong, it returns 0 there);
 - ``interpolate(a, b, s)``: ``p_a + s (p_b - p_a)`` and ``R_a exp(s log(R_a^{-1} R_b))`` (slerp);
 - ``screw_interpolate(a, b, s) = T_a exp(s ξ)`` with the twist ``ξ = [v, ω] = log(T_a^{-1} T_b)``
   (:func:`screw_twist`): the screw motion (Chasles) from a to b, a turn about one fixed line with a slide
@@ -114,9 +115,8 @@ def inverse(pose: np.ndarray) -> np.ndarray:
 
 def quat_angle(quat_a: np.ndarray, quat_b: np.ndarray) -> float:
     """Angle (rad, [0, π]) of the rotation from unit quaternion ``quat_a`` to ``quat_b`` (``[qw, qx, qy, qz]``)."""
-    relative = np.empty(3)
-    mujoco.mju_subQuat(relative, np.ascontiguousarray(quat_b, dtype=float), np.ascontiguousarray(quat_a, dtype=float))
-    return math.hypot(relative[0], relative[1], relative[2])
+    omega = rotation_log(quat_a, quat_b)
+    return math.hypot(omega[0], omega[1], omega[2])
 
 
 def quat_angles(quats: np.ndarray, quat: np.ndarray) -> np.ndarray:
@@ -135,24 +135,32 @@ def rotation_angle(pose_a: np.ndarray, pose_b: np.ndarray) -> float:
 # ---------------------------------------------------------------------- interpolation
 
 
+def rotation_log(quat_a: np.ndarray, quat_b: np.ndarray) -> np.ndarray:
+    """``ω = log(R_a^{-1} R_b)`` (3,), in ``a``'s frame, the shortest arc (``‖ω‖ ≤ π``).
+
+    MuJoCo's ``mju_subQuat``, not ``SO3.log``: mink's log multiplies the quaternion by ``sign(qw)``,
+    which is 0 for an exact half turn (``qw = 0``), and returns no rotation at all there."""
+    omega = np.empty(3)
+    mujoco.mju_subQuat(omega, np.ascontiguousarray(quat_b, dtype=float), np.ascontiguousarray(quat_a, dtype=float))
+    return omega
+
+
 def interpolate(pose_a: np.ndarray, pose_b: np.ndarray, fraction: float) -> np.ndarray:
     """Straight line in position, shortest-arc slerp in rotation; ``fraction`` in [0, 1]."""
-    rot_a = mink.SO3(np.asarray(pose_a[3:7], dtype=float))
-    turn = (rot_a.inverse() @ mink.SO3(np.asarray(pose_b[3:7], dtype=float))).log()
-    quat = (rot_a @ mink.SO3.exp(fraction * turn)).wxyz
+    turn = rotation_log(pose_a[3:7], pose_b[3:7])
+    quat = (mink.SO3(np.asarray(pose_a[3:7], dtype=float)) @ mink.SO3.exp(fraction * turn)).wxyz
     position = pose_a[:3] + fraction * (pose_b[:3] - pose_a[:3])
     return np.concatenate([position, quat if quat[0] >= 0 else -quat])
 
 
 def screw_twist(pose_a: np.ndarray, pose_b: np.ndarray, long_way: bool = False) -> np.ndarray:
     """The twist ``[v, ω]`` (6,) in ``a``'s frame with ``T_a exp(ξ) = T_b`` (module docstring)."""
-    relative = to_se3(pose_a).inverse() @ to_se3(pose_b)
-    twist = relative.log()
-    angle = float(np.linalg.norm(twist[3:]))
+    omega = rotation_log(pose_a[3:7], pose_b[3:7])
+    angle = float(np.linalg.norm(omega))
     if long_way and angle >= SMALL_ANGLE:
-        omega = twist[3:] * (angle - 2.0 * np.pi) / angle
-        twist = np.concatenate([mink.SO3.ljacinv(omega) @ relative.translation(), omega])
-    return twist
+        omega = omega * (angle - 2.0 * np.pi) / angle
+    translation = (to_se3(pose_a).inverse() @ to_se3(pose_b)).translation()
+    return np.concatenate([mink.SO3.ljacinv(omega) @ translation, omega])
 
 
 def screw_interpolate(pose_a: np.ndarray, pose_b: np.ndarray, fraction: float, long_way: bool = False) -> np.ndarray:
