@@ -15,6 +15,8 @@ x, y, z]``); :func:`to_se3` / :func:`from_se3` convert, and every pose this modu
   ``long_way`` turns the other way round the same line: ``ω' = ω (θ - 2π)/θ`` with ``θ = ‖ω‖`` and
   ``v' = J_l(ω')^{-1} t`` (``J_l`` SO(3)'s left Jacobian, ``t`` the relative translation), so that
   ``exp(ξ') = exp(ξ)``; for a half turn the two senses are equally short and only the scene can tell.
+  (mink's ``SE3.exp`` keeps about 11 digits for turns of 1e-5..1e-3 rad, where its ``1 - cos θ`` cancels;
+  :func:`screw_path` does not have that loss.)
 
 Two functions have a vectorised numpy path, because the RRT calls them per edge and per nearest-node
 query (measured on 2 loaded cores: 50 screw poses in one call 150 µs, against 50 × 87 µs through
@@ -154,13 +156,20 @@ def interpolate(pose_a: np.ndarray, pose_b: np.ndarray, fraction: float) -> np.n
 
 
 def screw_twist(pose_a: np.ndarray, pose_b: np.ndarray, long_way: bool = False) -> np.ndarray:
-    """The twist ``[v, ω]`` (6,) in ``a``'s frame with ``T_a exp(ξ) = T_b`` (module docstring)."""
+    """The twist ``[v, ω]`` (6,) in ``a``'s frame with ``T_a exp(ξ) = T_b`` (module docstring).
+
+    mink's ``SE3.log``, but for two cases where its rotation part is not the one wanted: an exact half
+    turn (its ``SO3.log`` returns 0) and the long way; there ``v = J_l(ω)^{-1} t`` with mink's
+    ``SO3.ljacinv``, accurate at these angles (|θ| ≥ π; at small θ its 1 - cos θ loses the digits)."""
+    relative = to_se3(pose_a).inverse() @ to_se3(pose_b)
+    twist = relative.log()
     omega = rotation_log(pose_a[3:7], pose_b[3:7])
     angle = float(np.linalg.norm(omega))
     if long_way and angle >= SMALL_ANGLE:
         omega = omega * (angle - 2.0 * np.pi) / angle
-    translation = (to_se3(pose_a).inverse() @ to_se3(pose_b)).translation()
-    return np.concatenate([mink.SO3.ljacinv(omega) @ translation, omega])
+    elif np.abs(twist[3:] - omega).max() <= 1e-12:
+        return twist
+    return np.concatenate([mink.SO3.ljacinv(omega) @ relative.translation(), omega])
 
 
 def screw_interpolate(pose_a: np.ndarray, pose_b: np.ndarray, fraction: float, long_way: bool = False) -> np.ndarray:
@@ -183,7 +192,7 @@ def screw_path(pose_a: np.ndarray, pose_b: np.ndarray, fractions: np.ndarray, lo
         positions = pose_a[:3] + fractions[:, None] * (pose_b[:3] - pose_a[:3])
         return np.hstack([positions, np.tile(pose_a[3:7], (len(fractions), 1))])
     turns = fractions * angle
-    c1 = (1.0 - np.cos(turns)) / angle**2
+    c1 = 2.0 * np.sin(0.5 * turns) ** 2 / angle**2  # (1 - cos sθ)/θ², without the cancellation at small sθ
     c2 = (turns - np.sin(turns)) / angle**3
     w_v = skew(omega) @ v  # ω × v (np.cross costs 10 µs on 3-vectors)
     local = fractions[:, None] * v + c1[:, None] * w_v + c2[:, None] * (skew(omega) @ w_v)
