@@ -1,0 +1,144 @@
+"""The object-motion RRT on a toy world with no physics: poses on the plane z = 0, turning about z only,
+inside the unit square, with a wall at x in [0.45, 0.55] that has one gap at y in [0.4, 0.6]. The start
+and goal sit low on either side, so the straight line between them hits the wall."""
+
+import time
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from mjcplan.poses import make_pose, rotation_angle
+from mjcplan.rrt import RRT, RRTLimits, RRTSettings
+
+WALL = (0.45, 0.55)
+GAP = (0.4, 0.6)
+START = make_pose([0.1, 0.1, 0.0], Rotation.from_rotvec([0, 0, 0.3]))
+GOAL = make_pose([0.9, 0.1, 0.0], Rotation.from_rotvec([0, 0, -1.0]))
+SETTINGS = RRTSettings(max_translation_step=0.05, goal_translation_tolerance=0.08, rotation_weight=0.1)
+FAST = RRTLimits(max_iterations=3000, smoothing_iterations=50, max_time=20.0)
+
+
+def planar(pose: np.ndarray) -> bool:
+    """On the plane, turned about z only (qx = qy = 0)."""
+    return abs(pose[2]) < 1e-9 and abs(pose[4]) < 1e-9 and abs(pose[5]) < 1e-9
+
+
+def free(pose: np.ndarray) -> tuple[bool, str]:
+    x, y = pose[0], pose[1]
+    if not planar(pose):
+        return False, "off the plane"
+    if not (0.0 <= x <= 1.0 and 0.0 <= y <= 1.0):
+        return False, "outside"
+    if WALL[0] <= x <= WALL[1] and not GAP[0] <= y <= GAP[1]:
+        return False, "wall"
+    return True, ""
+
+
+class PlaneSampler:
+    def sample(self, rng):
+        return make_pose([rng.uniform(0, 1), rng.uniform(0, 1), 0.0], Rotation.from_rotvec([0, 0, rng.uniform(-np.pi, np.pi)]))
+
+    def refine(self, pose, rng):
+        return pose
+
+
+class Checker:
+    """The validity function, remembering every pose it was asked about."""
+
+    def __init__(self, delay: float = 0.0):
+        self.seen: set[bytes] = set()
+        self.delay = delay
+
+    def __call__(self, pose):
+        if self.delay:
+            time.sleep(self.delay)
+        self.seen.add(np.asarray(pose, dtype=float).tobytes())
+        ok, reason = free(pose)
+        return ok, reason, {"x": float(pose[0])}
+
+
+def plan(seed=0, settings=SETTINGS, limits=FAST, start=START, goal=GOAL, checker=None):
+    checker = checker or Checker()
+    result = RRT(PlaneSampler(), checker, settings, limits).plan(start, goal, seed=seed)
+    return result, checker
+
+
+@pytest.mark.parametrize("settings", [
+    SETTINGS,
+    RRTSettings(**{**SETTINGS.__dict__, "steer": "linear"}),
+    RRTSettings(**{**SETTINGS.__dict__, "bidirectional": False, "goal_bias": 0.2}),
+], ids=["connect-screw", "connect-linear", "single-tree"])
+def test_it_finds_a_path_through_the_gap_and_every_pose_on_it_was_checked_and_valid(settings):
+    result, checker = plan(settings=settings)
+    assert result.success, result.reason
+    path = result.path
+    np.testing.assert_array_equal(path[0], START)
+    np.testing.assert_allclose(path[-1], GOAL, atol=1e-12)
+    assert all(free(pose)[0] for pose in path)
+    assert all(pose.tobytes() in checker.seen for pose in path)  # nothing returned unchecked
+    assert [info["x"] for info in result.infos] == [float(p[0]) for p in path]  # each pose's own info
+    # Consecutive poses within the edge resolutions: the wall cannot be jumped between two checks.
+    assert np.linalg.norm(np.diff(path[:, :3], axis=0), axis=1).max() <= settings.edge_translation_resolution + 1e-12
+    assert max(rotation_angle(a, b) for a, b in zip(path[:-1], path[1:])) <= settings.edge_rotation_resolution + 1e-12
+    crossing = path[np.abs(path[:, 0] - 0.5) < 0.05]
+    assert len(crossing) and (crossing[:, 1] >= GAP[0]).all() and (crossing[:, 1] <= GAP[1]).all()
+    assert 0 < result.iterations <= FAST.max_iterations and result.nodes >= 2
+
+
+def test_same_seed_same_path_other_seed_other_path():
+    first, second, other = plan(seed=5)[0], plan(seed=5)[0], plan(seed=6)[0]
+    assert first.success and other.success
+    np.testing.assert_array_equal(first.path, second.path)
+    assert first.iterations == second.iterations and first.rejections == second.rejections
+    assert first.path.shape != other.path.shape or not np.array_equal(first.path, other.path)
+
+
+def test_smoothing_shortens_the_path():
+    def length(result):
+        return float(np.linalg.norm(np.diff(result.path[:, :3], axis=0), axis=1).sum())
+
+    raw = plan(seed=1, limits=RRTLimits(max_iterations=3000, smoothing_iterations=0, max_time=20.0))[0]
+    smooth = plan(seed=1, limits=RRTLimits(max_iterations=3000, smoothing_iterations=300, max_time=20.0))[0]
+    assert raw.success and smooth.success
+    assert length(smooth) < length(raw)
+    assert all(free(pose)[0] for pose in smooth.path)
+    # Through the gap, the shortest path is about 0.8 + the detour up to y = 0.4 and down again.
+    assert length(smooth) < 1.6
+
+
+@pytest.mark.parametrize("which", ["start", "goal"])
+def test_a_start_or_goal_inside_the_wall_fails_cleanly(which):
+    inside = make_pose([0.5, 0.1, 0.0], Rotation.identity())
+    result, checker = plan(**{which: inside})
+    assert not result.success
+    assert result.reason.startswith(f"{which} pose is invalid: wall")
+    assert result.path.shape == (0, 7) and result.iterations == 0 and result.nodes == 0
+
+
+def test_a_closed_wall_stops_at_the_iteration_limit():
+    closed = RRTLimits(max_iterations=200, smoothing_iterations=0, max_time=20.0)
+
+    class NoGap(Checker):
+        def __call__(self, pose):
+            ok, reason, info = super().__call__(pose)
+            if ok and WALL[0] <= pose[0] <= WALL[1]:
+                return False, "wall", info
+            return ok, reason, info
+
+    result, _ = plan(limits=closed, checker=NoGap())
+    assert not result.success
+    assert result.reason.startswith("no path (iteration limit: 200 iterations")
+    assert "wall" in result.reason  # the most common rejections are named
+    assert result.iterations == 200 and result.rejections["edge: wall"] > 0
+
+
+def test_the_time_limit_is_kept():
+    slow = Checker(delay=0.002)
+    limits = RRTLimits(max_iterations=10**6, smoothing_iterations=0, max_time=0.3)
+    t0 = time.perf_counter()
+    result, _ = plan(limits=limits, checker=slow, settings=RRTSettings(**{**SETTINGS.__dict__, "max_translation_step": 0.005}))
+    elapsed = time.perf_counter() - t0
+    assert not result.success and "time limit" in result.reason
+    # One extension (connect steps of one edge each) may finish after the deadline: bound it generously.
+    assert elapsed < 0.3 + 1.0
