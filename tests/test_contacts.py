@@ -1,0 +1,35 @@
+"""The contact set shared by the crust and the force QP: construction, defaults, indexing."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from mjcplan.contacts import Contact, ContactSet
+
+
+def test_from_points_normalises_normals_and_fills_defaults():
+    contacts = ContactSet.from_points([[0, 0, 0], [1, 0, 0]], [[0, 0, 2.0], [0, 3.0, 4.0]])
+    np.testing.assert_allclose(contacts.normals, [[0, 0, 1], [0, 0.6, 0.8]])
+    np.testing.assert_array_equal(contacts.distances, [0.0, 0.0])
+    np.testing.assert_array_equal(contacts.geoms, [-1, -1])
+    assert contacts.geoms.dtype.kind == "i"
+
+
+def test_a_single_point_is_a_set_of_one():
+    contacts = ContactSet.from_points([0.1, 0.2, 0.3], [0, 0, 1], distances=[-0.002], geoms=[7])
+    assert len(contacts) == 1
+    contact = contacts[0]
+    assert isinstance(contact, Contact)
+    np.testing.assert_array_equal(contact.point, [0.1, 0.2, 0.3])
+    assert contact.distance == -0.002 and contact.geom == 7
+    assert type(contact.distance) is float and type(contact.geom) is int
+
+
+def test_iteration_indexing_and_empty():
+    contacts = ContactSet.from_points(np.arange(9.0).reshape(3, 3), [[0, 0, 1]] * 3, distances=[0.0, 0.001, 0.002])
+    assert [c.distance for c in contacts] == [0.0, 0.001, 0.002]
+    assert len(ContactSet.empty()) == 0 and list(ContactSet.empty()) == []
+    assert ContactSet.empty().points.shape == (0, 3)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        contacts.points = np.zeros((0, 3))
