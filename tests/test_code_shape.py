@@ -9,7 +9,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "mjcplan"
 TESTS = Path(__file__).resolve().parent
 MAX_LINES = 80
 # Modules tested under another name (module -> test file) and the package's own boilerplate.
-TESTED_AS = {"replaying": "test_replay", "mcapinspect": "test_mcaplog", "pipeline": "test_planning"}
+TESTED_AS = {"replaying": "test_replay", "pipeline": "test_planning"}
 NO_TESTS = {"__init__", "__main__"}
 
 
