@@ -8,8 +8,8 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "mjcplan"
 TESTS = Path(__file__).resolve().parent
 MAX_LINES = 80
-# Modules tested under another name (module -> test file) and the package's own boilerplate.
-TESTED_AS = {"replaying": "test_replay", "pipeline": "test_planning"}
+# Modules whose test file has another name (module -> test file), and the package's own boilerplate.
+TESTED_AS: dict = {}
 NO_TESTS = {"__init__", "__main__"}
 
 
