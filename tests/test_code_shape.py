@@ -8,9 +8,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "mjcplan"
 TESTS = Path(__file__).resolve().parent
 MAX_LINES = 80
-# Modules whose test file has another name (module -> test file), and the package's own boilerplate.
-TESTED_AS: dict = {}
-NO_TESTS = {"__init__", "__main__"}
+NO_TESTS = {"__init__", "__main__"}  # boilerplate (test_packaging runs python -m mjcplan)
 
 
 def functions(path: Path):
@@ -54,7 +52,7 @@ def test_every_module_has_a_test_file():
     for path in sorted(PACKAGE.glob("*.py")):
         if path.stem in NO_TESTS:
             continue
-        test = TESTED_AS.get(path.stem, f"test_{path.stem}")
+        test = f"test_{path.stem}"
         if not (TESTS / f"{test}.py").is_file():
             missing.append(f"{path.name} -> tests/{test}.py")
     assert not missing, "modules without a test file: " + ", ".join(missing)
