@@ -67,7 +67,7 @@ from dm_control.rl import control
 from dm_env import specs
 
 from .errors import ParameterError
-from .poses import compose, quat_angle, rotation_angle
+from .poses import compose, inverse, quat_angle, rotation_angle
 from .scene import ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, Scene, load_scene
 
 TORQUE_MODES = ("enforced", "reported")
@@ -244,14 +244,10 @@ def back_off_configuration(scene: Scene, q_final: np.ndarray, grasp, distance: f
 def _set_weld(model: mujoco.MjModel, data: mujoco.MjData, eq: int) -> None:
     """Weld relpose = the object's pose in the gripper frame, as it is in ``data`` now."""
     b1, b2 = model.eq_obj1id[eq], model.eq_obj2id[eq]
-    rel_pos = data.xmat[b1].reshape(3, 3).T @ (data.xpos[b2] - data.xpos[b1])
-    inv = np.zeros(4)
-    mujoco.mju_negQuat(inv, data.xquat[b1])
-    rel_quat = np.zeros(4)
-    mujoco.mju_mulQuat(rel_quat, inv, data.xquat[b2])
+    relative = compose(inverse(np.concatenate([data.xpos[b1], data.xquat[b1]])), np.concatenate([data.xpos[b2], data.xquat[b2]]))
     model.eq_data[eq, 0:3] = 0.0  # anchor at body2's origin
-    model.eq_data[eq, 3:6] = rel_pos
-    model.eq_data[eq, 6:10] = rel_quat
+    model.eq_data[eq, 3:6] = relative[:3]
+    model.eq_data[eq, 6:10] = relative[3:]
     model.eq_data[eq, 10] = 1.0  # torque scale
 
 
