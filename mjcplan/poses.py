@@ -19,15 +19,16 @@ x, y, z]``); :func:`to_se3` / :func:`from_se3` convert, and every pose this modu
   :func:`screw_path` does not have that loss.)
 
 Two functions have a vectorised numpy path, because the RRT calls them per edge and per nearest-node
-query (measured on 2 loaded cores: 50 screw poses in one call 150 µs, against 50 × 87 µs through
-``SE3.exp``; the angle from 2000 tree nodes 47 µs, against 2000 × 1.4 µs one by one):
+query (medians on 2 loaded cores: 50 screw poses in one call 450 µs, against 50 × 85 µs through
+``SE3.exp``, which is the faster for one pose, 85 against 280 µs; the angles from 2000 tree nodes 27 µs,
+as fast as ``2 arccos |p·q|`` alone, against 2000 × 1.4 µs one by one):
 
 - :func:`screw_path`, the screw at many fractions: ``exp(s ξ)`` has the closed form rotation
   ``exp(s ω)`` and translation ``s v + c_1(s) ω × v + c_2(s) ω × (ω × v)`` with
-  ``c_1 = (1 - cos sθ)/θ²``, ``c_2 = (sθ - sin sθ)/θ³`` (``J_l(sω) s v`` expanded);
+  ``c_1 = (1 - cos sθ)/θ² = 2 sin²(sθ/2)/θ²``, ``c_2 = (sθ - sin sθ)/θ³`` (``J_l(sω) s v`` expanded);
 - :func:`quat_angles`, the angle between one quaternion and many: for unit 4-vectors ``p``, ``q`` with
-  ``p·q ≥ 0`` (else ``-q``) at an angle α in R⁴, the rotation angle is ``2α = 4 arcsin(‖p - q‖ / 2)``
-  (the chord form stays accurate near 0, where ``2 arccos(p·q)`` loses half the digits).
+  ``p·q ≥ 0`` (else ``-q``) at an angle α in R⁴, the rotation angle is ``2α = 2 arccos(p·q)``, and where
+  ``p·q > 1 - 10⁻⁴`` (turns under 1.6°), where arccos loses half the digits, ``4 arcsin(‖p - q‖ / 2)``.
 
 The tests check both against mink to 1e-12. :func:`quat_angle` is MuJoCo's ``mju_subQuat`` (the C
 routine mink's own ``SO3`` is built on), ten times faster than the same through ``SO3`` objects.
@@ -47,6 +48,7 @@ from .errors import PoseError
 
 UNIT_QUAT_TOLERANCE = 1e-6
 SMALL_ANGLE = 1e-9  # rad: below it a relative rotation is none (the screw degenerates to a slide)
+NEAR_ONE = 1.0 - 1e-4  # |p·q| above it: quat_angles uses the chord form (arccos' slope there is at most 71)
 
 
 def as_pose(pose, name: str = "pose") -> np.ndarray:
@@ -124,9 +126,14 @@ def quat_angle(quat_a: np.ndarray, quat_b: np.ndarray) -> float:
 def quat_angles(quats: np.ndarray, quat: np.ndarray) -> np.ndarray:
     """:func:`quat_angle` from each row of ``quats`` (N, 4) to ``quat`` (4,), vectorised (module docstring)."""
     quats = np.asarray(quats, dtype=float)
-    difference = quats - np.copysign(1.0, quats @ quat)[:, None] * quat
-    chord = np.sqrt(np.einsum("ij,ij->i", difference, difference))
-    return 4.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))
+    dots = quats @ quat
+    angles = 2.0 * np.arccos(np.minimum(np.abs(dots), 1.0))
+    near = np.flatnonzero(np.abs(dots) > NEAR_ONE)  # where arccos loses digits: the chord form
+    if near.size:
+        difference = quats[near] - np.copysign(1.0, dots[near])[:, None] * quat
+        chord = np.sqrt(np.einsum("ij,ij->i", difference, difference))
+        angles[near] = 4.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))
+    return angles
 
 
 def rotation_angle(pose_a: np.ndarray, pose_b: np.ndarray) -> float:

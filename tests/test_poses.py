@@ -63,7 +63,9 @@ def test_vectorised_angles_equal_the_one_by_one_angle_near_zero_and_near_pi():
     rng = np.random.default_rng(3)
     reference = random_pose(rng)[3:]
     base = Rotation.from_quat(np.roll(reference, -1))
-    angles = np.concatenate([[0.0, 1e-10, 1e-7, 1e-4], rng.uniform(0, np.pi, 40), [np.pi - 1e-7, np.pi - 1e-12, np.pi]])
+    switch = 2 * np.arccos(1 - 1e-4)  # where quat_angles changes formula
+    angles = np.concatenate([[0.0, 1e-10, 1e-7, 1e-4, switch * (1 - 1e-9), switch * (1 + 1e-9)], rng.uniform(0, np.pi, 40),
+                             [np.pi - 1e-7, np.pi - 1e-12, np.pi]])
     axes = rng.normal(size=(len(angles), 3))
     rotations = base * Rotation.from_rotvec(axes / np.linalg.norm(axes, axis=1, keepdims=True) * angles[:, None])
     quats = np.roll(rotations.as_quat(), 1, axis=1)
