@@ -10,7 +10,7 @@ x, y, z]``); :func:`to_se3` / :func:`from_se3` convert, and every pose this modu
 - ``interpolate(a, b, s)``: ``p_a + s (p_b - p_a)`` and ``R_a exp(s log(R_a^{-1} R_b))`` (slerp);
 - ``screw_interpolate(a, b, s) = T_a exp(s ξ)`` with the twist ``ξ = [v, ω] = log(T_a^{-1} T_b)``
   (:func:`screw_twist`): the screw motion (Chasles) from a to b, a turn about one fixed line with a slide
-  along it. It is mink's ``SE3.interpolate``. An object pivoting on an edge moves exactly like this, so the
+  along it. It is mink's ``SE3.interpolate`` (but for the half turn). An object pivoting on an edge moves exactly like this, so the
   edge stays put at every fraction (a straight line plus slerp about the object's origin would lift it).
   ``long_way`` turns the other way round the same line: ``ω' = ω (θ - 2π)/θ`` with ``θ = ‖ω‖`` and
   ``v' = J_l(ω')^{-1} t`` (``J_l`` SO(3)'s left Jacobian, ``t`` the relative translation), so that
@@ -30,8 +30,9 @@ as fast as ``2 arccos |p·q|`` alone, against 2000 × 1.4 µs one by one):
   ``p·q ≥ 0`` (else ``-q``) at an angle α in R⁴, the rotation angle is ``2α = 2 arccos(p·q)``, and where
   ``p·q > 1 - 10⁻⁴`` (turns under 1.6°), where arccos loses half the digits, ``4 arcsin(‖p - q‖ / 2)``.
 
-The tests check both against mink to 1e-12. :func:`quat_angle` is MuJoCo's ``mju_subQuat`` (the C
-routine mink's own ``SO3`` is built on), ten times faster than the same through ``SO3`` objects.
+The tests check both against mink to 1e-12. :func:`quat_angle` and :func:`rotation_log` are MuJoCo's
+``mju_subQuat`` (mink's ``SO3`` is built on MuJoCo's C quaternion routines too), seven times faster than
+the same through ``SO3`` objects (1.4 against 9 µs) and right at the half turn.
 """
 
 from __future__ import annotations
