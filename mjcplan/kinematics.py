@@ -23,7 +23,7 @@ import numpy as np
 
 from .limits import JointTorqueLimit
 from .poses import compose, inverse, quat_angle, rotation, to_se3
-from .scene import ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, OBJECT_BODY, Scene, body_geoms, robot_bodies
+from .scene import ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, OBJECT_BODY, Scene, body_geoms, environment_geoms, robot_bodies
 
 GRIPPER_BODIES = ("gripper_base", "left_finger", "right_finger")
 
@@ -68,6 +68,7 @@ class ArmModel:
         self.is_robot_geom[self.robot_geoms] = True
         self.gripper_geoms = body_geoms(self.model, [self.model.body(b).id for b in GRIPPER_BODIES])
         self.object_geoms = body_geoms(self.model, [self.model.body(OBJECT_BODY).id])
+        self.environment_geoms = environment_geoms(self.model)
         self._torques = JointTorqueLimit(self.model, "tcp", self.arm_dof, scene.robot.torque_limits)
         self.configuration = mink.Configuration(self.model)
         self.q_rest = self.rest_configuration()
@@ -197,11 +198,8 @@ class ArmModel:
         for g in self.gripper_geoms:
             self.data.geom_xpos[g] = rot_move.apply(geom_pos[g]) + move[:3]
             self.data.geom_xmat[g] = (rot_move.as_matrix() @ geom_mat[g].reshape(3, 3)).ravel()
-        others = [g for g in range(self.model.ngeom) if not self.is_robot_geom[g] and (object_pose is not None or g not in self.object_geoms)]
         for g in self.gripper_geoms:
-            for other in others:
-                if other in self.object_geoms:
-                    continue  # fingers and palm may touch what they hold
+            for other in self.environment_geoms:  # not the object: fingers and palm may touch what they hold
                 if mujoco.mj_geomDistance(self.model, self.data, int(g), int(other), 0.01, fromto) < 0:
                     hits.add(self.model.geom(other).name or f"geom{other}")
         return sorted(hits)

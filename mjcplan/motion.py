@@ -28,7 +28,7 @@ import numpy as np
 
 from .kinematics import ArmModel
 from .limits import BaseStepLimit, JointTorqueLimit
-from .scene import Scene, environment_geoms
+from .scene import Scene
 
 POSITION_TOLERANCE = 5e-3  # m, ε_p
 ROTATION_TOLERANCE = np.radians(2.0)  # rad, ε_R
@@ -78,7 +78,7 @@ def optimise_robot_motion(scene: Scene, candidate, path: np.ndarray, hand_forces
     limits = [mink.ConfigurationLimit(model), velocity, base]
     if collision_avoidance:
         arm_geoms = [int(g) for g in arm.robot_geoms if model.geom_bodyid[g] != model.body("base").id]
-        env_geoms = [int(g) for g in environment_geoms(model)]
+        env_geoms = [int(g) for g in arm.environment_geoms]
         limits.append(mink.CollisionAvoidanceLimit(model, [(arm_geoms, env_geoms)], minimum_distance_from_collisions=0.005,
                                                    collision_detection_distance=0.03))
     if torque_limit:
