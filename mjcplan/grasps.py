@@ -56,6 +56,10 @@ from .scene import Scene
 from .statics import min_hand_force
 
 FEASIBLE, COLLIDED, UNREACHABLE, INFEASIBLE_WIDTH = "feasible", "collided", "unreachable", "infeasible width"
+# PoseCheck.cause: why a grasp was rejected at a pose, one value per test of check_grasp (in its order).
+TOO_WIDE, GRIPPER_COLLISION, OUT_OF_REACH, IK_FAILED, ROBOT_COLLISION = (
+    "too wide", "gripper collision", "out of reach", "ik failed", "robot collision")
+REJECTION_CAUSES = (TOO_WIDE, GRIPPER_COLLISION, OUT_OF_REACH, IK_FAILED, ROBOT_COLLISION)
 # Annotation costs about 0.12 ms and 25 kB per object face (measured: 16k faces 2.4 s, 99k faces 12.5 s and
 # 2.1 GB); meshes above this are refused with a one-line message that says how to decimate them.
 MAX_ANNOTATION_FACES = 20000
@@ -114,6 +118,9 @@ class PoseCheck:
     q: np.ndarray | None = None  # ArmModel configuration (base_x, joint1..7)
     position_error: float = np.inf
     rotation_error: float = np.inf
+    cause: str = ""  # one of REJECTION_CAUSES when rejected, "" when feasible
+    geoms: tuple = ()  # what the gripper or the robot cuts: environment geom names ("object" for the object)
+    miss: float = np.nan  # m by which it missed: gripper penetration, TCP beyond the reach, IK's position error
 
 
 @dataclass(frozen=True, eq=False)
@@ -335,27 +342,34 @@ def reach_possible(scene: Scene, tcp: np.ndarray) -> bool:
 def check_grasp(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel | None = None) -> PoseCheck:
     """Feasibility of ``grasp`` with the object at ``object_pose`` (see the module docstring)."""
     arm = arm or ArmModel(scene)
-    if grasp.width > scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE:
-        return PoseCheck(INFEASIBLE_WIDTH, f"{grasp.width * 1000:.0f} mm does not fit the {scene.robot.gripper_max_opening * 1000:.0f} mm gripper")
+    max_width = scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE
+    if grasp.width > max_width:
+        return PoseCheck(INFEASIBLE_WIDTH, f"{grasp.width * 1000:.0f} mm does not fit the {scene.robot.gripper_max_opening * 1000:.0f} mm gripper",
+                         cause=TOO_WIDE, miss=grasp.width - max_width)
     tcp = grasp.tcp_pose(object_pose)
     arm.set_fingers(grasp.width + 2 * WIDTH_CLEARANCE)
-    hits = arm.gripper_collisions_at(tcp)
+    distances = arm.gripper_distances_at(tcp)
+    hits = sorted(name for name, distance in distances.items() if distance < 0)
     if hits:
-        return PoseCheck(COLLIDED, "gripper cuts " + ", ".join(hits))
+        return PoseCheck(COLLIDED, "gripper cuts " + ", ".join(hits), cause=GRIPPER_COLLISION, geoms=tuple(hits),
+                         miss=-min(distances.values()))
     if not reach_possible(scene, tcp[:3]):
-        return PoseCheck(UNREACHABLE, "TCP beyond the arm's reach from every base position")
-    best = None
+        beyond = np.linalg.norm(tcp[:3] - shoulder_position(scene, base_position_for_tcp(scene, tcp[:3]))) - scene.robot.tcp_reach
+        return PoseCheck(UNREACHABLE, "TCP beyond the arm's reach from every base position", cause=OUT_OF_REACH, miss=float(beyond))
+    best, closest = None, np.inf
     for seed_q in _ik_seeds(arm, tcp):
         result = arm.solve_tcp(tcp, seed_q)
+        closest = min(closest, result.position_error)
         if result.position_error < IK_POSITION_TOLERANCE and result.rotation_error < IK_ROTATION_TOLERANCE:
             collisions = arm.robot_collisions(result.q, object_pose)
             if not collisions:
                 return PoseCheck(FEASIBLE, "", result.q, result.position_error, result.rotation_error)
             best = best or PoseCheck(COLLIDED, "robot cuts " + ", ".join(sorted({f"{a}-{b}" for a, b in collisions})),
-                                     result.q, result.position_error, result.rotation_error)
+                                     result.q, result.position_error, result.rotation_error, cause=ROBOT_COLLISION,
+                                     geoms=tuple(sorted({b for _, b in collisions})))
     if best is not None:
         return best
-    return PoseCheck(UNREACHABLE, "IK did not reach the TCP within 1 mm and 0.5 deg")
+    return PoseCheck(UNREACHABLE, "IK did not reach the TCP within 1 mm and 0.5 deg", cause=IK_FAILED, miss=float(closest))
 
 
 def _hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray, next_pose: np.ndarray | None = None) -> float:

@@ -203,6 +203,12 @@ class ArmModel:
     def gripper_collisions_at(self, tcp_pose: np.ndarray, object_pose: np.ndarray | None = None) -> list[str]:
         """Environment geoms the gripper alone would penetrate with its TCP at ``tcp_pose`` (no arm, no IK):
         a cheap first test before solving IK."""
+        return sorted(name for name, distance in self.gripper_distances_at(tcp_pose, object_pose).items() if distance < 0)
+
+    def gripper_distances_at(self, tcp_pose: np.ndarray, object_pose: np.ndarray | None = None,
+                             distmax: float = 0.01) -> dict[str, float]:
+        """{environment geom: the smallest signed distance (m) of any gripper geom to it} for the geoms within
+        ``distmax`` of the gripper alone with its TCP at ``tcp_pose``; negative is penetration."""
         from .poses import compose, inverse
 
         self.set_object(object_pose if object_pose is not None else np.array([0, 0, -100.0, 1, 0, 0, 0]))
@@ -211,7 +217,7 @@ class ArmModel:
         # Gripper geom poses relative to the TCP, then moved rigidly to the target TCP.
         tcp_now = np.concatenate([self.data.site_xpos[self.tcp_site], _mat_to_quat(self.data.site_xmat[self.tcp_site])])
         move = compose(tcp_pose, inverse(tcp_now))
-        hits = set()
+        distances: dict[str, float] = {}
         fromto = np.zeros(6)
         rot_move = rotation(move)
         geom_pos = self.data.geom_xpos.copy()
@@ -224,9 +230,11 @@ class ArmModel:
             for other in others:
                 if other in self.object_geoms:
                     continue  # fingers and palm may touch what they hold
-                if mujoco.mj_geomDistance(self.model, self.data, int(g), int(other), 0.01, fromto) < 0:
-                    hits.add(self.model.geom(other).name or f"geom{other}")
-        return sorted(hits)
+                distance = mujoco.mj_geomDistance(self.model, self.data, int(g), int(other), distmax, fromto)
+                if distance < distmax:
+                    name = self.model.geom(other).name or f"geom{other}"
+                    distances[name] = min(distance, distances.get(name, np.inf))
+        return distances
 
 
 def _mat_to_quat(mat9: np.ndarray) -> np.ndarray:

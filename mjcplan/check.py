@@ -1,0 +1,304 @@
+"""Can this task be attempted? A scene's start and goal, and its grasps, checked before any planning.
+
+:func:`check_scene` answers, for the start and the goal pose of the object:
+
+- **contact**: the crust classification (:func:`mjcplan.crust.classify`) at ``thickness`` (default 5 mm, the
+  paper's thinnest crust): ``contact`` (resting on its supports, named), ``collision`` (penetrating, by how
+  much and into what) or ``free`` (floating, how far above the nearest environment geom, measured up to
+  10 cm);
+- **at rest by itself**: the object alone in the environment (the robot removed), let go for
+  ``SETTLE_TIME`` of physics: how far it moves and turns. More than ``REST_MOTION`` / ``REST_ROTATION`` means
+  it is not at rest where the scene puts it (it would be held, or it slides or tips);
+- **grasps**: every annotated grasp (:func:`mjcplan.grasps.annotate_grasps`) checked at both poses by
+  :func:`mjcplan.grasps.check_grasp`, the rejections counted by cause (:data:`~mjcplan.grasps.REJECTION_CAUSES`)
+  and by what was hit; the nearest misses (rejected grasps with the smallest ``PoseCheck.miss``: how deep the
+  gripper cut, how far beyond the reach, how far the IK stopped short); one sentence of advice per dominant
+  cause.
+
+The task can be attempted (:attr:`SceneCheck.ok`) when the start and the goal are both in contact, neither
+penetrates, and some grasp is feasible at both; otherwise :attr:`SceneCheck.reason` says why, in one line.
+:func:`render_check` draws the start and the goal with the grasps coloured by their outcome (the paper's
+Fig. 5b: green feasible, red collided, yellow unreachable, grey too wide).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from .crust import COLLISION, CONTACT, COMPILED_MARGIN, check_thickness, classify, planning_spec
+from .grasps import (
+    FEASIBLE, GRIPPER_COLLISION, IK_FAILED, OUT_OF_REACH, ROBOT_COLLISION, TOO_WIDE, WIDTH_CLEARANCE, annotate_grasps,
+    check_grasp,
+)
+from .kinematics import ArmModel
+from .poses import rotation_angle
+from .scene import Scene
+
+SETTLE_TIME = 0.5  # s of physics with the object alone
+REST_MOTION = 0.005  # m: moving more than this alone, the object is not at rest
+REST_ROTATION = np.radians(2.0)  # rad
+DEFAULT_THICKNESS = 0.005  # m
+NEAREST_MISSES = 5
+
+
+@dataclass(frozen=True)
+class PoseReport:
+    """The object at one of the scene's poses (``name``: "start" or "goal")."""
+
+    name: str
+    status: str  # free | contact | collision, at ``thickness``
+    thickness: float  # m
+    distance: float  # m, the smallest signed object-environment distance (inf beyond 10 cm)
+    nearest: str  # the environment geom at that distance ("" beyond 10 cm)
+    supports: tuple  # environment geoms within the thickness
+    settle_motion: float  # m the object moves alone in SETTLE_TIME
+    settle_rotation: float  # rad it turns
+    feasible: int  # grasps feasible at this pose
+    rejections: dict  # cause -> grasps rejected here for it
+    hit: dict  # "cause: geom" -> grasps that cut that geom here
+
+    @property
+    def at_rest(self) -> bool:
+        return self.settle_motion <= REST_MOTION and self.settle_rotation <= REST_ROTATION
+
+
+@dataclass(frozen=True)
+class Miss:
+    """A rejected grasp and by how much it missed (``PoseCheck.miss``, m; nan when not measured)."""
+
+    grasp: int  # Grasp.index
+    where: str  # "start" | "goal" | "start and goal"
+    cause: str
+    geoms: tuple
+    miss: float
+    detail: str
+
+
+@dataclass(frozen=True)
+class SceneCheck:
+    """What :func:`check_scene` found (see the module docstring)."""
+
+    scene: str
+    grasps: int  # annotated
+    too_wide_pairs: int  # antipodal pairs wider than the gripper, never annotated
+    feasible_both: int  # grasps feasible at the start and at the goal
+    start: PoseReport
+    goal: PoseReport
+    nearest_misses: tuple  # Miss, nearest first
+    advice: tuple  # sentences: what to change
+    reason: str  # "" when ok, else one line
+    outcomes: tuple = ()  # (Grasp, start PoseCheck, goal PoseCheck) for every grasp, for the picture
+
+    @property
+    def ok(self) -> bool:
+        return not self.reason
+
+    def to_dict(self) -> dict:
+        def pose(report: PoseReport) -> dict:
+            return {"status": report.status, "thickness": report.thickness, "distance": _finite(report.distance),
+                    "nearest": report.nearest, "supports": list(report.supports), "at_rest": report.at_rest,
+                    "settle_motion": report.settle_motion, "settle_rotation": report.settle_rotation,
+                    "feasible_grasps": report.feasible, "rejections": dict(report.rejections), "hit": dict(report.hit)}
+
+        return {"scene": self.scene, "ok": self.ok, "reason": self.reason, "grasps": self.grasps,
+                "too_wide_pairs": self.too_wide_pairs, "feasible_both": self.feasible_both,
+                "start": pose(self.start), "goal": pose(self.goal), "advice": list(self.advice),
+                "nearest_misses": [{"grasp": m.grasp, "where": m.where, "cause": m.cause, "geoms": list(m.geoms),
+                                    "miss": _finite(m.miss), "detail": m.detail} for m in self.nearest_misses]}
+
+
+def _finite(value: float):
+    return float(value) if np.isfinite(value) else None
+
+
+def settle(scene: Scene, pose: np.ndarray, duration: float = SETTLE_TIME) -> tuple[float, float]:
+    """(m moved, rad turned) by the object let go at ``pose`` alone in the environment for ``duration`` s
+    of the scene's own physics (the robot removed: an MjSpec edit)."""
+    model = planning_spec(scene).compile()
+    data = mujoco.MjData(model)
+    adr = int(model.jnt_qposadr[model.body_jntadr[model.body("object").id]])
+    data.qpos[adr : adr + 7] = pose
+    for _ in range(max(1, int(round(duration / model.opt.timestep)))):
+        mujoco.mj_step(model, data)
+    end = data.qpos[adr : adr + 7].copy()
+    if not np.all(np.isfinite(end)):
+        return np.inf, np.inf
+    return float(np.linalg.norm(end[:3] - pose[:3])), float(rotation_angle(pose, end))
+
+
+def _pose_contact(scene: Scene, pose: np.ndarray, thickness: float) -> tuple:
+    """(status, distance, nearest geom, supports) of the object at ``pose``."""
+    state = classify(scene, pose, thickness)
+    wide = classify(scene, pose, COMPILED_MARGIN)  # the nearest geom within 10 cm, wherever it is
+    nearest = ""
+    if len(wide.contacts):
+        nearest = scene.geom_name(int(wide.contacts.geoms[int(np.argmin(wide.contacts.distances))]))
+    supports = tuple(sorted({scene.geom_name(int(g)) for g in state.contacts.geoms}))
+    return state.status, wide.min_distance, nearest, supports
+
+
+def _rejection_counts(checks: list) -> tuple[int, dict, dict]:
+    feasible = sum(1 for check in checks if check.status == FEASIBLE)
+    causes = Counter(check.cause or check.status for check in checks if check.status != FEASIBLE)
+    hit = Counter(f"{check.cause}: {geom}" for check in checks if check.status != FEASIBLE for geom in check.geoms)
+    return feasible, dict(causes.most_common()), dict(hit.most_common())
+
+
+def check_scene(scene: Scene, thickness: float = DEFAULT_THICKNESS, settle_time: float = SETTLE_TIME) -> SceneCheck:
+    """Check ``scene`` before planning: see the module docstring."""
+    thickness = check_thickness(thickness)
+    grasp_set = annotate_grasps(scene)
+    arm = ArmModel(scene)
+    outcomes = tuple((g, check_grasp(scene, g, scene.start_pose, arm), check_grasp(scene, g, scene.goal_pose, arm))
+                     for g in grasp_set.grasps)
+    reports = []
+    for index, (name, pose) in enumerate((("start", scene.start_pose), ("goal", scene.goal_pose))):
+        status, distance, nearest, supports = _pose_contact(scene, pose, thickness)
+        motion, turn = settle(scene, pose, settle_time)
+        feasible, causes, hit = _rejection_counts([outcome[1 + index] for outcome in outcomes])
+        reports.append(PoseReport(name, status, thickness, distance, nearest, supports, motion, turn, feasible, causes, hit))
+    start, goal = reports
+    both = sum(1 for _, s, g in outcomes if s.status == FEASIBLE and g.status == FEASIBLE)
+    misses = _nearest_misses(outcomes)
+    advice = _advice(scene, start, goal, both, grasp_set.infeasible_width, len(outcomes), misses)
+    return SceneCheck(scene.name, len(outcomes), grasp_set.infeasible_width, both, start, goal, misses, advice,
+                      _reason(start, goal, both, len(outcomes)), outcomes)
+
+
+def _reason(start: PoseReport, goal: PoseReport, both: int, annotated: int) -> str:
+    for report in (start, goal):
+        if report.status == COLLISION:
+            return f"the object penetrates {report.nearest} by {-report.distance * 1000:.1f} mm at the {report.name}"
+    for report in (start, goal):
+        if report.status != CONTACT:
+            where = (f"{report.distance * 1000:.1f} mm from {report.nearest}" if np.isfinite(report.distance)
+                     else "more than 10 cm from any environment geom")
+            return f"the object floats at the {report.name} ({where}; the crust is {report.thickness * 1000:.0f} mm)"
+    if annotated == 0:
+        return "no grasp is annotated on the object: it has no feature the gripper can pinch"
+    if both == 0:
+        return (f"no grasp of {annotated} is feasible at both start and goal ({start.feasible} at the start, "
+                f"{goal.feasible} at the goal)")
+    return ""
+
+
+def _nearest_misses(outcomes) -> tuple:
+    """Rejected grasps, those feasible at one end first, then by how little they missed."""
+    rows = []
+    for grasp, start, goal in outcomes:
+        failed = [(name, check) for name, check in (("start", start), ("goal", goal)) if check.status != FEASIBLE]
+        if not failed:
+            continue
+        name, check = failed[0]
+        where = "start and goal" if len(failed) == 2 else name
+        miss = check.miss if np.isfinite(check.miss) else np.inf
+        rows.append((len(failed), miss, grasp.index, Miss(grasp.index, where, check.cause or check.status,
+                                                          tuple(check.geoms), check.miss, check.detail)))
+    rows.sort(key=lambda row: row[:3])
+    return tuple(row[3] for row in rows[:NEAREST_MISSES])
+
+
+def _cause_advice(scene: Scene, report: PoseReport, misses: tuple) -> str:
+    """One sentence for the commonest rejection at ``report``'s pose."""
+    cause = next(iter(report.rejections))
+    nearest = [m for m in misses if m.cause == cause and report.name in m.where and np.isfinite(m.miss)]
+    near = f" (the nearest by {nearest[0].miss * 1000:.0f} mm)" if nearest else ""
+    pinch = (scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE) * 1000
+    geoms = [key.split(": ", 1)[1] for key in report.hit if key.startswith(f"{cause}: ")]
+    what = ", ".join(geoms[:3]) or "the environment"
+    if cause == GRIPPER_COLLISION:
+        return (f"the fingers collide with {what} at the {report.name}{near}: raise the object or give it a feature "
+                f"<= {pinch:.0f} mm the pads can pinch with room for a finger (about 2 cm) around it")
+    if cause == ROBOT_COLLISION:
+        return f"the arm collides with {what} at the {report.name}: move the object or that geom so the arm passes clear"
+    if cause == OUT_OF_REACH:
+        return (f"the grasps at the {report.name} lie beyond the arm's reach{near}: bring the object within "
+                f"{scene.robot.tcp_reach:.3f} m of the shoulder ({scene.robot.shoulder_offset[2]:.3f} m up, over the "
+                f"base's slide x in [{scene.robot.base_range[0]:g}, {scene.robot.base_range[1]:g}] m)")
+    if cause == IK_FAILED:
+        return (f"IK does not reach the grasps at the {report.name}{near}: the wrist (at most 649 mm from the shoulder), "
+                "not the TCP's reach, is the limit; bring the object nearer the robot or give it features facing it")
+    if cause == TOO_WIDE:
+        return f"the grasped features are wider than the gripper: give the object a feature <= {pinch:.0f} mm thick"
+    return f"{report.rejections[cause]} grasps are rejected at the {report.name} ({cause})"
+
+
+def _advice(scene: Scene, start: PoseReport, goal: PoseReport, both: int, too_wide: int, annotated: int, misses) -> tuple:
+    advice = []
+    for report in (start, goal):
+        if report.status == COLLISION:
+            advice.append(f"raise the object at the {report.name} by {-report.distance * 1000:.1f} mm out of {report.nearest}")
+        elif report.status != CONTACT:
+            where = f"by {report.distance * 1000:.1f} mm onto {report.nearest}" if np.isfinite(report.distance) else "onto a support"
+            advice.append(f"lower the object at the {report.name} {where}: it must rest on the environment")
+        elif not report.at_rest:
+            advice.append(f"alone at the {report.name} the object moves {report.settle_motion * 1000:.0f} mm and turns "
+                          f"{np.degrees(report.settle_rotation):.1f} deg in {SETTLE_TIME} s: it does not rest there by itself")
+    if annotated == 0:
+        pinch = (scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE) * 1000
+        advice.append(f"no antipodal feature <= {pinch:.0f} mm was found ({too_wide} pairs too wide): give the object "
+                      "a rim, edge or handle the pads can pinch")
+    elif both == 0:
+        for report in (start, goal):
+            if report.rejections:
+                advice.append(_cause_advice(scene, report, misses))
+        if start.feasible and goal.feasible:
+            advice.append(f"{start.feasible} grasps are feasible at the start and {goal.feasible} at the goal, but no "
+                          "grasp at both: the object must be held the same way at both ends")
+    return tuple(advice)
+
+
+def _pose_line(report: PoseReport) -> str:
+    if report.status == CONTACT:
+        contact = f"in contact with {', '.join(report.supports)}"
+    elif report.status == COLLISION:
+        contact = f"PENETRATING {report.nearest} by {-report.distance * 1000:.1f} mm"
+    elif np.isfinite(report.distance):
+        contact = f"FLOATING {report.distance * 1000:.1f} mm from {report.nearest}"
+    else:
+        contact = "FLOATING more than 10 cm from the environment"
+    rest = "at rest by itself" if report.at_rest else "NOT at rest by itself"
+    rejected = ", ".join(f"{cause} {count}" for cause, count in report.rejections.items()) or "none"
+    by_cause: dict = {}
+    for key, count in report.hit.items():
+        cause, geom = key.split(": ", 1)
+        by_cause.setdefault(cause, []).append(f"{geom} {count}")
+    hit = "; ".join(f"{cause} with {', '.join(geoms)}" for cause, geoms in by_cause.items())
+    return (f"{report.name:<5}  {contact} (crust {report.thickness * 1000:.0f} mm); {rest} (alone for {SETTLE_TIME} s: "
+            f"{report.settle_motion * 1000:.1f} mm, {np.degrees(report.settle_rotation):.1f} deg)\n"
+            f"       grasps feasible {report.feasible}; rejected: {rejected}" + (f"\n       hit: {hit}" if hit else ""))
+
+
+def format_check(check: SceneCheck) -> str:
+    """The check as text: one block per pose, the nearest misses, the advice, and a last line OK or FAIL."""
+    lines = [f"{check.scene}: {check.grasps} grasps annotated ({check.too_wide_pairs} antipodal pairs too wide for "
+             f"the gripper), {check.feasible_both} feasible at both start and goal",
+             _pose_line(check.start), _pose_line(check.goal)]
+    if check.nearest_misses and not check.ok:
+        lines.append("nearest misses:")
+        for m in check.nearest_misses:
+            by = f", missed by {m.miss * 1000:.1f} mm" if np.isfinite(m.miss) else ""
+            lines.append(f"  grasp #{m.grasp} at the {m.where}: {m.cause}{by} ({m.detail})")
+    lines += [f"advice: {sentence}" for sentence in check.advice]
+    lines.append(f"FAIL: {check.reason}" if not check.ok else
+                 f"OK: the task can be attempted ({check.feasible_both} grasps feasible at both ends)")
+    return "\n".join(lines)
+
+
+def render_check(scene: Scene, check: SceneCheck, width: int = 640, height: int = 480) -> np.ndarray:
+    """The start and the goal side by side, every grasp drawn at its pose coloured by its outcome there."""
+    from .render import filmstrip, render_grasps
+
+    size = float(np.max(scene.object.mesh.extents))
+    frames = []
+    for index, pose in enumerate((scene.start_pose, scene.goal_pose)):
+        qpos = scene.start_qpos.copy()
+        qpos[scene.object.qpos_adr : scene.object.qpos_adr + 7] = pose
+        checks = [(grasp, outcome[index].status) for grasp, *outcome in check.outcomes]
+        frames.append(render_grasps(scene, checks, pose, qpos, pose[:3], width=width, height=height,
+                                    distance=max(1.2, 1.6 * size), azimuth=60, elevation=-35))
+    return filmstrip(frames)
