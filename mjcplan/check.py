@@ -63,7 +63,7 @@ class PoseReport:
 
     @property
     def at_rest(self) -> bool:
-        return self.settle_motion <= REST_MOTION and self.settle_rotation <= REST_ROTATION
+        return bool(self.settle_motion <= REST_MOTION and self.settle_rotation <= REST_ROTATION)
 
 
 @dataclass(frozen=True)
@@ -181,9 +181,19 @@ def _reason(start: PoseReport, goal: PoseReport, both: int, annotated: int) -> s
     if annotated == 0:
         return "no grasp is annotated on the object: it has no feature the gripper can pinch"
     if both == 0:
-        return (f"no grasp of {annotated} is feasible at both start and goal ({start.feasible} at the start, "
-                f"{goal.feasible} at the goal)")
+        return (f"no grasp of {annotated} is feasible at both start and goal (start: {_tally(start)}; "
+                f"goal: {_tally(goal)})")
     return ""
+
+
+def _tally(report: PoseReport) -> str:
+    """"12 feasible, most rejected: gripper collision with floor (150)"."""
+    text = f"{report.feasible} feasible"
+    if report.rejections:
+        cause, count = next(iter(report.rejections.items()))
+        geoms = [key.split(": ", 1)[1] for key in report.hit if key.startswith(f"{cause}: ")]
+        text += f", most rejected: {cause}" + (f" with {geoms[0]}" if geoms else "") + f" ({count})"
+    return text
 
 
 def _nearest_misses(outcomes) -> tuple:
@@ -206,7 +216,9 @@ def _cause_advice(scene: Scene, report: PoseReport, misses: tuple) -> str:
     """One sentence for the commonest rejection at ``report``'s pose."""
     cause = next(iter(report.rejections))
     nearest = [m for m in misses if m.cause == cause and report.name in m.where and np.isfinite(m.miss)]
-    near = f" (the nearest by {nearest[0].miss * 1000:.0f} mm)" if nearest else ""
+    phrase = {GRIPPER_COLLISION: "the shallowest cuts {} mm into it", OUT_OF_REACH: "the nearest {} mm beyond it",
+              IK_FAILED: "the nearest stops {} mm short"}.get(cause, "missed by {} mm")
+    near = f" ({phrase.format(f'{nearest[0].miss * 1000:.0f}')})" if nearest else ""
     pinch = (scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE) * 1000
     geoms = [key.split(": ", 1)[1] for key in report.hit if key.startswith(f"{cause}: ")]
     what = ", ".join(geoms[:3]) or "the environment"
@@ -243,9 +255,10 @@ def _advice(scene: Scene, start: PoseReport, goal: PoseReport, both: int, too_wi
         advice.append(f"no antipodal feature <= {pinch:.0f} mm was found ({too_wide} pairs too wide): give the object "
                       "a rim, edge or handle the pads can pinch")
     elif both == 0:
-        for report in (start, goal):
-            if report.rejections:
-                advice.append(_cause_advice(scene, report, misses))
+        sentences = [_cause_advice(scene, report, misses) for report in (start, goal) if report.rejections]
+        if len(sentences) == 2 and sentences[1] == sentences[0].replace("at the start", "at the goal"):
+            sentences = [sentences[0].replace("at the start", "at the start and at the goal")]
+        advice += sentences
         if start.feasible and goal.feasible:
             advice.append(f"{start.feasible} grasps are feasible at the start and {goal.feasible} at the goal, but no "
                           "grasp at both: the object must be held the same way at both ends")
@@ -299,6 +312,9 @@ def render_check(scene: Scene, check: SceneCheck, width: int = 640, height: int 
         qpos = scene.start_qpos.copy()
         qpos[scene.object.qpos_adr : scene.object.qpos_adr + 7] = pose
         checks = [(grasp, outcome[index].status) for grasp, *outcome in check.outcomes]
+        # From beyond the object, looking back towards the robot (which then hides nothing), 30 deg to one side.
+        away = pose[:2] - np.array([np.clip(pose[0], *scene.robot.base_range), 0.0])
+        azimuth = np.degrees(np.arctan2(-away[1], -away[0])) + 30.0 if np.linalg.norm(away) > 1e-6 else 60.0
         frames.append(render_grasps(scene, checks, pose, qpos, pose[:3], width=width, height=height,
-                                    distance=max(1.2, 1.6 * size), azimuth=60, elevation=-35))
+                                    distance=max(1.2, 1.6 * size), azimuth=azimuth, elevation=-40))
     return filmstrip(frames)

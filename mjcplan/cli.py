@@ -1,13 +1,14 @@
 """The ``mjcplan`` command line.
 
     mjcplan demo                      run on tatami_flip with the defaults (the README's main job)
-    mjcplan run SCENE                 plan, optimise, replay with and without the table, logs in logs/
+    mjcplan check SCENE [--out P.png] can the task be attempted? contact, rest, grasps by outcome, advice
+    mjcplan run SCENE [--remove NAME|none]  plan, optimise, replay with and without the table, logs in logs/
     mjcplan plan SCENE --out P.npz    plan only, to a plan file
     mjcplan scenes                    the built-in tasks (SCENE is one of their names or an MJCF file)
     mjcplan replay P.npz [--remove table] [--torque-limits enforced|reported] [--log L.mcap]
     mjcplan inspect L.mcap [L2.mcap] [--plot out.png] [--csv out.csv]
     mjcplan render P.npz|L.mcap --out film.png
-    mjcplan render-scenes             the pictures of mjcf/README.md
+    mjcplan render-scenes [--out D]   start/goal pictures of the built-in tasks (mjcf/README.md's: --out mjcf/images)
     mjcplan bench thickness [--executor local|dask[://ADDRESS]|ray[://ADDRESS]] | components [...]
     mjcplan --version;  -v / -vv (the library's log, logger "mjcplan") and -q (errors only, no bars) anywhere
 
@@ -160,6 +161,24 @@ def _check_grip_force(args) -> None:
         raise ParameterError(f"--grip-force must be a positive force in N, got {args.grip_force}")
 
 
+NO_COMPARISON = "none"  # run --remove none: no replay without a support
+
+
+def _comparison_body(scene, name) -> str | None:
+    """The body run's comparison removes: ``name``, or the body named ``table`` when none was given; None
+    for ``--remove none``. Checked before any planning."""
+    if name is None:
+        if "table" not in scene.removable_bodies:
+            raise ParameterError(f"{scene.name} has no body named 'table' for the comparison without the support: name "
+                                 f"the supporting body with --remove NAME (its environment bodies: "
+                                 f"{', '.join(scene.removable_bodies) or 'none'}) or skip it with --remove none")
+        return "table"
+    if name == NO_COMPARISON and NO_COMPARISON not in scene.removable_bodies:
+        return None
+    _check_removable(scene, [name])
+    return name
+
+
 def _check_removable(scene, names) -> None:
     for name in names:
         if name not in scene.removable_bodies:
@@ -265,6 +284,33 @@ def cmd_scenes(args) -> int:
     return 0
 
 
+def cmd_check(args) -> int:
+    from .check import DEFAULT_THICKNESS, check_scene, format_check, render_check
+    from .crust import check_thickness
+    from .scene import load_scene
+
+    thickness = check_thickness(DEFAULT_THICKNESS if args.thickness is None else args.thickness)
+    out = check_output(Path(args.out), "--out") if args.out else None
+    if out is not None and out.suffix.lower() != ".png":
+        raise ParameterError(f"--out must end in .png, got {out.name}")
+    scene = load_scene(args.scene)
+    if out is not None:
+        _writable_dir(_parent(out))
+    with OutputLock([out] if out is not None else []):
+        result = check_scene(scene, thickness)
+        if out is not None:
+            from .render import save_png
+
+            save_png(render_check(scene, result), out)
+    if args.json:
+        print(json.dumps(dict(result.to_dict(), picture=str(out) if out else None)))
+    else:
+        print(format_check(result))
+        if out is not None:
+            print(f"picture written to {out}")
+    return 0 if result.ok else 1
+
+
 def cmd_plan(args) -> int:
     from .scene import load_scene
 
@@ -305,7 +351,7 @@ def _format_plan(summary) -> str:
 def _replay(scene, result, remove, torque_limits, log_path, json_mode, trajectory=None, grasp="friction", grip_force=None):
     from .replay import replay
 
-    bar = _bar(100, f"replay {'without ' + ', '.join(remove) if remove else 'with table'} ({grasp} grasp)", not json_mode)
+    bar = _bar(100, f"replay {'without ' + ', '.join(remove) if remove else 'with everything'} ({grasp} grasp)", not json_mode)
 
     def progress(t, end):
         if bar is not None:
@@ -330,17 +376,20 @@ def cmd_run(args) -> int:
     if folder.exists() and not folder.is_dir():
         raise ParameterError(f"--out '{folder}' is a file: give a folder for the plan file and the two logs")
     scene = load_scene(args.scene)
-    _check_removable(scene, [args.remove])
-    outputs = [folder / f"{scene.name}.plan.npz", folder / f"{scene.name}_with_table.mcap",
-               folder / f"{scene.name}_without_{args.remove}.mcap"]
-    for output in outputs:
+    removed = _comparison_body(scene, args.remove)
+    # The logs say what was removed: <scene>_with_<body>.mcap and <scene>_without_<body>.mcap; <scene>.mcap alone
+    # without a comparison.
+    outputs = [folder / f"{scene.name}.plan.npz"]
+    outputs += ([folder / f"{scene.name}_with_{removed}.mcap", folder / f"{scene.name}_without_{removed}.mcap"]
+                if removed else [folder / f"{scene.name}.mcap", None])
+    for output in filter(None, outputs):
         check_output(output)
     _writable_dir(folder)
-    with OutputLock(outputs):
-        return _run(args, scene, *outputs)
+    with OutputLock(filter(None, outputs)):
+        return _run(args, scene, removed, *outputs)
 
 
-def _run(args, scene, plan_path, with_log, without_log) -> int:
+def _run(args, scene, removed, plan_path, with_log, without_log) -> int:
     result = _plan(args, scene)
     summary = _plan_summary(result)
     if not result.success:
@@ -353,15 +402,20 @@ def _run(args, scene, plan_path, with_log, without_log) -> int:
     # comparison: "the robot followed the same motion", held rigidly (weld), so only the torques differ.
     with_table = _replay(scene, result, (), args.torque_limits, with_log, args.json, grasp=args.grasp,
                          grip_force=args.grip_force)
-    without = _replay(scene, result, (args.remove,), args.torque_limits, without_log, args.json, grasp="weld")
-    reports = [with_table, without]
-    summary["replays"] = [_report_dict(r) for r in reports]
+    reports = [with_table]
     supported = with_table.ok
-    # "not r <= 1": a NaN peak (physics that blew up) counts as over, never as within the limits
-    over = [f"joint{j + 1} {r:.2f}x" for j, r in enumerate(without.peak_torque_ratio) if not r <= 1.0]
-    summary["verdict"] = (
-        f"{'PASS' if supported else 'FAIL'}: with the {args.remove} ({with_table.grasp_model} grasp) {with_table.verdict}; "
-        f"without it (same motion, weld grasp) " + ("over the torque limits: " + ", ".join(over) if over else "torques within limits"))
+    verdict = f"{'PASS' if supported else 'FAIL'}: "
+    if removed is None:
+        summary["verdict"] = verdict + f"({with_table.grasp_model} grasp) {with_table.verdict}; no comparison (--remove none)"
+    else:
+        without = _replay(scene, result, (removed,), args.torque_limits, without_log, args.json, grasp="weld")
+        reports.append(without)
+        # "not r <= 1": a NaN peak (physics that blew up) counts as over, never as within the limits
+        over = [f"joint{j + 1} {r:.2f}x" for j, r in enumerate(without.peak_torque_ratio) if not r <= 1.0]
+        summary["verdict"] = verdict + (
+            f"with the {removed} ({with_table.grasp_model} grasp) {with_table.verdict}; without it (same motion, weld "
+            "grasp) " + ("over the torque limits: " + ", ".join(over) if over else "torques within limits"))
+    summary["replays"] = [_report_dict(r) for r in reports]
     if args.json:
         print(json.dumps(summary))
     else:
@@ -492,7 +546,7 @@ def cmd_render_scenes(args) -> int:
     from .render import filmstrip, render_qpos, save_png
     from .scene import load_scene
 
-    folder = _writable_dir(Path(args.out or (mjcf_dir() / "images" if (mjcf_dir() / "images").is_dir() else "images")))
+    folder = _writable_dir(Path(args.out))  # never into the checkout unless asked: --out mjcf/images
     for name in builtin_scenes():
         scene = load_scene(name)
         qs = []
@@ -618,7 +672,9 @@ def build_parser() -> argparse.ArgumentParser:
     for p in (demo, run):
         _planning_args(p)
         p.add_argument("--out", default="logs", help="folder for the plan file and the two logs (default logs/)")
-        p.add_argument("--remove", default="table", help="environment body to remove in the comparison (default table)")
+        p.add_argument("--remove", default=None,
+                       help="the supporting body the comparison removes (default: the body named table; a scene "
+                            "without one must name it) or 'none': no comparison")
         p.add_argument("--torque-limits", default="reported", choices=["reported", "enforced"])
         _grasp_args(p)
     plan = sub.add_parser("plan", parents=[common], help="plan only, to a plan file")
@@ -642,10 +698,17 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("source")
     render.add_argument("--out", required=True)
     render.add_argument("--frames", type=int, default=6)
+    check = sub.add_parser("check", parents=[common], help="can the task be attempted? start, goal and grasps checked "
+                           "before planning; exit 0 when it can")
+    check.add_argument("scene", help=SCENE_HELP)
+    check.add_argument("--out", default=None, help="PNG of start and goal with the grasps coloured by outcome")
+    check.add_argument("--thickness", type=float, default=None, help="crust thickness for 'in contact', m (default 0.005)")
+    check.add_argument("--json", action="store_true", help="machine-readable output on stdout")
     listing = sub.add_parser("scenes", parents=[common], help="the built-in tasks, by name, with their files")
     listing.add_argument("--json", action="store_true")
     scenes = sub.add_parser("render-scenes", parents=[common], help="start/goal pictures of every built-in scene")
-    scenes.add_argument("--out", default=None, help="folder (default: mjcf/images of the checkout)")
+    scenes.add_argument("--out", default="scene_images", help="folder (default ./scene_images; the checkout's "
+                        "pictures: --out mjcf/images)")
     scenes.add_argument("--grasps", action="store_true", help="also the annotated grasps at the start pose (Fig. 5b colours)")
     bench = sub.add_parser("bench", parents=[common], help="benchmarks: thickness (Table I, --executor local|dask[://ADDRESS]|ray[://ADDRESS]) or components")
     bench.add_argument("which", choices=["thickness", "components"])
@@ -667,7 +730,7 @@ def _dispatch(argv) -> int:
         args.scene = DEFAULT_SCENE
         return cmd_run(args)
     return {"run": cmd_run, "plan": cmd_plan, "replay": cmd_replay, "inspect": cmd_inspect, "render": cmd_render,
-            "render-scenes": cmd_render_scenes, "scenes": cmd_scenes, "view": cmd_view}[args.command](args)
+            "render-scenes": cmd_render_scenes, "scenes": cmd_scenes, "view": cmd_view, "check": cmd_check}[args.command](args)
 
 
 def main(argv=None) -> int:

@@ -6,7 +6,8 @@ object to move. The loader recognises, by name:
 - the object: body ``object`` with a free joint; its mass, centre of mass and inertia come from the MJCF,
   its geoms (boxes or meshes) are the object model, also returned as one ``trimesh.Trimesh``;
 - the environment: every geom that belongs neither to the robot nor to the object;
-- keyframes ``start`` and ``goal``: the object's start and goal poses, and the robot's initial configuration;
+- keyframes ``start`` and ``goal``: the object's start and goal poses, and the robot's initial configuration
+  (from ``start``; the robot part of ``goal`` is ignored, with a warning when it differs from ``start``'s);
   each must give every qpos number (MuJoCo would pad a short one with the model's defaults, which silently
   puts the object back at its body pose), all finite, every limited joint within its range;
 - the robot: joints ``base_x``, ``compliance_x``, ``compliance_y``, ``joint1``..``joint7``, sites ``tcp`` and
@@ -429,6 +430,22 @@ def _check_keyframes(model: mujoco.MjModel, path: Path, warnings=()) -> dict[str
     return keys
 
 
+_WARNED_GOAL_ROBOT: set = set()
+
+
+def _warn_goal_robot(model: mujoco.MjModel, robot: RobotInfo, keys: dict, path: Path) -> None:
+    """The robot part of keyframe 'goal' is not used (the robot's goal configuration comes from IK at the
+    goal pose of the object): say so, once per scene file, when it differs from 'start''s."""
+    adr = np.concatenate([[robot.base_qpos_adr], robot.compliance_qpos_adr, robot.arm_qpos_adr, robot.finger_qpos_adr])
+    differs = np.flatnonzero(np.abs(keys["goal"][adr] - keys["start"][adr]) > RANGE_TOLERANCE)
+    if differs.size and path not in _WARNED_GOAL_ROBOT:
+        _WARNED_GOAL_ROBOT.add(path)
+        names = _qpos_names(model)
+        logger.warning("%s: the robot part of keyframe 'goal' (%s) is ignored: the robot starts as in 'start' and "
+                       "reaches the goal by IK; only the object's part of 'goal' is used", path.name,
+                       ", ".join(names[adr[i]] for i in differs[:4]) + (", ..." if differs.size > 4 else ""))
+
+
 def load_scene(path) -> Scene:
     """Load and check a scene file, or a built-in task by name (``"tatami_flip"``, see :mod:`mjcplan.tasks`);
     see the module docstring for what a scene must contain."""
@@ -443,6 +460,7 @@ def load_scene(path) -> Scene:
     if robot.body_ids & {obj.body_id}:
         raise SceneError(f"{path}: body 'object' is inside the robot's tree: make it a child of <worldbody>")
     keys = _check_keyframes(model, path, warnings)
+    _warn_goal_robot(model, robot, keys, path)
     poses = {
         name: as_pose(qpos[obj.qpos_adr : obj.qpos_adr + 7], name=f"{path.name}: keyframe '{name}' object pose")
         for name, qpos in keys.items()
