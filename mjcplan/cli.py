@@ -305,9 +305,9 @@ def cmd_check(args) -> int:
     if args.json:
         print(json.dumps(dict(result.to_dict(), picture=str(out) if out else None)))
     else:
-        print(format_check(result))
         if out is not None:
             print(f"picture written to {out}")
+        print(format_check(result))  # its last line is the verdict, OK or FAIL
     return 0 if result.ok else 1
 
 

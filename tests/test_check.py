@@ -1,0 +1,164 @@
+"""`mjcplan check`: whether a task can be attempted, and why not, before any planning; run's comparison body
+and log names; the ignored robot part of the goal keyframe."""
+
+import json
+import logging
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import mjcplan
+from conftest import ROOT, SCENE_NAMES
+from mjcplan.check import REST_MOTION, check_scene
+from mjcplan.cli import main
+from mjcplan.grasps import FEASIBLE, GRIPPER_COLLISION, REJECTION_CAUSES, TOO_WIDE, check_grasp
+
+BOARD = ROOT / "tests" / "scenes" / "board_on_floor.xml"
+CLI = [sys.executable, "-m", "mjcplan.cli"]
+
+
+def run(*args):
+    return subprocess.run(CLI + [str(a) for a in args], capture_output=True, text=True, cwd=ROOT,
+                          env=dict(os.environ, MUJOCO_GL="egl"), timeout=600)
+
+
+@pytest.fixture(scope="module")
+def checks(scenes):
+    return {name: check_scene(scene) for name, scene in scenes.items()}
+
+
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_every_shipped_scene_can_be_attempted(checks, scenes, name):
+    """Start and goal rest on their supports, at rest by themselves, and the grasps check finds at both ends
+    are exactly the planner's candidates."""
+    from mjcplan.pipeline import scene_candidates
+
+    check = checks[name]
+    assert check.ok, check.reason
+    for report in (check.start, check.goal):
+        assert report.status == "contact" and report.supports, report
+        assert abs(report.distance) < 1e-3  # resting on the support, not hovering in the crust
+        assert report.at_rest and report.settle_motion < REST_MOTION
+        assert report.feasible + sum(report.rejections.values()) == check.grasps
+        assert set(report.rejections) <= set(REJECTION_CAUSES)
+    assert check.feasible_both == len(scene_candidates(scenes[name])) > 0
+    assert not check.advice
+
+
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_cli_check_exits_0_on_every_shipped_scene(checks, name, capsys, monkeypatch):
+    """The command on each task, given the check computed above (the board's test below runs it whole)."""
+    def computed(scene, thickness):
+        assert scene.name == name and thickness == 0.005
+        return checks[name]
+
+    monkeypatch.setattr("mjcplan.check.check_scene", computed)
+    assert main(["check", name, "-q"]) == 0
+    out = capsys.readouterr().out
+    assert out.strip().splitlines()[-1].startswith(f"OK: the task can be attempted ({checks[name].feasible_both} grasps")
+
+
+def test_rejection_causes_are_structured(scenes):
+    """Each rejection says its cause, what it hit and by how much it missed, in fields, not only in text."""
+    scene = scenes["cabinet_upright"]
+    check = check_scene(scene)
+    grasp, start, _ = next(o for o in check.outcomes if o[1].cause == GRIPPER_COLLISION)
+    assert start.status == "collided" and start.geoms == ("table_top",) and 0 < start.miss < 0.1
+    assert check_grasp(scene, grasp, scene.start_pose).geoms == start.geoms
+    feasible = next(o[1] for o in check.outcomes if o[1].status == FEASIBLE)
+    assert feasible.cause == "" and feasible.geoms == ()
+    wide = check_grasp(scene, type(grasp)(grasp.tcp_in_object, 0.3, grasp.depth, -1), scene.start_pose)
+    assert wide.cause == TOO_WIDE and wide.miss == pytest.approx(0.3 - 0.080)
+
+
+def test_board_on_the_floor_cannot_be_attempted_and_the_floor_is_named(tmp_path):
+    """A 2 cm board flat on the floor: every finger under an edge is in the floor; the check says so, how
+    deep, and what to change, exits 1 and still draws the picture."""
+    png = tmp_path / "board.png"
+    result = run("check", BOARD, "--out", png)
+    assert result.returncode == 1, result.stderr
+    assert "Traceback" not in result.stderr and not result.stderr.strip()
+    lines = result.stdout.strip().splitlines()
+    assert lines[0] == f"picture written to {png}"
+    assert lines[-1].startswith("FAIL: no grasp of ") and "gripper collision with floor" in lines[-1]
+    assert any(l.startswith("advice: the fingers collide with floor at the start and at the goal") for l in lines)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_board_on_the_floor_in_json():
+    check = check_scene(mjcplan.load_scene(BOARD))
+    assert not check.ok and check.feasible_both == 0 and check.grasps > 50
+    for report in (check.start, check.goal):
+        assert report.status == "contact" and report.supports == ("floor",) and report.at_rest
+        assert report.feasible == 0 and report.rejections == {GRIPPER_COLLISION: check.grasps}
+        assert report.hit == {f"{GRIPPER_COLLISION}: floor": check.grasps}
+    nearest = check.nearest_misses[0]
+    # the fingers reach 2-5 cm below the board's bottom face: lifting it that much would clear the floor
+    assert nearest.geoms == ("floor",) and 0.02 < nearest.miss < 0.06
+    assert all(m.miss >= nearest.miss for m in check.nearest_misses)
+    data = json.loads(json.dumps(check.to_dict()))
+    assert data["ok"] is False and "floor" in data["reason"] and data["nearest_misses"][0]["geoms"] == ["floor"]
+
+
+def _board(tmp_path, goal_robot="0 0 0 1.5708", goal_z="0.01"):
+    """board_on_floor.xml with absolute includes, the goal keyframe's robot start and object height changed."""
+    text = BOARD.read_text().replace('"../../mjcf/', f'"{ROOT}/mjcf/')
+    changed = text.replace('<key name="goal" qpos="0 0 0 1.5708', f'<key name="goal" qpos="{goal_robot}')
+    changed = changed.replace("0.3 0.6 0.01 1 0 0 0", f"0.3 0.6 {goal_z} 1 0 0 0")
+    path = tmp_path / f"board_{len(list(tmp_path.iterdir()))}.xml"
+    path.write_text(changed)
+    return path
+
+
+def test_a_floating_goal_is_refused_with_the_distance(tmp_path):
+    """The board's goal 3 cm above the floor: floating, and it falls when let go."""
+    check = check_scene(mjcplan.load_scene(_board(tmp_path, goal_z="0.04")))
+    assert check.start.status == "contact" and check.goal.status == "free" and check.goal.supports == ()
+    assert check.goal.nearest == "floor" and check.goal.distance == pytest.approx(0.030, abs=1e-4)
+    assert not check.goal.at_rest and check.goal.settle_motion == pytest.approx(0.030, abs=2e-3)
+    assert check.reason == "the object floats at the goal (30.0 mm from floor; the crust is 5 mm)"
+    assert "lower the object at the goal by 30.0 mm onto floor: it must rest on the environment" in check.advice
+    sunk = check_scene(mjcplan.load_scene(_board(tmp_path, goal_z="0.005")))
+    assert sunk.goal.status == "collision" and sunk.reason == "the object penetrates floor by 5.0 mm at the goal"
+
+
+def test_check_bad_input_is_one_line(tmp_path):
+    for args in (("check", "cabinet_upright", "--out", tmp_path / "x.txt"), ("check", "cabinet_upright", "--thickness", "-1"),
+                 ("check", tmp_path / "missing.xml")):
+        result = run(*args)
+        assert result.returncode == 2 and "Traceback" not in result.stderr
+        assert result.stderr.strip().startswith("mjcplan: error:") and len(result.stderr.strip().splitlines()) == 1
+    assert not list(tmp_path.iterdir())
+
+
+def test_run_without_a_table_refuses_before_planning(tmp_path, capsys):
+    """A scene without a body named table: run must be told what the comparison removes."""
+    out = tmp_path / "out"
+    assert main(["run", str(BOARD), "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "no body named 'table'" in err and "--remove NAME" in err and "--remove none" in err
+    assert not out.exists()
+
+
+def test_run_without_comparison_writes_one_log_named_for_the_scene(tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["run", "cabinet_upright", "--out", str(out), "--remove", "none", "--json", "-q"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == (0 if summary["verdict"].startswith("PASS") else 1)
+    assert sorted(p.name for p in out.iterdir()) == ["cabinet_upright.mcap", "cabinet_upright.plan.npz"]
+    assert len(summary["replays"]) == 1 and summary["verdict"].endswith("no comparison (--remove none)")
+
+
+def test_the_robot_part_of_the_goal_keyframe_is_warned_as_ignored(tmp_path, caplog):
+    same, moved = _board(tmp_path), _board(tmp_path, goal_robot="0.2 0 0 1.2")
+    with caplog.at_level(logging.WARNING, logger="mjcplan"):
+        mjcplan.load_scene(same)
+        assert not caplog.records
+        for _ in range(2):
+            scene = mjcplan.load_scene(moved)
+    warnings = [r.getMessage() for r in caplog.records]
+    assert len(warnings) == 1 and "the robot part of keyframe 'goal' (base_x, joint1) is ignored" in warnings[0]
+    assert np.allclose(scene.start_qpos[scene.robot.arm_qpos_adr][0], 1.5708)
