@@ -224,7 +224,7 @@ def _cause_advice(scene: Scene, report: PoseReport, misses: tuple) -> str:
     what = ", ".join(geoms[:3]) or "the environment"
     if cause == GRIPPER_COLLISION:
         return (f"the fingers collide with {what} at the {report.name}{near}: raise the object or give it a feature "
-                f"<= {pinch:.0f} mm the pads can pinch with room for a finger (about 2 cm) around it")
+                f"<= {pinch:.0f} mm the pads can pinch with room for a finger (about 4 cm) around it")
     if cause == ROBOT_COLLISION:
         return f"the arm collides with {what} at the {report.name}: move the object or that geom so the arm passes clear"
     if cause == OUT_OF_REACH:
@@ -288,8 +288,8 @@ def _pose_line(report: PoseReport) -> str:
 
 def format_check(check: SceneCheck) -> str:
     """The check as text: one block per pose, the nearest misses, the advice, and a last line OK or FAIL."""
-    lines = [f"{check.scene}: {check.grasps} grasps annotated ({check.too_wide_pairs} antipodal pairs too wide for "
-             f"the gripper), {check.feasible_both} feasible at both start and goal",
+    lines = [(f"{check.scene}: {check.grasps} grasps annotated ({check.too_wide_pairs} antipodal pairs too wide for "
+             f"the gripper), {check.feasible_both} feasible at both start and goal"),
              _pose_line(check.start), _pose_line(check.goal)]
     if check.nearest_misses and not check.ok:
         lines.append("nearest misses:")
