@@ -13,7 +13,8 @@ CLI = [sys.executable, "-m", "mjcplan.cli"]
 
 
 def run(*args, cwd=None):
-    env = dict(os.environ, MUJOCO_GL="egl")
+    # this checkout's package, whatever the working folder (a relative PYTHONPATH would not follow a cwd)
+    env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
     return subprocess.run(CLI + list(args), capture_output=True, text=True, cwd=cwd or ROOT, env=env, timeout=600)
 
 
@@ -117,3 +118,15 @@ def test_write_protected_output_folder(tmp_path):
     result = run("run", "mjcf/scenes/cabinet_upright.xml", "--out", str(locked))
     _assert_one_line_error(result)
     assert not os.path.exists(os.path.join(str(locked), "cabinet_upright_with_table.mcap"))
+
+
+def test_render_scenes_writes_into_the_working_folder_not_the_checkout(tmp_path):
+    images = ROOT / "mjcf" / "images"
+    before = {p.name: p.stat().st_mtime_ns for p in images.glob("*.png")}
+    result = run("render-scenes", "-q", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    from mjcplan.tasks import builtin_scenes
+
+    names = sorted(p.name for p in (tmp_path / "scene_images").iterdir())
+    assert names == sorted(f"{name}.png" for name in builtin_scenes())
+    assert {p.name: p.stat().st_mtime_ns for p in images.glob("*.png")} == before
