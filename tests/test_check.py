@@ -162,3 +162,25 @@ def test_the_robot_part_of_the_goal_keyframe_is_warned_as_ignored(tmp_path, capl
     warnings = [r.getMessage() for r in caplog.records]
     assert len(warnings) == 1 and "the robot part of keyframe 'goal' (base_x, joint1) is ignored" in warnings[0]
     assert np.allclose(scene.start_qpos[scene.robot.arm_qpos_adr][0], 1.5708)
+
+
+def test_a_board_beyond_the_reach_is_told_how_far(tmp_path):
+    """The board on a pedestal 2 m from the robot: its edges have room for the fingers, but every grasp is out
+    of reach, by as much as its near edge is; at the goal its centre is past the pedestal's edge and it tips."""
+    text = BOARD.read_text().replace('"../../mjcf/', f'"{ROOT}/mjcf/')
+    text = text.replace('<body name="object" pos="0 0.6 0.01">',
+                        '<body name="pedestal" pos="0 2 0.2"><geom name="pedestal" class="environment" type="box" '
+                        'size="0.05 0.05 0.2"/></body>\n    <body name="object" pos="0 2 0.41">')
+    text = text.replace("0 0.6 0.01 1 0 0 0", "0 2 0.41 1 0 0 0").replace("0.3 0.6 0.01 1 0 0 0", "0.1 2 0.41 1 0 0 0")
+    path = tmp_path / "far_board.xml"
+    path.write_text(text)
+    check = check_scene(mjcplan.load_scene(path))
+    assert check.start.supports == ("pedestal",) and check.goal.supports == ("pedestal",)
+    assert not check.ok and check.start.rejections == {"out of reach": check.grasps}
+    # the near edge (y 1.8 m, z 0.41 m) from the shoulder (0.867 m up): 1.857 m, 0.913 m past the 0.944 m reach
+    near_edge = np.hypot(1.8, 0.867 - 0.41) - 0.944
+    assert all(m.cause == "out of reach" and near_edge < m.miss < near_edge + 0.02 for m in check.nearest_misses)
+    assert check.start.at_rest and not check.goal.at_rest  # the goal's centre of mass is off the 10 cm pedestal
+    assert check.advice[0].startswith("alone at the goal the object moves")
+    assert check.advice[1].startswith("the grasps at the start and at the goal lie beyond the arm's reach (the nearest")
+    assert "within 0.944 m of the shoulder" in check.advice[1]
