@@ -101,7 +101,7 @@ class SceneCheck:
         def pose(report: PoseReport) -> dict:
             return {"status": report.status, "thickness": report.thickness, "distance": _finite(report.distance),
                     "nearest": report.nearest, "supports": list(report.supports), "at_rest": report.at_rest,
-                    "settle_motion": report.settle_motion, "settle_rotation": report.settle_rotation,
+                    "settle_motion": _finite(report.settle_motion), "settle_rotation": _finite(report.settle_rotation),
                     "feasible_grasps": report.feasible, "rejections": dict(report.rejections), "hit": dict(report.hit)}
 
         return {"scene": self.scene, "ok": self.ok, "reason": self.reason, "grasps": self.grasps,
