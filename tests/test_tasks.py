@@ -4,13 +4,14 @@ from pathlib import Path
 
 import pytest
 
+from conftest import EXAMPLE_SCENES, SCENE_NAMES
 from mjcplan.errors import SceneError
 from mjcplan.tasks import ROBOT_FILE, builtin_scenes, mjcf_dir, scene_path, shared_scene
 
-NAMES = ["cabinet_lower_table", "cabinet_upright", "tatami_flip", "tatami_unload"]
+NAMES = sorted(SCENE_NAMES + EXAMPLE_SCENES)  # the paper's four tasks and the examples
 
 
-def test_the_four_tasks_are_built_in_and_found_from_another_directory(tmp_path, monkeypatch):
+def test_the_tasks_are_built_in_and_found_from_another_directory(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert builtin_scenes() == NAMES
     assert (mjcf_dir() / ROBOT_FILE).is_file() and (mjcf_dir() / "common").is_dir()
@@ -26,7 +27,7 @@ def test_an_existing_file_is_that_file_even_if_it_has_a_tasks_name(tmp_path, mon
 
 
 @pytest.mark.parametrize("name, words", [
-    ("tatami_flop", "unknown scene 'tatami_flop': built-in tasks are cabinet_lower_table"),
+    ("tatami_flop", f"unknown scene 'tatami_flop': built-in tasks are {', '.join(NAMES)}"),
     ("missing/task.xml", "scene file 'missing/task.xml' not found"),
 ])
 def test_anything_else_is_a_one_line_error_listing_the_tasks(name, words):
