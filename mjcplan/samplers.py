@@ -19,23 +19,55 @@ from scipy.spatial.transform import Rotation
 
 from .constraints import CrustConstraint, tcp_position
 from .crust import COMPILED_MARGIN, PENETRATION_TOLERANCE
-from .poses import make_pose
+from .poses import make_pose, rotation
 
 
 class UniformSampler:
-    def __init__(self, low: np.ndarray, high: np.ndarray):
+    """Positions uniform in the box ``[low, high]``; orientations uniform on SO(3) (``axis=None``) or, with
+    ``axis`` (a world-frame unit vector), ``reference`` turned by an angle uniform in [-pi, pi) about
+    ``axis`` and then by a random rotation of angle uniform in [0, ``spread``] about a uniform axis."""
+
+    def __init__(self, low: np.ndarray, high: np.ndarray, reference: Rotation | None = None,
+                 axis: np.ndarray | None = None, spread: float = 0.0):
         self.low = np.asarray(low, dtype=float)
         self.high = np.asarray(high, dtype=float)
+        self.reference = reference
+        self.axis = None if axis is None else np.asarray(axis, dtype=float)
+        self.spread = float(spread)
 
     @staticmethod
-    def around(start: np.ndarray, goal: np.ndarray, margin: float = 0.3) -> "UniformSampler":
+    def around(start: np.ndarray, goal: np.ndarray, margin: float = 0.3, orientation: str = "so3",
+               spread: float = 0.0) -> "UniformSampler":
+        """The box around start and goal positions grown by ``margin``; ``orientation="so3"`` samples
+        SO(3) uniformly, ``"axis"`` about the world axis of the start-to-goal rotation (see the class
+        docstring; a start and goal of the same orientation have no axis: then only the ``spread``)."""
         low = np.minimum(start[:3], goal[:3]) - margin
         high = np.maximum(start[:3], goal[:3]) + margin
-        return UniformSampler(low, high)
+        if orientation == "so3":
+            return UniformSampler(low, high)
+        if orientation != "axis":
+            raise ValueError(f"orientation must be 'so3' or 'axis', got {orientation!r}")
+        start_rotation = rotation(start)
+        turn = (rotation(goal) * start_rotation.inv()).as_rotvec()  # world frame
+        angle = np.linalg.norm(turn)
+        axis = turn / angle if angle > 1e-9 else None
+        return UniformSampler(low, high, reference=start_rotation, axis=axis, spread=spread)
+
+    def orientation(self, rng: np.random.Generator) -> Rotation:
+        if self.reference is None:
+            return Rotation.random(random_state=rng)
+        turned = self.reference
+        if self.axis is not None:
+            turned = Rotation.from_rotvec(rng.uniform(-np.pi, np.pi) * self.axis) * turned
+        if self.spread > 0.0:
+            direction = rng.normal(size=3)
+            direction /= np.linalg.norm(direction)
+            turned = Rotation.from_rotvec(rng.uniform(0.0, self.spread) * direction) * turned
+        return turned
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         position = rng.uniform(self.low, self.high)
-        return make_pose(position, Rotation.random(random_state=rng))
+        return make_pose(position, self.orientation(rng))
 
     def refine(self, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
         return pose
