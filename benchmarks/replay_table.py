@@ -1,12 +1,14 @@
 """The paper's torque comparisons (Sec. VI.C, Figs. 8-9) for every task, from physics, with a real grasp.
 
-    python -m benchmarks.replay_table [--out benchmarks/results/replay.md] [--tasks tatami_flip ...]
+    python -m benchmarks.replay_table [--out benchmarks/results/replay.md] [--tasks tatami_flip ...] [--variants ...]
 
 Per task: plan (dynamic thickness, project sampler, seed 0), then replay in MuJoCo with the compliant
 base and torque limits *reported* (not saturated), for each grasp model (``friction``: the pads at the
 gripper's 30 N; ``weld``: the rigid-attachment idealisation), three ways: the optimised motion with the
 table, the same motion without the table, and the sequential-IK motion (no torque constraint) with the
-table. Each torque cell is the peak |τ|/limit of a joint; above 1 means the motion needs more than the
+table. Variant ``payload_1.87kg`` (friction grasp, with the table): the joint limits of the paper's robot with
+its hand mounted (:func:`mjcplan.limits.hand_mounted_torque_limits`), the optimised motion made against them
+and the sequential IK, both on the same path; ratios are against those limits. Each torque cell is the peak |τ|/limit of a joint; above 1 means the motion needs more than the
 joint can give. The verdict is the replay's (torques, in-hand slip, payload, at the goal after hold and
 after release). Writes the Markdown table and ``replay.jsonl`` beside it (one row per task x variant x
 trajectory x grasp model).
@@ -22,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import mjcplan
+from mjcplan.limits import hand_mounted_torque_limits, with_torque_limits
 from mjcplan.motion import optimise_robot_motion
 from mjcplan.pipeline import scene_candidates
 
@@ -30,9 +33,11 @@ from .machine import describe
 ROOT = Path(__file__).resolve().parents[1]
 TASKS = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright")
 GRASPS = ("friction", "weld")
+# The default robot, and the paper's hand-mounted robot (payload 1.87 kg: its torque limits, same path).
+VARIANTS = ("default", "payload_1.87kg")
 
 
-def task_rows(task: str) -> list[dict]:
+def task_rows(task: str, variants=VARIANTS) -> list[dict]:
     """Every replay row of one task (a planning failure is one row with its reason)."""
     scene = mjcplan.load_scene(ROOT / "mjcf" / "scenes" / f"{task}.xml")
     plan = mjcplan.plan(scene, thickness="dynamic", seed=0)
@@ -46,22 +51,45 @@ def task_rows(task: str) -> list[dict]:
     rows = []
     for grasp in GRASPS:
         for variant, trajectory_name, remove, trajectory in runs:
-            report = mjcplan.replay(scene, plan, remove=remove, torque_limits="reported", trajectory=trajectory, grasp=grasp)
-            rows.append({"task": task, "variant": variant, "trajectory": trajectory_name, "grasp_model": grasp,
-                         "peak_torque_ratio": [round(float(r), 4) for r in report.peak_torque_ratio],
-                         "in_hand_slip": round(report.in_hand_slip, 5), "in_hand_rotation": round(report.in_hand_rotation, 5),
-                         "goal_position_error": round(report.goal_position_error, 5),
-                         "goal_rotation_error": round(report.goal_rotation_error, 5),
-                         "rest_position_error": round(report.rest_position_error, 5),
-                         "rest_rotation_error": round(report.rest_rotation_error, 5),
-                         "peak_hand_force": round(report.peak_hand_force, 3),
-                         "peak_hand_force_predicted": round(report.peak_hand_force_predicted, 3),
-                         "peak_grasp_wrench": [round(float(w), 3) for w in report.peak_grasp_wrench],
-                         "verdict": report.verdict, "failures": list(report.failures),
-                         "realtime_factor": round(report.realtime_factor, 1)})
+            rows.append(_replay_row(scene, plan, variant, trajectory_name, remove, trajectory, grasp))
     if not baseline.success:
         rows.append({"task": task, "variant": "with_table", "trajectory": "sequential", "verdict": f"sequential IK failed: {baseline.reason}"})
+    if "payload_1.87kg" in variants:
+        rows += _hand_mounted_rows(scene, plan, candidate, baseline)
     return rows
+
+
+def _hand_mounted_rows(scene, plan, candidate, baseline) -> list[dict]:
+    """Variant ``payload_1.87kg`` (:func:`mjcplan.limits.hand_mounted_torque_limits`): the same object path
+    and hand forces, the joint limits of the paper's hand-mounted robot; the optimised motion is made again
+    against them, the sequential IK (no torque limit) is the default one. Friction grasp, with the table."""
+    limited = with_torque_limits(scene, hand_mounted_torque_limits(scene))
+    optimised = optimise_robot_motion(limited, candidate, plan.object_path, plan.hand_forces, plan.hand_torques)
+    rows = []
+    for name, trajectory in (("optimised", optimised), ("sequential", baseline)):
+        if trajectory.success:
+            rows.append(_replay_row(limited, plan, "payload_1.87kg", name, (), trajectory, "friction"))
+        else:
+            rows.append({"task": scene.name, "variant": "payload_1.87kg", "trajectory": name,
+                         "verdict": f"{name} motion failed: {trajectory.reason}"})
+    return rows
+
+
+def _replay_row(scene, plan, variant, trajectory_name, remove, trajectory, grasp) -> dict:
+    report = mjcplan.replay(scene, plan, remove=remove, torque_limits="reported", trajectory=trajectory, grasp=grasp)
+    return {"task": scene.name, "variant": variant, "trajectory": trajectory_name, "grasp_model": grasp,
+            "torque_limits": [round(float(t), 3) for t in scene.robot.torque_limits],
+            "peak_torque_ratio": [round(float(r), 4) for r in report.peak_torque_ratio],
+            "in_hand_slip": round(report.in_hand_slip, 5), "in_hand_rotation": round(report.in_hand_rotation, 5),
+            "goal_position_error": round(report.goal_position_error, 5),
+            "goal_rotation_error": round(report.goal_rotation_error, 5),
+            "rest_position_error": round(report.rest_position_error, 5),
+            "rest_rotation_error": round(report.rest_rotation_error, 5),
+            "peak_hand_force": round(report.peak_hand_force, 3),
+            "peak_hand_force_predicted": round(report.peak_hand_force_predicted, 3),
+            "peak_grasp_wrench": [round(float(w), 3) for w in report.peak_grasp_wrench],
+            "verdict": report.verdict, "failures": list(report.failures),
+            "realtime_factor": round(report.realtime_factor, 1)}
 
 
 def markdown(rows: list[dict]) -> str:
@@ -76,7 +104,7 @@ def markdown(rows: list[dict]) -> str:
              header, "|---|---|---|---|" + "---|" * 11]
     for row in rows:
         if "peak_torque_ratio" not in row:
-            lines.append(f"| {row['task']} | | | | {row['verdict']} |" + " |" * 10)
+            lines.append(f"| {row['task']} | | {row.get('variant', '')} | {row.get('trajectory', '')} | {row['verdict']} |" + " |" * 10)
             continue
         cells = [f"**{r:.2f}**" if r > 1 else f"{r:.2f}" for r in row["peak_torque_ratio"]]
         verdict = "OK" if not row["failures"] else "FAIL: " + ", ".join(row["failures"])
@@ -101,10 +129,12 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "replay.md"))
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS,
+                        help="payload_1.87kg adds the paper's hand-mounted torque limits (default: both)")
     args = parser.parse_args(argv)
     rows = []
     for task in args.tasks:
-        rows += task_rows(task)
+        rows += task_rows(task, args.variants)
         print(f"{task}: {sum(1 for r in rows if r['task'] == task)} rows", flush=True)
     out = Path(args.out)
     text = markdown(rows)

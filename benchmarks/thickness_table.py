@@ -1,6 +1,7 @@
 """The paper's Table I: object-motion planning time and success rate against the crust thickness.
 
-    python -m benchmarks.thickness_table [--jobs 2] [--trials 10] [--quick] [--out benchmarks/results]
+    python -m benchmarks.thickness_table [--jobs 2] [--trials 10] [--quick] [--out benchmarks/results] [--tasks ...]
+                                         [--end-to-end | --no-end-to-end]
                                          [--executor local|dask[://ADDRESS]|ray[://ADDRESS]]
     mjcplan bench thickness ...        (the same)
 
@@ -65,7 +66,7 @@ PAPER = {
 PAPER_DYNAMIC_RANGE = {"tatami_flip": "2.60-3.35 cm, avg 3.00", "tatami_unload": "1.91-2.38 cm, avg 2.09"}
 # What a row read back must hold to count (the table and the figure use them all).
 ROW_FIELDS = ("task", "thickness", "sampler", "seed", "success", "time", "reason", "thickness_min", "thickness_max",
-              "thickness_mean")
+              "thickness_mean", "end_to_end")
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,7 @@ class TrialSpec:
     max_iterations: int = 10000
     smoothing_iterations: int = 350
     max_time: float = 100.0
+    run_end_to_end: bool = True  # run the whole pipeline too when the RRT succeeded (see run_trial)
 
     @property
     def key(self) -> tuple:
@@ -84,7 +86,11 @@ class TrialSpec:
 
 
 def run_trial(spec: TrialSpec) -> dict:
-    """One planning attempt -> one complete row (never raises for a planning failure)."""
+    """One planning attempt -> one complete row (never raises for a planning failure).
+
+    ``success`` and ``time`` are Table I's: the object-motion RRT for the best grasp candidate. When it
+    succeeded and ``spec.run_end_to_end``, the whole pipeline runs too (:func:`end_to_end`); otherwise the
+    row's ``end_to_end`` is None (not attempted): a failed RRT has nothing to execute."""
     import mjcplan
     from mjcplan.pipeline import scene_candidates
     from mjcplan.tasks import shared_scene
@@ -103,7 +109,7 @@ def run_trial(spec: TrialSpec) -> dict:
     length = float(np.linalg.norm(np.diff(path[:, :3], axis=0), axis=1).sum()) if len(path) > 1 else 0.0
     thick = plan.thicknesses
     outcome = plan.grasp_outcomes[0] if plan.grasp_outcomes else {}
-    return {
+    row = {
         **asdict(spec),
         "success": bool(plan.success),
         "time": float(plan.stats.get("time_rrt", wall)),
@@ -116,7 +122,29 @@ def run_trial(spec: TrialSpec) -> dict:
         "thickness_max": float(thick.max()) if len(thick) else None,
         "thickness_mean": float(thick.mean()) if len(thick) else None,
         "reason": plan.reason,
+        "end_to_end": None, "end_to_end_verdict": None, "end_to_end_time": None,
     }
+    if plan.success and spec.run_end_to_end:
+        row.update(end_to_end(scene, spec.sampler, thickness, spec.seed, limits))
+    return row
+
+
+def end_to_end(scene, sampler: str, thickness, seed: int, limits) -> dict:
+    """The whole pipeline for one trial's thickness, sampler and seed: ``mjcplan.plan`` with the grasp loop
+    and the robot-motion stage (the paper's static planner, as the table's trial; its first grasp's RRT is
+    the trial's own, bit for bit), then the replay in physics with the table and the fingers holding by
+    friction at the gripper's grip force. It passes when the replay's verdict is OK (torques, in-hand slip,
+    payload, at the goal after hold and after release)."""
+    import mjcplan
+
+    start = time.perf_counter()
+    plan = mjcplan.plan(scene, thickness=thickness, sampler=sampler, seed=seed, limits=limits, friction="static")
+    if not plan.success:
+        verdict = f"FAIL: planning: {plan.reason}"
+    else:
+        verdict = mjcplan.replay(scene, plan, grasp="friction").verdict
+    return {"end_to_end": verdict.startswith("OK"), "end_to_end_verdict": verdict[:300],
+            "end_to_end_time": time.perf_counter() - start}
 
 
 def trial_row(fields: dict) -> dict:
@@ -356,8 +384,8 @@ def _as_trials(executor, jobs):
                         f"not {type(executor).__name__}")
 
 
-def specs(tasks, thicknesses, samplers, trials, limits) -> list[TrialSpec]:
-    return [TrialSpec(task, th, sampler, seed, *limits) for task in tasks for th in thicknesses
+def specs(tasks, thicknesses, samplers, trials, limits, end_to_end: bool = True) -> list[TrialSpec]:
+    return [TrialSpec(task, th, sampler, seed, *limits, run_end_to_end=end_to_end) for task in tasks for th in thicknesses
             for sampler in samplers for seed in range(trials)]
 
 
@@ -479,6 +507,41 @@ def _cell(rows):
     return f"{median} / {rate:.0f}% ({len(ok)}/{len(rows)})"
 
 
+def _end_to_end_cell(rows):
+    tried = [r for r in rows if r.get("end_to_end") is not None]
+    if not rows:
+        return "–"
+    passed = sum(1 for r in tried if r["end_to_end"])
+    return f"{100.0 * passed / len(rows):.0f}% ({passed}/{len(rows)}; {len(tried)} tried)"
+
+
+def _end_to_end_lines(rows, tasks, thicknesses) -> list[str]:
+    """End-to-end: the share of all trials whose whole pipeline passed (grasp loop, robot motion, replay
+    with the friction grasp), tried for the trials whose RRT succeeded (:func:`end_to_end`)."""
+    if not any(r.get("end_to_end") is not None for r in rows):
+        return []
+    lines = ["", "End-to-end: share of the trials whose whole pipeline passes (plan with the grasp loop and the",
+             "robot motion, replay in physics with the table and the friction grasp, verdict OK); tried only for the",
+             "trials whose RRT succeeded (a failed RRT counts as not passed).", "",
+             "| task | planner | " + " | ".join(("dynamic" if t == "dynamic" else f"{float(t) * 100:g} cm") for t in thicknesses) + " |",
+             "|---|---|" + "---|" * len(thicknesses)]
+    for task in tasks:
+        for sampler in SAMPLERS:
+            cells = [_end_to_end_cell([r for r in rows if r["task"] == task and r["thickness"] == t and r["sampler"] == sampler])
+                     for t in thicknesses]
+            if any(c != "–" for c in cells):
+                lines.append(f"| {task} | {sampler} | " + " | ".join(cells) + " |")
+    verdicts = {}
+    for r in rows:
+        if r.get("end_to_end") is False:
+            verdicts.setdefault((r["task"], r["sampler"]), []).append((r.get("end_to_end_verdict") or "")[:90])
+    if verdicts:
+        lines += ["", "Typical end-to-end failures:", ""]
+        for (task, sampler), reasons in sorted(verdicts.items()):
+            lines.append(f"- {task}, {sampler} ({len(reasons)}): {max(set(reasons), key=reasons.count)}")
+    return lines
+
+
 def table(rows: list[dict], machine: str, wall: float | None) -> str:
     tasks = [t for t in TASKS if any(r["task"] == t for r in rows)]
     thicknesses = [t for t in THICKNESSES if any(r["thickness"] == t for r in rows)]
@@ -507,6 +570,7 @@ def table(rows: list[dict], machine: str, wall: float | None) -> str:
             cells = [_cell([r for r in rows if r["task"] == task and r["thickness"] == t and r["sampler"] == sampler]) for t in thicknesses]
             if any(c != "–" for c in cells):
                 lines.append(f"| {task} | {sampler} | " + " | ".join(cells) + " |")
+    lines += _end_to_end_lines(rows, tasks, thicknesses)
     lines += ["", "Dynamic thickness seen along the successful paths (min-max, mean):", ""]
     for task in tasks:
         for sampler in SAMPLERS:
@@ -608,6 +672,9 @@ def _main(argv) -> int:
     parser.add_argument("--thicknesses", nargs="+", default=list(THICKNESSES), choices=THICKNESSES)
     parser.add_argument("--samplers", nargs="+", default=list(SAMPLERS), choices=SAMPLERS)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results"), help="folder for the results")
+    parser.add_argument("--end-to-end", action=argparse.BooleanOptionalAction, default=True,
+                        help="for each trial whose RRT succeeded, also run the whole pipeline and its replay "
+                             "(the end_to_end field; default on; --quick turns it off)")
     parser.add_argument("--quick", action="store_true", help="a one-minute smoke run (2 tasks, 2 thicknesses, project, 1 trial, 2000 iterations)")
     args = parser.parse_args(argv)
     if args.jobs < 1:
@@ -634,10 +701,11 @@ def _main(argv) -> int:
     from .machine import describe
 
     start = time.perf_counter()
-    rows = run(specs(tasks, thicknesses, samplers, trials, limits), outputs[0], jobs=args.jobs,
+    end_to_end = args.end_to_end and not args.quick
+    rows = run(specs(tasks, thicknesses, samplers, trials, limits, end_to_end), outputs[0], jobs=args.jobs,
                executor=args.executor)  # made only if a trial is left to run, shut down after
     wall = time.perf_counter() - start
-    wanted = {s.key for s in specs(tasks, thicknesses, samplers, trials, limits)}
+    wanted = {s.key for s in specs(tasks, thicknesses, samplers, trials, limits, end_to_end)}
     rows = [r for r in rows if _key(r) in wanted]
     text = table(rows, describe(), wall)
     with atomic_write(outputs[1]) as tmp:

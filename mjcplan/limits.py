@@ -103,3 +103,50 @@ class BaseStepLimit(mink.Limit):
         G[1, self.dof] = -1.0
         h = np.array([self.reference + self.step - x, x - (self.reference - self.step)])
         return Constraint(G=G, h=np.maximum(h, 0.0))
+
+
+# The paper's Sec. VI: "The payload of the xArm7 manipulator is 3.5 kg without any end-effector and 1.87 kg
+# after mounting the hand": its hand, force sensor and mounting weigh 3.5 - 1.87 = 1.63 kg at the flange.
+PAPER_PAYLOAD_WITH_HAND = 1.87  # kg
+
+
+def hand_mounted_torque_limits(scene, payload_with_hand: float = PAPER_PAYLOAD_WITH_HAND) -> np.ndarray:
+    r"""Joint torque limits (7,) of the arm rated ``scene.robot.payload`` without an end effector and
+    ``payload_with_hand`` with the paper's hand mounted (the variant ``payload_1.87kg`` of the replay table).
+
+    The paper's hand and mounting weigh :math:`m_h = m_{rated} - m_{with\,hand}` (1.63 kg); the model's
+    gripper (the subtree of the TCP site's body) weighs :math:`m_g` (0.80 kg) and is simulated. What the
+    model lacks, :math:`\Delta m = m_h - m_g`, is taken from each joint's limit at that joint's longest
+    lever: the chain length from the joint to the flange plus the gripper's CoM distance from the flange,
+
+    .. math:: \tau'_j = \tau_j - \Delta m \, g \, L_j
+
+    (the rating's worst case, the arm stretched horizontally). The defaults of the robot model are not
+    changed: this returns new limits, applied with :func:`with_torque_limits`."""
+    model, robot = scene.model, scene.robot
+    hand_body = int(model.site_bodyid[robot.tcp_site])
+    flange_body = int(model.body_parentid[hand_body])
+    hand_mass = float(model.body_subtreemass[hand_body])
+    missing = max(0.0, (robot.payload - payload_with_hand) - hand_mass)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    hand_com = float(np.linalg.norm(data.subtree_com[hand_body] - data.xpos[flange_body]))
+    levers = np.zeros(7)
+    for k, adr in enumerate(robot.arm_dof_adr):
+        body = int(model.dof_bodyid[adr])  # the joint's child link; the chain runs down to the flange body
+        length, current = 0.0, flange_body
+        while current != body:
+            length += float(np.linalg.norm(model.body_pos[current]))
+            current = int(model.body_parentid[current])
+        levers[k] = length + hand_com
+    return np.asarray(robot.torque_limits, dtype=float) - missing * 9.80665 * levers
+
+
+def with_torque_limits(scene, torque_limits):
+    """A copy of ``scene`` whose robot has ``torque_limits`` (the motion stage's limit and the replay's
+    ratios use them); the model and every other number are the scene's."""
+    import dataclasses
+
+    limits = np.asarray(torque_limits, dtype=float)
+    return dataclasses.replace(scene, robot=dataclasses.replace(scene.robot, torque_limits=limits))

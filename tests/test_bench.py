@@ -10,9 +10,9 @@ sys.path.insert(0, str(ROOT))
 
 from benchmarks import thickness_table  # noqa: E402
 
-FIELDS = {"task", "thickness", "sampler", "seed", "max_iterations", "smoothing_iterations", "max_time", "success",
+FIELDS = {"task", "thickness", "sampler", "seed", "max_iterations", "smoothing_iterations", "max_time", "run_end_to_end", "end_to_end", "success",
           "time", "wall_time", "iterations", "nodes", "path_length", "path_steps", "thickness_min", "thickness_max",
-          "thickness_mean", "reason"}
+          "thickness_mean", "reason", "end_to_end_verdict", "end_to_end_time"}
 
 
 def test_quick_run_rows_table_and_figure(tmp_path, capsys):
@@ -35,5 +35,5 @@ def test_quick_run_rows_table_and_figure(tmp_path, capsys):
 def test_trial_is_a_pure_function_of_its_spec():
     spec = thickness_table.TrialSpec("tatami_unload", "0.03", "project", 3, 2000, 20, 10.0)
     a, b = thickness_table.run_trial(spec), thickness_table.run_trial(spec)
-    for key in FIELDS - {"time", "wall_time"}:
+    for key in FIELDS - {"time", "wall_time", "end_to_end_time"}:
         assert a[key] == b[key], key
