@@ -34,7 +34,7 @@ from .crust import COMPILED_MARGIN
 from .errors import ParameterError, check_int
 from .grasps import GraspCandidate, GraspFilteringTimeout, filter_grasps
 from .rrt import RRT, RRTLimits, RRTSettings
-from .samplers import ProjectSampler, UniformSampler
+from .samplers import ProjectSampler, UniformSampler, paper_sampler, paper_settings
 from .scene import Scene
 
 SAMPLERS = ("project", "uniform")
@@ -237,13 +237,13 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, thickness, sampl
     grasp_pose = candidate.grasp.tcp_in_object
     validity = ObjectMotionValidity(scene, grasp_pose, thickness, grasp_width=candidate.grasp.width,
                                     grasp_depth=candidate.grasp.depth)
-    bounds = UniformSampler.around(scene.start_pose, scene.goal_pose)
     if sampler == "project":
+        bounds = UniformSampler.around(scene.start_pose, scene.goal_pose)
         chooser = ProjectSampler(bounds.low, bounds.high, CrustConstraint(scene, thickness), grasp_pose[:3])
-    else:
-        chooser = bounds
-    # The paper's planner (uniform) steers in a straight line; ours (project) along screw motions.
-    settings = settings or RRTSettings(rotation_weight=rotation_weight(scene), steer="screw" if sampler == "project" else "linear")
+        settings = settings or RRTSettings(rotation_weight=rotation_weight(scene), steer="screw")
+    else:  # the paper's planner (samplers.PAPER_SAMPLER, PAPER_RRT): straight-line steering
+        chooser = paper_sampler(scene.start_pose, scene.goal_pose)
+        settings = settings or paper_settings(rotation_weight(scene))
     rrt = RRT(chooser, validity, settings, limits, progress, motion=validity.motion if friction == "kinetic" else None)
     result = rrt.plan(scene.start_pose, scene.goal_pose, seed=rng, deadline=deadline)
     if result.success:

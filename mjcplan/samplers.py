@@ -1,9 +1,11 @@
 """Samplers for the object-motion RRT.
 
 - :class:`UniformSampler` (the paper's): positions uniform in a box around start and goal, orientations
-  uniform on SO(3); a steered pose is kept only if it happens to fall inside the crust. Thin crusts then
-  fail, as in the paper's Table I (0 % at 0.5 cm on task 1). ``plan(sampler="uniform")`` also steers in
-  a straight line, as a plain RRT does.
+  uniform on SO(3) or about the start-to-goal rotation axis; a steered pose is kept only if it happens to
+  fall inside the crust. Thin crusts then fail, as in the paper's Table I (0 % at 0.5 cm on task 1).
+  ``plan(sampler="uniform")`` is the paper's planner: :func:`paper_sampler` and :func:`paper_settings`
+  (straight-line steering, the settings of :data:`PAPER_RRT`; ``benchmarks/results/paper_fit.md`` has the
+  sweep that chose them and why they are a reading of the paper).
 - :class:`ProjectSampler` (ours): the steered pose is moved onto the crust along the contact normal, as
   constrained planners such as CBiRRT project onto their constraint manifold: a pose too far from the
   environment is pushed towards it along the nearest contact's normal, a penetrating one pushed out along
@@ -20,6 +22,14 @@ from scipy.spatial.transform import Rotation
 from .constraints import CrustConstraint, tcp_position
 from .crust import COMPILED_MARGIN, PENETRATION_TOLERANCE
 from .poses import make_pose, rotation
+from .rrt import RRTSettings
+
+# The paper's planner, one configuration for every task (chosen in benchmarks/results/paper_fit.md).
+# Sampler: positions in the start/goal box grown by ``margin`` (m); orientations about the start-to-goal
+# rotation axis, tilted off it by up to ``spread`` (rad). RRT: the named RRTSettings fields, steered in a
+# straight line (position) + slerp (orientation), as a plain RRT does; the rest are RRTSettings' defaults.
+PAPER_SAMPLER = {"margin": 0.6, "orientation": "axis", "spread": float(np.radians(10.0))}
+PAPER_RRT = {"steer": "linear"}
 
 
 class UniformSampler:
@@ -102,3 +112,13 @@ class ProjectSampler(UniformSampler):
         thickness = self.crust.thickness_at(tcp_position(pose, self.grasp_position))
         state = self.crust.crust.classify_unchecked(pose, thickness)
         return pose if state.status == "contact" else None
+
+
+def paper_sampler(start: np.ndarray, goal: np.ndarray) -> UniformSampler:
+    """The paper's sampler for a start and goal pose (:data:`PAPER_SAMPLER`)."""
+    return UniformSampler.around(start, goal, **PAPER_SAMPLER)
+
+
+def paper_settings(rotation_weight: float) -> RRTSettings:
+    """The paper's RRT settings (:data:`PAPER_RRT`) with the scene's metric weight (m/rad)."""
+    return RRTSettings(rotation_weight=rotation_weight, **PAPER_RRT)
