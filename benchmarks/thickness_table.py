@@ -27,7 +27,15 @@ module's code travels with the task (cloudpickle by value), so a remote worker n
 A trial is what Table I measures: the object-motion RRT of ``mjcplan.plan`` for the scene's best grasp
 candidate (the grasp loop and the robot-motion stage are not part of the table), with the paper's
 limits (10000 iterations, 350 smoothing iterations, 100 s). Its time is the RRT's (search + smoothing);
-the grasp filtering, done once per scene and process, is not counted.
+the grasp filtering, done once per scene and process, is not counted. ``uniform`` is the paper's planner
+(``mjcplan.samplers.PAPER_SAMPLER`` and ``PAPER_RRT``, chosen in ``results/paper_fit.md``), ``project`` ours.
+
+End to end (``--end-to-end``, the default; ``--no-end-to-end`` leaves it out): for every trial whose RRT
+succeeded, the whole pipeline runs too, ``mjcplan.plan`` with the grasp loop and the robot motion, then the
+replay in physics with the friction grasp; the row's ``end_to_end`` is whether its verdict was OK (None when
+not attempted: a failed RRT has nothing to execute), with ``end_to_end_verdict`` and ``end_to_end_time``.
+Only trials whose RRT succeeded are tried because a failed trial would re-run up to every grasp's RRT for
+nothing the table shows, and the replay costs seconds per trial (measured: ``results/paper_fit.md``).
 
 Rows go to ``thickness_table.jsonl`` as they finish (one JSON object per line); a rerun skips the trials
 already there, so an interrupted run resumes. A torn last line (a run killed while writing it) is repaired

@@ -33,7 +33,28 @@ def test_quick_run_rows_table_and_figure(tmp_path, capsys):
 
 
 def test_trial_is_a_pure_function_of_its_spec():
-    spec = thickness_table.TrialSpec("tatami_unload", "0.03", "project", 3, 2000, 20, 10.0)
+    spec = thickness_table.TrialSpec("tatami_unload", "0.03", "project", 3, 2000, 20, 10.0, run_end_to_end=False)
     a, b = thickness_table.run_trial(spec), thickness_table.run_trial(spec)
-    for key in FIELDS - {"time", "wall_time", "end_to_end_time"}:
+    for key in FIELDS - {"time", "wall_time"}:
         assert a[key] == b[key], key
+    assert a["end_to_end"] is None and a["end_to_end_verdict"] is None  # not asked for
+
+
+def test_end_to_end_runs_the_whole_pipeline_after_a_successful_rrt():
+    """The row's end_to_end is the replay verdict of mjcplan.plan + replay (friction grasp) for the trial's
+    thickness, sampler and seed; its first grasp's RRT is the trial's own (same seed, same first grasp)."""
+    spec = thickness_table.TrialSpec("tatami_unload", "0.03", "project", 3, 2000, 20, 60.0)
+    row = thickness_table.run_trial(spec)
+    assert row["success"] is True
+    assert isinstance(row["end_to_end"], bool) and row["end_to_end_time"] > 0
+    assert row["end_to_end_verdict"].startswith("OK" if row["end_to_end"] else "FAIL")
+
+
+def test_table_counts_end_to_end_over_all_trials():
+    rows = [{"task": "tatami_flip", "thickness": "0.015", "sampler": "uniform", "seed": s, "success": ok, "time": 1.0,
+             "reason": "" if ok else "no path", "thickness_min": 0.015, "thickness_max": 0.015, "thickness_mean": 0.015,
+             "end_to_end": e2e, "end_to_end_verdict": None if e2e is None else ("OK" if e2e else "FAIL: slip")}
+            for s, (ok, e2e) in enumerate([(True, True), (True, False), (False, None), (True, True)])]
+    text = thickness_table.table(rows, "test machine", None)
+    assert "| tatami_flip | uniform | 50% (2/4; 3 tried) |" in text
+    assert "tatami_flip, uniform (1): FAIL: slip" in text
