@@ -1,0 +1,111 @@
+"""The sweep that chose the paper's planner (``mjcplan.samplers.PAPER_SAMPLER`` and ``PAPER_RRT``).
+
+    python -m benchmarks.paper_fit SETTING [SETTING ...] [--seeds 5] [--tasks ...] [--thicknesses ...]
+
+Each setting is a sampler configuration (``UniformSampler.around``'s margin, orientation mode and spread)
+and RRTSettings overrides (steering is straight-line in every one: the paper's is a plain RRT). A trial is
+Table I's (``benchmarks.thickness_table``: the best grasp's object-motion RRT, the paper's static force QP
+and limits), with the setting in place of :data:`~mjcplan.samplers.PAPER_SAMPLER` / ``PAPER_RRT``, and the
+rejection counts of the RRT by kind (what the diagnosis reads). Rows go to ``results/paper_fit.jsonl``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import time
+from collections import Counter
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SO3 = {"margin": 0.3, "orientation": "so3", "spread": 0.0}
+SINGLE = {"bidirectional": False, "goal_bias": 0.3}  # WRS's RRT: one tree, rand_rate 70 (30 % goal)
+
+
+def _axis(margin, spread_deg):
+    return {"margin": margin, "orientation": "axis", "spread": float(np.radians(spread_deg))}
+
+
+SETTINGS = {
+    "so3_m0.3": (SO3, {}),  # before this sweep: uniform SO(3), the 0.3 m box, RRT-Connect
+    "so3_m0.6": ({**SO3, "margin": 0.6}, {}),
+    "axis_m0.6_s0": (_axis(0.6, 0), {}),
+    "axis_m0.6_s10": (_axis(0.6, 10), {}),
+    "axis_m0.6_s20": (_axis(0.6, 20), {}),
+    "axis_m0.6_s40": (_axis(0.6, 40), {}),
+    "single_axis_m0.6_s10": (_axis(0.6, 10), SINGLE),
+    "single_axis_m0.6_s20": (_axis(0.6, 20), SINGLE),
+    "single_axis_m0.6_s40": (_axis(0.6, 40), SINGLE),
+    "single_axis_m0.6_s70": (_axis(0.6, 70), SINGLE),
+    "single_axis_m0.6_s10_big": (_axis(0.6, 10), {**SINGLE, "max_translation_step": 0.06,
+                                                  "max_rotation_step": float(np.radians(12.0))}),
+}
+
+
+@contextmanager
+def paper_configuration(sampler: dict, rrt: dict):
+    """``samplers.PAPER_SAMPLER`` / ``PAPER_RRT`` replaced for the duration (restored after)."""
+    from mjcplan import samplers
+
+    saved = dict(samplers.PAPER_SAMPLER), dict(samplers.PAPER_RRT)
+    samplers.PAPER_SAMPLER.clear()
+    samplers.PAPER_SAMPLER.update(sampler)
+    samplers.PAPER_RRT.clear()
+    samplers.PAPER_RRT.update({"steer": "linear", **rrt})
+    try:
+        yield
+    finally:
+        for target, values in zip((samplers.PAPER_SAMPLER, samplers.PAPER_RRT), saved):
+            target.clear()
+            target.update(values)
+
+
+def trial(task: str, thickness: str, seed: int) -> dict:
+    """Table I's trial for the uniform sampler, with the RRT's rejections by kind."""
+    import mjcplan
+    from mjcplan.pipeline import plan_object_motion, scene_candidates
+    from mjcplan.tasks import shared_scene
+
+    scene = shared_scene(task)
+    candidate = scene_candidates(scene)[0]
+    value = thickness if thickness == "dynamic" else float(thickness)
+    limits = mjcplan.RRTLimits()
+    start = time.perf_counter()
+    result, _ = plan_object_motion(scene, candidate, value, "uniform", np.random.default_rng(seed), limits, None,
+                                   limits.max_time, friction="static")
+    kinds = Counter()
+    for reason, count in result.rejections.items():
+        kinds[re.sub(r"\s*\(.*", "", str(reason))] += count
+    return {"task": task, "thickness": thickness, "seed": seed, "success": bool(result.success),
+            "time": result.time_search + result.time_smoothing, "wall_time": time.perf_counter() - start,
+            "iterations": result.iterations, "nodes": result.nodes, "rejections": dict(kinds.most_common())}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("settings", nargs="+", choices=sorted(SETTINGS))
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--tasks", nargs="+", default=["tatami_flip", "tatami_unload"])
+    parser.add_argument("--thicknesses", nargs="+", default=["0.005", "0.015", "0.03", "dynamic"])
+    parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "paper_fit.jsonl"))
+    args = parser.parse_args(argv)
+    with open(args.out, "a") as out:
+        for name in args.settings:
+            with paper_configuration(*SETTINGS[name]):
+                for task in args.tasks:
+                    for thickness in args.thicknesses:
+                        for seed in range(args.seeds):
+                            row = {"setting": name, **trial(task, thickness, seed)}
+                            out.write(json.dumps(row) + "\n")
+                            out.flush()
+                            print(f"{name} {task} {thickness} seed {seed}: {'ok' if row['success'] else 'failed'} "
+                                  f"{row['time']:.2f} s", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
