@@ -116,7 +116,54 @@ def markdown(rows: list[dict]) -> str:
     speeds = [row["realtime_factor"] for row in rows if "realtime_factor" in row]
     if speeds:
         lines += ["", f"Replay speed (no log): median {np.median(speeds):.0f}x real time, slowest {min(speeds):.0f}x.", ""]
-    return "\n".join(lines)
+    return "\n".join(lines + paper_comparison(rows))
+
+
+# The paper's Sec. VI.C observations (Figs. 8-9), per tatami task: (without the table, sequential IK).
+PAPER_OBSERVATIONS = {
+    "tatami_flip": ("joints 5 and 6 exceed their limits", "finishes; torques larger than the optimised ones"),
+    "tatami_unload": ("joints 3 and 7 exceed their limits", "fails; joint 6 needs a much larger torque"),
+}
+
+
+def _over(row) -> str:
+    """'J3 1.22, J4 1.24' for the joints above their limit, 'none (peak J2 0.92)' otherwise."""
+    if row is None:
+        return "not run"
+    if "peak_torque_ratio" not in row:
+        return row["verdict"][:80]
+    ratios = row["peak_torque_ratio"]
+    over = [f"J{j + 1} {r:.2f}" for j, r in enumerate(ratios) if r > 1.0]
+    peak = int(np.argmax(ratios))
+    return ", ".join(over) if over else f"none (peak J{peak + 1} {ratios[peak]:.2f})"
+
+
+def paper_comparison(rows: list[dict]) -> list[str]:
+    """A block for the README: the paper's observations beside the rows (joints above 1 by name)."""
+    def find(task, variant, trajectory, grasp="friction"):
+        return next((r for r in rows if r["task"] == task and r.get("variant") == variant and r.get("trajectory") == trajectory
+                     and r.get("grasp_model", grasp) == grasp), None)
+
+    tasks = [t for t in PAPER_OBSERVATIONS if any(r["task"] == t for r in rows)]
+    if not tasks:
+        return []
+    lines = ["", "## For the README: the paper's torque observations beside ours (Figs. 8-9)", "",
+             "Joints whose peak |τ|/limit exceeds 1 in the replay (friction grasp unless marked weld). "
+             "`payload_1.87kg`: the same path with the joint limits of the paper's robot with its hand mounted "
+             "(`mjcplan.limits.hand_mounted_torque_limits`: the 1.63 kg of hand and mounting that a 3.5 kg arm "
+             "rated 1.87 kg with the hand carries, less our 0.80 kg gripper, at each joint's longest lever).", "",
+             "| task | comparison | paper | ours |", "|---|---|---|---|"]
+    for task in tasks:
+        without, sequential = PAPER_OBSERVATIONS[task]
+        lines.append(f"| {task} | without the table (same motion) | {without} | "
+                     f"weld: {_over(find(task, 'without_table', 'optimised', 'weld'))}; "
+                     f"friction: {_over(find(task, 'without_table', 'optimised'))} |")
+        lines.append(f"| {task} | sequential IK, with the table | {sequential} | "
+                     f"default limits: {_over(find(task, 'with_table', 'sequential'))} "
+                     f"(optimised: {_over(find(task, 'with_table', 'optimised'))}); "
+                     f"payload_1.87kg: {_over(find(task, 'payload_1.87kg', 'sequential'))} "
+                     f"(optimised: {_over(find(task, 'payload_1.87kg', 'optimised'))}) |")
+    return lines + [""]
 
 
 def _write(path: Path, text: str) -> None:
@@ -132,11 +179,16 @@ def main(argv=None) -> int:
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS,
                         help="payload_1.87kg adds the paper's hand-mounted torque limits (default: both)")
     args = parser.parse_args(argv)
+    out = Path(args.out)
     rows = []
     for task in args.tasks:
         rows += task_rows(task, args.variants)
         print(f"{task}: {sum(1 for r in rows if r['task'] == task)} rows", flush=True)
-    out = Path(args.out)
+    kept = []  # the rows of tasks not run this time stay (the table covers every task run so far)
+    if out.with_suffix(".jsonl").is_file():
+        kept = [json.loads(line) for line in out.with_suffix(".jsonl").read_text().splitlines() if line.strip()]
+    rows = [r for r in kept if r["task"] not in args.tasks] + rows
+    rows.sort(key=lambda r: TASKS.index(r["task"]))
     text = markdown(rows)
     print(text)
     _write(out, text)
