@@ -41,6 +41,11 @@ SETTINGS = {
     "single_axis_m0.6_s20": (_axis(0.6, 20), SINGLE),
     "single_axis_m0.6_s40": (_axis(0.6, 40), SINGLE),
     "single_axis_m0.6_s70": (_axis(0.6, 70), SINGLE),
+    "single_axis_m0.6_s110": (_axis(0.6, 110), SINGLE),
+    "single_axis_m0.6_s140": (_axis(0.6, 140), SINGLE),
+    # A plain RRT: one step towards the goal too (connect 1), as towards any sample.
+    "rrt_axis_m0.6_s40": (_axis(0.6, 40), {**SINGLE, "connect": 1}),
+    "rrt_axis_m0.6_s40_gb0.1": (_axis(0.6, 40), {**SINGLE, "connect": 1, "goal_bias": 0.1}),
     "single_axis_m0.6_s10_big": (_axis(0.6, 10), {**SINGLE, "max_translation_step": 0.06,
                                                   "max_rotation_step": float(np.radians(12.0))}),
 }

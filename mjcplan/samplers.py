@@ -25,11 +25,13 @@ from .poses import make_pose, rotation
 from .rrt import RRTSettings
 
 # The paper's planner, one configuration for every task (chosen in benchmarks/results/paper_fit.md).
-# Sampler: positions in the start/goal box grown by ``margin`` (m); orientations about the start-to-goal
-# rotation axis, tilted off it by up to ``spread`` (rad). RRT: the named RRTSettings fields, steered in a
-# straight line (position) + slerp (orientation), as a plain RRT does; the rest are RRTSettings' defaults.
-PAPER_SAMPLER = {"margin": 0.6, "orientation": "axis", "spread": float(np.radians(10.0))}
-PAPER_RRT = {"steer": "linear"}
+# Sampler: positions in the start/goal box grown by ``margin`` (m: 0.6 holds the flip's upright tatami,
+# whose centre rises 0.40 m); orientations about the start-to-goal rotation axis, tilted off it by up to
+# ``spread`` (rad). RRT: as the authors' WRS ``RRT`` (motion/probabilistic/rrt.py): one tree from the start,
+# a goal sample 30 % of the time (its ``rand_rate=70``) followed greedily, straight-line steering (position)
+# + slerp (orientation); step sizes and the rest are RRTSettings' defaults (3 cm, 6 deg).
+PAPER_SAMPLER = {"margin": 0.6, "orientation": "axis", "spread": float(np.radians(70.0))}
+PAPER_RRT = {"steer": "linear", "bidirectional": False, "goal_bias": 0.3}
 
 
 class UniformSampler:
