@@ -137,16 +137,22 @@ def run_trial(spec: TrialSpec) -> dict:
     return row
 
 
+# Grasps the end-to-end run's grasp loop may try: a path the motion stage cannot follow otherwise sends the
+# loop through every candidate's RRT (measured: 24 grasps, the 100 s limit, on a uniform unload trial).
+END_TO_END_GRASPS = 3
+
+
 def end_to_end(scene, sampler: str, thickness, seed: int, limits) -> dict:
     """The whole pipeline for one trial's thickness, sampler and seed: ``mjcplan.plan`` with the grasp loop
-    and the robot-motion stage (the paper's static planner, as the table's trial; its first grasp's RRT is
-    the trial's own, bit for bit), then the replay in physics with the table and the fingers holding by
-    friction at the gripper's grip force. It passes when the replay's verdict is OK (torques, in-hand slip,
-    payload, at the goal after hold and after release)."""
+    (the best :data:`END_TO_END_GRASPS` candidates) and the robot-motion stage (the paper's static planner, as
+    the table's trial; its first grasp's RRT is the trial's own, bit for bit), then the replay in physics with
+    the table and the fingers holding by friction at the gripper's grip force. It passes when the replay's
+    verdict is OK (torques, in-hand slip, payload, at the goal after hold and after release)."""
     import mjcplan
 
     start = time.perf_counter()
-    plan = mjcplan.plan(scene, thickness=thickness, sampler=sampler, seed=seed, limits=limits, friction="static")
+    plan = mjcplan.plan(scene, thickness=thickness, sampler=sampler, seed=seed, limits=limits, friction="static",
+                        max_grasps=END_TO_END_GRASPS)
     if not plan.success:
         verdict = f"FAIL: planning: {plan.reason}"
     else:
