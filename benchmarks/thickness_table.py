@@ -137,6 +137,10 @@ def run_trial(spec: TrialSpec) -> dict:
     return row
 
 
+# The end-to-end run is the pipeline as plan() runs it by default: kinetic friction checked on the RRT's
+# edges (measured with the table's static planner instead, 0 of 6 passed at 1.5 cm on the unload: its
+# executed forces exceed the grip or the payload where the tatami slides).
+END_TO_END_FRICTION = "kinetic"
 # Grasps the end-to-end run's grasp loop may try: a path the motion stage cannot follow otherwise sends the
 # loop through every candidate's RRT (measured: 24 grasps, the 100 s limit, on a uniform unload trial).
 END_TO_END_GRASPS = 3
@@ -144,15 +148,15 @@ END_TO_END_GRASPS = 3
 
 def end_to_end(scene, sampler: str, thickness, seed: int, limits) -> dict:
     """The whole pipeline for one trial's thickness, sampler and seed: ``mjcplan.plan`` with the grasp loop
-    (the best :data:`END_TO_END_GRASPS` candidates) and the robot-motion stage (the paper's static planner, as
-    the table's trial; its first grasp's RRT is the trial's own, bit for bit), then the replay in physics with
-    the table and the fingers holding by friction at the gripper's grip force. It passes when the replay's
-    verdict is OK (torques, in-hand slip, payload, at the goal after hold and after release)."""
+    (the best :data:`END_TO_END_GRASPS` candidates), the robot-motion stage and :data:`END_TO_END_FRICTION`
+    (plan()'s default: its RRT is not the table's static one), then the replay in physics with the table and
+    the fingers holding by friction at the gripper's grip force. It passes when the replay's verdict is OK
+    (torques, in-hand slip, payload, at the goal after hold and after release)."""
     import mjcplan
 
     start = time.perf_counter()
-    plan = mjcplan.plan(scene, thickness=thickness, sampler=sampler, seed=seed, limits=limits, friction="static",
-                        max_grasps=END_TO_END_GRASPS)
+    plan = mjcplan.plan(scene, thickness=thickness, sampler=sampler, seed=seed, limits=limits,
+                        friction=END_TO_END_FRICTION, max_grasps=END_TO_END_GRASPS)
     if not plan.success:
         verdict = f"FAIL: planning: {plan.reason}"
     else:
@@ -534,9 +538,10 @@ def _end_to_end_lines(rows, tasks, thicknesses) -> list[str]:
     with the friction grasp), tried for the trials whose RRT succeeded (:func:`end_to_end`)."""
     if not any(r.get("end_to_end") is not None for r in rows):
         return []
-    lines = ["", "End-to-end: share of the trials whose whole pipeline passes (plan with the grasp loop and the",
-             "robot motion, replay in physics with the table and the friction grasp, verdict OK); tried only for the",
-             "trials whose RRT succeeded (a failed RRT counts as not passed).", "",
+    lines = ["", "End-to-end: share of the trials whose whole pipeline passes (`mjcplan.plan` as by default, kinetic",
+             f"friction on the RRT's edges, the grasp loop over the best {END_TO_END_GRASPS} candidates and the robot motion; the",
+             "replay in physics with the table and the friction grasp, verdict OK); tried only for the trials whose",
+             "RRT succeeded (a failed RRT counts as not passed).", "",
              "| task | planner | " + " | ".join(("dynamic" if t == "dynamic" else f"{float(t) * 100:g} cm") for t in thicknesses) + " |",
              "|---|---|" + "---|" * len(thicknesses)]
     for task in tasks:
