@@ -148,10 +148,10 @@ def paper_comparison(rows: list[dict]) -> list[str]:
     if not tasks:
         return []
     lines = ["", "## For the README: the paper's torque observations beside ours (Figs. 8-9)", "",
-             "Joints whose peak |τ|/limit exceeds 1 in the replay (friction grasp unless marked weld). "
-             "`payload_1.87kg`: the same path with the joint limits of the paper's robot with its hand mounted "
-             "(`mjcplan.limits.hand_mounted_torque_limits`: the 1.63 kg of hand and mounting that a 3.5 kg arm "
-             "rated 1.87 kg with the hand carries, less our 0.80 kg gripper, at each joint's longest lever).", "",
+             ("Joints whose peak |τ|/limit exceeds 1 in the replay (friction grasp unless marked weld). "
+              "`payload_1.87kg`: the same path with the joint limits of the paper's robot with its hand mounted "
+              "(`mjcplan.limits.hand_mounted_torque_limits`: the 1.63 kg of hand and mounting that a 3.5 kg arm "
+              "rated 1.87 kg with the hand carries, less our 0.80 kg gripper, at each joint's longest lever)."), "",
              "| task | comparison | paper | ours |", "|---|---|---|---|"]
     for task in tasks:
         without, sequential = PAPER_OBSERVATIONS[task]

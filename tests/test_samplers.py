@@ -5,7 +5,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from mjcplan.poses import make_pose, rotation
-from mjcplan.samplers import PAPER_SAMPLER, UniformSampler, paper_sampler, paper_settings
+from mjcplan.samplers import (
+    PAPER_SAMPLER,
+    UniformSampler,
+    paper_sampler,
+    paper_settings,
+)
 
 START = make_pose([-0.4, 1.2, 0.77], Rotation.from_rotvec([0, 0, np.pi / 2]))
 GOAL = make_pose([0.4, 1.2, 0.77], Rotation.from_rotvec([0, np.pi, 0]) * Rotation.from_rotvec([0, 0, np.pi / 2]))
