@@ -37,6 +37,7 @@ SETTINGS = {
     "axis_m0.6_s10": (_axis(0.6, 10), {}),
     "axis_m0.6_s20": (_axis(0.6, 20), {}),
     "axis_m0.6_s40": (_axis(0.6, 40), {}),
+    "axis_m0.6_s70": (_axis(0.6, 70), {}),
     "single_axis_m0.6_s10": (_axis(0.6, 10), SINGLE),
     "single_axis_m0.6_s20": (_axis(0.6, 20), SINGLE),
     "single_axis_m0.6_s40": (_axis(0.6, 40), SINGLE),
