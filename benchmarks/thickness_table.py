@@ -73,8 +73,10 @@ PAPER = {
 }
 PAPER_DYNAMIC_RANGE = {"tatami_flip": "2.60-3.35 cm, avg 3.00", "tatami_unload": "1.91-2.38 cm, avg 2.09"}
 # What a row read back must hold to count (the table and the figure use them all).
+# Rows from run_trial also have end_to_end (True, False, or None when not attempted); a row without it (written
+# before the field existed) reads as not attempted.
 ROW_FIELDS = ("task", "thickness", "sampler", "seed", "success", "time", "reason", "thickness_min", "thickness_max",
-              "thickness_mean", "end_to_end")
+              "thickness_mean")
 
 
 @dataclass(frozen=True)
@@ -86,7 +88,7 @@ class TrialSpec:
     max_iterations: int = 10000
     smoothing_iterations: int = 350
     max_time: float = 100.0
-    run_end_to_end: bool = True  # run the whole pipeline too when the RRT succeeded (see run_trial)
+    run_end_to_end: bool = False  # run the whole pipeline too when the RRT succeeded (see run_trial; the CLI's default)
 
     @property
     def key(self) -> tuple:

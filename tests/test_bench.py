@@ -43,7 +43,7 @@ def test_trial_is_a_pure_function_of_its_spec():
 def test_end_to_end_runs_the_whole_pipeline_after_a_successful_rrt():
     """The row's end_to_end is the replay verdict of mjcplan.plan (its default kinetic friction) + replay
     (friction grasp) for the trial's thickness, sampler and seed."""
-    spec = thickness_table.TrialSpec("tatami_unload", "0.03", "project", 3, 2000, 20, 60.0)
+    spec = thickness_table.TrialSpec("tatami_unload", "0.03", "project", 3, 2000, 20, 60.0, run_end_to_end=True)
     row = thickness_table.run_trial(spec)
     assert row["success"] is True
     assert isinstance(row["end_to_end"], bool) and row["end_to_end_time"] > 0
