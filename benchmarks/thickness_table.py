@@ -1,6 +1,7 @@
 """The paper's Table I: object-motion planning time and success rate against the crust thickness.
 
-    python -m benchmarks.thickness_table [--jobs 2] [--trials 10] [--quick] [--out benchmarks/results]
+    python -m benchmarks.thickness_table [--jobs 2] [--trials 10] [--quick] [--out benchmarks/results] [--tasks ...]
+                                         [--end-to-end | --no-end-to-end]
                                          [--executor local|dask[://ADDRESS]|ray[://ADDRESS]]
     mjcplan bench thickness ...        (the same)
 
@@ -26,7 +27,15 @@ module's code travels with the task (cloudpickle by value), so a remote worker n
 A trial is what Table I measures: the object-motion RRT of ``mjcplan.plan`` for the scene's best grasp
 candidate (the grasp loop and the robot-motion stage are not part of the table), with the paper's
 limits (10000 iterations, 350 smoothing iterations, 100 s). Its time is the RRT's (search + smoothing);
-the grasp filtering, done once per scene and process, is not counted.
+the grasp filtering, done once per scene and process, is not counted. ``uniform`` is the paper's planner
+(``mjcplan.samplers.PAPER_SAMPLER`` and ``PAPER_RRT``, chosen in ``results/paper_fit.md``), ``project`` ours.
+
+End to end (``--end-to-end``, the default; ``--no-end-to-end`` leaves it out): for every trial whose RRT
+succeeded, the whole pipeline runs too, ``mjcplan.plan`` with the grasp loop and the robot motion, then the
+replay in physics with the friction grasp; the row's ``end_to_end`` is whether its verdict was OK (None when
+not attempted: a failed RRT has nothing to execute), with ``end_to_end_verdict`` and ``end_to_end_time``.
+Only trials whose RRT succeeded are tried because a failed trial would re-run up to every grasp's RRT for
+nothing the table shows, and the replay costs seconds per trial (measured: ``results/paper_fit.md``).
 
 Rows go to ``thickness_table.jsonl`` as they finish (one JSON object per line); a rerun skips the trials
 already there, so an interrupted run resumes. A torn last line (a run killed while writing it) is repaired
@@ -64,6 +73,8 @@ PAPER = {
 }
 PAPER_DYNAMIC_RANGE = {"tatami_flip": "2.60-3.35 cm, avg 3.00", "tatami_unload": "1.91-2.38 cm, avg 2.09"}
 # What a row read back must hold to count (the table and the figure use them all).
+# Rows from run_trial also have end_to_end (True, False, or None when not attempted); a row without it (written
+# before the field existed) reads as not attempted.
 ROW_FIELDS = ("task", "thickness", "sampler", "seed", "success", "time", "reason", "thickness_min", "thickness_max",
               "thickness_mean")
 
@@ -77,6 +88,7 @@ class TrialSpec:
     max_iterations: int = 10000
     smoothing_iterations: int = 350
     max_time: float = 100.0
+    run_end_to_end: bool = False  # run the whole pipeline too when the RRT succeeded (see run_trial; the CLI's default)
 
     @property
     def key(self) -> tuple:
@@ -84,7 +96,11 @@ class TrialSpec:
 
 
 def run_trial(spec: TrialSpec) -> dict:
-    """One planning attempt -> one complete row (never raises for a planning failure)."""
+    """One planning attempt -> one complete row (never raises for a planning failure).
+
+    ``success`` and ``time`` are Table I's: the object-motion RRT for the best grasp candidate. When it
+    succeeded and ``spec.run_end_to_end``, the whole pipeline runs too (:func:`end_to_end`); otherwise the
+    row's ``end_to_end`` is None (not attempted): a failed RRT has nothing to execute."""
     import mjcplan
     from mjcplan.pipeline import scene_candidates
     from mjcplan.tasks import shared_scene
@@ -103,7 +119,7 @@ def run_trial(spec: TrialSpec) -> dict:
     length = float(np.linalg.norm(np.diff(path[:, :3], axis=0), axis=1).sum()) if len(path) > 1 else 0.0
     thick = plan.thicknesses
     outcome = plan.grasp_outcomes[0] if plan.grasp_outcomes else {}
-    return {
+    row = {
         **asdict(spec),
         "success": bool(plan.success),
         "time": float(plan.stats.get("time_rrt", wall)),
@@ -116,7 +132,39 @@ def run_trial(spec: TrialSpec) -> dict:
         "thickness_max": float(thick.max()) if len(thick) else None,
         "thickness_mean": float(thick.mean()) if len(thick) else None,
         "reason": plan.reason,
+        "end_to_end": None, "end_to_end_verdict": None, "end_to_end_time": None,
     }
+    if plan.success and spec.run_end_to_end:
+        row.update(end_to_end(scene, spec.sampler, thickness, spec.seed, limits))
+    return row
+
+
+# The end-to-end run is the pipeline as plan() runs it by default: kinetic friction checked on the RRT's
+# edges (measured with the table's static planner instead, 0 of 6 passed at 1.5 cm on the unload: its
+# executed forces exceed the grip or the payload where the tatami slides).
+END_TO_END_FRICTION = "kinetic"
+# Grasps the end-to-end run's grasp loop may try: a path the motion stage cannot follow otherwise sends the
+# loop through every candidate's RRT (measured: 24 grasps, the 100 s limit, on a uniform unload trial).
+END_TO_END_GRASPS = 3
+
+
+def end_to_end(scene, sampler: str, thickness, seed: int, limits) -> dict:
+    """The whole pipeline for one trial's thickness, sampler and seed: ``mjcplan.plan`` with the grasp loop
+    (the best :data:`END_TO_END_GRASPS` candidates), the robot-motion stage and :data:`END_TO_END_FRICTION`
+    (plan()'s default: its RRT is not the table's static one), then the replay in physics with the table and
+    the fingers holding by friction at the gripper's grip force. It passes when the replay's verdict is OK
+    (torques, in-hand slip, payload, at the goal after hold and after release)."""
+    import mjcplan
+
+    start = time.perf_counter()
+    plan = mjcplan.plan(scene, thickness=thickness, sampler=sampler, seed=seed, limits=limits,
+                        friction=END_TO_END_FRICTION, max_grasps=END_TO_END_GRASPS)
+    if not plan.success:
+        verdict = f"FAIL: planning: {plan.reason}"
+    else:
+        verdict = mjcplan.replay(scene, plan, grasp="friction").verdict
+    return {"end_to_end": verdict.startswith("OK"), "end_to_end_verdict": verdict[:300],
+            "end_to_end_time": time.perf_counter() - start}
 
 
 def trial_row(fields: dict) -> dict:
@@ -356,8 +404,8 @@ def _as_trials(executor, jobs):
                         f"not {type(executor).__name__}")
 
 
-def specs(tasks, thicknesses, samplers, trials, limits) -> list[TrialSpec]:
-    return [TrialSpec(task, th, sampler, seed, *limits) for task in tasks for th in thicknesses
+def specs(tasks, thicknesses, samplers, trials, limits, end_to_end: bool = True) -> list[TrialSpec]:
+    return [TrialSpec(task, th, sampler, seed, *limits, run_end_to_end=end_to_end) for task in tasks for th in thicknesses
             for sampler in samplers for seed in range(trials)]
 
 
@@ -479,6 +527,42 @@ def _cell(rows):
     return f"{median} / {rate:.0f}% ({len(ok)}/{len(rows)})"
 
 
+def _end_to_end_cell(rows):
+    tried = [r for r in rows if r.get("end_to_end") is not None]
+    if not rows:
+        return "–"
+    passed = sum(1 for r in tried if r["end_to_end"])
+    return f"{100.0 * passed / len(rows):.0f}% ({passed}/{len(rows)}; {len(tried)} tried)"
+
+
+def _end_to_end_lines(rows, tasks, thicknesses) -> list[str]:
+    """End-to-end: the share of all trials whose whole pipeline passed (grasp loop, robot motion, replay
+    with the friction grasp), tried for the trials whose RRT succeeded (:func:`end_to_end`)."""
+    if not any(r.get("end_to_end") is not None for r in rows):
+        return []
+    lines = ["", "End-to-end: share of the trials whose whole pipeline passes (`mjcplan.plan` as by default, kinetic",
+             f"friction on the RRT's edges, the grasp loop over the best {END_TO_END_GRASPS} candidates and the robot motion; the",
+             "replay in physics with the table and the friction grasp, verdict OK); tried only for the trials whose",
+             "RRT succeeded (a failed RRT counts as not passed).", "",
+             "| task | planner | " + " | ".join(("dynamic" if t == "dynamic" else f"{float(t) * 100:g} cm") for t in thicknesses) + " |",
+             "|---|---|" + "---|" * len(thicknesses)]
+    for task in tasks:
+        for sampler in SAMPLERS:
+            cells = [_end_to_end_cell([r for r in rows if r["task"] == task and r["thickness"] == t and r["sampler"] == sampler])
+                     for t in thicknesses]
+            if any(c != "–" for c in cells):
+                lines.append(f"| {task} | {sampler} | " + " | ".join(cells) + " |")
+    verdicts = {}
+    for r in rows:
+        if r.get("end_to_end") is False:
+            verdicts.setdefault((r["task"], r["sampler"]), []).append((r.get("end_to_end_verdict") or "")[:90])
+    if verdicts:
+        lines += ["", "Typical end-to-end failures:", ""]
+        for (task, sampler), reasons in sorted(verdicts.items()):
+            lines.append(f"- {task}, {sampler} ({len(reasons)}): {max(set(reasons), key=reasons.count)}")
+    return lines
+
+
 def table(rows: list[dict], machine: str, wall: float | None) -> str:
     tasks = [t for t in TASKS if any(r["task"] == t for r in rows)]
     thicknesses = [t for t in THICKNESSES if any(r["thickness"] == t for r in rows)]
@@ -507,6 +591,7 @@ def table(rows: list[dict], machine: str, wall: float | None) -> str:
             cells = [_cell([r for r in rows if r["task"] == task and r["thickness"] == t and r["sampler"] == sampler]) for t in thicknesses]
             if any(c != "–" for c in cells):
                 lines.append(f"| {task} | {sampler} | " + " | ".join(cells) + " |")
+    lines += _end_to_end_lines(rows, tasks, thicknesses)
     lines += ["", "Dynamic thickness seen along the successful paths (min-max, mean):", ""]
     for task in tasks:
         for sampler in SAMPLERS:
@@ -608,6 +693,9 @@ def _main(argv) -> int:
     parser.add_argument("--thicknesses", nargs="+", default=list(THICKNESSES), choices=THICKNESSES)
     parser.add_argument("--samplers", nargs="+", default=list(SAMPLERS), choices=SAMPLERS)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results"), help="folder for the results")
+    parser.add_argument("--end-to-end", action=argparse.BooleanOptionalAction, default=True,
+                        help="for each trial whose RRT succeeded, also run the whole pipeline and its replay "
+                             "(the end_to_end field; default on; --quick turns it off)")
     parser.add_argument("--quick", action="store_true", help="a one-minute smoke run (2 tasks, 2 thicknesses, project, 1 trial, 2000 iterations)")
     args = parser.parse_args(argv)
     if args.jobs < 1:
@@ -634,10 +722,11 @@ def _main(argv) -> int:
     from .machine import describe
 
     start = time.perf_counter()
-    rows = run(specs(tasks, thicknesses, samplers, trials, limits), outputs[0], jobs=args.jobs,
+    end_to_end = args.end_to_end and not args.quick
+    rows = run(specs(tasks, thicknesses, samplers, trials, limits, end_to_end), outputs[0], jobs=args.jobs,
                executor=args.executor)  # made only if a trial is left to run, shut down after
     wall = time.perf_counter() - start
-    wanted = {s.key for s in specs(tasks, thicknesses, samplers, trials, limits)}
+    wanted = {s.key for s in specs(tasks, thicknesses, samplers, trials, limits, end_to_end)}
     rows = [r for r in rows if _key(r) in wanted]
     text = table(rows, describe(), wall)
     with atomic_write(outputs[1]) as tmp:

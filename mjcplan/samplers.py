@@ -1,9 +1,11 @@
 """Samplers for the object-motion RRT.
 
 - :class:`UniformSampler` (the paper's): positions uniform in a box around start and goal, orientations
-  uniform on SO(3); a steered pose is kept only if it happens to fall inside the crust. Thin crusts then
-  fail, as in the paper's Table I (0 % at 0.5 cm on task 1). ``plan(sampler="uniform")`` also steers in
-  a straight line, as a plain RRT does.
+  uniform on SO(3) or about the start-to-goal rotation axis; a steered pose is kept only if it happens to
+  fall inside the crust. Thin crusts then fail, as in the paper's Table I (0 % at 0.5 cm on task 1).
+  ``plan(sampler="uniform")`` is the paper's planner: :func:`paper_sampler` and :func:`paper_settings`
+  (straight-line steering, the settings of :data:`PAPER_RRT`; ``benchmarks/results/paper_fit.md`` has the
+  sweep that chose them and why they are a reading of the paper).
 - :class:`ProjectSampler` (ours): the steered pose is moved onto the crust along the contact normal, as
   constrained planners such as CBiRRT project onto their constraint manifold: a pose too far from the
   environment is pushed towards it along the nearest contact's normal, a penetrating one pushed out along
@@ -19,23 +21,65 @@ from scipy.spatial.transform import Rotation
 
 from .constraints import CrustConstraint, tcp_position
 from .crust import COMPILED_MARGIN, PENETRATION_TOLERANCE
-from .poses import make_pose
+from .poses import make_pose, rotation
+from .rrt import RRTSettings
+
+# The paper's planner, one configuration for every task (chosen in benchmarks/results/paper_fit.md).
+# Sampler: positions in the start/goal box grown by ``margin`` (m: 0.6 holds the flip's upright tatami,
+# whose centre rises 0.40 m); orientations about the start-to-goal rotation axis, tilted off it by up to
+# ``spread`` (rad). RRT: as the authors' WRS ``RRT`` (motion/probabilistic/rrt.py): one tree from the start,
+# a goal sample 30 % of the time (its ``rand_rate=70``) followed greedily, straight-line steering (position)
+# + slerp (orientation); step sizes and the rest are RRTSettings' defaults (3 cm, 6 deg).
+PAPER_SAMPLER = {"margin": 0.6, "orientation": "axis", "spread": float(np.radians(70.0))}
+PAPER_RRT = {"steer": "linear", "bidirectional": False, "goal_bias": 0.3}
 
 
 class UniformSampler:
-    def __init__(self, low: np.ndarray, high: np.ndarray):
+    """Positions uniform in the box ``[low, high]``; orientations uniform on SO(3) (``axis=None``) or, with
+    ``axis`` (a world-frame unit vector), ``reference`` turned by an angle uniform in [-pi, pi) about
+    ``axis`` and then by a random rotation of angle uniform in [0, ``spread``] about a uniform axis."""
+
+    def __init__(self, low: np.ndarray, high: np.ndarray, reference: Rotation | None = None,
+                 axis: np.ndarray | None = None, spread: float = 0.0):
         self.low = np.asarray(low, dtype=float)
         self.high = np.asarray(high, dtype=float)
+        self.reference = reference
+        self.axis = None if axis is None else np.asarray(axis, dtype=float)
+        self.spread = float(spread)
 
     @staticmethod
-    def around(start: np.ndarray, goal: np.ndarray, margin: float = 0.3) -> "UniformSampler":
+    def around(start: np.ndarray, goal: np.ndarray, margin: float = 0.3, orientation: str = "so3",
+               spread: float = 0.0) -> "UniformSampler":
+        """The box around start and goal positions grown by ``margin``; ``orientation="so3"`` samples
+        SO(3) uniformly, ``"axis"`` about the world axis of the start-to-goal rotation (see the class
+        docstring; a start and goal of the same orientation have no axis: then only the ``spread``)."""
         low = np.minimum(start[:3], goal[:3]) - margin
         high = np.maximum(start[:3], goal[:3]) + margin
-        return UniformSampler(low, high)
+        if orientation == "so3":
+            return UniformSampler(low, high)
+        if orientation != "axis":
+            raise ValueError(f"orientation must be 'so3' or 'axis', got {orientation!r}")
+        start_rotation = rotation(start)
+        turn = (rotation(goal) * start_rotation.inv()).as_rotvec()  # world frame
+        angle = np.linalg.norm(turn)
+        axis = turn / angle if angle > 1e-9 else None
+        return UniformSampler(low, high, reference=start_rotation, axis=axis, spread=spread)
+
+    def orientation(self, rng: np.random.Generator) -> Rotation:
+        if self.reference is None:
+            return Rotation.random(random_state=rng)
+        turned = self.reference
+        if self.axis is not None:
+            turned = Rotation.from_rotvec(rng.uniform(-np.pi, np.pi) * self.axis) * turned
+        if self.spread > 0.0:
+            direction = rng.normal(size=3)
+            direction /= np.linalg.norm(direction)
+            turned = Rotation.from_rotvec(rng.uniform(0.0, self.spread) * direction) * turned
+        return turned
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         position = rng.uniform(self.low, self.high)
-        return make_pose(position, Rotation.random(random_state=rng))
+        return make_pose(position, self.orientation(rng))
 
     def refine(self, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
         return pose
@@ -70,3 +114,13 @@ class ProjectSampler(UniformSampler):
         thickness = self.crust.thickness_at(tcp_position(pose, self.grasp_position))
         state = self.crust.crust.classify_unchecked(pose, thickness)
         return pose if state.status == "contact" else None
+
+
+def paper_sampler(start: np.ndarray, goal: np.ndarray) -> UniformSampler:
+    """The paper's sampler for a start and goal pose (:data:`PAPER_SAMPLER`)."""
+    return UniformSampler.around(start, goal, **PAPER_SAMPLER)
+
+
+def paper_settings(rotation_weight: float) -> RRTSettings:
+    """The paper's RRT settings (:data:`PAPER_RRT`) with the scene's metric weight (m/rad)."""
+    return RRTSettings(rotation_weight=rotation_weight, **PAPER_RRT)
