@@ -9,10 +9,7 @@ import mjcplan
 from conftest import SCENE_NAMES
 
 # Measured with the planner of this commit (python -m benchmarks.replay_table): what fails, and why.
-KNOWN_FAILURES = {  # measured with the grasp-limited force QP, the arm at 0.6 m, seed 0
-    "cabinet_lower_table": "no plan with kinetic friction on the RRT's edges (the cabinet would slide with the hand off "
-                           "its friction's line); the paper's static plan turns it 41 deg in the pads in physics",
-}
+KNOWN_FAILURES: dict = {}  # task -> measured reason; all four hold since the cabinet_lower_table re-layout
 
 
 @pytest.mark.parametrize("task", [
