@@ -16,11 +16,12 @@ from mjcplan.statics import min_hand_force
 from conftest import SCENE_NAMES
 
 LIMITS = RRTLimits(max_time=60.0)
-# Scenes whose layout has no plan once the RRT's edges carry kinetic friction (issue #14): the cabinet
-# slid to the lower table with the hand off its friction's line (its static plan dropped the cabinet in
-# the friction replay: 16 mm / 41 deg in the pads). It is planned here with the paper's static QP, which
-# these tests are about; tests/test_kinetic.py checks the kinetic planner.
-STATIC_ONLY = {"cabinet_lower_table"}
+# (scene, thickness) pairs with no plan once the RRT's edges carry kinetic friction (issue #14), planned
+# here with the paper's static QP, which these tests are about (tests/test_kinetic.py checks the kinetic
+# planner). The re-laid cabinet_lower_table plans kinetically with the dynamic thickness (1.80-1.97 cm along
+# its path); in a fixed 3 cm crust no grasp of 12 had a settled path in 60 s (the RRT's poses float in the
+# crust, and after settling 36 of 51 steps have no balance with only the touching supports).
+STATIC_ONLY = {("cabinet_lower_table", 0.03)}
 
 
 @pytest.fixture(scope="session")
@@ -30,7 +31,7 @@ def plans(scenes):
         for thickness in (0.03, "dynamic"):
             out[name, thickness] = mjcplan.plan(scenes[name], thickness=thickness, sampler="project", seed=0,
                                                 limits=LIMITS, optimise_motion=False,
-                                                friction="static" if name in STATIC_ONLY else "kinetic")
+                                                friction="static" if (name, thickness) in STATIC_ONLY else "kinetic")
     return out
 
 
@@ -72,7 +73,7 @@ def test_cabinet_is_never_lifted_free(scenes, plans):
 
 def test_same_seed_same_path(scenes, plans):
     again = mjcplan.plan(scenes["tatami_flip"], thickness=0.03, sampler="project", seed=0, limits=LIMITS, optimise_motion=False,
-                        friction="static" if "tatami_flip" in STATIC_ONLY else "kinetic")
+                        friction="static" if ("tatami_flip", 0.03) in STATIC_ONLY else "kinetic")
     np.testing.assert_array_equal(again.object_path, plans["tatami_flip", 0.03].object_path)
 
 
