@@ -25,11 +25,14 @@
     (the back/bottom edge on the lower table) before the corner's contact, on the tilting back panel,
     leaves its friction cone (about 26 deg at mu 0.5): a single pivot (overhang = step) cannot work.
   - lying on its side (open face to the robot, as cabinet_upright): the RRT's path hovers up to 2 cm in the
-    crust and no settled pose touches: 0 of 3 seeds for steps 3-5 cm.
-  - lying on its back: step / overhang 10/14 cm (tip 45 deg), 4/13, 5/14, 5/11, 6/12, 4/12: 0 of 3 seeds;
-    6/13: 2 of 3; 5/12: 3 of 3, but the grasp chosen pinches the near side panel (pad normal along the
-    roll axis), the roll loads the pads' torsion and the cabinet turned 3.0 deg in the hand (limit 3);
-    3/9 cm: 3 of 3 seeds with a grasp on the trailing rim (pads across the roll axis), 1.0 deg in the hand.
+    crust and no settled pose touches a support: no plan for step / overhang 5/12 cm (seeds 0, 1) or 3/8 cm
+    (seeds 0-2).
+  - lying on its back: step / overhang 10/14 cm (tip 45 deg), 5/14, 4/13, 6/12, 4/12, 5/11, 3.5/10.5 cm:
+    no plan for seeds 0-2 (settled steps without a balance where the back/bottom edge lands and after);
+    6/13: 2 of 3 seeds; 5/12: 3 of 3, but the grasp chosen pinches the near side panel (pad normal along
+    the roll axis), the roll loads the pads' torsion and the cabinet turned 3.0 deg in the hand (limit 3;
+    seeds 0 and 1 over it); 3/9 cm: 3 of 3 seeds, grasps on the trailing rim (pads across the roll axis),
+    1.0 deg and 3.7-3.9 mm in the hand, 16.7-23.0 N.
 -->
 <mujoco model="cabinet_lower_table">
   <include file="../mobile_xarm7.xml"/>
