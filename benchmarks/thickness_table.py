@@ -64,6 +64,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 EXECUTORS = "local, dask, dask://ADDRESS, ray, ray://ADDRESS"
 TASKS = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright")
+# The example tasks (mjcf/scenes/, README "Writing a new task"): Table I's extra rows, beyond the paper.
+EXAMPLES = ("board_lean", "crate_push", "crate_tumble", "crate_turn", "plank_pivot")
 THICKNESSES = ("0.005", "0.015", "0.03", "dynamic")
 SAMPLERS = ("uniform", "project")
 # The paper's Table I (time in s / success in %); the cabinet tasks are reported only as solved.
@@ -564,14 +566,14 @@ def _end_to_end_lines(rows, tasks, thicknesses) -> list[str]:
 
 
 def table(rows: list[dict], machine: str, wall: float | None) -> str:
-    tasks = [t for t in TASKS if any(r["task"] == t for r in rows)]
+    tasks = [t for t in TASKS + EXAMPLES if any(r["task"] == t for r in rows)]
     thicknesses = [t for t in THICKNESSES if any(r["thickness"] == t for r in rows)]
     head = "| task | planner | " + " | ".join(("dynamic" if t == "dynamic" else f"{float(t) * 100:g} cm") for t in thicknesses) + " |"
     lines = [
         "# Table I: object-motion planning time and success rate vs crust thickness",
         "",
         f"Machine: {machine}." + (f" Wall time of the run: {wall / 60:.1f} min." if wall else ""),
-        "Command: `python -m benchmarks.thickness_table --jobs 2` (raw rows: `thickness_table.jsonl`).",
+        "Command: `python -m benchmarks.thickness_table --jobs 2` (the paper's four tasks; the examples are extra rows: `--tasks ...`; raw rows: `thickness_table.jsonl`).",
         "",
         "Cells: median planning time of the successful trials (s) / success rate (successes/trials). The paper's",
         "cells are its averages over ten attempts. Limits: the paper's (10000 iterations, 350 smoothing",
@@ -689,7 +691,8 @@ def _main(argv) -> int:
     parser.add_argument("--executor", default="local", metavar="local|dask[://ADDRESS]|ray[://ADDRESS]",
                         help="where the trials run (default local; see above)")
     parser.add_argument("--trials", type=int, default=10)
-    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS + EXAMPLES,
+                        help="the paper's four by default; the examples are Table I's extra rows")
     parser.add_argument("--thicknesses", nargs="+", default=list(THICKNESSES), choices=THICKNESSES)
     parser.add_argument("--samplers", nargs="+", default=list(SAMPLERS), choices=SAMPLERS)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results"), help="folder for the results")
