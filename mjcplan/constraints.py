@@ -10,7 +10,10 @@ For an object pose and a grasp, the TCP is ``pose ∘ grasp``. In order, cheapes
   width, a hand wrench the two pads can transmit (:class:`~mjcplan.statics.GraspWrenchModel`; the TCP's
   rotation is ``pose ∘ grasp``'s); without a width the hand is the paper's point force.
 
-:class:`ObjectMotionValidity` runs them and returns ``(ok, reason, NodeInfo)`` as the RRT expects.
+:class:`ObjectMotionValidity` runs them and returns ``(ok, rejection, NodeInfo)`` as the RRT expects: a
+failed check gives a :class:`~mjcplan.outcomes.Rejection` whose ``kind`` says which constraint failed
+(``REACH``, ``NO_CONTACT``, ``PENETRATING``, ``PAYLOAD``, ``GRASP_LIMIT``, ``FORCE``; ``KINETIC`` for an
+edge's step), ``None`` when the pose is valid.
 
 **Motion** (:meth:`ObjectMotionValidity.motion`, the RRT's edge hook): the pose checks above are the
 paper's static QP, in which a support's force may lie anywhere in its cone. Along an edge the object
@@ -35,8 +38,9 @@ from .compliance import base_position_for_tcp, dynamic_thickness, shoulder_posit
 from .contacts import ContactSet
 from .crust import COLLISION, CONTACT, crust_model
 from .errors import ParameterError
+from .outcomes import Rejection, RejectionKind
 from .scene import Scene
-from .statics import DEFAULT_FRICTION, GraspWrenchModel, solve_hand_force
+from .statics import DEFAULT_FRICTION, GRASP_LIMIT, OVER_PAYLOAD, GraspWrenchModel, solve_hand_force
 
 DYNAMIC = "dynamic"
 SLIP_PER_STEP = 1e-3  # m: a contact point moving more than this along the surface in one step slides
@@ -100,13 +104,14 @@ class ReachConstraint:
     def __init__(self, scene: Scene):
         self.scene = scene
 
-    def check(self, tcp: np.ndarray) -> tuple[str, float]:
-        """(reason or "", the base position used)."""
+    def check(self, tcp: np.ndarray) -> tuple[Rejection | None, float]:
+        """(the rejection or None, the base position used)."""
         base_x = base_position_for_tcp(self.scene, tcp)
-        distance = np.linalg.norm(tcp - shoulder_position(self.scene, base_x))
+        distance = float(np.linalg.norm(tcp - shoulder_position(self.scene, base_x)))
         if distance > self.scene.robot.tcp_reach:
-            return f"TCP out of reach ({distance:.2f} m from the shoulder > {self.scene.robot.tcp_reach:.2f} m)", base_x
-        return "", base_x
+            return Rejection(RejectionKind.REACH, f"TCP out of reach ({distance:.2f} m from the shoulder > "
+                             f"{self.scene.robot.tcp_reach:.2f} m)", distance), base_x
+        return None, base_x
 
 
 class CrustConstraint:
@@ -126,14 +131,18 @@ class CrustConstraint:
             return float(self.thickness)
         return float(np.linalg.norm(tcp_displacement(self.scene, tcp, base_x)))
 
-    def check(self, pose: np.ndarray, thickness: float):
+    def check(self, pose: np.ndarray, thickness: float) -> tuple:
+        """(the crust state, the rejection or None); a rejection's value is the depth (``PENETRATING``) or
+        the gap (``NO_CONTACT``, inf when nothing is within the crust), in m."""
         state = self.crust.classify_unchecked(pose, thickness)
         if state.status == CONTACT:
-            return state, ""
+            return state, None
         if state.status == COLLISION:
-            return state, f"in collision ({-state.min_distance * 1000:.1f} mm deep)"
+            depth = -state.min_distance
+            return state, Rejection(RejectionKind.PENETRATING, f"in collision ({depth * 1000:.1f} mm deep)", depth)
         gap = "nothing within the crust" if not np.isfinite(state.min_distance) else f"{state.min_distance * 1000:.1f} mm away"
-        return state, f"not in contact ({gap}, crust {thickness * 1000:.1f} mm)"
+        return state, Rejection(RejectionKind.NO_CONTACT, f"not in contact ({gap}, crust {thickness * 1000:.1f} mm)",
+                                state.min_distance)
 
 
 class ForceConstraint:
@@ -182,6 +191,17 @@ class ForceConstraint:
         return result, reason, directions is not None
 
 
+def force_rejection(result, reason: str, kind: RejectionKind | None = None) -> Rejection:
+    """A failed force QP's :class:`Rejection`: ``PAYLOAD`` over the payload, ``GRASP_LIMIT`` beyond what the
+    pads transmit, ``FORCE`` without any balance (unless ``kind`` says, e.g. ``KINETIC``); the value is the
+    hand force (N) where the QP found one."""
+    if kind is None:
+        kind = (RejectionKind.GRASP_LIMIT if result.reason == GRASP_LIMIT else
+                RejectionKind.PAYLOAD if result.reason.startswith(OVER_PAYLOAD) else RejectionKind.FORCE)
+    value = float(result.hand_force_norm) if np.isfinite(result.hand_force_norm) else None
+    return Rejection(kind, reason, value)
+
+
 class ObjectMotionValidity:
     """Reach, crust contact and force for one grasp: the RRT's validity callable. Pass the grasp's
     ``grasp_width`` (and ``grasp_depth``) to limit the hand to what the grip transmits."""
@@ -198,7 +218,7 @@ class ObjectMotionValidity:
     def motion(self, poses: list, infos: list):
         """The RRT's edge hook: ``poses`` in the order they are executed, each already valid with its
         ``infos``; every step ``poses[j] -> poses[j + 1]`` must pass :meth:`ForceConstraint.step`.
-        Returns (ok, reason)."""
+        Returns (ok, a ``KINETIC`` rejection or None)."""
         stats = self.motion_stats
         for j in range(len(poses) - 1):
             info = infos[j]
@@ -209,21 +229,21 @@ class ObjectMotionValidity:
             stats["sliding" if sliding else "single_support"] += 1
             if reason:
                 stats["rejected"] += 1
-                return False, reason
-        return True, ""
+                return False, force_rejection(result, reason, RejectionKind.KINETIC)
+        return True, None
 
     def __call__(self, pose: np.ndarray):
         tcp = tcp_position(pose, self.grasp_position)
-        reason, base_x = self.reach.check(tcp)
-        if reason:
-            return False, reason, None
+        rejection, base_x = self.reach.check(tcp)
+        if rejection is not None:
+            return False, rejection, None
         thickness = self.crust.thickness_in_reach(tcp, base_x)
         if thickness <= 0.0:
-            return False, "TCP out of reach (zero crust thickness)", None
-        state, reason = self.crust.check(pose, thickness)
-        if reason:
-            return False, reason, None
+            return False, Rejection(RejectionKind.REACH, "TCP out of reach (zero crust thickness)", 0.0), None
+        state, rejection = self.crust.check(pose, thickness)
+        if rejection is not None:
+            return False, rejection, None
         result, reason = self.force.check(pose, state.contacts, tcp)
         if reason:
-            return False, reason, None
-        return True, "", NodeInfo(tcp, thickness, state.contacts, result.hand_force, result.hand_torque)
+            return False, force_rejection(result, reason), None
+        return True, None, NodeInfo(tcp, thickness, state.contacts, result.hand_force, result.hand_torque)

@@ -24,6 +24,7 @@ Two implementations, which the tests cross-check on thousands of poses:
 
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import dataclass
 
@@ -34,10 +35,11 @@ import trimesh
 
 from .contacts import ContactSet
 from .errors import ParameterError
-from .poses import as_pose, rotation
+from .outcomes import CrustStatus
+from .poses import UNIT_QUAT_TOLERANCE, as_pose, rotation
 from .scene import Scene, geom_mesh
 
-FREE, CONTACT, COLLISION = "free", "contact", "collision"
+FREE, CONTACT, COLLISION = CrustStatus.FREE, CrustStatus.CONTACT, CrustStatus.COLLISION
 # Penetration shallower than this still counts as touching: poses resting exactly on a surface (the
 # scenes' start and goal) come out of floating point a few nanometres inside it.
 PENETRATION_TOLERANCE = 1e-4
@@ -51,7 +53,7 @@ COMPILED_MARGIN = 0.1
 class CrustState:
     """Classification of one object pose for one thickness."""
 
-    status: str  # "free" | "contact" | "collision"
+    status: CrustStatus  # equal to "free" | "contact" | "collision"
     contacts: ContactSet
     thickness: float
     min_distance: float  # smallest signed object-environment distance found (inf if none within t)
@@ -66,12 +68,24 @@ def check_thickness(thickness) -> float:
         value = float(thickness)
     except (TypeError, ValueError):
         raise ParameterError(f"crust thickness must be a finite number >= 0 m, got {thickness!r}") from None
-    if not np.isfinite(value) or value < 0:
+    if not math.isfinite(value) or value < 0:
         raise ParameterError(f"crust thickness must be a finite number >= 0 m, got {thickness!r}")
     return value
 
 
-def _status(min_distance: float, thickness: float) -> str:
+def _checked_pose(pose) -> np.ndarray:
+    """:func:`~mjcplan.poses.as_pose`, with a fast path for what callers pass most (a float (7,) array):
+    the same checks in plain floats, a few µs instead of numpy's per-call overhead; anything else, and
+    any pose that fails, goes through ``as_pose`` for its message."""
+    if type(pose) is np.ndarray and pose.dtype == np.float64 and pose.shape == (7,):
+        x, y, z, qw, qx, qy, qz = pose.tolist()
+        norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        if math.isfinite(x + y + z + norm) and abs(norm - 1.0) <= UNIT_QUAT_TOLERANCE:
+            return pose
+    return as_pose(pose)
+
+
+def _status(min_distance: float, thickness: float) -> CrustStatus:
     if min_distance < -PENETRATION_TOLERANCE:
         return COLLISION
     if min_distance <= thickness:
@@ -124,7 +138,7 @@ class CrustModel:
                 f"crust thickness {thickness} m exceeds this model's {self.max_thickness} m: "
                 "build CrustModel(scene, max_thickness=...) larger"
             )
-        return self.classify_unchecked(as_pose(pose), thickness)
+        return self.classify_unchecked(_checked_pose(pose), thickness)
 
     def classify_unchecked(self, pose: np.ndarray, thickness: float) -> CrustState:
         """Hot path for the planner: ``pose`` and ``thickness`` are trusted."""

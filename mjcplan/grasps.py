@@ -286,16 +286,66 @@ def annotate_grasps(
 
 
 RAY_CHUNK = 4000  # rays per query: about 0.2 s each, so the deadline is checked that often
+# Up to this many faces every (ray, face) pair is tested at once (numpy, 12-faced box: about 60x faster
+# than trimesh's r-tree walk); above it, trimesh's r-tree picks the candidate faces.
+BRUTE_FORCE_FACES = 512
+BRUTE_FORCE_PAIRS = 200000  # (ray, face) pairs per chunk: about 50 MB of temporaries
+
+
+def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray):
+    """The first hit of every ray, as trimesh's ray query finds it, with its own steps: the candidate faces
+    are those whose bounding box meets the ray's (``ray_bounds``, which starts 10 µm along the ray, so
+    the face a ray leaves from is not one), then ``planes_lines``, the barycentric test within
+    ``tol.zero`` and hits from 1 µm behind the origin on; only the candidate search (an r-tree walk,
+    one Python call per ray) is replaced by one box-overlap test of every (ray, face) pair. Where two
+    faces tie for a ray's first hit (panels that meet), trimesh's pick depends on its r-tree's order:
+    those rays are asked of trimesh itself."""
+    from trimesh.constants import tol
+    from trimesh.intersections import planes_lines
+    from trimesh.ray.ray_triangle import ray_bounds
+    from trimesh.triangles import points_to_barycentric
+
+    triangles, normals, count = mesh.triangles, mesh.face_normals, len(mesh.faces)
+    boxes = ray_bounds(origins, directions, np.concatenate([triangles.min(axis=(0, 1)), triangles.max(axis=(0, 1))]))
+    low, high = triangles.min(axis=1), triangles.max(axis=1)
+    overlap = np.all((boxes[:, None, :3] <= high[None]) & (boxes[:, None, 3:] >= low[None]), axis=2)
+    ray, face = np.nonzero(overlap)
+    location, valid = planes_lines(triangles[face, 0], normals[face], origins[ray], directions[ray])
+    ray, face = ray[valid], face[valid]
+    barycentric = points_to_barycentric(triangles[face], location)
+    hit = np.all(barycentric > -tol.zero, axis=1) & np.all(barycentric < 1 + tol.zero, axis=1)
+    ray, face, location = ray[hit], face[hit], location[hit]
+    distance = np.einsum("ij,ij->i", location - origins[ray], directions[ray])
+    forward = distance > -1e-6
+    ray, face, location, distance = ray[forward], face[forward], location[forward], distance[forward]
+    order = np.lexsort((distance, ray))
+    _, first = np.unique(ray[order], return_index=True)
+    pick = order[first]
+    runner_up = np.minimum(first + 1, len(order) - 1)
+    tied = (first + 1 < len(order)) & (ray[order[runner_up]] == ray[pick]) & (distance[order[runner_up]] == distance[pick])
+    if not np.any(tied):
+        return location[pick], ray[pick], face[pick]
+    asked = ray[pick][tied]
+    hit, asked_ray, asked_face = mesh.ray.intersects_location(origins[asked], directions[asked], multiple_hits=False)
+    keep = ~tied
+    return (np.concatenate([location[pick][keep], np.reshape(hit, (-1, 3))]),
+            np.concatenate([ray[pick][keep], asked[np.asarray(asked_ray, dtype=int)]]),
+            np.concatenate([face[pick][keep], np.asarray(asked_face, dtype=int)]))
 
 
 def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None):
     """trimesh's first hit of every ray (locations (k, 3), ray indices, faces), queried in chunks with the
     deadline checked between them (each ray's hit is independent of the others, so chunks change nothing)."""
     points, rays, faces = [np.zeros((0, 3))], [np.zeros(0, dtype=int)], [np.zeros(0, dtype=int)]
-    for start in range(0, len(origins), RAY_CHUNK):
+    brute = len(mesh.faces) <= BRUTE_FORCE_FACES
+    chunk = max(1, BRUTE_FORCE_PAIRS // len(mesh.faces)) if brute else RAY_CHUNK
+    for start in range(0, len(origins), chunk):
         _check_deadline(deadline, "annotation")
-        hit, ray, face = mesh.ray.intersects_location(origins[start : start + RAY_CHUNK],
-                                                      directions[start : start + RAY_CHUNK], multiple_hits=False)
+        if brute:
+            hit, ray, face = _first_hits_all_faces(mesh, origins[start : start + chunk], directions[start : start + chunk])
+        else:
+            hit, ray, face = mesh.ray.intersects_location(origins[start : start + chunk],
+                                                          directions[start : start + chunk], multiple_hits=False)
         points.append(np.reshape(hit, (-1, 3)))  # no hit at all comes back with shape (0,)
         rays.append(np.asarray(ray, dtype=int) + start)
         faces.append(np.asarray(face, dtype=int))

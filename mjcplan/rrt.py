@@ -3,7 +3,9 @@ sampler and a validity checker).
 
 - ``sampler.sample(rng)`` draws a random pose; ``sampler.refine(pose, rng)`` may move a steered pose
   before it is checked (the crust projection) or return ``None`` to drop it;
-- ``validity(pose)`` returns ``(ok, reason, info)``; ``info`` is stored with the node;
+- ``validity(pose)`` returns ``(ok, reason, info)``; ``info`` is stored with the node; ``reason`` is
+  anything printable, and when it has a ``kind`` (a :class:`~mjcplan.outcomes.Rejection`) the result's
+  ``rejections`` counter is keyed by that kind (else by the reason itself);
 - ``motion(poses, infos)``, optional, returns ``(ok, reason)`` for a whole edge whose poses each passed
   ``validity``: ``poses`` (with their ``infos``) in the order the path will execute them, the edge's
   start included. A tree grown from the goal executes its edges backwards, so they are passed reversed
@@ -20,12 +22,17 @@ sampler and a validity checker).
   they swap; with ``bidirectional=False`` a single tree grows from the start and, with probability
   ``goal_bias``, greedily towards the goal. A node within the goal tolerance that can see its target
   through a valid edge closes the path;
-- shortcut smoothing: ``smoothing_iterations`` random pairs on the path are joined by a direct edge when
-  that edge is valid (the same checks);
+- shortcut smoothing: up to ``smoothing_iterations`` random pairs on the path are joined by a direct edge
+  when that edge is valid (the same checks); it stops early after ``smoothing_patience`` attempts in a row
+  that shortened nothing (``None``: all ``smoothing_iterations``, the paper's). A path of n waypoints has
+  n(n-1)/2 pairs and each accepted shortcut removes waypoints, so once a run of attempts fails, the rest
+  rarely finds more: the length given up is in ``benchmarks/results/components.md``;
 - the result's ``path`` is every checked pose along the final edges, so every pose returned was checked
   and consecutive poses differ by at most the edge resolutions.
 
 Limits default to the paper's: 10000 iterations, 350 smoothing iterations, 100 s. Seeded and reproducible.
+The result's ``status`` (:class:`~mjcplan.outcomes.RRTStatus`) says how the run ended; ``cause`` is the
+start's or goal's rejection when one of them is invalid.
 """
 
 from __future__ import annotations
@@ -37,6 +44,7 @@ from typing import Any, Callable, Protocol
 
 import numpy as np
 
+from .outcomes import RejectionKind, RRTStatus
 from .poses import interpolate, rotation_angle, screw_path
 
 
@@ -70,6 +78,7 @@ class RRTSettings:
     rotation_weight: float = 0.3  # m per rad in the metric
     bidirectional: bool = True  # RRT-Connect; False: a single tree from the start with goal bias
     steer: str = "screw"  # "screw" | "linear" (see the module docstring)
+    smoothing_patience: int | None = 40  # shortcut attempts in a row without a gain before smoothing stops
 
 
 class Sampler(Protocol):
@@ -92,7 +101,21 @@ class RRTResult:
     nodes: int
     time_search: float
     time_smoothing: float
-    rejections: Counter = field(default_factory=Counter)
+    rejections: Counter = field(default_factory=Counter)  # by rejection kind (or reason)
+    status: RRTStatus = RRTStatus.SUCCESS
+    cause: Any = None  # the start's or goal's rejection (START_INVALID, GOAL_INVALID)
+    smoothing_attempts: int = 0  # shortcut attempts made (at most smoothing_iterations)
+
+
+def _key(reason):
+    """The rejection counter's key: the reason's kind when it has one."""
+    return getattr(reason, "kind", reason)
+
+
+def path_length(waypoints, rotation_weight: float) -> float:
+    """Sum over consecutive poses of ``|Δp| + rotation_weight · angle`` (the planner's metric), m."""
+    return float(sum(np.linalg.norm(b[:3] - a[:3]) + rotation_weight * rotation_angle(a, b)
+                     for a, b in zip(waypoints[:-1], waypoints[1:])))
 
 
 class _Deadline:
@@ -146,7 +169,7 @@ def _edge_valid(a, b, validity, settings, rejections, end_info=None, motion=None
     for i in order:
         ok, reason, info = validity(poses[i])
         if not ok:
-            rejections["edge: " + reason] += 1
+            rejections[_key(reason)] += 1
             return None
         infos[i] = info
     if motion is not None:
@@ -155,7 +178,7 @@ def _edge_valid(a, b, validity, settings, rejections, end_info=None, motion=None
             sequence, sequence_infos = sequence[::-1], sequence_infos[::-1]
         ok, reason = motion(sequence, sequence_infos)
         if not ok:
-            rejections["edge: " + reason] += 1
+            rejections[_key(reason)] += 1
             return None
     return list(zip(poses, infos))
 
@@ -249,11 +272,11 @@ class RRT:
                     return tree.add(target.copy(), near, edge), True
             proposal = self.sampler.refine(self.steer(current, target), rng)
             if proposal is None:
-                rejections["projection failed"] += 1
+                rejections[RejectionKind.PROJECTION] += 1
                 break
             ok, reason, info = self.validity(proposal)
             if not ok:
-                rejections[reason] += 1
+                rejections[_key(reason)] += 1
                 break
             edge = _edge_valid(current, proposal, self.validity, s, rejections, end_info=info, motion=self.motion,
                                a_info=tree.edges[near][-1][1], reverse=not tree.forward)
@@ -310,10 +333,12 @@ class RRT:
         rejections: Counter = Counter()
         empty = np.zeros((0, 7))
         infos = {}
-        for label, pose in (("start", start), ("goal", goal)):
+        for label, pose, status in (("start", start, RRTStatus.START_INVALID), ("goal", goal, RRTStatus.GOAL_INVALID)):
             ok, reason, infos[label] = self.validity(pose)
             if not ok:
-                return RRTResult(False, f"{label} pose is invalid: {reason}", empty, [], 0, 0, 0.0, 0.0, rejections)
+                rejections[_key(reason)] += 1
+                return RRTResult(False, f"{label} pose is invalid: {reason}", empty, [], 0, 0, 0.0, 0.0, rejections,
+                                 status, reason)
         start_info, goal_info = infos["start"], infos["goal"]
 
         if s.bidirectional:
@@ -322,17 +347,32 @@ class RRT:
             found, segments, iteration, count = self._search(start, start_info, goal, rng, clock, rejections)
         time_search = time.perf_counter() - t0
         if not found:
-            why = "time limit" if clock.passed() else "iteration limit"
+            status = RRTStatus.TIME_LIMIT if clock.passed() else RRTStatus.ITERATION_LIMIT
             top = ", ".join(f"{r} x{n}" for r, n in rejections.most_common(3))
-            return RRTResult(False, f"no path ({why}: {iteration} iterations, {count} nodes; most rejected: {top})",
-                             empty, [], iteration, count, time_search, 0.0, rejections)
-        # segments[0] is the start itself; segments[k][-1] is waypoint k.
-        waypoints = [segment[-1][0].copy() for segment in segments]
-
+            return RRTResult(False, f"no path ({status}: {iteration} iterations, {count} nodes; most rejected: {top})",
+                             empty, [], iteration, count, time_search, 0.0, rejections, status)
         t1 = time.perf_counter()
-        for _ in range(limits.smoothing_iterations):
-            if len(waypoints) < 3 or clock.passed():
+        segments, attempts = self._smooth(segments, rng, clock)
+        time_smoothing = time.perf_counter() - t1
+        path, infos = [], []
+        for segment in segments:
+            for pose, info in segment:
+                path.append(pose)
+                infos.append(info)
+        return RRTResult(True, "", np.array(path), infos, iteration, count, time_search, time_smoothing, rejections,
+                         smoothing_attempts=attempts)
+
+    def _smooth(self, segments: list, rng, clock) -> tuple[list, int]:
+        """Shortcut smoothing (see the module docstring); returns the segments and the attempts made.
+        ``segments[0]`` is the start itself; ``segments[k][-1]`` is waypoint k."""
+        s, patience = self.settings, self.settings.smoothing_patience
+        waypoints = [segment[-1][0].copy() for segment in segments]
+        attempts = idle = 0
+        for attempts in range(1, self.limits.smoothing_iterations + 1):
+            if len(waypoints) < 3 or clock.passed() or (patience is not None and idle >= patience):
+                attempts -= 1
                 break
+            idle += 1
             i, j = sorted(rng.choice(len(waypoints), size=2, replace=False))
             if j - i < 2:
                 continue
@@ -340,12 +380,7 @@ class RRT:
                                    a_info=segments[i][-1][1])
             if shortcut is None:
                 continue
+            idle = 0
             waypoints = waypoints[: i + 1] + waypoints[j:]
             segments = segments[: i + 1] + [shortcut] + segments[j + 1 :]
-        time_smoothing = time.perf_counter() - t1
-        path, infos = [], []
-        for segment in segments:
-            for pose, info in segment:
-                path.append(pose)
-                infos.append(info)
-        return RRTResult(True, "", np.array(path), infos, iteration, count, time_search, time_smoothing, rejections)
+        return segments, attempts
