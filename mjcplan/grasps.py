@@ -189,14 +189,9 @@ def annotate_grasps(
     mesh = scene.object.mesh
     params = dict(spacing=spacing, approach_step=approach_step, cone=cone, min_depth=min_depth,
                   target_depth=target_depth, max_depth=max_depth, samples_per_m2=samples_per_m2, seed=seed,
-                  opening=scene.robot.gripper_max_opening, version=1)
-    # The key covers all the result depends on: the mesh, the parameters and the gripper's geometry.
+                  opening=scene.robot.gripper_max_opening, clearance=WIDTH_CLEARANCE, version=1)
     boxes = _gripper_boxes(ArmModel(scene))
-    gripper_bytes = b"".join(size.round(9).tobytes() + np.asarray(pose).round(9).tobytes() for size, pose in boxes)
-    key = hashlib.sha1(
-        mesh.vertices.round(9).tobytes() + mesh.faces.tobytes() + repr(sorted(params.items())).encode() + gripper_bytes
-    ).hexdigest()[:16]
-    cache = _cache_dir() / f"grasps-{key}.npz"
+    cache = _cache_dir() / f"grasps-{_annotation_key(mesh, params, boxes)}.npz"
     if use_cache and cache.is_file():
         try:
             stored = np.load(cache)
@@ -212,9 +207,52 @@ def annotate_grasps(
             f"trimesh's mesh.simplify_quadric_decimation(face_count={max_faces}) (pip install fast-simplification) or "
             "Blender's Decimate modifier")
     _check_deadline(deadline, "annotation")
+    max_width = scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE
+    points, closing, widths, infeasible_width = _antipodal_pairs(mesh, params, max_width, deadline)
+    best = _best_per_bin(mesh, points, closing, widths, params, deadline)
+    # The gripper's own geometry only for the bins' winners (the expensive test).
+    kept = []
+    hits = _GripperObjectTest(scene, boxes)
+    for bin_key in sorted(best):
+        centre, axis, approach, depth, width = best[bin_key]
+        _check_deadline(deadline, "annotation")
+        frame = np.column_stack([np.cross(axis, approach), axis, approach])
+        tcp = make_pose(centre, _rot_from_mat(frame))
+        if not hits(tcp):
+            kept.append((tcp, width, depth))
+    grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(kept)]
+    if use_cache:
+        _write_annotation(cache, grasps, infeasible_width)
+    return GraspSet(grasps, infeasible_width, params)
 
-    rng = np.random.default_rng(seed)
-    count = max(500, int(mesh.area * samples_per_m2))
+
+def _annotation_key(mesh: trimesh.Trimesh, params: dict, boxes: list) -> str:
+    """The cache key: all the annotation depends on (the mesh, the parameters, the width clearance and
+    the gripper's geometry)."""
+    gripper_bytes = b"".join(size.round(9).tobytes() + np.asarray(pose).round(9).tobytes() for size, pose in boxes)
+    return hashlib.sha1(
+        mesh.vertices.round(9).tobytes() + mesh.faces.tobytes() + repr(sorted(params.items())).encode() + gripper_bytes
+    ).hexdigest()[:16]
+
+
+def _write_annotation(cache: Path, grasps: list, infeasible_width: int) -> None:
+    from .atomic import atomic_write
+
+    try:  # a cache: a full disk or a read-only home costs the next run this annotation, nothing more
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_write(cache) as tmp, open(tmp, "wb") as f:
+            np.savez(f, poses=np.array([g.tcp_in_object for g in grasps]).reshape(-1, 7),
+                     widths=np.array([g.width for g in grasps]), depths=np.array([g.depth for g in grasps]),
+                     infeasible_width=infeasible_width)
+    except (OSError, MjcplanError) as err:
+        logger.warning("grasp cache not written (%s): the next run annotates again", err)
+
+
+def _antipodal_pairs(mesh: trimesh.Trimesh, params: dict, max_width: float, deadline: float | None):
+    """Step 1 of the annotation: sampled surface points, their closing axes (into the material) and
+    widths, each antipodal pair once; and how many antipodal pairs are too wide for the gripper."""
+    rng = np.random.default_rng(params["seed"])
+    count = max(500, int(mesh.area * params["samples_per_m2"]))
     points, faces = trimesh.sample.sample_surface(mesh, count, seed=int(rng.integers(2**31)))
     normals = mesh.face_normals[faces]
     origins = points - normals * 1e-6
@@ -223,66 +261,42 @@ def annotate_grasps(
     opposite = np.zeros((count, 3))
     widths[ray_ids] = np.linalg.norm(hit_points - points[ray_ids], axis=1)
     opposite[ray_ids] = mesh.face_normals[hit_faces]
-    antipodal = np.einsum("ij,ij->i", opposite, -normals) >= np.cos(cone)
-    max_width = scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE
+    antipodal = np.einsum("ij,ij->i", opposite, -normals) >= np.cos(params["cone"])
     fits = antipodal & (widths > 1e-3) & (widths <= max_width)
     infeasible_width = int(np.count_nonzero(antipodal & (widths > max_width)))
-
-    gripper = [fcl.CollisionObject(fcl.Box(*(2 * size)), fcl.Transform()) for size, _ in boxes]
-    gripper_local = [pose for _, pose in boxes]
-    reference = FclCrustModel(scene)
-    object_parts = reference.object  # fcl objects of the object geoms, placed in the object frame
-    for part, (_, local) in zip(object_parts, reference.object_parts):
-        part.setTransform(local)
-
-    # Every (pair, approach) at once: centres, closing axes and approach directions, then one batch of rays.
     index = np.flatnonzero(fits)
     closing = -normals[index]
     canonical = closing[np.arange(len(index)), np.argmax(np.abs(closing), axis=1)] > 0
     index, closing = index[canonical], closing[canonical]  # each pair once, not from both sides
-    centres = points[index] + closing * widths[index, None] / 2
+    return points[index], closing, widths[index], infeasible_width
+
+
+def _best_per_bin(mesh: trimesh.Trimesh, points, closing, widths, params: dict, deadline: float | None) -> dict:
+    """Steps 2-4 up to the gripper test: every (pair, approach) at once (one batch of rays for the
+    material's edge behind the TCP), binned, the depth closest to the target kept per bin:
+    bin -> (centre, closing axis, approach, depth, width)."""
+    centres = points + closing * widths[:, None] / 2
     helper = np.eye(3)[np.argmin(np.abs(closing), axis=1)]
     u0 = np.cross(closing, helper)
     u0 /= np.linalg.norm(u0, axis=1, keepdims=True)
     u1 = np.cross(closing, u0)
-    steps = int(round(2 * np.pi / approach_step))
-    theta = np.arange(steps) * approach_step
+    steps = int(round(2 * np.pi / params["approach_step"]))
+    theta = np.arange(steps) * params["approach_step"]
     approaches = (np.cos(theta)[None, :, None] * u0[:, None, :] + np.sin(theta)[None, :, None] * u1[:, None, :]).reshape(-1, 3)
     ray_centres = np.repeat(centres, steps, axis=0)
-    exits, exit_ray, _ = _first_hits(mesh, ray_centres, -approaches, deadline)
+    exits, exit_ray, _ = _first_hits(mesh, ray_centres, -approaches, deadline, need_faces=False)
     depths = np.full(len(ray_centres), np.inf)
     depths[exit_ray] = np.linalg.norm(exits - ray_centres[exit_ray], axis=1)
     best: dict = {}
-    for r in np.flatnonzero((depths >= min_depth) & (depths <= max_depth)):
+    spacing, target_depth = params["spacing"], params["target_depth"]
+    for r in np.flatnonzero((depths >= params["min_depth"]) & (depths <= params["max_depth"])):
         pair, k = divmod(int(r), steps)
         centre, axis, depth = centres[pair], closing[pair], float(depths[r])
         bin_key = (tuple(np.floor(centre / spacing).astype(int)), k, tuple(np.round(axis, 3)))
         previous = best.get(bin_key)
         if previous is None or abs(depth - target_depth) < abs(previous[3] - target_depth):
-            best[bin_key] = (centre, axis, approaches[r], depth, float(widths[index[pair]]))
-    # The gripper's own geometry only for the bins' winners (the expensive test).
-    kept = {}
-    for bin_key, (centre, axis, approach, depth, width) in best.items():
-        _check_deadline(deadline, "annotation")
-        frame = np.column_stack([np.cross(axis, approach), axis, approach])
-        tcp = make_pose(centre, _rot_from_mat(frame))
-        if not _gripper_hits_object(tcp, gripper, gripper_local, object_parts):
-            kept[bin_key] = (tcp, width, depth)
-    best = kept
-    ordered = [best[k] for k in sorted(best)]
-    grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(ordered)]
-    if use_cache:
-        from .atomic import atomic_write
-
-        try:  # a cache: a full disk or a read-only home costs the next run this annotation, nothing more
-            cache.parent.mkdir(parents=True, exist_ok=True)
-            with atomic_write(cache) as tmp, open(tmp, "wb") as f:
-                np.savez(f, poses=np.array([g.tcp_in_object for g in grasps]).reshape(-1, 7),
-                         widths=np.array([g.width for g in grasps]), depths=np.array([g.depth for g in grasps]),
-                         infeasible_width=infeasible_width)
-        except (OSError, MjcplanError) as err:
-            logger.warning("grasp cache not written (%s): the next run annotates again", err)
-    return GraspSet(grasps, infeasible_width, params)
+            best[bin_key] = (centre, axis, approaches[r], depth, float(widths[pair]))
+    return best
 
 
 RAY_CHUNK = 4000  # rays per query: about 0.2 s each, so the deadline is checked that often
@@ -292,7 +306,7 @@ BRUTE_FORCE_FACES = 512
 BRUTE_FORCE_PAIRS = 200000  # (ray, face) pairs per chunk: about 50 MB of temporaries
 
 
-def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray):
+def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, need_faces: bool = True):
     """The first hit of every ray, as trimesh's ray query finds it, with its own steps: the candidate faces
     are those whose bounding box meets the ray's (``ray_bounds``, which starts 10 µm along the ray, so
     the face a ray leaves from is not one), then ``planes_lines``, the barycentric test within
@@ -323,7 +337,7 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
     pick = order[first]
     runner_up = np.minimum(first + 1, len(order) - 1)
     tied = (first + 1 < len(order)) & (ray[order[runner_up]] == ray[pick]) & (distance[order[runner_up]] == distance[pick])
-    if not np.any(tied):
+    if not need_faces or not np.any(tied):
         return location[pick], ray[pick], face[pick]
     asked = ray[pick][tied]
     hit, asked_ray, asked_face = mesh.ray.intersects_location(origins[asked], directions[asked], multiple_hits=False)
@@ -333,16 +347,19 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
             np.concatenate([face[pick][keep], np.asarray(asked_face, dtype=int)]))
 
 
-def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None):
+def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None,
+                need_faces: bool = True):
     """trimesh's first hit of every ray (locations (k, 3), ray indices, faces), queried in chunks with the
-    deadline checked between them (each ray's hit is independent of the others, so chunks change nothing)."""
+    deadline checked between them (each ray's hit is independent of the others, so chunks change nothing).
+    Without ``need_faces`` the face of a hit two faces tie for may be either (the location is the same)."""
     points, rays, faces = [np.zeros((0, 3))], [np.zeros(0, dtype=int)], [np.zeros(0, dtype=int)]
     brute = len(mesh.faces) <= BRUTE_FORCE_FACES
     chunk = max(1, BRUTE_FORCE_PAIRS // len(mesh.faces)) if brute else RAY_CHUNK
     for start in range(0, len(origins), chunk):
         _check_deadline(deadline, "annotation")
         if brute:
-            hit, ray, face = _first_hits_all_faces(mesh, origins[start : start + chunk], directions[start : start + chunk])
+            hit, ray, face = _first_hits_all_faces(mesh, origins[start : start + chunk], directions[start : start + chunk],
+                                                   need_faces)
         else:
             hit, ray, face = mesh.ray.intersects_location(origins[start : start + chunk],
                                                           directions[start : start + chunk], multiple_hits=False)
@@ -352,14 +369,26 @@ def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarr
     return np.concatenate(points), np.concatenate(rays), np.concatenate(faces)
 
 
-def _gripper_hits_object(tcp: np.ndarray, gripper, gripper_local, object_parts) -> bool:
-    for obj, local in zip(gripper, gripper_local):
-        pose = compose(tcp, local)
-        obj.setTransform(fcl.Transform(rotation(pose).as_matrix(), pose[:3]))
-        for part in object_parts:
-            if fcl.collide(obj, part, fcl.CollisionRequest(), fcl.CollisionResult()):
-                return True
-    return False
+class _GripperObjectTest:
+    """Whether the open gripper at a TCP pose (object frame) cuts the object (FCL boxes against the
+    object's geoms); the gripper boxes' poses in the TCP frame are composed as matrices."""
+
+    def __init__(self, scene: Scene, boxes: list):
+        self.gripper = [fcl.CollisionObject(fcl.Box(*(2 * size)), fcl.Transform()) for size, _ in boxes]
+        self.local = [(rotation(pose).as_matrix(), np.asarray(pose[:3], dtype=float)) for _, pose in boxes]
+        reference = FclCrustModel(scene)
+        self.parts = reference.object  # fcl objects of the object geoms, placed in the object frame
+        for part, (_, local) in zip(self.parts, reference.object_parts):
+            part.setTransform(local)
+
+    def __call__(self, tcp: np.ndarray) -> bool:
+        rot = rotation(tcp).as_matrix()
+        for obj, (local_rot, local_pos) in zip(self.gripper, self.local):
+            obj.setTransform(fcl.Transform(rot @ local_rot, rot @ local_pos + tcp[:3]))
+            for part in self.parts:
+                if fcl.collide(obj, part, fcl.CollisionRequest(), fcl.CollisionResult()):
+                    return True
+        return False
 
 
 # ---------------------------------------------------------------------------------------------- filtering
