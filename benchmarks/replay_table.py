@@ -22,9 +22,6 @@ from pathlib import Path
 import numpy as np
 
 import mjcplan
-from mjcplan.motion import optimise_robot_motion
-from mjcplan.pipeline import scene_candidates
-
 from .machine import describe
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,11 +32,10 @@ GRASPS = ("friction", "weld")
 def task_rows(task: str) -> list[dict]:
     """Every replay row of one task (a planning failure is one row with its reason)."""
     scene = mjcplan.load_scene(ROOT / "mjcf" / "scenes" / f"{task}.xml")
-    plan = mjcplan.plan(scene, thickness="dynamic", seed=0)
+    plan = mjcplan.plan(scene, thickness="dynamic", seed=0, baseline=True)
     if not plan.success:
         return [{"task": task, "verdict": f"planning failed: {plan.reason}"}]
-    candidate = next(c for c in scene_candidates(scene) if c.grasp is plan.grasp)
-    baseline = optimise_robot_motion(scene, candidate, plan.object_path, plan.hand_forces, plan.hand_torques, torque_limit=False)
+    baseline = plan.baseline_trajectory
     runs = [("with_table", "optimised", (), plan.robot_trajectory), ("without_table", "optimised", ("table",), plan.robot_trajectory)]
     if baseline.success:
         runs.append(("with_table", "sequential", (), baseline))

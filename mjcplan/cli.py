@@ -193,8 +193,7 @@ def _planning_args(p):
 
 
 def _plan(args, scene):
-    from .motion import optimise_robot_motion
-    from .pipeline import plan, scene_candidates
+    from .pipeline import plan
     from .rrt import RRTLimits
 
     _check_planning_args(args)
@@ -202,12 +201,7 @@ def _plan(args, scene):
     try:
         bar.show(stage="grasp filtering")
         result = plan(scene, thickness=_thickness(args), sampler=args.sampler, seed=args.seed,
-                      limits=RRTLimits(args.max_iterations, 350, args.max_time), progress=bar.rrt)
-        if result.success:
-            bar.show(stage="sequential-IK baseline")
-            candidate = next(c for c in scene_candidates(scene) if c.grasp is result.grasp)
-            result.baseline_trajectory = optimise_robot_motion(scene, candidate, result.object_path, result.hand_forces,
-                                                               result.hand_torques, torque_limit=False)
+                      limits=RRTLimits(args.max_iterations, 350, args.max_time), progress=bar.rrt, baseline=True)
     finally:
         bar.close()
     logger.info("%s: %s in %.1f s, %s grasp(s) tried", scene.name, "planned" if result.success else "failed",

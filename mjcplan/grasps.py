@@ -414,6 +414,12 @@ def reach_possible(scene: Scene, tcp: np.ndarray) -> bool:
 def check_grasp(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel | None = None) -> PoseCheck:
     """Feasibility of ``grasp`` with the object at ``object_pose`` (see the module docstring)."""
     arm = arm or ArmModel(scene)
+    return precheck_grasp(scene, grasp, object_pose, arm) or _ik_check(scene, grasp, object_pose, arm)
+
+
+def precheck_grasp(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel) -> PoseCheck | None:
+    """The cheap tests of :func:`check_grasp` (width, the gripper alone against the environment, the
+    reach from the slide): their rejection, or ``None`` when only IK can tell."""
     if grasp.width > scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE:
         return PoseCheck(INFEASIBLE_WIDTH, f"{grasp.width * 1000:.0f} mm does not fit the {scene.robot.gripper_max_opening * 1000:.0f} mm gripper")
     tcp = grasp.tcp_pose(object_pose)
@@ -423,6 +429,13 @@ def check_grasp(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmMod
         return PoseCheck(COLLIDED, "gripper cuts " + ", ".join(hits))
     if not reach_possible(scene, tcp[:3]):
         return PoseCheck(UNREACHABLE, "TCP beyond the arm's reach from every base position")
+    return None
+
+
+def _ik_check(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel) -> PoseCheck:
+    """The expensive half of :func:`check_grasp`: IK from three seeds, then the robot's collisions."""
+    tcp = grasp.tcp_pose(object_pose)
+    arm.set_fingers(grasp.width + 2 * WIDTH_CLEARANCE)
     best = None
     for seed_q in _ik_seeds(arm, tcp):
         result = arm.solve_tcp(tcp, seed_q)
@@ -492,40 +505,145 @@ def probe_poses(scene: Scene, fractions=(0.1, 0.5, 0.9), thickness: float = 0.01
     return probes
 
 
-def filter_grasps(scene: Scene, grasps: list | None = None, progress=None, deadline: float | None = None) -> GraspReport:
-    """Check every grasp at start and goal; return the candidates (best first) and the rejections. Past
-    ``deadline`` (``time.perf_counter()`` seconds), :class:`GraspFilteringTimeout`."""
-    grasp_set = None
-    if grasps is None:
-        grasp_set = annotate_grasps(scene, deadline=deadline)
-        grasps = grasp_set.grasps
-    arm = ArmModel(scene)
-    probes = probe_motions(scene)
-    candidates, rejected = [], []
-    for number, grasp in enumerate(grasps):
-        _check_deadline(deadline, f"filtering ({number} of {len(grasps)} grasps checked)")
-        logger.debug("grasp filtering %d/%d (#%d)", number + 1, len(grasps), grasp.index, extra={"mjcplan_stage": True})
-        start = check_grasp(scene, grasp, scene.start_pose, arm)
-        if start.status != FEASIBLE:
-            rejected.append((grasp, "start", start))
-            continue
-        goal = check_grasp(scene, grasp, scene.goal_pose, arm)
-        if goal.status != FEASIBLE:
-            rejected.append((grasp, "goal", goal))
-            continue
+class LazyCandidates:
+    """The candidates of :func:`filter_grasps`, in its order (best first), each checked only when it is
+    asked for: what the planner's loop walks, which rarely goes past the first few.
+
+    Construction runs the cheap part for every grasp: the tests before IK at start and goal
+    (:func:`precheck_grasp`) and the *lever* term at the probes, which with ``posture >= 0`` is a lower
+    bound of the grasp's score. ``self[k]`` then runs IK (start and goal) and the posture term only for
+    grasps whose bound is below the k-th best score found so far, best bound first: a candidate is handed
+    out once no unchecked grasp can beat it (ties broken by grasp index, as the full sort), so the order
+    is exactly the full filter's. Checked results are kept, so a second plan of the scene repeats none.
+    Past ``deadline``, :class:`GraspFilteringTimeout`; a later call may pass a later deadline and go on."""
+
+    def __init__(self, scene: Scene, grasps: list | None = None, deadline: float | None = None):
+        self.scene = scene
+        self.grasp_set = None
+        if grasps is None:
+            self.grasp_set = annotate_grasps(scene, deadline=deadline)
+            grasps = self.grasp_set.grasps
+        self.grasps = list(grasps)
+        self.arm = ArmModel(scene)
+        self.probes = probe_motions(scene)
+        self.rejected: list = []  # (Grasp, "start"|"goal", PoseCheck), in the order they were found
+        self.checked: list = []  # GraspCandidate, best first: self[k] for k < len(self.checked)
+        self._bounds: list = []  # heap of (lever, index, grasp) not yet IK-checked
+        self._scored: list = []  # heap of (score, index, candidate) checked, not yet handed out
+        self._ranked = 0  # grasps through the cheap tests
+        self._passed_start: set = set()  # grasps rejected at the goal's cheap tests that passed the start's
+
+    def rank(self, deadline: float | None = None) -> None:
+        """The cheap part for every grasp not yet through it (resumes where a deadline stopped it)."""
+        import heapq
+
+        scene = self.scene
+        while self._ranked < len(self.grasps):
+            grasp = self.grasps[self._ranked]
+            _check_deadline(deadline, f"filtering ({self._ranked} of {len(self.grasps)} grasps ranked)")
+            self._ranked += 1
+            rejection = next(((where, check) for where, pose in (("start", scene.start_pose), ("goal", scene.goal_pose))
+                              if (check := precheck_grasp(scene, grasp, pose, self.arm)) is not None), None)
+            if rejection is not None:
+                self.rejected.append((grasp, *rejection))
+                if rejection[0] == "goal":
+                    self._passed_start.add(grasp.index)
+                continue
+            lever = max(min(_hand_force(scene, grasp, probe, ahead) / scene.robot.max_hand_force, 10.0)
+                        for probe, ahead in self.probes)
+            lever += sum(10.0 for probe, _ in self.probes if not reach_possible(scene, grasp.tcp_pose(probe)[:3]))
+            heapq.heappush(self._bounds, (lever, grasp.index, grasp))
+
+    def _check(self, lever: float, grasp: Grasp) -> GraspCandidate | None:
+        """IK at start and goal, then the score (the full filter's sum, in its order of terms)."""
+        scene, arm = self.scene, self.arm
+        checks = {}
+        for where, pose in (("start", scene.start_pose), ("goal", scene.goal_pose)):
+            checks[where] = _ik_check(scene, grasp, pose, arm)
+            if checks[where].status != FEASIBLE:
+                self.rejected.append((grasp, where, checks[where]))
+                return None
+        start, goal = checks["start"], checks["goal"]
         f_start, f_goal = _hand_force(scene, grasp, scene.start_pose), _hand_force(scene, grasp, scene.goal_pose)
         design = np.array([0.0, 0.0, min(scene.robot.max_hand_force, scene.object.weight / 2)])
         limits = scene.robot.torque_limits
         posture = max(np.max(np.abs(arm.joint_torques(check.q, design)) / limits) for check in (start, goal))
-        lever = max(min(_hand_force(scene, grasp, probe, ahead) / scene.robot.max_hand_force, 10.0) for probe, ahead in probes)
-        lever += sum(10.0 for probe, _ in probes if not reach_possible(scene, grasp.tcp_pose(probe)[:3]))
         score = posture + lever + (10.0 if not np.isfinite(max(f_start, f_goal)) else 0.0)
-        candidates.append(GraspCandidate(grasp, start, goal, f_start, f_goal, score))
+        return GraspCandidate(grasp, start, goal, f_start, f_goal, score)
+
+    def __getitem__(self, k):
+        """The k-th best candidate (``IndexError`` past the last), or a list for a slice ``[:n]``;
+        ``get`` passes a deadline."""
+        if isinstance(k, slice):
+            stop = k.stop if k.stop is not None and k.stop >= 0 and (k.start or 0) >= 0 else None
+            return list(self)[k] if stop is None else [c for i, c in zip(range(stop), self)][k]
+        return self.get(k)
+
+    def __iter__(self):
+        k = 0
+        while True:
+            try:
+                yield self.get(k)
+            except IndexError:
+                return
+            k += 1
+
+    @property
+    def remaining_bound(self) -> int:
+        """How many candidates there can be at most (the checked ones and those not yet ruled out)."""
+        return len(self.checked) + len(self._scored) + len(self._bounds) + len(self.grasps) - self._ranked
+
+    def get(self, k: int, deadline: float | None = None) -> GraspCandidate:
+        import heapq
+
+        self.rank(deadline)
+        while len(self.checked) <= k:
+            best = self._scored[0][:2] if self._scored else None
+            if self._bounds and (best is None or self._bounds[0][:2] < best):
+                _check_deadline(deadline, f"filtering ({len(self.rejected) + len(self.checked) + len(self._scored)} "
+                                f"of {len(self.grasps)} grasps checked)")
+                lever, index, grasp = heapq.heappop(self._bounds)
+                candidate = self._check(lever, grasp)
+                if candidate is not None:
+                    heapq.heappush(self._scored, (candidate.score, index, candidate))
+            elif best is not None:
+                self.checked.append(heapq.heappop(self._scored)[2])
+            else:
+                raise IndexError(k)
+        return self.checked[k]
+
+    def exhausted(self, k: int) -> bool:
+        """Whether there is no k-th candidate (checking as far as needed to know)."""
+        try:
+            self.get(k)
+        except IndexError:
+            return True
+        return False
+
+
+def filter_grasps(scene: Scene, grasps: list | None = None, progress=None, deadline: float | None = None) -> GraspReport:
+    """Check every grasp at start and goal; return the candidates (best first) and the rejections (in
+    grasp order). Past ``deadline`` (``time.perf_counter()`` seconds), :class:`GraspFilteringTimeout`."""
+    lazy = LazyCandidates(scene, grasps, deadline)
+    candidates = []
+    while True:
+        try:
+            candidates.append(lazy.get(len(candidates), deadline))
+        except IndexError:
+            break
+        logger.debug("grasp filtering: %d candidates", len(candidates), extra={"mjcplan_stage": True})
         if progress:
             progress(len(candidates))
-    candidates.sort(key=lambda c: (c.score, c.grasp.index))
-    logger.info("%s: %d of %d grasps feasible at start and goal", scene.name, len(candidates), len(grasps))
-    return GraspReport(candidates, rejected, grasp_set.infeasible_width if grasp_set else 0)
+    rejected = []
+    for grasp, where, check in sorted(lazy.rejected, key=lambda r: r[0].index):
+        _check_deadline(deadline, "filtering (the rejections' breakdown)")
+        if grasp.index in lazy._passed_start:  # the full check does IK at the start before any test at the goal
+            start = _ik_check(scene, grasp, scene.start_pose, lazy.arm)
+            if start.status != FEASIBLE:
+                where, check = "start", start
+        rejected.append((grasp, where, check))
+    logger.info("%s: %d of %d grasps feasible at start and goal", scene.name, len(candidates), len(lazy.grasps))
+    return GraspReport(candidates, rejected, lazy.grasp_set.infeasible_width if lazy.grasp_set else 0)
 
 
 def candidate_grasps(scene: Scene) -> list:

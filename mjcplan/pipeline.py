@@ -17,6 +17,18 @@ only supports within :data:`SUPPORT_GAP` (2 mm) carry load.
 :class:`ManipulationPlan`. Limits (the paper's by default) bound each RRT's iterations and the whole
 call's time: grasp filtering (annotation included), every grasp's RRT and motion share ``limits.max_time``.
 Every argument is checked first (:class:`~mjcplan.errors.ParameterError`, one line).
+
+Grasps are checked lazily (:class:`~mjcplan.grasps.LazyCandidates`): the cheap tests and the score's
+lower bound for all, IK at start and goal only for the grasps the loop reaches, in the full filter's
+order. The loop stops early only for what no grasp changes: the start or goal pose penetrates the
+environment, or has nothing within the largest crust any grasp's TCP could give it
+(:func:`grasp_independent`); a rejection for reach or force moves on to the next grasp.
+
+A plan carries its grasp's :class:`~mjcplan.grasps.GraspCandidate` (``plan.candidate``), on request
+(``baseline=True``) the sequential-IK trajectory without the torque limit (``plan.baseline_trajectory``,
+the paper's comparison), and when it fails a :class:`PlanFailure`: the stage it stopped at, the grasps
+tried, the rejections by kind over all of them, and one :class:`GraspAttempt` per grasp. A failed plan
+keeps no grasp's path, forces or trajectory.
 """
 
 from __future__ import annotations
@@ -24,15 +36,18 @@ from __future__ import annotations
 import logging
 import time
 import weakref
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .compliance import dynamic_thickness
 from .constraints import DYNAMIC, CrustConstraint, ObjectMotionValidity
 from .contacts import ContactSet
 from .crust import COMPILED_MARGIN
 from .errors import ParameterError, check_int
-from .grasps import GraspCandidate, GraspFilteringTimeout, filter_grasps
+from .grasps import GraspCandidate, GraspFilteringTimeout, LazyCandidates
+from .outcomes import PlanStage, Rejection, RejectionKind, RRTStatus
 from .rrt import RRT, RRTLimits, RRTSettings
 from .samplers import ProjectSampler, UniformSampler
 from .scene import Scene
@@ -45,12 +60,47 @@ FRICTION_MODELS = ("kinetic", "static")
 logger = logging.getLogger(__name__)
 
 
-def _log_stage(number: int, candidates: list, stage: str, t0: float, limits: RRTLimits, outcome: str = "") -> None:
+def _log_stage(number: int, candidate: GraspCandidate, stage: str, t0: float, limits: RRTLimits, outcome: str = "") -> None:
     """One line per grasp and stage (the loop of Fig. 2), with the time budget; a record marked
     ``mjcplan_stage`` is a progress step (the CLI's planning bar shows it)."""
     elapsed = time.perf_counter() - t0
-    logger.info("grasp %d/%d (#%d): %s%s (%.1f of %.0f s)", number + 1, len(candidates), candidates[number].grasp.index,
+    logger.info("grasp %d (#%d): %s%s (%.1f of %.0f s)", number + 1, candidate.grasp.index,
                 stage, f" {outcome}" if outcome else "", elapsed, limits.max_time, extra={"mjcplan_stage": not outcome})
+
+
+@dataclass(frozen=True)
+class GraspAttempt:
+    """How one grasp's attempt ended: the ``stage`` it stopped at, the RRT's ``status``, the rejection
+    ``kind`` that decided it (the start's or goal's, or a step's; ``None`` for a search that ran out),
+    the readable ``reason``, and the RRT's rejections by kind."""
+
+    grasp: int | None
+    stage: PlanStage
+    status: RRTStatus | None = None
+    kind: RejectionKind | None = None
+    reason: str = ""
+    rejections: tuple = ()  # ((kind, count), ...), most common first
+
+
+@dataclass(frozen=True)
+class PlanFailure:
+    """Why a plan failed (issue #20): where it stopped, how many grasps were tried, every rejection by
+    kind over all of them (``causes``, most common first) and each grasp's :class:`GraspAttempt`."""
+
+    stage: PlanStage
+    grasps_tried: int
+    causes: dict
+    per_grasp: tuple
+    detail: str = ""  # the reason of a failure before any grasp (filtering, time)
+
+    def summary(self) -> str:
+        """One line: the grasps and how each ended, then the most common rejections."""
+        if not self.per_grasp:
+            return f"{self.stage}: {self.detail}" if self.detail else str(self.stage)
+        ends = Counter(str(a.kind or a.status or a.stage) for a in self.per_grasp)
+        line = f"{self.grasps_tried} grasp(s) tried: " + ", ".join(f"{end} x{n}" for end, n in ends.most_common())
+        top = list(self.causes.items())[:3]
+        return line + ("; most rejected: " + ", ".join(f"{kind} x{n}" for kind, n in top) if top else "")
 
 
 @dataclass
@@ -64,6 +114,7 @@ class ManipulationPlan:
     sampler: str
     seed: int
     grasp: object = None  # Grasp
+    candidate: object = None  # the GraspCandidate of the grasp (IK at start and goal, score)
     object_path: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
     hand_forces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     hand_torques: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
@@ -74,6 +125,7 @@ class ManipulationPlan:
     baseline_trajectory: object = None  # sequential IK without the torque limit (the paper's comparison)
     stats: dict = field(default_factory=dict)
     grasp_outcomes: list = field(default_factory=list)  # one dict per grasp tried
+    failure: object = None  # PlanFailure when not successful
 
 
 def check_thickness_mode(thickness) -> str | float:
@@ -92,15 +144,19 @@ def check_thickness_mode(thickness) -> str | float:
     return value
 
 
-_GRASPS: "weakref.WeakKeyDictionary[Scene, list]" = weakref.WeakKeyDictionary()
+_GRASPS: "weakref.WeakKeyDictionary[Scene, LazyCandidates]" = weakref.WeakKeyDictionary()
 
 
-def scene_candidates(scene: Scene, deadline: float | None = None) -> list:
-    """The scene's grasp candidates, filtered once per loaded scene (a filtering cut short by ``deadline``
-    raises :class:`~mjcplan.grasps.GraspFilteringTimeout` and is not kept)."""
-    if scene not in _GRASPS:
-        _GRASPS[scene] = filter_grasps(scene, deadline=deadline).candidates
-    return _GRASPS[scene]
+def scene_candidates(scene: Scene, deadline: float | None = None) -> LazyCandidates:
+    """The scene's grasp candidates, best first, checked lazily and kept per loaded scene (a ``Scene``
+    built with other poses is another key); ``[k]``, ``[:n]`` and iteration check as far as they need.
+    An annotation cut short by ``deadline`` raises :class:`~mjcplan.grasps.GraspFilteringTimeout` and is
+    not kept; a ranking cut short goes on where it stopped at the next call."""
+    lazy = _GRASPS.get(scene)
+    if lazy is None:
+        lazy = _GRASPS[scene] = LazyCandidates(scene, deadline=deadline)
+    lazy.rank(deadline)
+    return lazy
 
 
 def _check_plan_arguments(scene, seed, limits, max_grasps):
@@ -251,101 +307,190 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, thickness, sampl
     return result, validity
 
 
+def grasp_independent(scene: Scene, cause, thickness, grasps, pose: np.ndarray) -> bool:
+    """Whether a start or goal rejection ``cause`` would be every grasp's: the pose penetrates the
+    environment, or its gap (``cause.value``, m) is beyond the crust, for a fixed thickness, or beyond
+    the largest dynamic thickness any of ``grasps`` (Grasp objects) puts its TCP at."""
+    kind = getattr(cause, "kind", None)
+    if kind == RejectionKind.PENETRATING:
+        return True
+    if kind != RejectionKind.NO_CONTACT or cause.value is None:
+        return False
+    if thickness != DYNAMIC:
+        return True
+    largest = max((dynamic_thickness(scene, g.tcp_pose(pose)[:3]) for g in grasps), default=0.0)
+    return cause.value > largest
+
+
+@dataclass
+class _Loop:
+    """What the grasp loop accumulates."""
+
+    t0: float
+    time_grasps: float = 0.0
+    time_rrt: float = 0.0
+    time_motion: float = 0.0
+    iterations: int = 0
+    attempts: list = field(default_factory=list)  # GraspAttempt
+    causes: Counter = field(default_factory=Counter)
+
+
+def _next_candidate(candidates, number: int, deadline: float, loop: _Loop):
+    """The ``number``-th candidate (None past the last); the lazy list checks it now, timed as grasps."""
+    t = time.perf_counter()
+    try:
+        if isinstance(candidates, LazyCandidates):
+            return candidates.get(number, deadline)
+        return candidates[number] if number < len(candidates) else None
+    except IndexError:
+        return None
+    finally:
+        loop.time_grasps += time.perf_counter() - t
+
+
+def _record(result: ManipulationPlan, loop: _Loop, outcome: dict, attempt: GraspAttempt) -> None:
+    result.grasp_outcomes.append(outcome)
+    loop.attempts.append(attempt)
+
+
+def _attempt(scene, candidate, number, thickness, sampler, rng, limits, settings, loop, progress, friction,
+             optimise_motion, baseline, result, all_grasps) -> str:
+    """One grasp through the stages; fills ``result`` on success. Returns "done", "next" or "stop"."""
+    remaining = limits.max_time - (time.perf_counter() - loop.t0)
+    _log_stage(number, candidate, "object motion", loop.t0, limits)
+    rrt, validity = plan_object_motion(scene, candidate, thickness, sampler, rng, limits, settings, remaining,
+                                       progress, friction)
+    loop.time_rrt += rrt.time_search + rrt.time_smoothing
+    loop.iterations += rrt.iterations
+    loop.causes.update(rrt.rejections)
+    index = candidate.grasp.index
+    outcome = {"grasp": index, "stage": str(PlanStage.OBJECT_MOTION), "iterations": rrt.iterations, "nodes": rrt.nodes,
+               "time": rrt.time_search + rrt.time_smoothing, "reason": rrt.reason, "status": str(rrt.status)}
+    rejections = tuple(rrt.rejections.most_common())
+    if not rrt.success:
+        _log_stage(number, candidate, "object motion", loop.t0, limits, f"failed: {rrt.reason}")
+        kind = getattr(rrt.cause, "kind", None)
+        _record(result, loop, outcome, GraspAttempt(index, PlanStage.OBJECT_MOTION, rrt.status, kind, rrt.reason, rejections))
+        pose = scene.start_pose if rrt.status == RRTStatus.START_INVALID else scene.goal_pose
+        invalid_end = rrt.status in (RRTStatus.START_INVALID, RRTStatus.GOAL_INVALID)
+        return "stop" if invalid_end and grasp_independent(scene, rrt.cause, thickness, all_grasps, pose) else "next"
+    path, infos = rrt.path, rrt.infos
+    executed = executed_hand_forces(path, infos, validity)
+    stats = {f"motion_{k}": v for k, v in validity.motion_stats.items()}
+    stats.update(executed_steps=len(path), executed_sliding=executed.sliding,
+                 executed_infeasible=len(executed.infeasible), supports_beyond_gap=executed.dropped_supports)
+    result.stats.update(stats)
+    if executed.infeasible and friction == "static":
+        logger.warning("%s: %d of %d steps keep the static hand force: no kinetic balance (first, step %d: %s)",
+                       scene.name, len(executed.infeasible), len(path), executed.infeasible[0], executed.reasons[0])
+    elif executed.infeasible:
+        outcome.update(stage=str(PlanStage.EXECUTED_FORCES), reason=f"{len(executed.infeasible)} of {len(path)} settled "
+                       f"steps have no force balance with kinetic friction and the touching supports (first, step "
+                       f"{executed.infeasible[0]}: {executed.reasons[0]})")
+        _log_stage(number, candidate, "object motion", loop.t0, limits, f"failed: {outcome['reason']}")
+        _record(result, loop, outcome, GraspAttempt(index, PlanStage.EXECUTED_FORCES, rrt.status, RejectionKind.KINETIC,
+                                                    outcome["reason"], rejections))
+        return "next"
+    trajectory = baseline_trajectory = None
+    if optimise_motion:
+        from .motion import optimise_robot_motion  # the stage below; imported late, it needs the path
+
+        _log_stage(number, candidate, "robot motion", loop.t0, limits)
+        t_motion = time.perf_counter()
+        trajectory = optimise_robot_motion(scene, candidate, path, executed.hand_forces, executed.hand_torques)
+        loop.time_motion += time.perf_counter() - t_motion
+        if not trajectory.success:
+            _log_stage(number, candidate, "robot motion", loop.t0, limits, f"failed: {trajectory.reason}")
+            outcome.update(stage=str(PlanStage.ROBOT_MOTION), reason=trajectory.reason)
+            _record(result, loop, outcome, GraspAttempt(index, PlanStage.ROBOT_MOTION, rrt.status, None,
+                                                        trajectory.reason, rejections))
+            return "next"
+        if baseline:
+            t_baseline = time.perf_counter()
+            baseline_trajectory = optimise_robot_motion(scene, candidate, path, executed.hand_forces,
+                                                        executed.hand_torques, torque_limit=False)
+            result.stats["time_baseline"] = time.perf_counter() - t_baseline
+    result.object_path, result.grasp, result.candidate = path, candidate.grasp, candidate
+    result.static_hand_forces = np.array([info.hand_force for info in infos])
+    result.hand_forces, result.hand_torques = executed.hand_forces, executed.hand_torques
+    result.thicknesses = np.array([info.thickness for info in infos])
+    result.contact_counts = np.array([len(info.contacts) for info in infos])
+    result.robot_trajectory, result.baseline_trajectory = trajectory, baseline_trajectory
+    result.stats.update(iterations=rrt.iterations, nodes=rrt.nodes, time_search=rrt.time_search,
+                        time_smoothing=rrt.time_smoothing, smoothing_attempts=rrt.smoothing_attempts, grasp_rank=number)
+    outcome["reason"] = ""
+    result.grasp_outcomes.append(outcome)
+    result.success = True
+    return "done"
+
+
 def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int = 0,
          limits: RRTLimits = RRTLimits(), settings: RRTSettings | None = None, grasps: list | None = None,
          optimise_motion: bool = True, max_grasps: int | None = None, progress=None,
-         friction: str = "kinetic") -> ManipulationPlan:
-    """Plan the object motion and the robot motion for ``scene``; see the module docstring."""
+         friction: str = "kinetic", baseline: bool = False) -> ManipulationPlan:
+    """Plan the object motion and the robot motion for ``scene``; see the module docstring. ``grasps``:
+    candidates to walk instead of the scene's; ``baseline``: also the sequential-IK trajectory."""
     seed = _check_plan_arguments(scene, seed, limits, max_grasps)
     thickness = check_thickness_mode(thickness)
     if sampler not in SAMPLERS:
         raise ParameterError(f"unknown sampler {sampler!r}: use one of {', '.join(SAMPLERS)}")
     if friction not in FRICTION_MODELS:
         raise ParameterError(f"unknown friction model {friction!r}: use one of {', '.join(FRICTION_MODELS)}")
-    t0 = time.perf_counter()
+    loop = _Loop(time.perf_counter())
+    deadline = loop.t0 + limits.max_time
     mode = DYNAMIC if thickness == DYNAMIC else f"{thickness:g}"
     result = ManipulationPlan(False, "", scene.name, mode, sampler, int(seed))
     try:  # the one deadline covers grasp filtering too
-        candidates = scene_candidates(scene, deadline=t0 + limits.max_time) if grasps is None else list(grasps)
+        candidates = scene_candidates(scene, deadline=deadline) if grasps is None else list(grasps)
     except GraspFilteringTimeout as timeout:
-        result.reason = str(timeout)
-        result.stats.update(time_grasps=time.perf_counter() - t0, time_total=time.perf_counter() - t0, grasps_tried=0)
-        return result
-    result.stats["time_grasps"] = time.perf_counter() - t0
-    result.stats["candidates"] = len(candidates)
-    if not candidates:
-        result.reason = "no grasp is reachable without collision at both start and goal"
-        return result
-    if max_grasps is not None:
-        candidates = candidates[:max_grasps]
+        return _failed(result, loop, PlanStage.GRASPS, str(timeout))
+    loop.time_grasps = time.perf_counter() - loop.t0
+    all_grasps = candidates.grasps if isinstance(candidates, LazyCandidates) else [c.grasp for c in candidates]
     rng = np.random.default_rng(seed)
-    time_rrt = time_motion = 0.0
-    iterations = 0
-    for number, candidate in enumerate(candidates):
-        remaining = limits.max_time - (time.perf_counter() - t0)
-        if remaining <= 0:
-            result.grasp_outcomes.append({"grasp": candidate.grasp.index, "stage": "time", "reason": "time limit"})
+    number = 0
+    while max_grasps is None or number < max_grasps:
+        if time.perf_counter() >= deadline:
+            _record(result, loop, {"grasp": None, "stage": str(PlanStage.TIME), "reason": "time limit"},
+                    GraspAttempt(None, PlanStage.TIME, RRTStatus.TIME_LIMIT, None, "time limit"))
             break
-        _log_stage(number, candidates, "object motion", t0, limits)
-        rrt_result, validity = plan_object_motion(scene, candidate, thickness, sampler, rng, limits, settings, remaining, progress,
-                                                  friction)
-        time_rrt += rrt_result.time_search + rrt_result.time_smoothing
-        iterations += rrt_result.iterations
-        outcome = {"grasp": candidate.grasp.index, "stage": "object motion", "iterations": rrt_result.iterations,
-                   "nodes": rrt_result.nodes, "time": rrt_result.time_search + rrt_result.time_smoothing,
-                   "reason": rrt_result.reason}
-        if not rrt_result.success:
-            _log_stage(number, candidates, "object motion", t0, limits, f"failed: {rrt_result.reason}")
-            result.grasp_outcomes.append(outcome)
-            if rrt_result.reason.startswith(("start pose is invalid", "goal pose is invalid")) and "force" not in rrt_result.reason and "reach" not in rrt_result.reason:
-                break  # the start or goal itself is not in contact: no grasp changes that
-            continue
-        path, infos = rrt_result.path, rrt_result.infos
-        result.object_path = path
-        result.grasp = candidate.grasp
-        result.static_hand_forces = np.array([info.hand_force for info in infos])
-        executed = executed_hand_forces(path, infos, validity)
-        result.stats.update({f"motion_{k}": v for k, v in validity.motion_stats.items()})
-        result.stats.update(executed_steps=len(path), executed_sliding=executed.sliding,
-                            executed_infeasible=len(executed.infeasible), supports_beyond_gap=executed.dropped_supports)
-        if executed.infeasible and friction == "static":
-            logger.warning("%s: %d of %d steps keep the static hand force: no kinetic balance (first, step %d: %s)",
-                           scene.name, len(executed.infeasible), len(path), executed.infeasible[0], executed.reasons[0])
-        elif executed.infeasible:
-            outcome.update(stage="executed forces", reason=f"{len(executed.infeasible)} of {len(path)} settled steps have "
-                           f"no force balance with kinetic friction and the touching supports (first, step "
-                           f"{executed.infeasible[0]}: {executed.reasons[0]})")
-            _log_stage(number, candidates, "object motion", t0, limits, f"failed: {outcome['reason']}")
-            result.grasp_outcomes.append(outcome)
-            continue
-        result.hand_forces, result.hand_torques = executed.hand_forces, executed.hand_torques
-        result.thicknesses = np.array([info.thickness for info in infos])
-        result.contact_counts = np.array([len(info.contacts) for info in infos])
-        result.stats.update(iterations=rrt_result.iterations, nodes=rrt_result.nodes,
-                            time_search=rrt_result.time_search, time_smoothing=rrt_result.time_smoothing)
-        if optimise_motion:
-            from .motion import optimise_robot_motion  # the stage below; imported late, it needs the path
-
-            _log_stage(number, candidates, "robot motion", t0, limits)
-            t_motion = time.perf_counter()
-            trajectory = optimise_robot_motion(scene, candidate, path, result.hand_forces, result.hand_torques)
-            time_motion += time.perf_counter() - t_motion
-            if not trajectory.success:
-                _log_stage(number, candidates, "robot motion", t0, limits, f"failed: {trajectory.reason}")
-                outcome.update(stage="robot motion", reason=trajectory.reason)
-                result.grasp_outcomes.append(outcome)
-                continue
-            result.robot_trajectory = trajectory
-        outcome["reason"] = ""
-        result.grasp_outcomes.append(outcome)
-        result.success = True
-        result.stats["grasp_rank"] = number
-        break
-    result.stats.update(time_rrt=time_rrt, time_motion=time_motion, time_total=time.perf_counter() - t0,
-                        iterations_total=iterations, grasps_tried=len(result.grasp_outcomes))
+        try:
+            candidate = _next_candidate(candidates, number, deadline, loop)
+        except GraspFilteringTimeout as timeout:
+            _record(result, loop, {"grasp": None, "stage": str(PlanStage.GRASPS), "reason": str(timeout)},
+                    GraspAttempt(None, PlanStage.GRASPS, RRTStatus.TIME_LIMIT, None, str(timeout)))
+            break
+        if candidate is None:
+            break
+        end = _attempt(scene, candidate, number, thickness, sampler, rng, limits, settings, loop, progress, friction,
+                       optimise_motion, baseline, result, all_grasps)
+        number += 1
+        if end != "next":
+            break
     if not result.success:
-        reasons = [o["reason"] for o in result.grasp_outcomes if o.get("reason")]
-        result.reason = (reasons[0] if len(set(reasons)) == 1 else
-                         f"no grasp of {len(result.grasp_outcomes)} tried succeeded; first: {reasons[0] if reasons else 'time limit'}")
-        result.object_path = np.zeros((0, 7))
+        detail = "" if loop.attempts else "no grasp is reachable without collision at both start and goal"
+        return _failed(result, loop, PlanStage.GRASPS if not loop.attempts else loop.attempts[-1].stage, detail)
+    return _finish(result, loop)
+
+
+def _finish(result: ManipulationPlan, loop: _Loop) -> ManipulationPlan:
+    result.stats.update(time_grasps=loop.time_grasps, time_rrt=loop.time_rrt, time_motion=loop.time_motion,
+                        time_total=time.perf_counter() - loop.t0, iterations_total=loop.iterations,
+                        grasps_tried=len(result.grasp_outcomes))
     return result
+
+
+def _failed(result: ManipulationPlan, loop: _Loop, stage: PlanStage, detail: str = "") -> ManipulationPlan:
+    """A failed plan: no grasp's fields kept, the :class:`PlanFailure` and a readable reason from it."""
+    keep = {k: v for k, v in result.stats.items() if not k.startswith(("motion_", "executed_", "supports_"))}
+    fresh = ManipulationPlan(False, "", result.scene_name, result.thickness_mode, result.sampler, result.seed,
+                             stats=keep, grasp_outcomes=result.grasp_outcomes)
+    tried = [a for a in loop.attempts if a.grasp is not None]
+    fresh.failure = PlanFailure(stage, len(tried), dict(loop.causes.most_common()), tuple(loop.attempts), detail)
+    reasons = [a.reason for a in loop.attempts if a.reason]
+    if not reasons:
+        fresh.reason = detail or "time limit"
+    elif len(set(reasons)) == 1:
+        fresh.reason = reasons[0]
+    else:
+        fresh.reason = f"no grasp of {len(tried)} tried succeeded ({fresh.failure.summary()}); first: {reasons[0]}"
+    return _finish(fresh, loop)

@@ -8,7 +8,6 @@ import pytest
 import mjcplan
 from mjcplan.limits import JointTorqueLimit
 from mjcplan.motion import POSITION_TOLERANCE, ROTATION_TOLERANCE, optimise_robot_motion
-from mjcplan.pipeline import scene_candidates
 from mjcplan.rrt import RRTLimits
 from conftest import SCENE_NAMES
 from test_planning import STATIC_ONLY
@@ -60,13 +59,10 @@ def trajectories(scenes):
     for name in SCENE_NAMES:
         scene = scenes[name]
         plan = mjcplan.plan(scene, thickness="dynamic", seed=0, limits=RRTLimits(max_time=60.0),
-                            friction="static" if name in STATIC_ONLY else "kinetic")
-        baseline = None  # a scene that does not plan fails its own test, not every scene's
-        if plan.success:
-            candidate = next(c for c in scene_candidates(scene) if c.grasp is plan.grasp)
-            baseline = optimise_robot_motion(scene, candidate, plan.object_path, plan.hand_forces, plan.hand_torques,
-                                             torque_limit=False)
-        out[name] = (plan, baseline)
+                            friction="static" if name in STATIC_ONLY else "kinetic", baseline=True)
+        # The baseline is the same path through sequential IK without the torque limit (None when the
+        # scene does not plan: that fails its own test, not every scene's).
+        out[name] = (plan, plan.baseline_trajectory)
     return out
 
 

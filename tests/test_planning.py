@@ -78,7 +78,7 @@ def test_same_seed_same_path(scenes, plans):
 
 def test_time_limit_is_respected(scenes):
     scene = scenes["tatami_flip"]
-    scene_candidates(scene)  # grasp filtering is cached per scene: time only the planning
+    scene_candidates(scene)[:1]  # grasp checks are kept per scene: time only the planning
     start = time.perf_counter()
     plan = mjcplan.plan(scene, thickness=0.005, sampler="uniform", seed=0, limits=RRTLimits(max_time=0.5), optimise_motion=False)
     elapsed = time.perf_counter() - start
