@@ -506,16 +506,19 @@ def probe_poses(scene: Scene, fractions=(0.1, 0.5, 0.9), thickness: float = 0.01
 
 
 class LazyCandidates:
-    """The candidates of :func:`filter_grasps`, in its order (best first), each checked only when it is
-    asked for: what the planner's loop walks, which rarely goes past the first few.
+    """The candidates of :func:`filter_grasps`, in its order (best first), each checked only as far as
+    it must be: what the planner's loop walks, which rarely goes past the first few.
 
-    Construction runs the cheap part for every grasp: the tests before IK at start and goal
-    (:func:`precheck_grasp`) and the *lever* term at the probes, which with ``posture >= 0`` is a lower
-    bound of the grasp's score. ``self[k]`` then runs IK (start and goal) and the posture term only for
-    grasps whose bound is below the k-th best score found so far, best bound first: a candidate is handed
-    out once no unchecked grasp can beat it (ties broken by grasp index, as the full sort), so the order
-    is exactly the full filter's. Checked results are kept, so a second plan of the scene repeats none.
-    Past ``deadline``, :class:`GraspFilteringTimeout`; a later call may pass a later deadline and go on."""
+    A grasp's score is ``posture + lever (+ 10 without a balance at start or goal)``, with ``posture >=
+    0`` and ``lever = max over the probes of min(force / payload, 10) + 10 per probe out of reach``. Every
+    grasp first goes through the cheap tests at start and goal (:func:`precheck_grasp`) and the probes'
+    reach, which give a lower bound of its score. Then, best bound first, a grasp gets its next stage: one
+    probe's force (the bound becomes the largest term so far plus the reach terms), and after the last
+    probe IK at start and goal and the posture term (its score). ``self[k]`` is handed out once no grasp's
+    bound can beat it (ties broken by grasp index, as the full sort): the order is exactly the full
+    filter's, and a grasp whose bound is already high (a probe beyond the payload or out of reach) never
+    costs an IK solve. Work done is kept, so a second plan of the scene repeats none. Past ``deadline``,
+    :class:`GraspFilteringTimeout`; a later call may pass a later deadline and go on."""
 
     def __init__(self, scene: Scene, grasps: list | None = None, deadline: float | None = None):
         self.scene = scene
@@ -528,13 +531,13 @@ class LazyCandidates:
         self.probes = probe_motions(scene)
         self.rejected: list = []  # (Grasp, "start"|"goal", PoseCheck), in the order they were found
         self.checked: list = []  # GraspCandidate, best first: self[k] for k < len(self.checked)
-        self._bounds: list = []  # heap of (lever, index, grasp) not yet IK-checked
+        self._bounds: list = []  # heap of (bound, index, next stage, grasp, probe terms, reach terms)
         self._scored: list = []  # heap of (score, index, candidate) checked, not yet handed out
         self._ranked = 0  # grasps through the cheap tests
         self._passed_start: set = set()  # grasps rejected at the goal's cheap tests that passed the start's
 
     def rank(self, deadline: float | None = None) -> None:
-        """The cheap part for every grasp not yet through it (resumes where a deadline stopped it)."""
+        """The cheap tests for every grasp not yet through them (resumes where a deadline stopped it)."""
         import heapq
 
         scene = self.scene
@@ -549,10 +552,22 @@ class LazyCandidates:
                 if rejection[0] == "goal":
                     self._passed_start.add(grasp.index)
                 continue
-            lever = max(min(_hand_force(scene, grasp, probe, ahead) / scene.robot.max_hand_force, 10.0)
-                        for probe, ahead in self.probes)
-            lever += sum(10.0 for probe, _ in self.probes if not reach_possible(scene, grasp.tcp_pose(probe)[:3]))
-            heapq.heappush(self._bounds, (lever, grasp.index, grasp))
+            reach = sum(10.0 for probe, _ in self.probes if not reach_possible(scene, grasp.tcp_pose(probe)[:3]))
+            heapq.heappush(self._bounds, (reach, grasp.index, 0, grasp, (), reach))
+
+    def _refine(self) -> None:
+        """The next stage of the grasp with the lowest bound: a probe's force, or its final check."""
+        import heapq
+
+        bound, index, stage, grasp, terms, reach = heapq.heappop(self._bounds)
+        if stage < len(self.probes):
+            probe, ahead = self.probes[stage]
+            terms = terms + (min(_hand_force(self.scene, grasp, probe, ahead) / self.scene.robot.max_hand_force, 10.0),)
+            heapq.heappush(self._bounds, (max(terms) + reach, index, stage + 1, grasp, terms, reach))
+            return
+        candidate = self._check(max(terms) + reach, grasp)
+        if candidate is not None:
+            heapq.heappush(self._scored, (candidate.score, index, candidate))
 
     def _check(self, lever: float, grasp: Grasp) -> GraspCandidate | None:
         """IK at start and goal, then the score (the full filter's sum, in its order of terms)."""
@@ -600,12 +615,9 @@ class LazyCandidates:
         while len(self.checked) <= k:
             best = self._scored[0][:2] if self._scored else None
             if self._bounds and (best is None or self._bounds[0][:2] < best):
-                _check_deadline(deadline, f"filtering ({len(self.rejected) + len(self.checked) + len(self._scored)} "
-                                f"of {len(self.grasps)} grasps checked)")
-                lever, index, grasp = heapq.heappop(self._bounds)
-                candidate = self._check(lever, grasp)
-                if candidate is not None:
-                    heapq.heappush(self._scored, (candidate.score, index, candidate))
+                _check_deadline(deadline, f"filtering ({len(self.checked) + len(self._scored)} candidates, "
+                                f"{len(self._bounds)} grasps still to check)")
+                self._refine()
             elif best is not None:
                 self.checked.append(heapq.heappop(self._scored)[2])
             else:

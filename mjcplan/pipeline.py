@@ -94,11 +94,14 @@ class PlanFailure:
     detail: str = ""  # the reason of a failure before any grasp (filtering, time)
 
     def summary(self) -> str:
-        """One line: the grasps and how each ended, then the most common rejections."""
-        if not self.per_grasp:
-            return f"{self.stage}: {self.detail}" if self.detail else str(self.stage)
-        ends = Counter(str(a.kind or a.status or a.stage) for a in self.per_grasp)
-        line = f"{self.grasps_tried} grasp(s) tried: " + ", ".join(f"{end} x{n}" for end, n in ends.most_common())
+        """One line: the grasps tried and how they ended, what stopped the loop, the most common rejections."""
+        tried = [a for a in self.per_grasp if a.grasp is not None]
+        if not tried:
+            return f"{self.stage}: {self.detail or (self.per_grasp[-1].reason if self.per_grasp else 'no grasp tried')}"
+        ends = Counter(f"{a.stage}: {a.kind or a.status}" for a in tried)
+        line = f"{len(tried)} grasp(s) tried (" + ", ".join(f"{end} x{n}" for end, n in ends.most_common()) + ")"
+        if self.per_grasp[-1].grasp is None:
+            line += f", then {self.per_grasp[-1].stage}: {self.per_grasp[-1].reason[:60]}"
         top = list(self.causes.items())[:3]
         return line + ("; most rejected: " + ", ".join(f"{kind} x{n}" for kind, n in top) if top else "")
 
@@ -486,11 +489,11 @@ def _failed(result: ManipulationPlan, loop: _Loop, stage: PlanStage, detail: str
                              stats=keep, grasp_outcomes=result.grasp_outcomes)
     tried = [a for a in loop.attempts if a.grasp is not None]
     fresh.failure = PlanFailure(stage, len(tried), dict(loop.causes.most_common()), tuple(loop.attempts), detail)
-    reasons = [a.reason for a in loop.attempts if a.reason]
+    reasons = [a.reason for a in tried if a.reason]
     if not reasons:
-        fresh.reason = detail or "time limit"
-    elif len(set(reasons)) == 1:
+        fresh.reason = detail or (loop.attempts[-1].reason if loop.attempts else "time limit")
+    elif len(set(reasons)) == 1 and len(tried) == len(loop.attempts):
         fresh.reason = reasons[0]
     else:
-        fresh.reason = f"no grasp of {len(tried)} tried succeeded ({fresh.failure.summary()}); first: {reasons[0]}"
+        fresh.reason = f"no grasp of {len(tried)} tried succeeded: {fresh.failure.summary()}; first: {reasons[0]}"
     return _finish(fresh, loop)
