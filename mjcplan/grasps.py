@@ -162,9 +162,11 @@ def _gripper_boxes(arm: ArmModel) -> list:
 
 
 def _rot_from_mat(mat9):
+    """A scipy rotation from a 3x3 (or 9-vector) matrix; a stack (n, 3, 3) gives a stack of rotations."""
     from scipy.spatial.transform import Rotation
 
-    return Rotation.from_matrix(np.asarray(mat9).reshape(3, 3))
+    mat = np.asarray(mat9)
+    return Rotation.from_matrix(mat if mat.ndim == 3 else mat.reshape(3, 3))
 
 
 def annotate_grasps(
@@ -213,11 +215,12 @@ def annotate_grasps(
     # The gripper's own geometry only for the bins' winners (the expensive test).
     kept = []
     hits = _GripperObjectTest(scene, boxes)
-    for bin_key in sorted(best):
-        centre, axis, approach, depth, width = best[bin_key]
+    winners = [best[bin_key] for bin_key in sorted(best)]
+    frames = np.array([np.column_stack([np.cross(axis, approach), axis, approach]) for _, axis, approach, _, _ in winners])
+    rotations = _rot_from_mat(frames.reshape(-1, 3, 3)) if winners else []
+    for (centre, _, _, depth, width), rot in zip(winners, rotations):
         _check_deadline(deadline, "annotation")
-        frame = np.column_stack([np.cross(axis, approach), axis, approach])
-        tcp = make_pose(centre, _rot_from_mat(frame))
+        tcp = make_pose(centre, rot)
         if not hits(tcp):
             kept.append((tcp, width, depth))
     grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(kept)]
@@ -306,6 +309,25 @@ BRUTE_FORCE_FACES = 512
 BRUTE_FORCE_PAIRS = 200000  # (ray, face) pairs per chunk: about 50 MB of temporaries
 
 
+def _ray_bounds(origins: np.ndarray, directions: np.ndarray, bounds: np.ndarray, buffer: float = 1e-5) -> np.ndarray:
+    """trimesh's ``ray_bounds``, the same arithmetic with its per-ray Python loop vectorised: each ray's
+    bounding box (n, 6) while it crosses ``bounds`` (2, 3) along its dominant axis, from ``buffer`` along
+    the ray on, padded by ``buffer``."""
+    rows = np.arange(len(origins))
+    axis = np.abs(directions).argmax(axis=1)
+    axis_bound = bounds.T[axis]
+    axis_origin = origins[rows, axis].reshape((-1, 1))
+    axis_direction = directions[rows, axis].reshape((-1, 1))
+    nonzero = (axis_direction != 0.0).reshape(-1)
+    t = np.zeros_like(axis_bound)
+    t[nonzero] = (axis_bound[nonzero] - axis_origin[nonzero]) / axis_direction[nonzero]
+    t[t < buffer] = buffer
+    on_a = directions * t[:, :1] + origins
+    on_b = directions * t[:, 1:2] + origins
+    on_plane = np.stack([on_a, on_b], axis=1)
+    return np.hstack((on_plane.min(axis=1), on_plane.max(axis=1))) + np.array([-1, -1, -1, 1, 1, 1]) * buffer
+
+
 def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, need_faces: bool = True):
     """The first hit of every ray, as trimesh's ray query finds it, with its own steps: the candidate faces
     are those whose bounding box meets the ray's (``ray_bounds``, which starts 10 µm along the ray, so
@@ -316,11 +338,10 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
     those rays are asked of trimesh itself."""
     from trimesh.constants import tol
     from trimesh.intersections import planes_lines
-    from trimesh.ray.ray_triangle import ray_bounds
     from trimesh.triangles import points_to_barycentric
 
     triangles, normals, count = mesh.triangles, mesh.face_normals, len(mesh.faces)
-    boxes = ray_bounds(origins, directions, np.concatenate([triangles.min(axis=(0, 1)), triangles.max(axis=(0, 1))]))
+    boxes = _ray_bounds(origins, directions, np.stack([triangles.min(axis=(0, 1)), triangles.max(axis=(0, 1))]))
     low, high = triangles.min(axis=1), triangles.max(axis=1)
     overlap = np.all((boxes[:, None, :3] <= high[None]) & (boxes[:, None, 3:] >= low[None]), axis=2)
     ray, face = np.nonzero(overlap)
