@@ -266,7 +266,8 @@ def executed_hand_forces(path: np.ndarray, infos: list, validity: ObjectMotionVa
                          gap: float = SUPPORT_GAP) -> ExecutedForces:
     """Hand force and torque along ``path`` with what physics will have: only the supports within ``gap``
     carry load, and each step ``path[i] -> path[i + 1]`` is :meth:`ForceConstraint.step`'s (kinetic
-    friction where contacts slide, the single-support margin); the last pose is at rest (static QP)."""
+    friction where contacts slide, the single-support margin); the last pose is at rest (static QP). A
+    step that needs only the static QP on the pose's own contacts keeps the force its check found."""
     forces = np.zeros((len(path), 3))
     torques = np.zeros((len(path), 3))
     infeasible, reasons = [], []
@@ -278,6 +279,10 @@ def executed_hand_forces(path: np.ndarray, infos: list, validity: ObjectMotionVa
         if i + 1 < len(path):
             result, reason, slides = validity.force.step(pose, path[i + 1], contacts, info.tcp)
             sliding += bool(slides)
+        if result is None and contacts is info.contacts:
+            # The pose's own static QP, solved when it was checked (same pose, contacts and TCP): reused.
+            forces[i], torques[i] = info.hand_force, info.hand_torque
+            continue
         if result is None:
             result, reason = validity.force.check(pose, contacts, info.tcp)
         if reason:

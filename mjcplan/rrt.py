@@ -78,7 +78,7 @@ class RRTSettings:
     rotation_weight: float = 0.3  # m per rad in the metric
     bidirectional: bool = True  # RRT-Connect; False: a single tree from the start with goal bias
     steer: str = "screw"  # "screw" | "linear" (see the module docstring)
-    smoothing_patience: int | None = 40  # shortcut attempts in a row without a gain before smoothing stops
+    smoothing_patience: int | None = 30  # shortcut attempts in a row without a gain before smoothing stops
 
 
 class Sampler(Protocol):
