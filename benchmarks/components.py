@@ -1,16 +1,30 @@
 """Component timings: crust classification, the force QP (point force, and with the grasp wrench limit),
-and a motion step.
+a motion step, whole plans (cold and warm) and what early-stopping smoothing gives up.
 
     python -m benchmarks.components [--out benchmarks/results/components.md] [--quick] [--only qp]
+                                    [--before CHECKOUT]
 
 Each timing is the median and 95th percentile of single calls (time.perf_counter), after a warm-up;
 each is measured in three rounds and the round with the lowest median is reported (as ``timeit``
 advises: the other rounds measured the VM's other tenants as well).
+
+The plan section writes ``components.json`` beside the markdown: per task ``plan_cold`` (the first
+``plan()`` of a new process whose grasp cache (``MJCPLAN_CACHE``) is empty: annotation included),
+``rrt_cold``, ``plan_warm`` (a second ``plan()`` on the loaded scene), ``rrt_warm``, each stage's time,
+and ``classify_public`` / ``classify_internal`` (s per pose: :func:`mjcplan.classify` against the
+planner's ``CrustModel.classify_unchecked``). Each cold/warm pair is the best (lowest cold total) of
+``--rounds`` new processes. ``--before CHECKOUT`` measures the same plans with another checkout's code
+(its ``mjcplan``), e.g. the commit before a change, for a before/after table.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -19,6 +33,7 @@ import numpy as np
 import mjcplan
 from mjcplan.contacts import ContactSet
 from mjcplan.crust import CrustModel, FclCrustModel
+from mjcplan.rrt import RRTSettings
 from mjcplan.statics import GraspWrenchModel, solve_hand_force
 
 from .machine import describe
@@ -103,7 +118,7 @@ def qp_table(count: int) -> list[str]:
 
 def motion_table() -> list[str]:
     from mjcplan.motion import optimise_robot_motion
-    from mjcplan.pipeline import plan, scene_candidates
+    from mjcplan.pipeline import plan
 
     rows = ["| scene | steps | with torque limit: median / p95 (ms) | without: median / p95 (ms) |", "|---|---|---|---|"]
     for name in SCENES:
@@ -112,7 +127,7 @@ def motion_table() -> list[str]:
         if not result.success:
             rows.append(f"| {name} | no plan: {result.reason} | | |")
             continue
-        candidate = next(c for c in scene_candidates(scene) if c.grasp is result.grasp)
+        candidate = result.candidate
         cells = []
         for torque_limit in (True, False):
             trajectory = optimise_robot_motion(scene, candidate, result.object_path, result.hand_forces,
@@ -123,18 +138,152 @@ def motion_table() -> list[str]:
     return rows
 
 
+# The cabinet to the lower table has no kinetic plan (tests/test_planning.py STATIC_ONLY): timed with the
+# paper's static QP, as the tests plan it.
+PLAN_FRICTION = {"cabinet_lower_table": "static"}
+# Run in a new process (the code of whichever checkout is on its path): one cold plan, one warm plan.
+_PLAN_SCRIPT = """
+import json, sys, time
+import mjcplan
+scene = mjcplan.load_scene(sys.argv[1])
+out = {}
+for label in ("cold", "warm"):
+    start = time.perf_counter()
+    plan = mjcplan.plan(scene, thickness="dynamic", seed=0, friction=sys.argv[2])
+    out[label] = dict(plan.stats, wall=time.perf_counter() - start, success=bool(plan.success),
+                      grasp=None if plan.grasp is None else plan.grasp.index, steps=len(plan.object_path))
+print(json.dumps(out))
+"""
+
+
+def _plan_process(name: str, checkout: Path) -> dict:
+    """One new process with an empty grasp cache: its cold and warm plan of ``name``."""
+    with tempfile.TemporaryDirectory(prefix="mjcplan-cold-") as cache:
+        env = dict(os.environ, MJCPLAN_CACHE=cache, PYTHONPATH=str(checkout))
+        run = subprocess.run([sys.executable, "-c", _PLAN_SCRIPT, str(ROOT / "mjcf" / "scenes" / f"{name}.xml"),
+                              PLAN_FRICTION.get(name, "kinetic")], env=env, cwd=checkout, capture_output=True,
+                             text=True, timeout=900)
+    if run.returncode != 0:
+        raise RuntimeError(f"{name}: the plan process failed: {run.stderr.strip().splitlines()[-1:]}")
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+def _classify_times(name: str, count: int) -> tuple[float, float]:
+    """(public, internal) seconds per pose, best of 5 rounds each, the same poses, interleaved."""
+    from mjcplan.crust import crust_model
+
+    scene = mjcplan.load_scene(ROOT / "mjcf" / "scenes" / f"{name}.xml")
+    poses = _near_poses(scene, np.random.default_rng(0), count)
+    model = crust_model(scene)
+    best = [np.inf, np.inf]
+    for _ in range(5):
+        for k, fn in enumerate((lambda p: mjcplan.classify(scene, p, 0.015), lambda p: model.classify_unchecked(p, 0.015))):
+            start = time.perf_counter()
+            for pose in poses:
+                fn(pose)
+            best[k] = min(best[k], (time.perf_counter() - start) / len(poses))
+    return best[0], best[1]
+
+
+def _plan_row(name: str, runs: list[dict]) -> dict:
+    best = min(runs, key=lambda r: r["cold"]["wall"])
+    row = {"task": name, "friction": PLAN_FRICTION.get(name, "kinetic"), "success": best["cold"]["success"],
+           "grasp": best["cold"]["grasp"]}
+    for label in ("cold", "warm"):
+        stats = best[label]
+        row[f"plan_{label}"] = stats["wall"]
+        row[f"rrt_{label}"] = stats.get("time_rrt", 0.0)
+        row[f"grasps_{label}"] = stats.get("time_grasps", 0.0)
+        row[f"motion_{label}"] = stats.get("time_motion", 0.0)
+        row[f"smoothing_{label}"] = stats.get("time_smoothing", 0.0)
+    return row
+
+
+def plan_table(count: int, rounds: int, before: Path | None) -> tuple[list[str], list[dict]]:
+    rows, lines = [], []
+    header = ("| task | friction | plan cold (s) | grasps / RRT / motion (s) | cold / RRT | plan warm (s) | "
+              "RRT / motion (s) | warm / RRT | classify public / internal (µs) |")
+    lines += [header, "|---" * 9 + "|"]
+    for name in SCENES:
+        row = _plan_row(name, [_plan_process(name, ROOT) for _ in range(rounds)])
+        row["classify_public"], row["classify_internal"] = _classify_times(name, count)
+        if before is not None:
+            old = _plan_row(name, [_plan_process(name, before) for _ in range(rounds)])
+            row["before"] = {k: v for k, v in old.items() if k not in ("task", "friction")}
+        rows.append(row)
+        lines.append(f"| {name} | {row['friction']} | {row['plan_cold']:.2f} | {row['grasps_cold']:.2f} / {row['rrt_cold']:.2f} / "
+                     f"{row['motion_cold']:.2f} | {row['plan_cold'] / max(row['rrt_cold'], 1e-9):.1f}x | {row['plan_warm']:.2f} | "
+                     f"{row['rrt_warm']:.2f} / {row['motion_warm']:.2f} | {row['plan_warm'] / max(row['rrt_warm'], 1e-9):.2f}x | "
+                     f"{row['classify_public'] * 1e6:.1f} / {row['classify_internal'] * 1e6:.1f} |")
+    if before is not None:
+        lines += ["", f"Before (`--before {before}`), the same plans with that checkout's code:", "",
+                  "| task | plan cold (s) | grasps / RRT / motion (s) | plan warm (s) | RRT / motion (s) |", "|---" * 5 + "|"]
+        for row in rows:
+            old = row["before"]
+            lines.append(f"| {row['task']} | {old['plan_cold']:.2f} | {old['grasps_cold']:.2f} / {old['rrt_cold']:.2f} / "
+                         f"{old['motion_cold']:.2f} | {old['plan_warm']:.2f} | {old['rrt_warm']:.2f} / {old['motion_warm']:.2f} |")
+    return lines, rows
+
+
+def smoothing_table(seeds: int) -> tuple[list[str], list[dict]]:
+    """The first candidate's RRT per task and seed, smoothed with the default patience and with all
+    350 iterations (patience None): path length (the planner's metric) and smoothing time."""
+    from mjcplan.pipeline import plan_object_motion, rotation_weight, scene_candidates
+    from mjcplan.rrt import RRTLimits, RRTSettings, path_length
+
+    lines = ["| task | seeds | length, patience (m) | length, 350 iterations (m) | given up | smoothing time: patience / 350 (s) | attempts: patience / 350 |",
+             "|---" * 7 + "|"]
+    rows = []
+    for name in SCENES:
+        scene = mjcplan.load_scene(ROOT / "mjcf" / "scenes" / f"{name}.xml")
+        candidate = scene_candidates(scene)[0]
+        weight = rotation_weight(scene)
+        result = {}
+        for patience in (RRTSettings().smoothing_patience, None):
+            settings = RRTSettings(rotation_weight=weight, steer="screw", smoothing_patience=patience)
+            lengths, times, attempts = [], [], []
+            for seed in range(seeds):
+                rrt, _ = plan_object_motion(scene, candidate, "dynamic", "project", np.random.default_rng(seed),
+                                            RRTLimits(max_time=30.0), settings, 30.0, friction=PLAN_FRICTION.get(name, "kinetic"))
+                if rrt.success:
+                    lengths.append(path_length(rrt.path, weight))
+                    times.append(rrt.time_smoothing)
+                    attempts.append(rrt.smoothing_attempts)
+            result[patience] = (lengths, times, attempts)
+        (lp, tp, ap), (lf, tf, af) = result[RRTSettings().smoothing_patience], result[None]
+        if not lp or len(lp) != len(lf):
+            lines.append(f"| {name} | {seeds} | no path for every seed ({len(lp)} / {len(lf)}) | | | | |")
+            continue
+        row = {"task": name, "seeds": len(lp), "length_patience": float(np.mean(lp)), "length_full": float(np.mean(lf)),
+               "given_up": float(np.mean(lp) / np.mean(lf) - 1.0), "time_patience": float(np.mean(tp)),
+               "time_full": float(np.mean(tf)), "attempts_patience": float(np.mean(ap)), "attempts_full": float(np.mean(af))}
+        rows.append(row)
+        lines.append(f"| {name} | {row['seeds']} | {row['length_patience']:.3f} | {row['length_full']:.3f} | "
+                     f"{100 * row['given_up']:+.2f} % | {row['time_patience']:.2f} / {row['time_full']:.2f} | "
+                     f"{row['attempts_patience']:.0f} / {row['attempts_full']:.0f} |")
+    return lines, rows
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "components.md"))
     parser.add_argument("--quick", action="store_true", help="fewer samples (a smoke run)")
-    parser.add_argument("--only", nargs="*", choices=("crust", "qp", "motion"), default=("crust", "qp", "motion"),
-                        help="time only these sections")
+    sections = ("crust", "qp", "motion", "plan", "smoothing")
+    parser.add_argument("--only", nargs="*", choices=sections, default=sections, help="time only these sections")
+    parser.add_argument("--rounds", type=int, default=3, help="new processes per task for the plan timings (best kept)")
+    parser.add_argument("--before", type=Path, default=None,
+                        help="another checkout whose code the plan timings are repeated with (a before/after table)")
     args = parser.parse_args(argv)
+    if args.rounds < 1:
+        parser.error(f"--rounds must be >= 1, got {args.rounds}")
+    if args.before is not None and not (args.before / "mjcplan" / "__init__.py").is_file():
+        parser.error(f"--before {args.before}: not a checkout (no mjcplan/__init__.py in it)")
     count = 300 if args.quick else 3000
     import warnings
 
     warnings.filterwarnings("ignore")
-    command = "python -m benchmarks.components" + ("" if len(args.only) == 3 else " --only " + " ".join(args.only))
+    command = "python -m benchmarks.components" + ("" if len(args.only) == len(sections) else " --only " + " ".join(args.only))
+    command += "" if args.before is None else f" --before {args.before}"
     lines = [
         "# Component timings",
         "",
@@ -170,6 +319,35 @@ def main(argv=None) -> int:
             *motion_table(),
             "",
         ]
+    report = {"machine": describe(), "command": command}
+    if "plan" in args.only:
+        table, report["tasks"] = plan_table(count, 1 if args.quick else args.rounds, args.before)
+        lines += [
+            "## Whole plans: cold (a new process, empty grasp cache) and warm (a second plan of the loaded scene)",
+            "",
+            "Dynamic thickness, project sampler, seed 0; best of the rounds by cold time. Goals: cold <= 3x its",
+            "own RRT time, warm <= 1.5x; classify() within 1.3x of the planner's internal call.",
+            "",
+            *table,
+            "",
+        ]
+    if "smoothing" in args.only:
+        table, report["smoothing"] = smoothing_table(2 if args.quick else 4)
+        lines += [
+            f"## Smoothing: stopping after {RRTSettings().smoothing_patience} attempts in a row without a shortcut, against all 350",
+            "",
+            "The first candidate grasp's RRT per task, seeds 0.., the same search; the path length in the planner's",
+            "metric (|dp| + rotation weight x angle, summed over the path).",
+            "",
+            *table,
+            "",
+        ]
+        report["smoothing_patience"] = RRTSettings().smoothing_patience
+    if "plan" in args.only or "smoothing" in args.only:
+        json_out = Path(args.out).with_suffix(".json")
+        tmp = json_out.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(report, indent=1))
+        tmp.replace(json_out)
     text = "\n".join(lines)
     print(text)
     out = Path(args.out)

@@ -532,10 +532,10 @@ class LazyCandidates:
 
     A grasp's score is ``posture + lever (+ 10 without a balance at start or goal)``, with ``posture >=
     0`` and ``lever = max over the probes of min(force / payload, 10) + 10 per probe out of reach``. Every
-    grasp first goes through the cheap tests at start and goal (:func:`precheck_grasp`) and the probes'
-    reach, which give a lower bound of its score. Then, best bound first, a grasp gets its next stage: one
-    probe's force (the bound becomes the largest term so far plus the reach terms), and after the last
-    probe IK at start and goal and the posture term (its score). ``self[k]`` is handed out once no grasp's
+    grasp first gets the probes' reach terms, a lower bound of its score. Then, best bound first, a grasp
+    gets its next stage: the cheap tests at start and goal (:func:`precheck_grasp`, which may reject it),
+    one probe's force (the bound becomes the largest term so far plus the reach terms), and after the
+    last probe IK at start and goal and the posture term (its score). ``self[k]`` is handed out once no grasp's
     bound can beat it (ties broken by grasp index, as the full sort): the order is exactly the full
     filter's, and a grasp whose bound is already high (a probe beyond the payload or out of reach) never
     costs an IK solve. Work done is kept, so a second plan of the scene repeats none. Past ``deadline``,
@@ -558,7 +558,7 @@ class LazyCandidates:
         self._passed_start: set = set()  # grasps rejected at the goal's cheap tests that passed the start's
 
     def rank(self, deadline: float | None = None) -> None:
-        """The cheap tests for every grasp not yet through them (resumes where a deadline stopped it)."""
+        """The probes' reach for every grasp not yet ranked (resumes where a deadline stopped it)."""
         import heapq
 
         scene = self.scene
@@ -566,21 +566,26 @@ class LazyCandidates:
             grasp = self.grasps[self._ranked]
             _check_deadline(deadline, f"filtering ({self._ranked} of {len(self.grasps)} grasps ranked)")
             self._ranked += 1
-            rejection = next(((where, check) for where, pose in (("start", scene.start_pose), ("goal", scene.goal_pose))
-                              if (check := precheck_grasp(scene, grasp, pose, self.arm)) is not None), None)
-            if rejection is not None:
-                self.rejected.append((grasp, *rejection))
-                if rejection[0] == "goal":
-                    self._passed_start.add(grasp.index)
-                continue
             reach = sum(10.0 for probe, _ in self.probes if not reach_possible(scene, grasp.tcp_pose(probe)[:3]))
-            heapq.heappush(self._bounds, (reach, grasp.index, 0, grasp, (), reach))
+            heapq.heappush(self._bounds, (reach, grasp.index, -1, grasp, (), reach))
 
     def _refine(self) -> None:
-        """The next stage of the grasp with the lowest bound: a probe's force, or its final check."""
+        """The next stage of the grasp with the lowest bound: the cheap tests at start and goal, a probe's
+        force, or its final check."""
         import heapq
 
         bound, index, stage, grasp, terms, reach = heapq.heappop(self._bounds)
+        if stage < 0:
+            scene = self.scene
+            rejection = next(((where, check) for where, pose in (("start", scene.start_pose), ("goal", scene.goal_pose))
+                              if (check := precheck_grasp(scene, grasp, pose, self.arm)) is not None), None)
+            if rejection is None:
+                heapq.heappush(self._bounds, (bound, index, 0, grasp, terms, reach))
+                return
+            self.rejected.append((grasp, *rejection))
+            if rejection[0] == "goal":
+                self._passed_start.add(grasp.index)
+            return
         if stage < len(self.probes):
             probe, ahead = self.probes[stage]
             terms = terms + (min(_hand_force(self.scene, grasp, probe, ahead) / self.scene.robot.max_hand_force, 10.0),)
