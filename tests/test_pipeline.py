@@ -1,0 +1,148 @@
+"""plan()'s seams: the chosen candidate and the baseline on the plan, the structured failure, the loop's
+typed stop (only for what no grasp changes), and the lazy grasp checks in the full filter's order."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import trimesh
+
+import mjcplan
+from mjcplan import grasps as grasps_module
+from mjcplan.compliance import dynamic_thickness
+from mjcplan.grasps import LazyCandidates, filter_grasps
+from mjcplan.outcomes import PlanStage, Rejection, RejectionKind, RRTStatus
+from mjcplan.pipeline import PlanFailure, grasp_independent, scene_candidates
+from mjcplan.rrt import RRTLimits
+
+LIMITS = RRTLimits(max_time=60.0)
+
+
+@pytest.fixture(scope="module")
+def upright(scenes):
+    scene = scenes["cabinet_upright"]
+    return scene, mjcplan.plan(scene, seed=0, limits=LIMITS, baseline=True)
+
+
+def test_plan_carries_its_candidate_and_the_baseline(upright):
+    scene, plan = upright
+    assert plan.success, plan.reason
+    assert plan.candidate.grasp is plan.grasp
+    assert plan.candidate is scene_candidates(scene)[plan.stats["grasp_rank"]]
+    assert plan.candidate.start.status == plan.candidate.goal.status == "feasible"  # with its IK solutions
+    baseline = plan.baseline_trajectory
+    assert baseline is not None and len(baseline.qpos) == len(plan.object_path) == len(plan.robot_trajectory.qpos)
+    # The baseline is the same path through sequential IK without the torque limit.
+    assert plan.robot_trajectory.torque_limited and not baseline.torque_limited
+    from mjcplan.motion import optimise_robot_motion
+
+    again = optimise_robot_motion(scene, plan.candidate, plan.object_path, plan.hand_forces, plan.hand_torques,
+                                  torque_limit=False)
+    np.testing.assert_array_equal(baseline.qpos, again.qpos)
+    assert plan.failure is None and plan.stats["time_baseline"] > 0
+
+
+def test_baseline_only_on_request(scenes, upright):
+    scene, first = upright
+    plan = mjcplan.plan(scene, seed=0, limits=LIMITS)
+    assert plan.success and plan.baseline_trajectory is None
+    np.testing.assert_array_equal(plan.object_path, first.object_path)  # the baseline changes nothing else
+
+
+def test_grasp_independent_causes(scenes):
+    scene = scenes["tatami_flip"]
+    grasps = [c.grasp for c in scene_candidates(scene)[:5]]
+    pose = scene.goal_pose
+    largest = max(dynamic_thickness(scene, g.tcp_pose(pose)[:3]) for g in grasps)
+    assert 0.01 < largest < 0.05
+    gap = lambda value: Rejection(RejectionKind.NO_CONTACT, "not in contact", value)  # noqa: E731
+    assert grasp_independent(scene, Rejection(RejectionKind.PENETRATING, "in collision", 0.002), "dynamic", grasps, pose)
+    assert grasp_independent(scene, gap(1.1 * largest), "dynamic", grasps, pose)
+    assert not grasp_independent(scene, gap(0.9 * largest), "dynamic", grasps, pose)  # another grasp's crust is thicker
+    assert grasp_independent(scene, gap(0.02), 0.015, grasps, pose)  # a fixed crust is every grasp's
+    assert grasp_independent(scene, gap(np.inf), "dynamic", grasps, pose)
+    for kind in (RejectionKind.REACH, RejectionKind.PAYLOAD, RejectionKind.GRASP_LIMIT, RejectionKind.FORCE):
+        assert not grasp_independent(scene, Rejection(kind, "x", 1.0), "dynamic", grasps, pose)
+
+
+def test_floating_goal_stops_the_loop_with_a_structured_failure(scenes):
+    scene = scenes["tatami_flip"]
+    goal = scene.goal_pose.copy()
+    goal[2] += 0.2
+    floating = dataclasses.replace(scene, goal_pose=goal)
+    plan = mjcplan.plan(floating, thickness="dynamic", grasps=scene_candidates(scene)[:3], limits=LIMITS, optimise_motion=False)
+    assert not plan.success
+    failure = plan.failure
+    assert isinstance(failure, PlanFailure) and failure.stage == PlanStage.OBJECT_MOTION
+    assert failure.grasps_tried == 1  # 20 cm above anything: no grasp's crust reaches, the loop stops
+    attempt = failure.per_grasp[0]
+    assert attempt.status == RRTStatus.GOAL_INVALID and attempt.kind == RejectionKind.NO_CONTACT
+    assert failure.causes == {RejectionKind.NO_CONTACT: 1}
+    assert "goal pose is invalid: not in contact" in plan.reason
+    summary = failure.summary()
+    assert "\n" not in summary and "1 grasp(s) tried" in summary and "no contact" in summary
+
+
+def test_unreachable_goal_tries_every_grasp(scenes):
+    scene = scenes["cabinet_upright"]
+    goal = scene.goal_pose.copy()
+    goal[1] += 1.5
+    far = dataclasses.replace(scene, goal_pose=goal)
+    plan = mjcplan.plan(far, thickness=0.03, grasps=scene_candidates(scene)[:3], limits=LIMITS, optimise_motion=False)
+    assert not plan.success and plan.failure.grasps_tried == 3  # reach depends on the grasp: no early stop
+    assert {a.kind for a in plan.failure.per_grasp} == {RejectionKind.REACH}
+    assert plan.failure.causes == {RejectionKind.REACH: 3}
+    assert plan.reason.startswith("goal pose is invalid: TCP out of reach")
+    assert plan.failure.summary().startswith("3 grasp(s) tried (object motion: reach x3)")
+
+
+def test_a_failed_plan_keeps_no_grasp_fields(scenes):
+    """The unload's best grasp passes the RRT but its settled path has steps without a kinetic balance."""
+    scene = scenes["tatami_unload"]
+    plan = mjcplan.plan(scene, seed=0, limits=LIMITS, max_grasps=1)
+    assert not plan.success
+    assert plan.failure.stage == PlanStage.EXECUTED_FORCES and plan.failure.per_grasp[0].kind == RejectionKind.KINETIC
+    assert plan.grasp is None and plan.candidate is None and plan.robot_trajectory is None
+    for field in ("object_path", "hand_forces", "hand_torques", "static_hand_forces", "thicknesses", "contact_counts"):
+        assert len(getattr(plan, field)) == 0, field
+    assert not any(k.startswith(("executed_", "motion_")) for k in plan.stats)
+    assert plan.failure.causes and all(isinstance(k, RejectionKind) for k in plan.failure.causes)
+    assert plan.grasp_outcomes[0]["stage"] == "executed forces"
+
+
+def test_lazy_candidates_come_in_the_full_filters_order(scenes):
+    scene = scenes["cabinet_upright"]
+    full = filter_grasps(scene)
+    lazy = LazyCandidates(scene)
+    first = lazy[:3]
+    assert [c.grasp.index for c in first] == [c.grasp.index for c in full.candidates[:3]]
+    assert [c.score for c in first] == [c.score for c in full.candidates[:3]]
+    assert lazy._bounds  # the first three left grasps unchecked
+    assert [c.grasp.index for c in lazy] == [c.grasp.index for c in full.candidates]
+    with pytest.raises(IndexError):
+        lazy[len(full.candidates)]
+    assert sorted(g.index for g, _, _ in lazy.rejected) == sorted(g.index for g, _, _ in full.rejected)
+
+
+def test_lazy_checks_respect_the_deadline(scenes):
+    import time
+
+    lazy = LazyCandidates(scenes["cabinet_lower_table"])  # every grasp's lever is 10: all need IK
+    with pytest.raises(grasps_module.GraspFilteringTimeout, match="time limit"):
+        lazy.get(0, deadline=time.perf_counter() + 0.05)
+    assert lazy.get(0).grasp.index == filter_grasps(scenes["cabinet_lower_table"]).candidates[0].grasp.index
+
+
+@pytest.mark.parametrize("name", ["tatami_flip", "cabinet_upright"])
+def test_rays_against_all_faces_are_trimeshs_first_hits(scenes, name):
+    """The annotation's ray query without the r-tree: the same hits (cabinet panels meet, so faces tie)."""
+    mesh = scenes[name].object.mesh
+    points, faces = trimesh.sample.sample_surface(mesh, 3000, seed=3)
+    normals = mesh.face_normals[faces]
+    origins = points - normals * 1e-6
+    expected = mesh.ray.intersects_location(origins, -normals, multiple_hits=False)
+    got = grasps_module._first_hits_all_faces(mesh, origins, -normals)
+    a, b = np.argsort(expected[1]), np.argsort(got[1])
+    np.testing.assert_array_equal(expected[1][a], got[1][b])
+    np.testing.assert_array_equal(expected[0][a], got[0][b])
+    np.testing.assert_array_equal(mesh.face_normals[expected[2][a]], mesh.face_normals[got[2][b]])
