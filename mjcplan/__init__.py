@@ -11,6 +11,7 @@ import os as _os
 _os.environ.setdefault("MUJOCO_GL", "egl")
 
 from .errors import MjcplanError, ParameterError, PoseError, SceneError
+from .outcomes import CrustStatus, PlanStage, Rejection, RejectionKind, RRTStatus
 from .scene import Scene, load_scene
 from .contacts import Contact, ContactSet
 from .compliance import dynamic_thickness
@@ -18,7 +19,7 @@ from .crust import CrustState, classify, expanded_mesh
 from .statics import GraspWrenchModel, HandForceResult, min_hand_force
 from .grasps import candidate_grasps
 from .rrt import RRTLimits, RRTSettings
-from .pipeline import ManipulationPlan, plan
+from .pipeline import GraspAttempt, ManipulationPlan, PlanFailure, plan
 from .motion import RobotTrajectory
 from .replay import ReplayReport, replay
 from . import envs  # mjcplan.envs.load(scene), mjcplan.envs.PlanPolicy(scene, plan): the dm_control interface
@@ -28,6 +29,8 @@ __all__ = [
     "Contact",
     "ContactSet",
     "CrustState",
+    "CrustStatus",
+    "GraspAttempt",
     "GraspWrenchModel",
     "HandForceResult",
     "MjcplanError",
@@ -36,6 +39,11 @@ __all__ = [
     "Scene",
     "SceneError",
     "ManipulationPlan",
+    "PlanFailure",
+    "PlanStage",
+    "Rejection",
+    "RejectionKind",
+    "RRTStatus",
     "RRTLimits",
     "RRTSettings",
     "ReplayReport",

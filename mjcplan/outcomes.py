@@ -48,6 +48,10 @@ class Rejection:
     def __str__(self) -> str:
         return self.detail
 
+    def __contains__(self, text: str) -> bool:
+        """``"reach" in rejection`` searches the detail, as it did when reasons were strings."""
+        return text in self.detail
+
 
 class RRTStatus(StrEnum):
     SUCCESS = "success"
