@@ -290,15 +290,22 @@ def _best_per_bin(mesh: trimesh.Trimesh, points, closing, widths, params: dict, 
     exits, exit_ray, _ = _first_hits(mesh, ray_centres, -approaches, deadline, need_faces=False)
     depths = np.full(len(ray_centres), np.inf)
     depths[exit_ray] = np.linalg.norm(exits - ray_centres[exit_ray], axis=1)
+    # Bin key (centre cell, approach step, closing axis to 1e-3); per bin the depth closest to the target,
+    # the first such ray on a tie. One lexsort: bins in key order, then by that cost, then by ray.
+    rays = np.flatnonzero((depths >= params["min_depth"]) & (depths <= params["max_depth"]))
+    pair, k = np.divmod(rays, steps)
+    cells = np.floor(centres[pair] / params["spacing"]).astype(int)
+    axes = np.round(closing[pair], 3) + 0.0  # + 0.0: -0.0 is 0.0 here as in a tuple's comparison
+    cost = np.abs(depths[rays] - params["target_depth"])
+    columns = [cells[:, 0], cells[:, 1], cells[:, 2], k, axes[:, 0], axes[:, 1], axes[:, 2]]
+    order = np.lexsort([rays, cost] + columns[::-1])
+    keys = np.column_stack(columns)[order]
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = np.any(keys[1:] != keys[:-1], axis=1)
     best: dict = {}
-    spacing, target_depth = params["spacing"], params["target_depth"]
-    for r in np.flatnonzero((depths >= params["min_depth"]) & (depths <= params["max_depth"])):
-        pair, k = divmod(int(r), steps)
-        centre, axis, depth = centres[pair], closing[pair], float(depths[r])
-        bin_key = (tuple(np.floor(centre / spacing).astype(int)), k, tuple(np.round(axis, 3)))
-        previous = best.get(bin_key)
-        if previous is None or abs(depth - target_depth) < abs(previous[3] - target_depth):
-            best[bin_key] = (centre, axis, approaches[r], depth, float(widths[pair]))
+    for r, p, key in zip(rays[order][first], pair[order][first], keys[first]):
+        bin_key = (tuple(int(c) for c in key[:3]), int(key[3]), tuple(float(a) for a in key[4:]))
+        best[bin_key] = (centres[p], closing[p], approaches[r], float(depths[r]), float(widths[p]))
     return best
 
 
