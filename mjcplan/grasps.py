@@ -641,6 +641,12 @@ class LazyCandidates:
             return list(self)[k] if stop is None else [c for i, c in zip(range(stop), self)][k]
         return self.get(k)
 
+    def __len__(self) -> int:
+        """How many candidates there are: checks every grasp (the full filter's work, kept)."""
+        while not self.exhausted(len(self.checked)):
+            pass
+        return len(self.checked)
+
     def __iter__(self):
         k = 0
         while True:
