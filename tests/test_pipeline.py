@@ -1,7 +1,10 @@
-"""plan()'s seams: the chosen candidate and the baseline on the plan, the structured failure, the loop's
-typed stop (only for what no grasp changes), and the lazy grasp checks in the full filter's order."""
+"""plan()'s arguments and small pieces (plans themselves are tests/test_planning.py's): thickness modes,
+refused arguments before any work, the metric weight; and its seams: the chosen candidate and the baseline
+on the plan, the structured failure, the loop's typed stop (only for what no grasp changes), and the lazy
+grasp checks in the full filter's order."""
 
 import dataclasses
+import time
 
 import numpy as np
 import pytest
@@ -10,10 +13,50 @@ import trimesh
 import mjcplan
 from mjcplan import grasps as grasps_module
 from mjcplan.compliance import dynamic_thickness
+from mjcplan.errors import ParameterError
 from mjcplan.grasps import LazyCandidates, filter_grasps
 from mjcplan.outcomes import PlanStage, Rejection, RejectionKind, RRTStatus
-from mjcplan.pipeline import PlanFailure, grasp_independent, scene_candidates
+from mjcplan.pipeline import PlanFailure, check_thickness_mode, grasp_independent, rotation_weight, scene_candidates
 from mjcplan.rrt import RRTLimits
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return mjcplan.load_scene("cabinet_upright")
+
+
+def test_thickness_modes():
+    assert check_thickness_mode("dynamic") == "dynamic"
+    assert check_thickness_mode(0.015) == 0.015 and check_thickness_mode(np.float32(0.005)) == pytest.approx(0.005)
+    for bad, words in ((0, "> 0 m"), (-0.01, "> 0 m"), (float("nan"), "> 0 m"), (1.5, "is it in cm"),
+                       ("thick", "'dynamic' or a number"), ("0.005", "'dynamic' or a number"), (None, "'dynamic' or a number")):
+        with pytest.raises(ParameterError, match=words):
+            check_thickness_mode(bad)
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    ({"sampler": "gaussian"}, "unknown sampler 'gaussian'"),
+    ({"friction": "viscous"}, "unknown friction model 'viscous'"),
+    ({"thickness": 3.0}, "is it in cm"),
+])
+def test_bad_arguments_are_refused_before_any_work(scene, kwargs, words):
+    t0 = time.perf_counter()
+    with pytest.raises(ParameterError, match=words):
+        mjcplan.plan(scene, **kwargs)
+    assert time.perf_counter() - t0 < 0.5  # refused up front: no grasp filtering, no RRT
+
+
+def test_no_candidate_grasp_is_a_failed_plan_with_its_reason(scene):
+    result = mjcplan.plan(scene, grasps=[])
+    assert not result.success and result.reason == "no grasp is reachable without collision at both start and goal"
+    assert result.object_path.shape == (0, 7) and result.scene_name == "cabinet_upright"
+
+
+def test_the_rotation_weight_is_half_the_objects_reach_from_its_centre_of_mass(scene):
+    radius = np.linalg.norm(scene.object.mesh.vertices - scene.object.com, axis=1).max()
+    assert rotation_weight(scene) == pytest.approx(radius / 2)
+    assert 0.1 < rotation_weight(scene) < 1.0  # m per rad: of the cabinet's size
+
 
 LIMITS = RRTLimits(max_time=60.0)
 
@@ -125,8 +168,6 @@ def test_lazy_candidates_come_in_the_full_filters_order(scenes):
 
 
 def test_lazy_checks_respect_the_deadline(scenes):
-    import time
-
     lazy = LazyCandidates(scenes["cabinet_lower_table"])  # every grasp's lever is 10: all need IK
     with pytest.raises(grasps_module.GraspFilteringTimeout, match="time limit"):
         lazy.get(0, deadline=time.perf_counter() + 0.05)
