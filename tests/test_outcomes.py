@@ -1,5 +1,6 @@
-"""The outcome types (mjcplan.outcomes) as the RRT and the crust report them: the RRT's status, the start/goal cause, rejections counted by kind, smoothing that
-stops when it stops gaining; the crust status as an enum that still reads as the contract's strings."""
+"""The outcome types (mjcplan.outcomes) as the RRT and the crust report them: the RRT's status, the
+start/goal cause, rejections counted by kind, smoothing that stops when it stops gaining; the crust status
+as an enum that still reads as the contract's strings."""
 
 import json
 
