@@ -130,7 +130,7 @@ def test_a_closed_wall_stops_at_the_iteration_limit():
     assert not result.success
     assert result.reason.startswith("no path (iteration limit: 200 iterations")
     assert "wall" in result.reason  # the most common rejections are named
-    assert result.iterations == 200 and result.rejections["edge: wall"] > 0
+    assert result.iterations == 200 and result.rejections["wall"] > 0  # keyed by the reason (a kind when it has one)
 
 
 def test_the_time_limit_is_kept():
