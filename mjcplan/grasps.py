@@ -575,7 +575,8 @@ class LazyCandidates:
         self.checked: list = []  # GraspCandidate, best first: self[k] for k < len(self.checked)
         self._bounds: list = []  # heap of (bound, index, next stage, grasp, probe terms, reach terms)
         self._scored: list = []  # heap of (score, index, candidate) checked, not yet handed out
-        self._ranked = 0  # grasps through the cheap tests
+        self._ranked = 0  # grasps with their reach terms
+        self._prechecked = 0  # grasps through the cheap tests (the progress log counts them)
         self._passed_start: set = set()  # grasps rejected at the goal's cheap tests that passed the start's
 
     def rank(self, deadline: float | None = None) -> None:
@@ -598,6 +599,9 @@ class LazyCandidates:
         bound, index, stage, grasp, terms, reach = heapq.heappop(self._bounds)
         if stage < 0:
             scene = self.scene
+            self._prechecked += 1
+            logger.debug("grasp filtering %d/%d (#%d)", self._prechecked, len(self.grasps), grasp.index,
+                         extra={"mjcplan_stage": True})
             rejection = next(((where, check) for where, pose in (("start", scene.start_pose), ("goal", scene.goal_pose))
                               if (check := precheck_grasp(scene, grasp, pose, self.arm)) is not None), None)
             if rejection is None:
@@ -696,7 +700,6 @@ def filter_grasps(scene: Scene, grasps: list | None = None, progress=None, deadl
             candidates.append(lazy.get(len(candidates), deadline))
         except IndexError:
             break
-        logger.debug("grasp filtering: %d candidates", len(candidates), extra={"mjcplan_stage": True})
         if progress:
             progress(len(candidates))
     rejected = []
