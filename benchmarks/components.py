@@ -138,9 +138,9 @@ def motion_table() -> list[str]:
     return rows
 
 
-# The cabinet to the lower table has no kinetic plan (tests/test_planning.py STATIC_ONLY): timed with the
-# paper's static QP, as the tests plan it.
-PLAN_FRICTION = {"cabinet_lower_table": "static"}
+# Friction model per task where it is not the default's (kinetic): every task plans kinetically with the
+# dynamic thickness since the cabinet to the lower table was re-laid (#14).
+PLAN_FRICTION: dict = {}
 # Run in a new process (the code of whichever checkout is on its path): one cold plan, one warm plan.
 _PLAN_SCRIPT = """
 import json, sys, time
