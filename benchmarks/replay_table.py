@@ -26,7 +26,6 @@ import numpy as np
 import mjcplan
 from mjcplan.limits import hand_mounted_torque_limits, with_torque_limits
 from mjcplan.motion import optimise_robot_motion
-from mjcplan.pipeline import scene_candidates
 
 from .machine import describe
 
@@ -40,11 +39,10 @@ VARIANTS = ("default", "payload_1.87kg")
 def task_rows(task: str, variants=VARIANTS) -> list[dict]:
     """Every replay row of one task (a planning failure is one row with its reason)."""
     scene = mjcplan.load_scene(ROOT / "mjcf" / "scenes" / f"{task}.xml")
-    plan = mjcplan.plan(scene, thickness="dynamic", seed=0)
+    plan = mjcplan.plan(scene, thickness="dynamic", seed=0, baseline=True)
     if not plan.success:
         return [{"task": task, "verdict": f"planning failed: {plan.reason}"}]
-    candidate = next(c for c in scene_candidates(scene) if c.grasp is plan.grasp)
-    baseline = optimise_robot_motion(scene, candidate, plan.object_path, plan.hand_forces, plan.hand_torques, torque_limit=False)
+    baseline = plan.baseline_trajectory
     runs = [("with_table", "optimised", (), plan.robot_trajectory), ("without_table", "optimised", ("table",), plan.robot_trajectory)]
     if baseline.success:
         runs.append(("with_table", "sequential", (), baseline))
@@ -55,7 +53,7 @@ def task_rows(task: str, variants=VARIANTS) -> list[dict]:
     if not baseline.success:
         rows.append({"task": task, "variant": "with_table", "trajectory": "sequential", "verdict": f"sequential IK failed: {baseline.reason}"})
     if "payload_1.87kg" in variants:
-        rows += _hand_mounted_rows(scene, plan, candidate, baseline)
+        rows += _hand_mounted_rows(scene, plan, plan.candidate, baseline)
     return rows
 
 

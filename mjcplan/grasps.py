@@ -169,9 +169,11 @@ def _gripper_boxes(arm: ArmModel) -> list:
 
 
 def _rot_from_mat(mat9):
+    """A scipy rotation from a 3x3 (or 9-vector) matrix; a stack (n, 3, 3) gives a stack of rotations."""
     from scipy.spatial.transform import Rotation
 
-    return Rotation.from_matrix(np.asarray(mat9).reshape(3, 3))
+    mat = np.asarray(mat9)
+    return Rotation.from_matrix(mat if mat.ndim == 3 else mat.reshape(3, 3))
 
 
 def annotate_grasps(
@@ -196,14 +198,9 @@ def annotate_grasps(
     mesh = scene.object.mesh
     params = dict(spacing=spacing, approach_step=approach_step, cone=cone, min_depth=min_depth,
                   target_depth=target_depth, max_depth=max_depth, samples_per_m2=samples_per_m2, seed=seed,
-                  opening=scene.robot.gripper_max_opening, version=1)
-    # The key covers all the result depends on: the mesh, the parameters and the gripper's geometry.
+                  opening=scene.robot.gripper_max_opening, clearance=WIDTH_CLEARANCE, version=1)
     boxes = _gripper_boxes(ArmModel(scene))
-    gripper_bytes = b"".join(size.round(9).tobytes() + np.asarray(pose).round(9).tobytes() for size, pose in boxes)
-    key = hashlib.sha1(
-        mesh.vertices.round(9).tobytes() + mesh.faces.tobytes() + repr(sorted(params.items())).encode() + gripper_bytes
-    ).hexdigest()[:16]
-    cache = _cache_dir() / f"grasps-{key}.npz"
+    cache = _cache_dir() / f"grasps-{_annotation_key(mesh, params, boxes)}.npz"
     if use_cache and cache.is_file():
         try:
             stored = np.load(cache)
@@ -219,9 +216,53 @@ def annotate_grasps(
             f"trimesh's mesh.simplify_quadric_decimation(face_count={max_faces}) (pip install fast-simplification) or "
             "Blender's Decimate modifier")
     _check_deadline(deadline, "annotation")
+    max_width = scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE
+    points, closing, widths, infeasible_width = _antipodal_pairs(mesh, params, max_width, deadline)
+    best = _best_per_bin(mesh, points, closing, widths, params, deadline)
+    # The gripper's own geometry only for the bins' winners (the expensive test).
+    kept = []
+    hits = _GripperObjectTest(scene, boxes)
+    winners = [best[bin_key] for bin_key in sorted(best)]
+    frames = np.array([np.column_stack([np.cross(axis, approach), axis, approach]) for _, axis, approach, _, _ in winners])
+    rotations = _rot_from_mat(frames.reshape(-1, 3, 3)) if winners else []
+    for (centre, _, _, depth, width), rot in zip(winners, rotations):
+        _check_deadline(deadline, "annotation")
+        tcp = make_pose(centre, rot)
+        if not hits(tcp):
+            kept.append((tcp, width, depth))
+    grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(kept)]
+    if use_cache:
+        _write_annotation(cache, grasps, infeasible_width)
+    return GraspSet(grasps, infeasible_width, params)
 
-    rng = np.random.default_rng(seed)
-    count = max(500, int(mesh.area * samples_per_m2))
+
+def _annotation_key(mesh: trimesh.Trimesh, params: dict, boxes: list) -> str:
+    """The cache key: all the annotation depends on (the mesh, the parameters, the width clearance and
+    the gripper's geometry)."""
+    gripper_bytes = b"".join(size.round(9).tobytes() + np.asarray(pose).round(9).tobytes() for size, pose in boxes)
+    return hashlib.sha1(
+        mesh.vertices.round(9).tobytes() + mesh.faces.tobytes() + repr(sorted(params.items())).encode() + gripper_bytes
+    ).hexdigest()[:16]
+
+
+def _write_annotation(cache: Path, grasps: list, infeasible_width: int) -> None:
+    from .atomic import atomic_write
+
+    try:  # a cache: a full disk or a read-only home costs the next run this annotation, nothing more
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_write(cache) as tmp, open(tmp, "wb") as f:
+            np.savez(f, poses=np.array([g.tcp_in_object for g in grasps]).reshape(-1, 7),
+                     widths=np.array([g.width for g in grasps]), depths=np.array([g.depth for g in grasps]),
+                     infeasible_width=infeasible_width)
+    except (OSError, MjcplanError) as err:
+        logger.warning("grasp cache not written (%s): the next run annotates again", err)
+
+
+def _antipodal_pairs(mesh: trimesh.Trimesh, params: dict, max_width: float, deadline: float | None):
+    """Step 1 of the annotation: sampled surface points, their closing axes (into the material) and
+    widths, each antipodal pair once; and how many antipodal pairs are too wide for the gripper."""
+    rng = np.random.default_rng(params["seed"])
+    count = max(500, int(mesh.area * params["samples_per_m2"]))
     points, faces = trimesh.sample.sample_surface(mesh, count, seed=int(rng.integers(2**31)))
     normals = mesh.face_normals[faces]
     origins = points - normals * 1e-6
@@ -230,93 +271,159 @@ def annotate_grasps(
     opposite = np.zeros((count, 3))
     widths[ray_ids] = np.linalg.norm(hit_points - points[ray_ids], axis=1)
     opposite[ray_ids] = mesh.face_normals[hit_faces]
-    antipodal = np.einsum("ij,ij->i", opposite, -normals) >= np.cos(cone)
-    max_width = scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE
+    antipodal = np.einsum("ij,ij->i", opposite, -normals) >= np.cos(params["cone"])
     fits = antipodal & (widths > 1e-3) & (widths <= max_width)
     infeasible_width = int(np.count_nonzero(antipodal & (widths > max_width)))
-
-    gripper = [fcl.CollisionObject(fcl.Box(*(2 * size)), fcl.Transform()) for size, _ in boxes]
-    gripper_local = [pose for _, pose in boxes]
-    reference = FclCrustModel(scene)
-    object_parts = reference.object  # fcl objects of the object geoms, placed in the object frame
-    for part, (_, local) in zip(object_parts, reference.object_parts):
-        part.setTransform(local)
-
-    # Every (pair, approach) at once: centres, closing axes and approach directions, then one batch of rays.
     index = np.flatnonzero(fits)
     closing = -normals[index]
     canonical = closing[np.arange(len(index)), np.argmax(np.abs(closing), axis=1)] > 0
     index, closing = index[canonical], closing[canonical]  # each pair once, not from both sides
-    centres = points[index] + closing * widths[index, None] / 2
+    return points[index], closing, widths[index], infeasible_width
+
+
+def _best_per_bin(mesh: trimesh.Trimesh, points, closing, widths, params: dict, deadline: float | None) -> dict:
+    """Steps 2-4 up to the gripper test: every (pair, approach) at once (one batch of rays for the
+    material's edge behind the TCP), binned, the depth closest to the target kept per bin:
+    bin -> (centre, closing axis, approach, depth, width)."""
+    centres = points + closing * widths[:, None] / 2
     helper = np.eye(3)[np.argmin(np.abs(closing), axis=1)]
     u0 = np.cross(closing, helper)
     u0 /= np.linalg.norm(u0, axis=1, keepdims=True)
     u1 = np.cross(closing, u0)
-    steps = int(round(2 * np.pi / approach_step))
-    theta = np.arange(steps) * approach_step
+    steps = int(round(2 * np.pi / params["approach_step"]))
+    theta = np.arange(steps) * params["approach_step"]
     approaches = (np.cos(theta)[None, :, None] * u0[:, None, :] + np.sin(theta)[None, :, None] * u1[:, None, :]).reshape(-1, 3)
     ray_centres = np.repeat(centres, steps, axis=0)
-    exits, exit_ray, _ = _first_hits(mesh, ray_centres, -approaches, deadline)
+    exits, exit_ray, _ = _first_hits(mesh, ray_centres, -approaches, deadline, need_faces=False)
     depths = np.full(len(ray_centres), np.inf)
     depths[exit_ray] = np.linalg.norm(exits - ray_centres[exit_ray], axis=1)
+    # Bin key (centre cell, approach step, closing axis to 1e-3); per bin the depth closest to the target,
+    # the first such ray on a tie. One lexsort: bins in key order, then by that cost, then by ray.
+    rays = np.flatnonzero((depths >= params["min_depth"]) & (depths <= params["max_depth"]))
+    pair, k = np.divmod(rays, steps)
+    cells = np.floor(centres[pair] / params["spacing"]).astype(int)
+    axes = np.round(closing[pair], 3) + 0.0  # + 0.0: -0.0 is 0.0 here as in a tuple's comparison
+    cost = np.abs(depths[rays] - params["target_depth"])
+    columns = [cells[:, 0], cells[:, 1], cells[:, 2], k, axes[:, 0], axes[:, 1], axes[:, 2]]
+    order = np.lexsort([rays, cost] + columns[::-1])
+    keys = np.column_stack(columns)[order]
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = np.any(keys[1:] != keys[:-1], axis=1)
     best: dict = {}
-    for r in np.flatnonzero((depths >= min_depth) & (depths <= max_depth)):
-        pair, k = divmod(int(r), steps)
-        centre, axis, depth = centres[pair], closing[pair], float(depths[r])
-        bin_key = (tuple(np.floor(centre / spacing).astype(int)), k, tuple(np.round(axis, 3)))
-        previous = best.get(bin_key)
-        if previous is None or abs(depth - target_depth) < abs(previous[3] - target_depth):
-            best[bin_key] = (centre, axis, approaches[r], depth, float(widths[index[pair]]))
-    # The gripper's own geometry only for the bins' winners (the expensive test).
-    kept = {}
-    for bin_key, (centre, axis, approach, depth, width) in best.items():
-        _check_deadline(deadline, "annotation")
-        frame = np.column_stack([np.cross(axis, approach), axis, approach])
-        tcp = make_pose(centre, _rot_from_mat(frame))
-        if not _gripper_hits_object(tcp, gripper, gripper_local, object_parts):
-            kept[bin_key] = (tcp, width, depth)
-    best = kept
-    ordered = [best[k] for k in sorted(best)]
-    grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(ordered)]
-    if use_cache:
-        from .atomic import atomic_write
-
-        try:  # a cache: a full disk or a read-only home costs the next run this annotation, nothing more
-            cache.parent.mkdir(parents=True, exist_ok=True)
-            with atomic_write(cache) as tmp, open(tmp, "wb") as f:
-                np.savez(f, poses=np.array([g.tcp_in_object for g in grasps]).reshape(-1, 7),
-                         widths=np.array([g.width for g in grasps]), depths=np.array([g.depth for g in grasps]),
-                         infeasible_width=infeasible_width)
-        except (OSError, MjcplanError) as err:
-            logger.warning("grasp cache not written (%s): the next run annotates again", err)
-    return GraspSet(grasps, infeasible_width, params)
+    for r, p, key in zip(rays[order][first], pair[order][first], keys[first]):
+        bin_key = (tuple(int(c) for c in key[:3]), int(key[3]), tuple(float(a) for a in key[4:]))
+        best[bin_key] = (centres[p], closing[p], approaches[r], float(depths[r]), float(widths[p]))
+    return best
 
 
 RAY_CHUNK = 4000  # rays per query: about 0.2 s each, so the deadline is checked that often
+# Up to this many faces every (ray, face) pair is tested at once (numpy, 12-faced box: about 60x faster
+# than trimesh's r-tree walk); above it, trimesh's r-tree picks the candidate faces.
+BRUTE_FORCE_FACES = 512
+BRUTE_FORCE_PAIRS = 200000  # (ray, face) pairs per chunk: about 50 MB of temporaries
 
 
-def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None):
+def _ray_bounds(origins: np.ndarray, directions: np.ndarray, bounds: np.ndarray, buffer: float = 1e-5) -> np.ndarray:
+    """trimesh's ``ray_bounds``, the same arithmetic with its per-ray Python loop vectorised: each ray's
+    bounding box (n, 6) while it crosses ``bounds`` (2, 3) along its dominant axis, from ``buffer`` along
+    the ray on, padded by ``buffer``."""
+    rows = np.arange(len(origins))
+    axis = np.abs(directions).argmax(axis=1)
+    axis_bound = bounds.T[axis]
+    axis_origin = origins[rows, axis].reshape((-1, 1))
+    axis_direction = directions[rows, axis].reshape((-1, 1))
+    nonzero = (axis_direction != 0.0).reshape(-1)
+    t = np.zeros_like(axis_bound)
+    t[nonzero] = (axis_bound[nonzero] - axis_origin[nonzero]) / axis_direction[nonzero]
+    t[t < buffer] = buffer
+    on_a = directions * t[:, :1] + origins
+    on_b = directions * t[:, 1:2] + origins
+    on_plane = np.stack([on_a, on_b], axis=1)
+    return np.hstack((on_plane.min(axis=1), on_plane.max(axis=1))) + np.array([-1, -1, -1, 1, 1, 1]) * buffer
+
+
+def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, need_faces: bool = True):
+    """The first hit of every ray, as trimesh's ray query finds it, with its own steps: the candidate faces
+    are those whose bounding box meets the ray's (``ray_bounds``, which starts 10 µm along the ray, so
+    the face a ray leaves from is not one), then ``planes_lines``, the barycentric test within
+    ``tol.zero`` and hits from 1 µm behind the origin on; only the candidate search (an r-tree walk,
+    one Python call per ray) is replaced by one box-overlap test of every (ray, face) pair. Where two
+    faces tie for a ray's first hit (panels that meet), trimesh's pick depends on its r-tree's order:
+    those rays are asked of trimesh itself."""
+    from trimesh.constants import tol
+    from trimesh.intersections import planes_lines
+    from trimesh.triangles import points_to_barycentric
+
+    triangles, normals, count = mesh.triangles, mesh.face_normals, len(mesh.faces)
+    boxes = _ray_bounds(origins, directions, np.stack([triangles.min(axis=(0, 1)), triangles.max(axis=(0, 1))]))
+    low, high = triangles.min(axis=1), triangles.max(axis=1)
+    overlap = np.all((boxes[:, None, :3] <= high[None]) & (boxes[:, None, 3:] >= low[None]), axis=2)
+    ray, face = np.nonzero(overlap)
+    location, valid = planes_lines(triangles[face, 0], normals[face], origins[ray], directions[ray])
+    ray, face = ray[valid], face[valid]
+    barycentric = points_to_barycentric(triangles[face], location)
+    hit = np.all(barycentric > -tol.zero, axis=1) & np.all(barycentric < 1 + tol.zero, axis=1)
+    ray, face, location = ray[hit], face[hit], location[hit]
+    distance = np.einsum("ij,ij->i", location - origins[ray], directions[ray])
+    forward = distance > -1e-6
+    ray, face, location, distance = ray[forward], face[forward], location[forward], distance[forward]
+    order = np.lexsort((distance, ray))
+    _, first = np.unique(ray[order], return_index=True)
+    pick = order[first]
+    runner_up = np.minimum(first + 1, len(order) - 1)
+    tied = (first + 1 < len(order)) & (ray[order[runner_up]] == ray[pick]) & (distance[order[runner_up]] == distance[pick])
+    if not need_faces or not np.any(tied):
+        return location[pick], ray[pick], face[pick]
+    asked = ray[pick][tied]
+    hit, asked_ray, asked_face = mesh.ray.intersects_location(origins[asked], directions[asked], multiple_hits=False)
+    keep = ~tied
+    return (np.concatenate([location[pick][keep], np.reshape(hit, (-1, 3))]),
+            np.concatenate([ray[pick][keep], asked[np.asarray(asked_ray, dtype=int)]]),
+            np.concatenate([face[pick][keep], np.asarray(asked_face, dtype=int)]))
+
+
+def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None,
+                need_faces: bool = True):
     """trimesh's first hit of every ray (locations (k, 3), ray indices, faces), queried in chunks with the
-    deadline checked between them (each ray's hit is independent of the others, so chunks change nothing)."""
+    deadline checked between them (each ray's hit is independent of the others, so chunks change nothing).
+    Without ``need_faces`` the face of a hit two faces tie for may be either (the location is the same)."""
     points, rays, faces = [np.zeros((0, 3))], [np.zeros(0, dtype=int)], [np.zeros(0, dtype=int)]
-    for start in range(0, len(origins), RAY_CHUNK):
+    brute = len(mesh.faces) <= BRUTE_FORCE_FACES
+    chunk = max(1, BRUTE_FORCE_PAIRS // len(mesh.faces)) if brute else RAY_CHUNK
+    for start in range(0, len(origins), chunk):
         _check_deadline(deadline, "annotation")
-        hit, ray, face = mesh.ray.intersects_location(origins[start : start + RAY_CHUNK],
-                                                      directions[start : start + RAY_CHUNK], multiple_hits=False)
+        if brute:
+            hit, ray, face = _first_hits_all_faces(mesh, origins[start : start + chunk], directions[start : start + chunk],
+                                                   need_faces)
+        else:
+            hit, ray, face = mesh.ray.intersects_location(origins[start : start + chunk],
+                                                          directions[start : start + chunk], multiple_hits=False)
         points.append(np.reshape(hit, (-1, 3)))  # no hit at all comes back with shape (0,)
         rays.append(np.asarray(ray, dtype=int) + start)
         faces.append(np.asarray(face, dtype=int))
     return np.concatenate(points), np.concatenate(rays), np.concatenate(faces)
 
 
-def _gripper_hits_object(tcp: np.ndarray, gripper, gripper_local, object_parts) -> bool:
-    for obj, local in zip(gripper, gripper_local):
-        pose = compose(tcp, local)
-        obj.setTransform(fcl.Transform(rotation(pose).as_matrix(), pose[:3]))
-        for part in object_parts:
-            if fcl.collide(obj, part, fcl.CollisionRequest(), fcl.CollisionResult()):
-                return True
-    return False
+class _GripperObjectTest:
+    """Whether the open gripper at a TCP pose (object frame) cuts the object (FCL boxes against the
+    object's geoms); the gripper boxes' poses in the TCP frame are composed as matrices."""
+
+    def __init__(self, scene: Scene, boxes: list):
+        self.gripper = [fcl.CollisionObject(fcl.Box(*(2 * size)), fcl.Transform()) for size, _ in boxes]
+        self.local = [(rotation(pose).as_matrix(), np.asarray(pose[:3], dtype=float)) for _, pose in boxes]
+        reference = FclCrustModel(scene)
+        self.parts = reference.object  # fcl objects of the object geoms, placed in the object frame
+        for part, (_, local) in zip(self.parts, reference.object_parts):
+            part.setTransform(local)
+
+    def __call__(self, tcp: np.ndarray) -> bool:
+        rot = rotation(tcp).as_matrix()
+        for obj, (local_rot, local_pos) in zip(self.gripper, self.local):
+            obj.setTransform(fcl.Transform(rot @ local_rot, rot @ local_pos + tcp[:3]))
+            for part in self.parts:
+                if fcl.collide(obj, part, fcl.CollisionRequest(), fcl.CollisionResult()):
+                    return True
+        return False
 
 
 # ---------------------------------------------------------------------------------------------- filtering
@@ -342,6 +449,12 @@ def reach_possible(scene: Scene, tcp: np.ndarray) -> bool:
 def check_grasp(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel | None = None) -> PoseCheck:
     """Feasibility of ``grasp`` with the object at ``object_pose`` (see the module docstring)."""
     arm = arm or ArmModel(scene)
+    return precheck_grasp(scene, grasp, object_pose, arm) or _ik_check(scene, grasp, object_pose, arm)
+
+
+def precheck_grasp(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel) -> PoseCheck | None:
+    """The cheap tests of :func:`check_grasp` (width, the gripper alone against the environment, the
+    reach from the slide): their rejection, or ``None`` when only IK can tell."""
     max_width = scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE
     if grasp.width > max_width:
         return PoseCheck(INFEASIBLE_WIDTH, f"{grasp.width * 1000:.0f} mm does not fit the {scene.robot.gripper_max_opening * 1000:.0f} mm gripper",
@@ -356,6 +469,13 @@ def check_grasp(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmMod
     if not reach_possible(scene, tcp[:3]):
         beyond = np.linalg.norm(tcp[:3] - shoulder_position(scene, base_position_for_tcp(scene, tcp[:3]))) - scene.robot.tcp_reach
         return PoseCheck(UNREACHABLE, "TCP beyond the arm's reach from every base position", cause=OUT_OF_REACH, miss=float(beyond))
+    return None
+
+
+def _ik_check(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel) -> PoseCheck:
+    """The expensive half of :func:`check_grasp`: IK from three seeds, then the robot's collisions."""
+    tcp = grasp.tcp_pose(object_pose)
+    arm.set_fingers(grasp.width + 2 * WIDTH_CLEARANCE)
     best, closest = None, np.inf
     for seed_q in _ik_seeds(arm, tcp):
         result = arm.solve_tcp(tcp, seed_q)
@@ -427,40 +547,171 @@ def probe_poses(scene: Scene, fractions=(0.1, 0.5, 0.9), thickness: float = 0.01
     return probes
 
 
-def filter_grasps(scene: Scene, grasps: list | None = None, progress=None, deadline: float | None = None) -> GraspReport:
-    """Check every grasp at start and goal; return the candidates (best first) and the rejections. Past
-    ``deadline`` (``time.perf_counter()`` seconds), :class:`GraspFilteringTimeout`."""
-    grasp_set = None
-    if grasps is None:
-        grasp_set = annotate_grasps(scene, deadline=deadline)
-        grasps = grasp_set.grasps
-    arm = ArmModel(scene)
-    probes = probe_motions(scene)
-    candidates, rejected = [], []
-    for number, grasp in enumerate(grasps):
-        _check_deadline(deadline, f"filtering ({number} of {len(grasps)} grasps checked)")
-        logger.debug("grasp filtering %d/%d (#%d)", number + 1, len(grasps), grasp.index, extra={"mjcplan_stage": True})
-        start = check_grasp(scene, grasp, scene.start_pose, arm)
-        if start.status != FEASIBLE:
-            rejected.append((grasp, "start", start))
-            continue
-        goal = check_grasp(scene, grasp, scene.goal_pose, arm)
-        if goal.status != FEASIBLE:
-            rejected.append((grasp, "goal", goal))
-            continue
+class LazyCandidates:
+    """The candidates of :func:`filter_grasps`, in its order (best first), each checked only as far as
+    it must be: what the planner's loop walks, which rarely goes past the first few.
+
+    A grasp's score is ``posture + lever (+ 10 without a balance at start or goal)``, with ``posture >=
+    0`` and ``lever = max over the probes of min(force / payload, 10) + 10 per probe out of reach``. Every
+    grasp first gets the probes' reach terms, a lower bound of its score. Then, best bound first, a grasp
+    gets its next stage: the cheap tests at start and goal (:func:`precheck_grasp`, which may reject it),
+    one probe's force (the bound becomes the largest term so far plus the reach terms), and after the
+    last probe IK at start and goal and the posture term (its score). ``self[k]`` is handed out once no grasp's
+    bound can beat it (ties broken by grasp index, as the full sort): the order is exactly the full
+    filter's, and a grasp whose bound is already high (a probe beyond the payload or out of reach) never
+    costs an IK solve. Work done is kept, so a second plan of the scene repeats none. Past ``deadline``,
+    :class:`GraspFilteringTimeout`; a later call may pass a later deadline and go on."""
+
+    def __init__(self, scene: Scene, grasps: list | None = None, deadline: float | None = None):
+        self.scene = scene
+        self.grasp_set = None
+        if grasps is None:
+            self.grasp_set = annotate_grasps(scene, deadline=deadline)
+            grasps = self.grasp_set.grasps
+        self.grasps = list(grasps)
+        self.arm = ArmModel(scene)
+        self.probes = probe_motions(scene)
+        self.rejected: list = []  # (Grasp, "start"|"goal", PoseCheck), in the order they were found
+        self.checked: list = []  # GraspCandidate, best first: self[k] for k < len(self.checked)
+        self._bounds: list = []  # heap of (bound, index, next stage, grasp, probe terms, reach terms)
+        self._scored: list = []  # heap of (score, index, candidate) checked, not yet handed out
+        self._ranked = 0  # grasps with their reach terms
+        self._prechecked = 0  # grasps through the cheap tests (the progress log counts them)
+        self._passed_start: set = set()  # grasps rejected at the goal's cheap tests that passed the start's
+
+    def rank(self, deadline: float | None = None) -> None:
+        """The probes' reach for every grasp not yet ranked (resumes where a deadline stopped it)."""
+        import heapq
+
+        scene = self.scene
+        while self._ranked < len(self.grasps):
+            grasp = self.grasps[self._ranked]
+            _check_deadline(deadline, f"filtering ({self._ranked} of {len(self.grasps)} grasps ranked)")
+            self._ranked += 1
+            reach = sum(10.0 for probe, _ in self.probes if not reach_possible(scene, grasp.tcp_pose(probe)[:3]))
+            heapq.heappush(self._bounds, (reach, grasp.index, -1, grasp, (), reach))
+
+    def _refine(self) -> None:
+        """The next stage of the grasp with the lowest bound: the cheap tests at start and goal, a probe's
+        force, or its final check."""
+        import heapq
+
+        bound, index, stage, grasp, terms, reach = heapq.heappop(self._bounds)
+        if stage < 0:
+            scene = self.scene
+            self._prechecked += 1
+            logger.debug("grasp filtering %d/%d (#%d)", self._prechecked, len(self.grasps), grasp.index,
+                         extra={"mjcplan_stage": True})
+            rejection = next(((where, check) for where, pose in (("start", scene.start_pose), ("goal", scene.goal_pose))
+                              if (check := precheck_grasp(scene, grasp, pose, self.arm)) is not None), None)
+            if rejection is None:
+                heapq.heappush(self._bounds, (bound, index, 0, grasp, terms, reach))
+                return
+            self.rejected.append((grasp, *rejection))
+            if rejection[0] == "goal":
+                self._passed_start.add(grasp.index)
+            return
+        if stage < len(self.probes):
+            probe, ahead = self.probes[stage]
+            terms = terms + (min(_hand_force(self.scene, grasp, probe, ahead) / self.scene.robot.max_hand_force, 10.0),)
+            heapq.heappush(self._bounds, (max(terms) + reach, index, stage + 1, grasp, terms, reach))
+            return
+        candidate = self._check(max(terms) + reach, grasp)
+        if candidate is not None:
+            heapq.heappush(self._scored, (candidate.score, index, candidate))
+
+    def _check(self, lever: float, grasp: Grasp) -> GraspCandidate | None:
+        """IK at start and goal, then the score (the full filter's sum, in its order of terms)."""
+        scene, arm = self.scene, self.arm
+        checks = {}
+        for where, pose in (("start", scene.start_pose), ("goal", scene.goal_pose)):
+            checks[where] = _ik_check(scene, grasp, pose, arm)
+            if checks[where].status != FEASIBLE:
+                self.rejected.append((grasp, where, checks[where]))
+                return None
+        start, goal = checks["start"], checks["goal"]
         f_start, f_goal = _hand_force(scene, grasp, scene.start_pose), _hand_force(scene, grasp, scene.goal_pose)
         design = np.array([0.0, 0.0, min(scene.robot.max_hand_force, scene.object.weight / 2)])
         limits = scene.robot.torque_limits
         posture = max(np.max(np.abs(arm.joint_torques(check.q, design)) / limits) for check in (start, goal))
-        lever = max(min(_hand_force(scene, grasp, probe, ahead) / scene.robot.max_hand_force, 10.0) for probe, ahead in probes)
-        lever += sum(10.0 for probe, _ in probes if not reach_possible(scene, grasp.tcp_pose(probe)[:3]))
         score = posture + lever + (10.0 if not np.isfinite(max(f_start, f_goal)) else 0.0)
-        candidates.append(GraspCandidate(grasp, start, goal, f_start, f_goal, score))
+        return GraspCandidate(grasp, start, goal, f_start, f_goal, score)
+
+    def __getitem__(self, k):
+        """The k-th best candidate (``IndexError`` past the last), or a list for a slice ``[:n]``;
+        ``get`` passes a deadline."""
+        if isinstance(k, slice):
+            stop = k.stop if k.stop is not None and k.stop >= 0 and (k.start or 0) >= 0 else None
+            return list(self)[k] if stop is None else [c for i, c in zip(range(stop), self)][k]
+        return self.get(k)
+
+    def __len__(self) -> int:
+        """How many candidates there are: checks every grasp (the full filter's work, kept)."""
+        while not self.exhausted(len(self.checked)):
+            pass
+        return len(self.checked)
+
+    def __iter__(self):
+        k = 0
+        while True:
+            try:
+                yield self.get(k)
+            except IndexError:
+                return
+            k += 1
+
+    @property
+    def remaining_bound(self) -> int:
+        """How many candidates there can be at most (the checked ones and those not yet ruled out)."""
+        return len(self.checked) + len(self._scored) + len(self._bounds) + len(self.grasps) - self._ranked
+
+    def get(self, k: int, deadline: float | None = None) -> GraspCandidate:
+        import heapq
+
+        self.rank(deadline)
+        while len(self.checked) <= k:
+            best = self._scored[0][:2] if self._scored else None
+            if self._bounds and (best is None or self._bounds[0][:2] < best):
+                _check_deadline(deadline, f"filtering ({len(self.checked) + len(self._scored)} candidates, "
+                                f"{len(self._bounds)} grasps still to check)")
+                self._refine()
+            elif best is not None:
+                self.checked.append(heapq.heappop(self._scored)[2])
+            else:
+                raise IndexError(k)
+        return self.checked[k]
+
+    def exhausted(self, k: int) -> bool:
+        """Whether there is no k-th candidate (checking as far as needed to know)."""
+        try:
+            self.get(k)
+        except IndexError:
+            return True
+        return False
+
+
+def filter_grasps(scene: Scene, grasps: list | None = None, progress=None, deadline: float | None = None) -> GraspReport:
+    """Check every grasp at start and goal; return the candidates (best first) and the rejections (in
+    grasp order). Past ``deadline`` (``time.perf_counter()`` seconds), :class:`GraspFilteringTimeout`."""
+    lazy = LazyCandidates(scene, grasps, deadline)
+    candidates = []
+    while True:
+        try:
+            candidates.append(lazy.get(len(candidates), deadline))
+        except IndexError:
+            break
         if progress:
             progress(len(candidates))
-    candidates.sort(key=lambda c: (c.score, c.grasp.index))
-    logger.info("%s: %d of %d grasps feasible at start and goal", scene.name, len(candidates), len(grasps))
-    return GraspReport(candidates, rejected, grasp_set.infeasible_width if grasp_set else 0)
+    rejected = []
+    for grasp, where, check in sorted(lazy.rejected, key=lambda r: r[0].index):
+        _check_deadline(deadline, "filtering (the rejections' breakdown)")
+        if grasp.index in lazy._passed_start:  # the full check does IK at the start before any test at the goal
+            start = _ik_check(scene, grasp, scene.start_pose, lazy.arm)
+            if start.status != FEASIBLE:
+                where, check = "start", start
+        rejected.append((grasp, where, check))
+    logger.info("%s: %d of %d grasps feasible at start and goal", scene.name, len(candidates), len(lazy.grasps))
+    return GraspReport(candidates, rejected, lazy.grasp_set.infeasible_width if lazy.grasp_set else 0)
 
 
 def candidate_grasps(scene: Scene) -> list:
