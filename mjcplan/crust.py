@@ -37,7 +37,7 @@ from .contacts import ContactSet
 from .errors import ParameterError
 from .outcomes import CrustStatus
 from .poses import UNIT_QUAT_TOLERANCE, as_pose, rotation
-from .scene import Scene, geom_mesh
+from .scene import Scene, body_geoms, environment_geoms, geom_mesh, robot_root
 
 FREE, CONTACT, COLLISION = CrustStatus.FREE, CrustStatus.CONTACT, CrustStatus.COLLISION
 # Penetration shallower than this still counts as touching: poses resting exactly on a surface (the
@@ -96,7 +96,7 @@ def _status(min_distance: float, thickness: float) -> CrustStatus:
 def planning_spec(scene: Scene) -> mujoco.MjSpec:
     """The scene without the robot: environment + free object (an MjSpec edit, no XML strings)."""
     spec = mujoco.MjSpec.from_file(str(scene.path))
-    root = mujoco.mj_id2name(scene.model, mujoco.mjtObj.mjOBJ_BODY, min(scene.robot.body_ids))
+    root = mujoco.mj_id2name(scene.model, mujoco.mjtObj.mjOBJ_BODY, robot_root(scene.model))
     spec.delete(spec.body(root))
     for key in list(spec.keys):
         spec.delete(key)
@@ -115,11 +115,11 @@ class CrustModel:
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         body = self.model.body("object").id
-        self.object_geoms = np.array([g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] == body])
+        self.object_geoms = body_geoms(self.model, [body])
         self.qpos_adr = int(self.model.jnt_qposadr[self.model.body_jntadr[body]])
         # Map planning-model geom ids back to the scene's (names are unique; unnamed geoms keep order).
         scene_env = list(scene.environment_geom_ids)
-        planning_env = [g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] != body]
+        planning_env = environment_geoms(self.model)  # no robot here: every geom but the object's
         self.env_geom_to_scene = np.full(self.model.ngeom, -1, dtype=int)
         self.env_geom_to_scene[planning_env] = scene_env
         for g in range(self.model.ngeom):

@@ -294,6 +294,14 @@ def executed_hand_forces(path: np.ndarray, infos: list, validity: ObjectMotionVa
     return ExecutedForces(forces, torques, tuple(infeasible), tuple(reasons), sliding, dropped)
 
 
+def grasp_rng(seed: int, rank: int) -> np.random.Generator:
+    """The random stream of the ``rank``-th grasp tried: ``default_rng(seed)`` for the first (a plan that
+    succeeds on its best grasp draws exactly what one RRT with ``seed`` draws, as Table I's trials do),
+    ``default_rng([seed, rank])`` after it. Each grasp has its own stream, so how many numbers one grasp's RRT
+    and smoothing drew does not change what the next grasp's RRT sees."""
+    return np.random.default_rng(seed if rank == 0 else [seed, rank])
+
+
 def plan_object_motion(scene: Scene, candidate: GraspCandidate, thickness, sampler: str, rng: np.random.Generator,
                        limits: RRTLimits, settings: RRTSettings | None, deadline: float, progress=None,
                        friction: str = "kinetic"):
@@ -454,7 +462,6 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
         return _failed(result, loop, PlanStage.GRASPS, str(timeout))
     loop.time_grasps = time.perf_counter() - loop.t0
     all_grasps = candidates.grasps if isinstance(candidates, LazyCandidates) else [c.grasp for c in candidates]
-    rng = np.random.default_rng(seed)
     number = 0
     while max_grasps is None or number < max_grasps:
         if time.perf_counter() >= deadline:
@@ -469,7 +476,7 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
             break
         if candidate is None:
             break
-        end = _attempt(scene, candidate, number, thickness, sampler, rng, limits, settings, loop, progress, friction,
+        end = _attempt(scene, candidate, number, thickness, sampler, grasp_rng(seed, number), limits, settings, loop, progress, friction,
                        optimise_motion, baseline, result, all_grasps)
         number += 1
         if end != "next":

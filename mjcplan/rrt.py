@@ -45,7 +45,7 @@ from typing import Any, Callable, Protocol
 import numpy as np
 
 from .outcomes import RejectionKind, RRTStatus
-from .poses import interpolate, rotation_angle, screw_path
+from .poses import interpolate, quat_angles, rotation_angle, screw_interpolate, screw_path
 
 
 @dataclass(frozen=True)
@@ -241,9 +241,7 @@ class RRT:
     def distance(self, poses: np.ndarray, pose: np.ndarray) -> np.ndarray:
         """Metric from each row of ``poses`` to ``pose``."""
         translation = np.linalg.norm(poses[:, :3] - pose[:3], axis=1)
-        dots = np.abs(poses[:, 3:7] @ pose[3:7])
-        angle = 2.0 * np.arccos(np.clip(dots, -1.0, 1.0))
-        return translation + self.settings.rotation_weight * angle
+        return translation + self.settings.rotation_weight * quat_angles(poses[:, 3:7], pose[3:7])
 
     def steer(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         s = self.settings
@@ -253,7 +251,7 @@ class RRT:
         if fraction >= 1.0:
             return b.copy()
         if s.steer == "screw":
-            return screw_path(a, b, np.array([fraction]))[0]
+            return screw_interpolate(a, b, fraction)
         return interpolate(a, b, fraction)
 
     def _extend(self, tree: _Tree, target: np.ndarray, rng, rejections, steps: int):
