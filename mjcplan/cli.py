@@ -234,6 +234,10 @@ def _plan_summary(result) -> dict:
            "planning_time": result.stats.get("time_total"), "rrt_time": result.stats.get("time_rrt"),
            "grasp": None if result.grasp is None else {"index": result.grasp.index, "tcp_in_object": result.grasp.tcp_in_object.tolist()},
            "path_steps": len(result.object_path), "grasps_tried": result.stats.get("grasps_tried")}
+    if result.failure is not None:  # the structured breakdown: where it stopped, rejections by kind
+        out["failure"] = {"stage": str(result.failure.stage), "grasps_tried": result.failure.grasps_tried,
+                          "causes": {str(k): int(n) for k, n in result.failure.causes.items()},
+                          "summary": result.failure.summary()}
     if result.robot_trajectory is not None:
         out["predicted_peak_torque_ratio"] = result.robot_trajectory.peak_torque_ratio.round(4).tolist()
     if result.baseline_trajectory is not None and len(result.baseline_trajectory.qpos):

@@ -482,7 +482,7 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
         if end != "next":
             break
     if not result.success:
-        detail = "" if loop.attempts else "no grasp is reachable without collision at both start and goal"
+        detail = "" if loop.attempts else _no_grasp_detail(scene, candidates)
         return _failed(result, loop, PlanStage.GRASPS if not loop.attempts else loop.attempts[-1].stage, detail)
     return _finish(result, loop)
 
@@ -492,6 +492,17 @@ def _finish(result: ManipulationPlan, loop: _Loop) -> ManipulationPlan:
                         time_total=time.perf_counter() - loop.t0, iterations_total=loop.iterations,
                         grasps_tried=len(result.grasp_outcomes))
     return result
+
+
+def _no_grasp_detail(scene: Scene, candidates) -> str:
+    """Why no grasp is left, from the filter's rejections: the commonest causes by pose and geom, and where
+    to look next."""
+    rejected = getattr(candidates, "rejected", [])
+    causes = Counter(f"{check.cause or check.status}{' with ' + '/'.join(check.geoms) if check.geoms else ''} at {where}"
+                     for _, where, check in rejected)
+    head = "; ".join(f"{cause} x{n}" for cause, n in causes.most_common(3))
+    return ("no grasp is reachable without collision at both start and goal"
+            + (f" ({head})" if head else "") + f": `mjcplan check {scene.path}` shows the nearest misses and what to change")
 
 
 def _failed(result: ManipulationPlan, loop: _Loop, stage: PlanStage, detail: str = "") -> ManipulationPlan:

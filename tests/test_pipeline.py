@@ -5,6 +5,7 @@ grasp checks in the full filter's order."""
 
 import dataclasses
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -48,8 +49,18 @@ def test_bad_arguments_are_refused_before_any_work(scene, kwargs, words):
 
 def test_no_candidate_grasp_is_a_failed_plan_with_its_reason(scene):
     result = mjcplan.plan(scene, grasps=[])
-    assert not result.success and result.reason == "no grasp is reachable without collision at both start and goal"
+    assert not result.success and result.reason.startswith("no grasp is reachable without collision at both start and goal")
+    assert "mjcplan check" in result.reason  # says where to look next
     assert result.object_path.shape == (0, 7) and result.scene_name == "cabinet_upright"
+    assert result.failure.stage == mjcplan.PlanStage.GRASPS and result.failure.grasps_tried == 0
+
+
+def test_a_board_no_finger_gets_under_fails_naming_the_floor():
+    """The structured breakdown reaches the reason: the rejections by cause and geom (issue #20)."""
+    board = mjcplan.load_scene(str(Path(__file__).parent / "scenes" / "board_on_floor.xml"))
+    result = mjcplan.plan(board, limits=mjcplan.RRTLimits(max_time=60))
+    assert not result.success and result.failure.stage == mjcplan.PlanStage.GRASPS
+    assert "gripper collision with floor at start" in result.reason
 
 
 def test_the_rotation_weight_is_half_the_objects_reach_from_its_centre_of_mass(scene):
