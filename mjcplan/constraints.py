@@ -40,7 +40,7 @@ from .crust import COLLISION, CONTACT, crust_model
 from .errors import ParameterError
 from .outcomes import Rejection, RejectionKind
 from .scene import Scene
-from .statics import DEFAULT_FRICTION, GRASP_LIMIT, OVER_PAYLOAD, GraspWrenchModel, solve_hand_force
+from .statics import DEFAULT_FRICTION, LIMIT_GRASP, LIMIT_PAYLOAD, GraspWrenchModel, solve_hand_force
 
 DYNAMIC = "dynamic"
 SLIP_PER_STEP = 1e-3  # m: a contact point moving more than this along the surface in one step slides
@@ -196,8 +196,7 @@ def force_rejection(result, reason: str, kind: RejectionKind | None = None) -> R
     pads transmit, ``FORCE`` without any balance (unless ``kind`` says, e.g. ``KINETIC``); the value is the
     hand force (N) where the QP found one."""
     if kind is None:
-        kind = (RejectionKind.GRASP_LIMIT if result.reason == GRASP_LIMIT else
-                RejectionKind.PAYLOAD if result.reason.startswith(OVER_PAYLOAD) else RejectionKind.FORCE)
+        kind = {LIMIT_GRASP: RejectionKind.GRASP_LIMIT, LIMIT_PAYLOAD: RejectionKind.PAYLOAD}.get(result.limit, RejectionKind.FORCE)
     value = float(result.hand_force_norm) if np.isfinite(result.hand_force_norm) else None
     return Rejection(kind, reason, value)
 

@@ -122,6 +122,8 @@ SOLVER_OPTIONS = {
 }
 NO_EQUILIBRIUM = "no equilibrium: the contacts and a point force at the hand cannot balance the weight"
 GRASP_LIMIT = "the grasp cannot transmit the wrench the balance needs"
+# HandForceResult.limit: the kind of an infeasible result, for callers to decide on (never on the text).
+LIMIT_PAYLOAD, LIMIT_GRASP, LIMIT_EQUILIBRIUM = "payload", "grasp", "equilibrium"
 OVER_PAYLOAD = "needs more than the payload"
 PAD_VARIABLES = 3  # per corner: the normal force N and the shear (s_x, s_z)
 
@@ -256,6 +258,7 @@ class HandForceResult:
     grasp_wrench: np.ndarray  # (6,)
     pad_normal_forces: np.ndarray  # (2,)
     corner_forces: np.ndarray  # (8, 3), NaN for a point force
+    limit: str = ""  # what made it infeasible: LIMIT_PAYLOAD, LIMIT_GRASP or LIMIT_EQUILIBRIUM; "" when feasible
 
     @property
     def hand_force_norm(self) -> float:
@@ -419,7 +422,8 @@ def solve_hand_force(
         corners = grasp.corner_forces(pad)
     norm = math.sqrt(float(hand @ hand))
     reason = f"{OVER_PAYLOAD}: {norm:.1f} N > {max_hand_force:.1f} N" if norm > max_hand_force else ""
-    return HandForceResult(not reason, hand, supports, torque, force_res, moment_res, reason, solver, wrench, pads, corners)
+    return HandForceResult(not reason, hand, supports, torque, force_res, moment_res, reason, solver, wrench, pads, corners,
+                           LIMIT_PAYLOAD if reason else "")
 
 
 def _check_parameters(mu, facets, solver, grasp, tcp_rotation) -> None:
@@ -490,7 +494,8 @@ def _solve_qpsolvers(P, q, A, b, G, lb, ub, solver):
 def _infeasible(n: int, reason: str, solver: str) -> HandForceResult:
     nan3 = np.full(3, np.nan)
     return HandForceResult(False, nan3, np.full((n, 3), np.nan), nan3, np.inf, np.inf, reason, solver,
-                           np.full(6, np.nan), np.full(2, np.nan), np.full((8, 3), np.nan))
+                           np.full(6, np.nan), np.full(2, np.nan), np.full((8, 3), np.nan),
+                           LIMIT_GRASP if reason == GRASP_LIMIT else LIMIT_EQUILIBRIUM)
 
 
 def min_hand_force(

@@ -45,7 +45,7 @@ def test_no_contacts_cabinet_exceeds_payload(scenes):
     com = transform_points(scene.start_pose, scene.object.com[None, :])[0]  # the open box's CoM is off-centre
     result = min_hand_force(scene, scene.start_pose, ContactSet.empty(), com)
     assert not result.feasible
-    assert OVER_PAYLOAD in result.reason
+    assert OVER_PAYLOAD in result.reason and result.limit == "payload"  # the kind callers decide on
     assert result.hand_force_norm == pytest.approx(5.5 * GRAVITY, rel=1e-6)
 
 
@@ -297,7 +297,7 @@ def test_grasp_off_centre_object_is_the_grip_limit_not_equilibrium():
     com = np.zeros(3)
     result = solve_hand_force(1.0, com, ContactSet.empty(), np.array([0.3, 0, 0]), PAYLOAD_FORCE,
                               grasp=_grasp(), tcp_rotation=np.eye(3))
-    assert not result.feasible and result.reason == GRASP_LIMIT
+    assert not result.feasible and result.reason == GRASP_LIMIT and result.limit == "grasp"
     near = solve_hand_force(1.0, com, ContactSet.empty(), np.array([0.01, 0, 0]), PAYLOAD_FORCE,
                             grasp=_grasp(), tcp_rotation=np.eye(3))
     _assert_balanced(near)  # 9.8 N of shear along the TCP's z and 0.098 N m of torsion, (c − r_h) × m g
