@@ -531,8 +531,8 @@ def _cell(rows):
 
 def _end_to_end_cell(rows):
     tried = [r for r in rows if r.get("end_to_end") is not None]
-    if not rows:
-        return "–"
+    if not rows or (not tried and any(r["success"] for r in rows)):
+        return "–"  # run without --end-to-end: not attempted (not "0 %")
     passed = sum(1 for r in tried if r["end_to_end"])
     return f"{100.0 * passed / len(rows):.0f}% ({passed}/{len(rows)}; {len(tried)} tried)"
 
@@ -621,7 +621,9 @@ def figure(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tasks = [t for t in TASKS if any(r["task"] == t for r in rows)]
+    tasks = [t for t in TASKS if any(r["task"] == t for r in rows)] or [t for t in EXAMPLES if any(r["task"] == t for r in rows)]
+    if not tasks:
+        return
     fig, axes = plt.subplots(2, len(tasks), figsize=(4 * len(tasks), 6), squeeze=False)
     labels = list(THICKNESSES)
     x = np.arange(len(labels))
@@ -700,6 +702,9 @@ def _main(argv) -> int:
                         help="for each trial whose RRT succeeded, also run the whole pipeline and its replay "
                              "(the end_to_end field; default on; --quick turns it off)")
     parser.add_argument("--quick", action="store_true", help="a one-minute smoke run (2 tasks, 2 thicknesses, project, 1 trial, 2000 iterations)")
+    parser.add_argument("--table-only", action="store_true",
+                        help="run nothing: write the table and the figure from every row in the JSONL (runs of "
+                             "different --tasks/--samplers/--trials into one file, shown together)")
     args = parser.parse_args(argv)
     if args.jobs < 1:
         raise ParameterError(f"--jobs must be >= 1, got {args.jobs}")
@@ -724,6 +729,16 @@ def _main(argv) -> int:
         raise ParameterError(f"cannot write to {out}: {err.strerror}: pass --out with a writable folder") from None
     from .machine import describe
 
+    if args.table_only:
+        if not outputs[0].is_file():
+            raise ParameterError(f"--table-only: no rows at {outputs[0]}: run the benchmark first")
+        rows = load_rows(outputs[0])
+        text = table(rows, describe(), None)
+        with atomic_write(outputs[1]) as tmp:
+            tmp.write_text(text)
+        figure(rows, outputs[2])
+        print(text)
+        return 0
     start = time.perf_counter()
     end_to_end = args.end_to_end and not args.quick
     rows = run(specs(tasks, thicknesses, samplers, trials, limits, end_to_end), outputs[0], jobs=args.jobs,
