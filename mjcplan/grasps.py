@@ -578,6 +578,7 @@ class LazyCandidates:
         self._ranked = 0  # grasps with their reach terms
         self._prechecked = 0  # grasps through the cheap tests (the progress log counts them)
         self._passed_start: set = set()  # grasps rejected at the goal's cheap tests that passed the start's
+        self.log_candidates = True  # an INFO line per candidate handed out (the planner's loop); filter_grasps: one line
 
     def rank(self, deadline: float | None = None) -> None:
         """The probes' reach for every grasp not yet ranked (resumes where a deadline stopped it)."""
@@ -677,6 +678,10 @@ class LazyCandidates:
                 self._refine()
             elif best is not None:
                 self.checked.append(heapq.heappop(self._scored)[2])
+                if self.log_candidates:
+                    logger.info("%s: candidate %d is grasp #%d, feasible at start and goal (%d of %d grasps checked)",
+                                self.scene.name, len(self.checked), self.checked[-1].grasp.index,
+                                self._prechecked, len(self.grasps))
             else:
                 raise IndexError(k)
         return self.checked[k]
@@ -694,6 +699,7 @@ def filter_grasps(scene: Scene, grasps: list | None = None, progress=None, deadl
     """Check every grasp at start and goal; return the candidates (best first) and the rejections (in
     grasp order). Past ``deadline`` (``time.perf_counter()`` seconds), :class:`GraspFilteringTimeout`."""
     lazy = LazyCandidates(scene, grasps, deadline)
+    lazy.log_candidates = False
     candidates = []
     while True:
         try:
