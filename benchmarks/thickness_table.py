@@ -561,7 +561,7 @@ def _end_to_end_lines(rows, tasks, thicknesses) -> list[str]:
     if verdicts:
         lines += ["", "Typical end-to-end failures:", ""]
         for (task, sampler), reasons in sorted(verdicts.items()):
-            lines.append(f"- {task}, {sampler} ({len(reasons)}): {max(set(reasons), key=reasons.count)}")
+            lines.append(f"- {task}, {sampler} ({len(reasons)}): {max(sorted(set(reasons)), key=reasons.count)}")
     return lines
 
 
@@ -611,7 +611,7 @@ def table(rows: list[dict], machine: str, wall: float | None) -> str:
     if failures:
         lines += ["", "Typical failure reasons:", ""]
         for (task, sampler), reasons in sorted(failures.items()):
-            lines.append(f"- {task}, {sampler} ({len(reasons)} failures): {max(set(reasons), key=reasons.count)}")
+            lines.append(f"- {task}, {sampler} ({len(reasons)} failures): {max(sorted(set(reasons)), key=reasons.count)}")
     return "\n".join(lines) + "\n"
 
 
@@ -684,7 +684,7 @@ def main(argv=None) -> int:
 
 
 def _main(argv) -> int:
-    from mjcplan.atomic import atomic_write, check_output
+    from mjcplan.atomic import check_output
     from mjcplan.errors import ParameterError
 
     parser = _Parser(prog="mjcplan bench thickness", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -732,21 +732,21 @@ def _main(argv) -> int:
     if args.table_only:
         if not outputs[0].is_file():
             raise ParameterError(f"--table-only: no rows at {outputs[0]}: run the benchmark first")
-        rows = load_rows(outputs[0])
-        text = table(rows, describe(), None)
-        with atomic_write(outputs[1]) as tmp:
-            tmp.write_text(text)
-        figure(rows, outputs[2])
-        print(text)
-        return 0
+        return _report(load_rows(outputs[0]), outputs, describe(), None)
     start = time.perf_counter()
     end_to_end = args.end_to_end and not args.quick
     rows = run(specs(tasks, thicknesses, samplers, trials, limits, end_to_end), outputs[0], jobs=args.jobs,
                executor=args.executor)  # made only if a trial is left to run, shut down after
     wall = time.perf_counter() - start
     wanted = {s.key for s in specs(tasks, thicknesses, samplers, trials, limits, end_to_end)}
-    rows = [r for r in rows if _key(r) in wanted]
-    text = table(rows, describe(), wall)
+    return _report([r for r in rows if _key(r) in wanted], outputs, describe(), wall)
+
+
+def _report(rows: list[dict], outputs: list, machine: str, wall: float | None) -> int:
+    """The table (markdown, written whole) and the figure from ``rows``; the table on stdout."""
+    from mjcplan.atomic import atomic_write
+
+    text = table(rows, machine, wall)
     with atomic_write(outputs[1]) as tmp:
         tmp.write_text(text)
     figure(rows, outputs[2])

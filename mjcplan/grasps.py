@@ -354,7 +354,7 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
     from trimesh.intersections import planes_lines
     from trimesh.triangles import points_to_barycentric
 
-    triangles, normals, count = mesh.triangles, mesh.face_normals, len(mesh.faces)
+    triangles, normals = mesh.triangles, mesh.face_normals
     boxes = _ray_bounds(origins, directions, np.stack([triangles.min(axis=(0, 1)), triangles.max(axis=(0, 1))]))
     low, high = triangles.min(axis=1), triangles.max(axis=1)
     overlap = np.all((boxes[:, None, :3] <= high[None]) & (boxes[:, None, 3:] >= low[None]), axis=2)

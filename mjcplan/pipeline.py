@@ -47,7 +47,7 @@ from .contacts import ContactSet
 from .crust import COMPILED_MARGIN
 from .errors import ParameterError, check_int
 from .grasps import GraspCandidate, GraspFilteringTimeout, LazyCandidates
-from .outcomes import PlanStage, Rejection, RejectionKind, RRTStatus
+from .outcomes import PlanStage, RejectionKind, RRTStatus
 from .rrt import RRT, RRTLimits, RRTSettings
 from .samplers import ProjectSampler, UniformSampler, paper_sampler, paper_settings
 from .scene import Scene

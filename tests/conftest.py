@@ -38,3 +38,13 @@ def supported_plan(scenes):
     plan = mjcplan.plan(scene, thickness="dynamic", seed=0, limits=mjcplan.RRTLimits(max_time=60))
     assert plan.success, plan.reason
     return scene, plan
+
+
+def goal_moved(scene, dy: float = 0.0, dz: float = 0.0):
+    """The scene with its goal pose shifted (m): up to float it, sideways past the reach."""
+    import dataclasses
+
+    goal = scene.goal_pose.copy()
+    goal[1] += dy
+    goal[2] += dz
+    return dataclasses.replace(scene, goal_pose=goal)

@@ -7,7 +7,7 @@ import pytest
 
 import mjcplan
 from mjcplan.limits import JointTorqueLimit
-from mjcplan.motion import POSITION_TOLERANCE, ROTATION_TOLERANCE, optimise_robot_motion
+from mjcplan.motion import POSITION_TOLERANCE, ROTATION_TOLERANCE
 from mjcplan.rrt import RRTLimits
 from conftest import SCENE_NAMES
 from test_planning import STATIC_ONLY

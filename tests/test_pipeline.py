@@ -3,7 +3,6 @@ refused arguments before any work, the metric weight; and its seams: the chosen 
 on the plan, the structured failure, the loop's typed stop (only for what no grasp changes), and the lazy
 grasp checks in the full filter's order."""
 
-import dataclasses
 import time
 from pathlib import Path
 
@@ -12,6 +11,7 @@ import pytest
 import trimesh
 
 import mjcplan
+from conftest import goal_moved
 from mjcplan import grasps as grasps_module
 from mjcplan.compliance import dynamic_thickness
 from mjcplan.errors import ParameterError
@@ -121,9 +121,7 @@ def test_grasp_independent_causes(scenes):
 
 def test_floating_goal_stops_the_loop_with_a_structured_failure(scenes):
     scene = scenes["tatami_flip"]
-    goal = scene.goal_pose.copy()
-    goal[2] += 0.2
-    floating = dataclasses.replace(scene, goal_pose=goal)
+    floating = goal_moved(scene, dz=0.2)
     plan = mjcplan.plan(floating, thickness="dynamic", grasps=scene_candidates(scene)[:3], limits=LIMITS, optimise_motion=False)
     assert not plan.success
     failure = plan.failure
@@ -139,9 +137,7 @@ def test_floating_goal_stops_the_loop_with_a_structured_failure(scenes):
 
 def test_unreachable_goal_tries_every_grasp(scenes):
     scene = scenes["cabinet_upright"]
-    goal = scene.goal_pose.copy()
-    goal[1] += 1.5
-    far = dataclasses.replace(scene, goal_pose=goal)
+    far = goal_moved(scene, dy=1.5)
     plan = mjcplan.plan(far, thickness=0.03, grasps=scene_candidates(scene)[:3], limits=LIMITS, optimise_motion=False)
     assert not plan.success and plan.failure.grasps_tried == 3  # reach depends on the grasp: no early stop
     assert {a.kind for a in plan.failure.per_grasp} == {RejectionKind.REACH}

@@ -1,6 +1,5 @@
 """The object-motion RRT and the grasp loop (mjcplan.plan) on the real scenes."""
 
-import dataclasses
 import time
 
 import numpy as np
@@ -13,7 +12,7 @@ from mjcplan.pipeline import scene_candidates
 from mjcplan.poses import rotation_angle
 from mjcplan.rrt import RRTLimits
 from mjcplan.statics import min_hand_force
-from conftest import SCENE_NAMES
+from conftest import SCENE_NAMES, goal_moved
 
 LIMITS = RRTLimits(max_time=60.0)
 # (scene, thickness) pairs with no plan once the RRT's edges carry kinetic friction (issue #14), planned
@@ -89,22 +88,10 @@ def test_time_limit_is_respected(scenes):
 
 def test_floating_goal_fails_saying_not_in_contact(scenes):
     scene = scenes["tatami_flip"]
-    goal = scene.goal_pose.copy()
-    goal[2] += 0.2
-    floating = dataclasses.replace(scene, goal_pose=goal)
+    floating = goal_moved(scene, dz=0.2)
     plan = mjcplan.plan(floating, thickness=0.03, grasps=scene_candidates(scene)[:2], limits=LIMITS, optimise_motion=False)
     assert not plan.success
     assert "goal pose is invalid" in plan.reason and "not in contact" in plan.reason
-
-
-def test_unreachable_goal_fails_naming_reach(scenes):
-    scene = scenes["cabinet_upright"]
-    goal = scene.goal_pose.copy()
-    goal[1] += 1.5  # on the far side of the table, out of the arm's reach
-    far = dataclasses.replace(scene, goal_pose=goal)
-    plan = mjcplan.plan(far, thickness=0.03, grasps=scene_candidates(scene)[:2], limits=LIMITS, optimise_motion=False)
-    assert not plan.success
-    assert "reach" in plan.reason
 
 
 def test_bad_parameters(scenes):
