@@ -33,6 +33,7 @@ keeps no grasp's path, forces or trajectory.
 
 from __future__ import annotations
 
+import enum
 import logging
 import time
 import weakref
@@ -351,6 +352,14 @@ class _Loop:
     causes: Counter = field(default_factory=Counter)
 
 
+class _Next(enum.Enum):
+    """After one grasp's attempt: try the next grasp, stop (no grasp changes the cause), or done (planned)."""
+
+    GRASP = "next grasp"
+    STOP = "stop"
+    DONE = "done"
+
+
 def _next_candidate(candidates, number: int, deadline: float, loop: _Loop):
     """The ``number``-th candidate (None past the last); the lazy list checks it now, timed as grasps."""
     t = time.perf_counter()
@@ -370,8 +379,8 @@ def _record(result: ManipulationPlan, loop: _Loop, outcome: dict, attempt: Grasp
 
 
 def _attempt(scene, candidate, number, thickness, sampler, rng, limits, settings, loop, progress, friction,
-             optimise_motion, baseline, result, all_grasps) -> str:
-    """One grasp through the stages; fills ``result`` on success. Returns "done", "next" or "stop"."""
+             optimise_motion, baseline, result, all_grasps) -> _Next:
+    """One grasp through the stages; fills ``result`` on success. Returns what the loop does next."""
     remaining = limits.max_time - (time.perf_counter() - loop.t0)
     _log_stage(number, candidate, "object motion", loop.t0, limits)
     rrt, validity = plan_object_motion(scene, candidate, thickness, sampler, rng, limits, settings, remaining,
@@ -389,7 +398,7 @@ def _attempt(scene, candidate, number, thickness, sampler, rng, limits, settings
         _record(result, loop, outcome, GraspAttempt(index, PlanStage.OBJECT_MOTION, rrt.status, kind, rrt.reason, rejections))
         pose = scene.start_pose if rrt.status == RRTStatus.START_INVALID else scene.goal_pose
         invalid_end = rrt.status in (RRTStatus.START_INVALID, RRTStatus.GOAL_INVALID)
-        return "stop" if invalid_end and grasp_independent(scene, rrt.cause, thickness, all_grasps, pose) else "next"
+        return _Next.STOP if invalid_end and grasp_independent(scene, rrt.cause, thickness, all_grasps, pose) else _Next.GRASP
     path, infos = rrt.path, rrt.infos
     executed = executed_hand_forces(path, infos, validity)
     stats = {f"motion_{k}": v for k, v in validity.motion_stats.items()}
@@ -406,7 +415,7 @@ def _attempt(scene, candidate, number, thickness, sampler, rng, limits, settings
         _log_stage(number, candidate, "object motion", loop.t0, limits, f"failed: {outcome['reason']}")
         _record(result, loop, outcome, GraspAttempt(index, PlanStage.EXECUTED_FORCES, rrt.status, RejectionKind.KINETIC,
                                                     outcome["reason"], rejections))
-        return "next"
+        return _Next.GRASP
     trajectory = baseline_trajectory = None
     if optimise_motion:
         from .motion import optimise_robot_motion  # the stage below; imported late, it needs the path
@@ -420,7 +429,7 @@ def _attempt(scene, candidate, number, thickness, sampler, rng, limits, settings
             outcome.update(stage=str(PlanStage.ROBOT_MOTION), reason=trajectory.reason)
             _record(result, loop, outcome, GraspAttempt(index, PlanStage.ROBOT_MOTION, rrt.status, None,
                                                         trajectory.reason, rejections))
-            return "next"
+            return _Next.GRASP
         if baseline:
             t_baseline = time.perf_counter()
             baseline_trajectory = optimise_robot_motion(scene, candidate, path, executed.hand_forces,
@@ -437,7 +446,7 @@ def _attempt(scene, candidate, number, thickness, sampler, rng, limits, settings
     outcome["reason"] = ""
     result.grasp_outcomes.append(outcome)
     result.success = True
-    return "done"
+    return _Next.DONE
 
 
 def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int = 0,
@@ -479,7 +488,7 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
         end = _attempt(scene, candidate, number, thickness, sampler, grasp_rng(seed, number), limits, settings, loop, progress, friction,
                        optimise_motion, baseline, result, all_grasps)
         number += 1
-        if end != "next":
+        if end is not _Next.GRASP:
             break
     if not result.success:
         detail = "" if loop.attempts else _no_grasp_detail(scene, candidates)
