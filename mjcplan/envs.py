@@ -592,6 +592,15 @@ class PlanPolicy:
         v_ref = (self.q_back - self.qpos[-1]) / max(self.timing.back_off_time, 1e-9) if alpha < 1.0 else np.zeros(nq)
         return q_ref, v_ref, np.zeros(6)
 
+    def planned_wrench(self, t: float) -> np.ndarray:
+        """The planned hand wrench (6,) at time ``t``: :meth:`reference`'s third item, without the rest."""
+        if self.times[0] <= t < self.move_end:
+            k = self.path_index(t)
+            if k < len(self.times) - 1:
+                alpha = (t - self.times[k]) / self.durations[k]
+                return self.wrenches[k] + alpha * (self.wrenches[k + 1] - self.wrenches[k])
+        return self.reference(t)[2]
+
     def gripper_command(self, t: float) -> float:
         return self.open_width if t >= self.hold_end else self.hold_command
 

@@ -20,9 +20,11 @@ hand backs off 5 cm along its approach axis), ``rest`` (1 s: the object must sta
 The base holds ``base_x`` with its position actuator. The replay runs the whole schedule: an object that
 drops does not end it (``drop_terminates=False``), so the report says where the object ended.
 
-**Measurement** (:class:`Measurements`): of the environment's observations, ``log_rate`` times a second,
-exactly as a plain ``dm_env`` loop receives them (so anyone's controller run in the environment is measured
-the same way): joint torques are the arm actuators' forces; the hand wrench comes from the F/T sensor at the
+**Measurement** (:class:`Measurements`): of the environment's observations at every physics step, exactly
+as a plain ``dm_env`` loop receives them (so anyone's controller run in the environment is measured the same
+way); the peaks are over every step, not over the log's ``log_rate`` samples (sampled at 25 Hz, a peak
+between two samples was missed: without the table the lower cabinet's J4 read 0.95 of its limit, per
+step 1.05): joint torques are the arm actuators' forces; the hand wrench comes from the F/T sensor at the
 flange, moved to the TCP and corrected for the gripper's own weight; the in-hand pose is the TCP pose in
 the object frame against the planned grasp. Forces are those of the step that led to the instant (dm_control's
 ``legacy_step``); the log's contacts are read after an ``mj_forward`` at the state reached.
@@ -31,6 +33,7 @@ the object frame against the planned grasp. Forces are those of the step that le
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -152,9 +155,9 @@ class ReplayReport:
 
 
 class Measurements:
-    """Turns the environment's observations into the report: :meth:`after_step` after every step (it notes
-    where the object is when ``hold`` ends), :meth:`sample` at each logged instant (the peaks; the log's
-    sample), :meth:`report` at the end. ``policy`` is the plan's schedule (a :class:`PlanPolicy`): which
+    """Turns the environment's observations into the report: :meth:`after_step` after every physics step
+    (the peaks and errors, and where the object is when ``hold`` ends), :meth:`sample` at each logged
+    instant (the log's sample), :meth:`report` at the end. ``policy`` is the plan's schedule (a :class:`PlanPolicy`): which
     phase an instant belongs to and what the planner predicted there. Any controller's run in the
     environment can be measured so, with the plan it is compared against."""
 
@@ -204,15 +207,16 @@ class Measurements:
         sensor_torque = site_rot @ wrench[3:]
         weight = np.array([0.0, 0.0, -self.gripper_mass * GRAVITY])
         hand_force = sensor_force + weight
-        hand_torque = (sensor_torque + np.cross(tcp_rot @ self.ft_pos_in_tcp, sensor_force)
-                       + np.cross(tcp_rot @ self.com_in_tcp, weight))
+        hand_torque = (sensor_torque + _cross(tcp_rot @ self.ft_pos_in_tcp, sensor_force)
+                       + _cross(tcp_rot @ self.com_in_tcp, weight))
         grasp_wrench = np.concatenate([tcp_rot.T @ hand_force, tcp_rot.T @ hand_torque])
         return sensor_force, sensor_torque, hand_force, hand_torque, grasp_wrench
 
     def in_hand(self, obs: dict) -> tuple[float, float]:
         """(m, rad) of the TCP pose in the object frame against the planned grasp."""
         tcp_in_object = obs["tcp_in_object"]
-        return (float(np.linalg.norm(tcp_in_object[:3] - self.grasp_in_object[:3])),
+        offset = tcp_in_object[:3] - self.grasp_in_object[:3]
+        return (math.sqrt(float(offset @ offset)),
                 rotation_angle(tcp_in_object, self.grasp_in_object))
 
     def release_distance(self, obs: dict) -> float:
@@ -226,35 +230,15 @@ class Measurements:
         return float(np.linalg.norm(self.hold_last[:3] - self.hold_first[:3])), rotation_angle(self.hold_first, self.hold_last)
 
     def sample(self, obs: dict, policy: PlanPolicy) -> ReplaySample:
+        """The log's sample at this instant (the peaks are :meth:`after_step`'s)."""
         t = float(obs["time"][0])
-        phase = policy.phase(t)
         k = policy.path_index(t)
         _, _, wrench = policy.reference(t)
-        tau = obs["joint_torques"].copy()
-        sensor_force, sensor_torque, hand_force, hand_torque, grasp_wrench = self.hand_wrench(obs)
+        sensor_force, sensor_torque, hand_force, _, grasp_wrench = self.hand_wrench(obs)
         slip, slip_rotation = self.in_hand(obs)
-        obj_pose = obs["object_pose"].copy()
-        planned = policy.path[k]
-        holding = phase in ("move", "hold")
-        self.peak_tau = np.maximum(self.peak_tau, np.abs(tau))
-        if holding:  # not during close: the object rests on its support, the sensor sees the fingers' own dynamics
-            self.peak_force = max(self.peak_force, float(np.linalg.norm(hand_force)))
-            self.peak_force_pred = max(self.peak_force_pred, float(np.linalg.norm(wrench[:3])))
-            self.peak_hand_torque = max(self.peak_hand_torque, float(np.linalg.norm(hand_torque)))
-            self.peak_grasp_wrench = np.maximum(self.peak_grasp_wrench, np.abs(grasp_wrench))
-            self.slip, self.slip_rotation = max(self.slip, slip), max(self.slip_rotation, slip_rotation)
-        if phase == "hold":
-            self.hold_last = obs["tcp_in_object"].copy()
-            if self.hold_first is None:
-                self.hold_first = self.hold_last
-        if phase == "move":
-            self.force_sq_err += float(np.sum((hand_force - wrench[:3]) ** 2))
-            self.force_samples += 1
-            self.max_track = max(self.max_track, float(np.linalg.norm(obj_pose[:3] - planned[:3])))
-        self.compliance_peak = np.maximum(self.compliance_peak, np.abs(obs["joint_positions"][COMPLIANCE]))
-        return ReplaySample(t, phase, tau, self.limits, policy.predicted_torques[k], sensor_force, sensor_torque,
-                            hand_force, wrench[:3], self.scene.robot.max_hand_force, obj_pose, planned, k, grasp_wrench,
-                            slip, slip_rotation)
+        return ReplaySample(t, policy.phase(t), obs["joint_torques"].copy(), self.limits, policy.predicted_torques[k],
+                            sensor_force, sensor_torque, hand_force, wrench[:3], self.scene.robot.max_hand_force,
+                            obs["object_pose"].copy(), policy.path[k], k, grasp_wrench, slip, slip_rotation)
 
     def goal_error(self, obs: dict) -> tuple[float, float]:
         obj = obs["object_pose"]
@@ -262,8 +246,35 @@ class Measurements:
         return float(np.linalg.norm(obj[:3] - goal[:3])), rotation_angle(obj, goal)
 
     def after_step(self, obs: dict, policy: PlanPolicy) -> None:
-        if self.hold_error is None and obs["time"][0] >= policy.hold_end:
+        """Every physics step: the peaks (torques, compliance; hand force, torque and in-hand slip while the
+        hand holds), the force and tracking errors, and where the object is when ``hold`` ends."""
+        t = float(obs["time"][0])
+        if self.hold_error is None and t >= policy.hold_end:
             self.hold_error = self.goal_error(obs)
+        np.maximum(self.peak_tau, np.abs(obs["joint_torques"]), out=self.peak_tau)
+        np.maximum(self.compliance_peak, np.abs(obs["joint_positions"][COMPLIANCE]), out=self.compliance_peak)
+        phase = policy.phase(t)
+        if phase not in ("move", "hold"):  # during close the object rests on its support: the sensor sees the fingers
+            return
+        planned_force = policy.planned_wrench(t)[:3]
+        _, _, hand_force, hand_torque, grasp_wrench = self.hand_wrench(obs)
+        slip, slip_rotation = self.in_hand(obs)
+        self.peak_force = max(self.peak_force, math.sqrt(float(hand_force @ hand_force)))
+        self.peak_force_pred = max(self.peak_force_pred, math.sqrt(float(planned_force @ planned_force)))
+        self.peak_hand_torque = max(self.peak_hand_torque, math.sqrt(float(hand_torque @ hand_torque)))
+        np.maximum(self.peak_grasp_wrench, np.abs(grasp_wrench), out=self.peak_grasp_wrench)
+        self.slip, self.slip_rotation = max(self.slip, slip), max(self.slip_rotation, slip_rotation)
+        if phase == "hold":
+            self.hold_last = obs["tcp_in_object"].copy()
+            if self.hold_first is None:
+                self.hold_first = self.hold_last
+        else:
+            error = hand_force - planned_force
+            self.force_sq_err += float(error @ error)
+            self.force_samples += 1
+            planned = policy.path[policy.path_index(t)]
+            offset = obs["object_pose"][:3] - planned[:3]
+            self.max_track = max(self.max_track, math.sqrt(float(offset @ offset)))
 
     def report(self, final: dict, remove=(), torque_limits: str = "reported", grasp: str = "friction",
                grip_force: float = float("nan"), wall_time: float = 0.0) -> ReplayReport:
@@ -295,6 +306,13 @@ def _metadata(scene: Scene, plan, trajectory, remove, torque_limits, grasp, grip
             "trajectory": "optimised" if trajectory.torque_limited else "sequential IK"}
     meta.update(extra or {})
     return meta
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for two 3-vectors (numpy's cross costs 60 µs a call: this runs every physics step)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def variant_name(remove) -> str:
