@@ -31,13 +31,16 @@ def policy(planned):
     return envs.PlanPolicy(*planned)
 
 
-def run_episode(env, policy, measure=None):
-    """A plain dm_env loop, as anyone would write it; ``measure`` sampled as the replay samples."""
+def run_episode(env, policy, measure=None, torques=None):
+    """A plain dm_env loop, as anyone would write it; ``measure`` sampled as the replay samples; each
+    step's joint torques appended to ``torques``."""
     timestep = env.reset()
     rewards, steps = [], 0
     while not timestep.last():
         timestep = env.step(policy(timestep))
         rewards.append(timestep.reward)
+        if torques is not None:
+            torques.append(timestep.observation["joint_torques"].copy())
         if measure is not None:
             measure.after_step(timestep.observation, policy)
             if steps % LOG_EVERY == 0 or timestep.last():
@@ -139,14 +142,27 @@ def episodes(planned):
         env = envs.load(scene, grasp=grasp, time_limit=policy.end_time, torque_limits="reported",
                         initial_qpos=policy.initial_qpos)
         measure = Measurements(scene, env.physics.model.ptr, plan)
-        last, rewards = run_episode(env, policy, measure)
-        out[grasp] = (last, rewards, measure.report(last.observation, grasp=grasp), replay(scene, plan, grasp=grasp))
+        torques = []
+        last, rewards = run_episode(env, policy, measure, torques)
+        out[grasp] = (last, rewards, measure.report(last.observation, grasp=grasp), replay(scene, plan, grasp=grasp),
+                      np.array(torques))
     return out
 
 
 @pytest.mark.parametrize("grasp", ["friction", "weld"])
+def test_peak_torques_are_over_every_physics_step_not_the_log_samples(episodes, grasp):
+    """A peak between two of the log's 25 Hz samples counts: the report's peak is the largest |τ| of any
+    step, and on this plan the 25 Hz samples alone miss it on some joint."""
+    _, _, mine, _, torques = episodes[grasp]
+    per_step = np.abs(torques).max(axis=0)
+    np.testing.assert_array_equal(mine.peak_torque, per_step)
+    sampled = np.abs(torques[::LOG_EVERY]).max(axis=0)
+    assert np.any(sampled < per_step - 1e-3)
+
+
+@pytest.mark.parametrize("grasp", ["friction", "weld"])
 def test_plan_policy_in_the_environment_gives_the_replay_report(episodes, grasp):
-    last, _, mine, reference = episodes[grasp]
+    last, _, mine, reference, _ = episodes[grasp]
     assert last.last() and last.discount == 1.0  # the time limit, not a drop
     assert mine.sim_time == pytest.approx(reference.sim_time)
     np.testing.assert_allclose(mine.peak_torque, reference.peak_torque, rtol=0.01)
@@ -160,7 +176,7 @@ def test_the_reward_pays_for_the_goal_and_charges_the_slip(episodes):
     """The supported task holds with both grasps: each episode earns the progress to the goal (at most 1 in
     all) less what its in-hand slip costs, so its rewards sum to more than nothing and at most 1."""
     for grasp in ("friction", "weld"):
-        _, rewards, report, _ = episodes[grasp]
+        _, rewards, report, _, _ = episodes[grasp]
         assert report.ok, report.verdict
         assert np.all(np.isfinite(rewards))
         assert 0.0 < rewards.sum() <= 1.0 + 1e-9
