@@ -156,3 +156,18 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
     assert sorted(p.name for p in out.glob("*.mcap")) == ["tatami_unload_with_table.mcap", "tatami_unload_without_table.mcap"]
     assert list(empty.iterdir()) == []  # nothing written where it ran
     print("wheel test timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in timings.items()))
+
+
+def test_the_readmes_imports_import():
+    """Every ``from mjcplan... import ...`` the README's code shows names a module and names that exist
+    (a renamed module once left ``from mjcplan.replay import Measurements`` failing for every reader)."""
+    import importlib
+    import re
+
+    readme = (ROOT / "README.md").read_text()
+    found = re.findall(r"^from (mjcplan[\w.]*) import ([\w, ]+)", readme, flags=re.MULTILINE)
+    assert len(found) >= 2
+    for module, names in found:
+        imported = importlib.import_module(module)
+        for name in (n.strip() for n in names.split(",")):
+            assert hasattr(imported, name), f"README: {module} has no {name}"
