@@ -22,6 +22,7 @@ from .rrt import RRTLimits, RRTSettings
 from .pipeline import GraspAttempt, ManipulationPlan, PlanFailure, plan
 from .motion import RobotTrajectory
 from .replaying import ReplayReport, replay
+from .check import SceneCheck, check_scene
 from . import envs  # mjcplan.envs.load(scene), mjcplan.envs.PlanPolicy(scene, plan): the dm_control interface
 
 __all__ = [
@@ -48,7 +49,9 @@ __all__ = [
     "RRTSettings",
     "ReplayReport",
     "RobotTrajectory",
+    "SceneCheck",
     "candidate_grasps",
+    "check_scene",
     "classify",
     "plan",
     "replay",
