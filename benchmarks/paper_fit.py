@@ -24,6 +24,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 SO3 = {"margin": 0.3, "orientation": "so3", "spread": 0.0}
 SINGLE = {"bidirectional": False, "goal_bias": 0.3}  # WRS's RRT: one tree, rand_rate 70 (30 % goal)
+FULL = {**SINGLE, "extend": "full"}
+ONE_STEP_GOAL = {"goal_translation_tolerance": 0.03, "goal_rotation_tolerance": float(np.radians(6.0))}
 
 
 def _axis(margin, spread_deg):
@@ -49,6 +51,18 @@ SETTINGS = {
     "rrt_axis_m0.6_s40_gb0.1": (_axis(0.6, 40), {**SINGLE, "connect": 1, "goal_bias": 0.1}),
     "single_axis_m0.6_s10_big": (_axis(0.6, 10), {**SINGLE, "max_translation_step": 0.06,
                                                   "max_rotation_step": float(np.radians(12.0))}),
+    # WRS's extension (issue #15): every sample followed all the way, each new node trying the goal.
+    "full_axis_m0.6_s70": (_axis(0.6, 70), FULL),
+    "full_axis_m0.6_s40": (_axis(0.6, 40), FULL),
+    "full_so3_m0.6": ({**SO3, "margin": 0.6}, FULL),  # WRS's rand_conf: uniform over the whole space
+    "full_so3_m1.0": ({**SO3, "margin": 1.0}, FULL),
+    "full_axis_m1.0_s70": (_axis(1.0, 70), FULL),
+    # ... with WRS's goal rule: a node within one extension step of the goal (3 cm and 6 deg here).
+    "full_axis_m0.6_s70_tol1": (_axis(0.6, 70), {**FULL, **ONE_STEP_GOAL}),
+    "full_axis_m0.6_s40_tol1": (_axis(0.6, 40), {**FULL, **ONE_STEP_GOAL}),
+    # ... checking only the extension points, as WRS does (an edge of one step has no pose between its ends).
+    "full_nodes_axis_m0.6_s70": (_axis(0.6, 70), {**FULL, "edge_translation_resolution": 0.0301,
+                                                  "edge_rotation_resolution": float(np.radians(6.01))}),
 }
 
 

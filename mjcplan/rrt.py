@@ -78,6 +78,16 @@ class RRTSettings:
     rotation_weight: float = 0.3  # m per rad in the metric
     bidirectional: bool = True  # RRT-Connect; False: a single tree from the start with goal bias
     steer: str = "screw"  # "screw" | "linear" (see the module docstring)
+    # "step": a random sample gets one step, a goal sample up to ``connect`` steps; "full" (single tree only,
+    # the authors' WRS RRT): every sample is extended towards all the way, and any new node near the goal
+    # tries the goal edge (see the module docstring).
+    extend: str = "step"
+
+    def __post_init__(self):
+        if self.extend not in ("step", "full"):
+            raise ValueError(f"RRTSettings.extend must be 'step' or 'full', got {self.extend!r}")
+        if self.extend == "full" and self.bidirectional:
+            raise ValueError("RRTSettings.extend='full' grows a single tree: set bidirectional=False")
     smoothing_patience: int | None = 30  # shortcut attempts in a row without a gain before smoothing stops
 
 
@@ -283,8 +293,50 @@ class RRT:
             near = last = tree.add(proposal, near, edge)
         return last, False
 
+    def _near(self, pose: np.ndarray, target: np.ndarray) -> bool:
+        s = self.settings
+        return bool(np.linalg.norm(pose[:3] - target[:3]) < s.goal_translation_tolerance
+                    and rotation_angle(pose, target) < s.goal_rotation_tolerance)
+
+    def _extend_full(self, tree: _Tree, target: np.ndarray, goal: np.ndarray, rng, rejections):
+        """Grow ``tree`` from its node nearest ``target`` towards it step by step until ``target`` is a node
+        or a step (its pose or its edge) is invalid; after each new node within the goal tolerance, try the
+        edge to ``goal``. Return the last node added (or -1) and whether ``goal`` is now a node."""
+        s = self.settings
+        near = int(np.argmin(self.distance(tree.nodes[: tree.count], target)))
+        last = -1
+        while True:
+            current = tree.nodes[near]
+            steered = self.steer(current, target)
+            arrives = np.array_equal(steered, target)
+            proposal = self.sampler.refine(steered, rng)
+            if proposal is None:
+                rejections[RejectionKind.PROJECTION] += 1
+                break
+            if np.array_equal(proposal, current):
+                break  # refine undid the step: no progress
+            ok, reason, info = self.validity(proposal)
+            if not ok:
+                rejections[_key(reason)] += 1
+                break
+            edge = _edge_valid(current, proposal, self.validity, s, rejections, end_info=info, motion=self.motion,
+                               a_info=tree.edges[near][-1][1])
+            if edge is None:
+                break
+            near = last = tree.add(proposal, near, edge)
+            if np.array_equal(proposal, goal):
+                return last, True
+            if self._near(proposal, goal):
+                goal_edge = _edge_valid(proposal, goal, self.validity, s, rejections, motion=self.motion, a_info=info)
+                if goal_edge is not None:
+                    return tree.add(goal.copy(), near, goal_edge), True
+            if arrives:
+                break
+        return last, False
+
     def _search(self, start, start_info, goal, rng, clock, rejections):
         tree = _Tree(start, start_info)
+        full = self.settings.extend == "full"
         iteration = 0
         for iteration in range(1, self.limits.max_iterations + 1):
             if clock.passed():
@@ -293,6 +345,11 @@ class RRT:
                 self.progress(iteration, tree.count)
             towards_goal = rng.random() < self.settings.goal_bias
             target = goal if towards_goal else self.sampler.sample(rng)
+            if full:
+                node, reached = self._extend_full(tree, target, goal, rng, rejections)
+                if reached:
+                    return True, tree.segments_from_root(node), iteration, tree.count
+                continue
             node, reached = self._extend(tree, target, rng, rejections, self.settings.connect if towards_goal else 1)
             if reached and towards_goal:
                 return True, tree.segments_from_root(node), iteration, tree.count
