@@ -142,3 +142,67 @@ def test_the_time_limit_is_kept():
     assert not result.success and "time limit" in result.reason
     # One extension (connect steps of one edge each) may finish after the deadline: bound it generously.
     assert elapsed < 0.3 + 1.0
+
+
+FULL = RRTSettings(**{**SETTINGS.__dict__, "bidirectional": False, "goal_bias": 0.0, "extend": "full",
+                      "max_translation_step": 0.04})
+ONE = RRTLimits(max_iterations=1, smoothing_iterations=0, max_time=20.0)
+
+
+class FixedSampler(PlaneSampler):
+    """Always the same sample: one iteration is one extension towards it."""
+
+    def __init__(self, pose):
+        self.pose = pose
+
+    def sample(self, rng):
+        return self.pose.copy()
+
+
+def one_extension(start, goal, sample, settings=FULL):
+    checker = Checker()
+    return RRT(FixedSampler(sample), checker, settings, ONE).plan(start, goal, seed=0), checker
+
+
+def test_full_extension_reaches_a_far_sample_in_steps_and_a_single_step_does_not():
+    start, far = make_pose([0.05, 0.8, 0.0], Rotation.identity()), make_pose([0.40, 0.8, 0.0], Rotation.identity())
+    goal = make_pose([0.9, 0.1, 0.0], Rotation.identity())
+    result, checker = one_extension(start, goal, far)
+    assert not result.success and result.iterations == 1
+    assert result.nodes == 1 + 9  # 0.35 m in 4 cm steps (8 full, 1 short), the sample the last node
+    assert far.tobytes() in checker.seen
+    stepped, _ = one_extension(start, goal, far, RRTSettings(**{**FULL.__dict__, "extend": "step"}))
+    assert stepped.nodes == 2
+
+
+def test_full_extension_stops_at_the_first_invalid_pose():
+    start = make_pose([0.1, 0.1, 0.0], Rotation.identity())
+    beyond = make_pose([0.9, 0.1, 0.0], Rotation.identity())  # behind the wall (no gap at y = 0.1)
+    goal = make_pose([0.2, 0.9, 0.0], Rotation.identity())  # far from the branch, on this side of the wall
+    result, checker = one_extension(start, goal, beyond)
+    assert result.nodes == 1 + 8  # x = 0.14 ... 0.42; x = 0.46 is in the wall
+    assert result.rejections["wall"] == 1
+    assert max(np.frombuffer(pose)[0] for pose in checker.seen) < 0.47  # nothing checked past it
+
+
+@pytest.mark.parametrize("tolerance, reached", [(0.08, True), (0.03, False)])
+def test_full_extension_joins_the_goal_from_a_branch_within_the_goal_tolerance(tolerance, reached):
+    """A branch towards a random sample passes 5 cm from the goal: the goal is joined (by a checked edge)
+    when that is within the goal tolerance, and the search goes on otherwise."""
+    start, goal = make_pose([0.05, 0.75, 0.0], Rotation.identity()), make_pose([0.25, 0.70, 0.0], Rotation.identity())
+    sample = make_pose([0.41, 0.75, 0.0], Rotation.identity())
+    settings = RRTSettings(**{**FULL.__dict__, "goal_translation_tolerance": tolerance})
+    result, checker = one_extension(start, goal, sample, settings)
+    assert result.success is reached and result.iterations == 1
+    if reached:
+        np.testing.assert_allclose(result.path[-1], goal, atol=1e-12)
+        assert all(pose.tobytes() in checker.seen for pose in result.path[1:])
+        assert np.linalg.norm(np.diff(result.path[:, :3], axis=0), axis=1).max() <= FULL.edge_translation_resolution + 1e-12
+        assert result.path[:, 0].max() < 0.26  # it stopped extending once the goal was joined
+
+
+def test_full_extension_is_single_tree_only():
+    with pytest.raises(ValueError, match="single tree"):
+        RRTSettings(extend="full")
+    with pytest.raises(ValueError, match="'step' or 'full'"):
+        RRTSettings(extend="half", bidirectional=False)
