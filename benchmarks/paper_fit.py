@@ -25,6 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SO3 = {"margin": 0.3, "orientation": "so3", "spread": 0.0}
 SINGLE = {"bidirectional": False, "goal_bias": 0.3}  # WRS's RRT: one tree, rand_rate 70 (30 % goal)
 FULL = {**SINGLE, "extend": "full"}
+# Edge resolutions just over the 3 cm / 6 deg step: an edge's only checked pose is its end (WRS's extension points).
+NODES_ONLY = {"edge_translation_resolution": 0.0301, "edge_rotation_resolution": float(np.radians(6.01))}
 ONE_STEP_GOAL = {"goal_translation_tolerance": 0.03, "goal_rotation_tolerance": float(np.radians(6.0))}
 
 
@@ -57,12 +59,15 @@ SETTINGS = {
     "full_so3_m0.6": ({**SO3, "margin": 0.6}, FULL),  # WRS's rand_conf: uniform over the whole space
     "full_so3_m1.0": ({**SO3, "margin": 1.0}, FULL),
     "full_axis_m1.0_s70": (_axis(1.0, 70), FULL),
+    "full_axis_m0.6_s110": (_axis(0.6, 110), FULL),
+    "full_axis_m0.6_s140": (_axis(0.6, 140), FULL),
+    "full_axis_m0.6_s180": (_axis(0.6, 180), FULL),
     # ... with WRS's goal rule: a node within one extension step of the goal (3 cm and 6 deg here).
     "full_axis_m0.6_s70_tol1": (_axis(0.6, 70), {**FULL, **ONE_STEP_GOAL}),
     "full_axis_m0.6_s40_tol1": (_axis(0.6, 40), {**FULL, **ONE_STEP_GOAL}),
     # ... checking only the extension points, as WRS does (an edge of one step has no pose between its ends).
-    "full_nodes_axis_m0.6_s70": (_axis(0.6, 70), {**FULL, "edge_translation_resolution": 0.0301,
-                                                  "edge_rotation_resolution": float(np.radians(6.01))}),
+    "full_nodes_axis_m0.6_s70": (_axis(0.6, 70), {**FULL, **NODES_ONLY}),
+    "full_nodes_so3_m0.6": ({**SO3, "margin": 0.6}, {**FULL, **NODES_ONLY}),
 }
 
 
