@@ -62,6 +62,9 @@ SETTINGS = {
     "full_axis_m0.6_s110": (_axis(0.6, 110), FULL),
     "full_axis_m0.6_s140": (_axis(0.6, 140), FULL),
     "full_axis_m0.6_s180": (_axis(0.6, 180), FULL),
+    "full_axis_m0.6_s110_gb0.1": (_axis(0.6, 110), {**FULL, "goal_bias": 0.1}),  # a 10 % goal sample, not WRS's 30 %
+    "full_axis_m0.6_s110_big": (_axis(0.6, 110), {**FULL, "max_translation_step": 0.06,
+                                                  "max_rotation_step": float(np.radians(12.0))}),
     # ... with WRS's goal rule: a node within one extension step of the goal (3 cm and 6 deg here).
     "full_axis_m0.6_s70_tol1": (_axis(0.6, 70), {**FULL, **ONE_STEP_GOAL}),
     "full_axis_m0.6_s40_tol1": (_axis(0.6, 40), {**FULL, **ONE_STEP_GOAL}),

@@ -22,6 +22,12 @@ sampler and a validity checker).
   they swap; with ``bidirectional=False`` a single tree grows from the start and, with probability
   ``goal_bias``, greedily towards the goal. A node within the goal tolerance that can see its target
   through a valid edge closes the path;
+- ``extend="full"`` (single tree only) is the extension of the authors' framework (WRS,
+  ``motion/probabilistic/rrt.py``): the nearest node is extended towards every target, a random sample
+  as the goal, step by step until the target itself is a node or a step is invalid (each step's pose and
+  its edge checked as above, so the branch keeps every check up to its first invalid step); after every
+  new node within the goal tolerance of the goal, the edge to the goal is tried and, if valid, closes the
+  path. ``extend="step"`` (the default) gives a random sample one step;
 - shortcut smoothing: up to ``smoothing_iterations`` random pairs on the path are joined by a direct edge
   when that edge is valid (the same checks); it stops early after ``smoothing_patience`` attempts in a row
   that shortened nothing (``None``: all ``smoothing_iterations``, the paper's). A path of n waypoints has
