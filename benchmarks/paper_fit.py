@@ -3,7 +3,8 @@
     python -m benchmarks.paper_fit SETTING [SETTING ...] [--seeds 5] [--tasks ...] [--thicknesses ...]
 
 Each setting is a sampler configuration (``UniformSampler.around``'s margin, orientation mode and spread)
-and RRTSettings overrides (steering is straight-line in every one: the paper's is a plain RRT). A trial is
+and RRTSettings overrides (steering is straight-line in every one: the paper's is a plain RRT; ``full_*`` extend
+every sample all the way, as the authors' WRS does: ``extend="full"`` in :mod:`mjcplan.rrt`). A trial is
 Table I's (``benchmarks.thickness_table``: the best grasp's object-motion RRT, the paper's static force QP
 and limits), with the setting in place of :data:`~mjcplan.samplers.PAPER_SAMPLER` / ``PAPER_RRT``, and the
 rejection counts of the RRT by kind (what the diagnosis reads). Rows go to ``results/paper_fit.jsonl``.
@@ -24,6 +25,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 SO3 = {"margin": 0.3, "orientation": "so3", "spread": 0.0}
 SINGLE = {"bidirectional": False, "goal_bias": 0.3}  # WRS's RRT: one tree, rand_rate 70 (30 % goal)
+FULL = {**SINGLE, "extend": "full"}
+# Edge resolutions just over the 3 cm / 6 deg step: an edge's only checked pose is its end (WRS's extension points).
+NODES_ONLY = {"edge_translation_resolution": 0.0301, "edge_rotation_resolution": float(np.radians(6.01))}
+ONE_STEP_GOAL = {"goal_translation_tolerance": 0.03, "goal_rotation_tolerance": float(np.radians(6.0))}
 
 
 def _axis(margin, spread_deg):
@@ -49,6 +54,24 @@ SETTINGS = {
     "rrt_axis_m0.6_s40_gb0.1": (_axis(0.6, 40), {**SINGLE, "connect": 1, "goal_bias": 0.1}),
     "single_axis_m0.6_s10_big": (_axis(0.6, 10), {**SINGLE, "max_translation_step": 0.06,
                                                   "max_rotation_step": float(np.radians(12.0))}),
+    # WRS's extension (issue #15): every sample followed all the way, each new node trying the goal.
+    "full_axis_m0.6_s70": (_axis(0.6, 70), FULL),
+    "full_axis_m0.6_s40": (_axis(0.6, 40), FULL),
+    "full_so3_m0.6": ({**SO3, "margin": 0.6}, FULL),  # WRS's rand_conf: uniform over the whole space
+    "full_so3_m1.0": ({**SO3, "margin": 1.0}, FULL),
+    "full_axis_m1.0_s70": (_axis(1.0, 70), FULL),
+    "full_axis_m0.6_s110": (_axis(0.6, 110), FULL),
+    "full_axis_m0.6_s140": (_axis(0.6, 140), FULL),
+    "full_axis_m0.6_s180": (_axis(0.6, 180), FULL),
+    "full_axis_m0.6_s110_gb0.1": (_axis(0.6, 110), {**FULL, "goal_bias": 0.1}),  # a 10 % goal sample, not WRS's 30 %
+    "full_axis_m0.6_s110_big": (_axis(0.6, 110), {**FULL, "max_translation_step": 0.06,
+                                                  "max_rotation_step": float(np.radians(12.0))}),
+    # ... with WRS's goal rule: a node within one extension step of the goal (3 cm and 6 deg here).
+    "full_axis_m0.6_s70_tol1": (_axis(0.6, 70), {**FULL, **ONE_STEP_GOAL}),
+    "full_axis_m0.6_s40_tol1": (_axis(0.6, 40), {**FULL, **ONE_STEP_GOAL}),
+    # ... checking only the extension points, as WRS does (an edge of one step has no pose between its ends).
+    "full_nodes_axis_m0.6_s70": (_axis(0.6, 70), {**FULL, **NODES_ONLY}),
+    "full_nodes_so3_m0.6": ({**SO3, "margin": 0.6}, {**FULL, **NODES_ONLY}),
 }
 
 
