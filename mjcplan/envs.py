@@ -80,6 +80,10 @@ OBJECT_TURN = 0.2  # rad/s
 JOINT_SPEED = 0.3  # rad/s
 BASE_SPEED = 0.05  # m/s
 MIN_STEP_TIME = 0.02  # s per path step
+# s over which the move's speed ramps up from rest and back down to it (see PlanPolicy.path_time): started
+# at full speed, the reference velocity's step put K_d q̇ into one physics step (the flip's J3 jumped by
+# 0.44 of its limit at the move's first step).
+MOVE_RAMP = 0.3
 # Joint servo gains. Moderate on purpose: the feed-forward carries the planned load, and a stiffer servo
 # (measured with 3.3x these gains) makes a rigid grasp fight the supports: an object in line contact
 # then rests on one end of the line after a few mm of tracking error and the hand carries the roll
@@ -184,7 +188,7 @@ class ReplayTiming:
     close: float = 0.5
     hold: float = 1.0
     open: float = 0.3
-    back_off_time: float = 0.7
+    back_off_time: float = 0.7  # the shortest back-off; longer where a joint would pass JOINT_SPEED
     rest: float = 1.0
     back_off: float = 0.05
 
@@ -211,6 +215,18 @@ def time_parameterise(path: np.ndarray, qpos: np.ndarray, scene: Scene) -> np.nd
         )
         times[i] = times[i - 1] + duration
     return times
+
+
+def smoothstep(alpha: float) -> tuple[float, float]:
+    """(s, ds/dα) of s = 3α² − 2α³ on [0, 1]: a move that starts and ends at rest (the back-off; a
+    linear ramp's velocity step put K_d q̇ into one physics step: 1.6x joint 4's limit on crate_push)."""
+    return alpha * alpha * (3.0 - 2.0 * alpha), 6.0 * alpha * (1.0 - alpha)
+
+
+def back_off_duration(arm_change: np.ndarray, minimum: float) -> float:
+    """s for the back-off's smoothstep: ``minimum``, or longer so that no joint passes the move's
+    ``JOINT_SPEED`` (the smoothstep's peak speed is 1.5x its mean)."""
+    return max(float(minimum), 1.5 * float(np.max(np.abs(arm_change), initial=0.0)) / JOINT_SPEED)
 
 
 def _site_pose(data: mujoco.MjData, site: int) -> np.ndarray:
@@ -501,12 +517,15 @@ class PlanPolicy:
         self.durations = np.maximum(np.diff(times), 1e-9)
         self.velocities = np.diff(self.qpos, axis=0) / self.durations[:, None]
         # Phase boundaries: close | move | hold | release (open, back off) | rest.
-        self.move_end = times[-1]
+        self.ramp = min(MOVE_RAMP, float(times[-1] - times[0]))
+        self.move_end = times[-1] + self.ramp
         self.hold_end = self.move_end + timing.hold
         self.open_end = self.hold_end + timing.open
-        self.release_end = self.open_end + timing.back_off_time
-        self.end_time = self.release_end + timing.rest
         self.q_back = back_off_configuration(scene, self.qpos[-1], self.grasp, timing.back_off) if timing.back_off > 0 else self.qpos[-1]
+        self.back_off_time = back_off_duration(self.q_back[robot.arm_qpos_adr] - self.qpos[-1, robot.arm_qpos_adr],
+                                               timing.back_off_time)
+        self.release_end = self.open_end + self.back_off_time
+        self.end_time = self.release_end + timing.rest
         self.open_width = min(self.grasp.width + 4 * FINGER_CLEARANCE, robot.gripper_max_opening)
         self.hold_command = 0.0 if grasp == "friction" else self.grasp.width  # friction: 0 squeezes at the force limit
         initial = self.qpos[0].copy()
@@ -530,21 +549,24 @@ class PlanPolicy:
         self.reset()
 
     def _segments(self) -> None:
-        """The reference as K_p q_ref + K_d q̇_ref = C + α D on each piece of the schedule, for the per-step
-        code: the move's path steps, then hold, back-off and rest."""
+        """The reference as K_p q_ref + K_d q̇_ref = C + α D + r V on each piece of the schedule (r the
+        path's or the back-off's rate), for the per-step code: the move's path steps, then hold, back-off
+        and rest."""
         arm, base = self.qpos[:, self.arm_q], self.qpos[:, self.base_q]
         back_arm, back_base = self.q_back[self.arm_q], float(self.q_back[self.base_q])
-        back_time = max(self.timing.back_off_time, 1e-9)
+        back_time = max(self.back_off_time, 1e-9)
         self._times = self.times.tolist()
         self._inverse_durations = (1.0 / self.durations).tolist()
-        self._c = KP * arm[:-1] + KD * self.velocities[:, self.arm_q]
+        self._c = KP * arm[:-1]
+        self._c_velocity = KD * self.velocities[:, self.arm_q]
         self._d = KP * np.diff(arm, axis=0)
         self._base, self._base_step = base.tolist(), np.diff(base).tolist()
         self._wrench_step = np.diff(self.wrenches, axis=0)
         self._close = KP * arm[0]
         self._hold = KP * arm[-1]
-        self._back_c = KP * arm[-1] + KD * (back_arm - arm[-1]) / back_time
+        self._back_c = KP * arm[-1]
         self._back_d = KP * (back_arm - arm[-1])
+        self._back_v = KD * (back_arm - arm[-1]) / back_time
         self._back_base = (float(base[-1]), back_base - float(base[-1]), 1.0 / back_time)
         self._rest = KP * back_arm
 
@@ -565,39 +587,64 @@ class PlanPolicy:
             return "release"
         return "rest"
 
+    def path_time(self, t: float) -> tuple[float, float]:
+        """(the path's time at replay time ``t``, its rate d/dt). ``times`` are the path steps' instants at
+        full speed; during the move the speed ramps linearly from 0 to full over ``ramp`` s and back to 0
+        over the last ``ramp`` s, so the move takes ``ramp`` s longer and its reference velocity starts and
+        ends at 0. Before and after the move, t itself (rate 1)."""
+        start, ramp = self._times[0], self.ramp
+        u, total = t - start, self._times[-1] - start
+        if not (0.0 <= u < total + ramp) or ramp <= 0.0:
+            return t, 1.0
+        if u < ramp:
+            return start + 0.5 * u * u / ramp, u / ramp
+        if u <= total:
+            return start + u - 0.5 * ramp, 1.0
+        late = u - total
+        return start + total - 0.5 * ramp + late - 0.5 * late * late / ramp, (ramp - late) / ramp
+
     def path_index(self, t: float) -> int:
-        """The path step whose interval contains ``t``."""
+        """The path step whose interval contains replay time ``t``."""
+        return self._index(self.path_time(t)[0])
+
+    def _index(self, tau: float) -> int:
+        """The step whose interval holds path time ``tau``; never the last pose during the move (rounding
+        can put the ramp's end a hair past it)."""
         times = self._times
-        if t < times[self.k]:
+        if tau < times[self.k]:
             self.k = 0
-        while self.k < len(times) - 1 and t >= times[self.k + 1]:
+        while self.k < len(times) - 1 and tau >= times[self.k + 1]:
             self.k += 1
+        if self.k == len(times) - 1 and times[0] <= tau < times[-1] + self.ramp and len(times) > 1:
+            return len(times) - 2
         return self.k
 
     def reference(self, t: float):
         """(q_ref, v_ref (both in the scene's qpos layout), planned hand wrench (6,)) at time ``t``."""
-        k = self.path_index(t)
+        tau, rate = self.path_time(t)
+        k = self._index(tau)
         if self.times[0] <= t < self.move_end and k < len(self.times) - 1:
-            alpha = (t - self.times[k]) / self.durations[k]
+            alpha = (tau - self.times[k]) / self.durations[k]
             q_ref = self.qpos[k] + alpha * (self.qpos[k + 1] - self.qpos[k])
             wrench = self.wrenches[k] + alpha * (self.wrenches[k + 1] - self.wrenches[k])
-            return q_ref, self.velocities[k], wrench
+            return q_ref, self.velocities[k] * rate, wrench
         nq = self.model.nq
         if t < self.times[0]:
             return self.qpos[0], np.zeros(nq), np.zeros(6)  # the object rests: the hand carries nothing
         if t < self.open_end:
             return self.qpos[-1], np.zeros(nq), self.wrenches[-1]
-        alpha = min(1.0, (t - self.open_end) / max(self.timing.back_off_time, 1e-9))
-        q_ref = self.qpos[-1] + alpha * (self.q_back - self.qpos[-1])
-        v_ref = (self.q_back - self.qpos[-1]) / max(self.timing.back_off_time, 1e-9) if alpha < 1.0 else np.zeros(nq)
+        s, rate = smoothstep(min(1.0, (t - self.open_end) / max(self.back_off_time, 1e-9)))
+        q_ref = self.qpos[-1] + s * (self.q_back - self.qpos[-1])
+        v_ref = (self.q_back - self.qpos[-1]) * (rate / max(self.back_off_time, 1e-9))
         return q_ref, v_ref, np.zeros(6)
 
     def planned_wrench(self, t: float) -> np.ndarray:
         """The planned hand wrench (6,) at time ``t``: :meth:`reference`'s third item, without the rest."""
         if self.times[0] <= t < self.move_end:
-            k = self.path_index(t)
+            tau = self.path_time(t)[0]
+            k = self._index(tau)
             if k < len(self.times) - 1:
-                alpha = (t - self.times[k]) / self.durations[k]
+                alpha = (tau - self.times[k]) / self.durations[k]
                 return self.wrenches[k] + alpha * (self.wrenches[k + 1] - self.wrenches[k])
         return self.reference(t)[2]
 
@@ -606,16 +653,17 @@ class PlanPolicy:
 
     # -- the policy ----------------------------------------------------------------------------------------
     def __call__(self, timestep) -> np.ndarray:
-        """The action for ``timestep`` (``reference(t)`` computed piecewise: C + α D, the same numbers)."""
+        """The action for ``timestep`` (``reference(t)`` computed piecewise: C + α D + r V, the same numbers)."""
         obs = timestep.observation
         if timestep.first():
             self.reset()
         t = float(obs["time"][0])
         wrench = None
         if self._times[0] <= t < self.move_end:
-            k = self.path_index(t)
-            alpha = (t - self._times[k]) * self._inverse_durations[k]
-            reference = self._c[k] + alpha * self._d[k]
+            tau, rate = self.path_time(t)
+            k = self._index(tau)
+            alpha = (tau - self._times[k]) * self._inverse_durations[k]
+            reference = self._c[k] + alpha * self._d[k] + rate * self._c_velocity[k]
             base = self._base[k] + alpha * self._base_step[k]
             if self.steps % FEEDFORWARD_EVERY == 0:
                 wrench = self.wrenches[k] + alpha * self._wrench_step[k]
@@ -625,8 +673,8 @@ class PlanPolicy:
             reference, base, wrench = self._hold, self._base[-1], self.wrenches[-1]
         elif t < self.release_end:
             start, step, inverse_time = self._back_base
-            alpha = (t - self.open_end) * inverse_time
-            reference, base = self._back_c + alpha * self._back_d, start + alpha * step
+            s, rate = smoothstep(min(1.0, (t - self.open_end) * inverse_time))
+            reference, base = self._back_c + s * self._back_d + rate * self._back_v, start + s * step
         else:
             reference, base = self._rest, self._back_base[0] + self._back_base[1]
         positions, velocities = obs["joint_positions"], obs["joint_velocities"]

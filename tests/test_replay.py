@@ -66,7 +66,10 @@ def test_log_reads_back_with_schemas_and_counts(with_table_weld):
     assert [p for i, p in enumerate(phases) if i == 0 or p != phases[i - 1]] == ["close", "move", "hold", "release", "rest"]
     first = messages["/joint_torques"][0][1]
     assert first["limit"] == [50, 50, 30, 30, 30, 20, 20]
-    assert np.max([m["ratio"] for _, m in messages["/joint_torques"]]) == pytest.approx(with_table_weld.peak_torque_ratio.max(), rel=1e-6)
+    # The report's peaks are over every physics step; the log's samples are 25 Hz instants among them.
+    logged = np.max([m["ratio"] for _, m in messages["/joint_torques"]], axis=0)
+    assert np.all(logged <= with_table_weld.peak_torque_ratio + 1e-9)
+    assert logged.max() == pytest.approx(with_table_weld.peak_torque_ratio.max(), rel=0.1)
 
 
 def test_without_table_the_joints_exceed_their_limits(planned):
