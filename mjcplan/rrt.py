@@ -50,6 +50,7 @@ from typing import Any, Callable, Protocol
 
 import numpy as np
 
+from .errors import ParameterError
 from .outcomes import RejectionKind, RRTStatus
 from .poses import interpolate, quat_angles, rotation_angle, screw_interpolate, screw_path
 
@@ -88,13 +89,13 @@ class RRTSettings:
     # the authors' WRS RRT): every sample is extended towards all the way, and any new node near the goal
     # tries the goal edge (see the module docstring).
     extend: str = "step"
+    smoothing_patience: int | None = 30  # shortcut attempts in a row without a gain before smoothing stops
 
     def __post_init__(self):
         if self.extend not in ("step", "full"):
-            raise ValueError(f"RRTSettings.extend must be 'step' or 'full', got {self.extend!r}")
+            raise ParameterError(f"RRTSettings.extend must be 'step' or 'full', got {self.extend!r}")
         if self.extend == "full" and self.bidirectional:
-            raise ValueError("RRTSettings.extend='full' grows a single tree: set bidirectional=False")
-    smoothing_patience: int | None = 30  # shortcut attempts in a row without a gain before smoothing stops
+            raise ParameterError("RRTSettings.extend='full' grows a single tree: set bidirectional=False")
 
 
 class Sampler(Protocol):

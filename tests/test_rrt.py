@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from mjcplan.errors import ParameterError
 from mjcplan.poses import make_pose, rotation_angle
 from mjcplan.rrt import RRT, RRTLimits, RRTSettings
 
@@ -202,7 +203,7 @@ def test_full_extension_joins_the_goal_from_a_branch_within_the_goal_tolerance(t
 
 
 def test_full_extension_is_single_tree_only():
-    with pytest.raises(ValueError, match="single tree"):
+    with pytest.raises(ParameterError, match="single tree"):
         RRTSettings(extend="full")
-    with pytest.raises(ValueError, match="'step' or 'full'"):
+    with pytest.raises(ParameterError, match="'step' or 'full'"):
         RRTSettings(extend="half", bidirectional=False)
