@@ -50,12 +50,12 @@ def test_unload_goal_touches_table_edge_and_floor(scenes):
     touched = {scene.geom_name(g) for g in state.contacts.geoms}
     assert touched == {"table_top", "floor"}
     # The table's short edge (x = 0.9, z = 0.755) touches the tatami's face: contacts at the edge's ends
-    # within the tatami's width, with the tatami's face normal (35 deg from vertical).
+    # within the tatami's width, with the tatami's face normal (38 deg from vertical).
     edge = [c for c in state.contacts if scene.geom_name(c.geom) == "table_top"]
     assert len(edge) == 2
     for contact in edge:
         np.testing.assert_allclose(contact.point[[0, 2]], [0.9, 0.755], atol=1e-6)
-        np.testing.assert_allclose(contact.normal, [np.sin(np.radians(35)), 0, np.cos(np.radians(35))], atol=1e-6)
+        np.testing.assert_allclose(contact.normal, [np.sin(np.radians(38)), 0, np.cos(np.radians(38))], atol=1e-6)
 
 
 def test_cabinet_panels(scenes):

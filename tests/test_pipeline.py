@@ -147,8 +147,12 @@ def test_unreachable_goal_tries_every_grasp(scenes):
 
 
 def test_a_failed_plan_keeps_no_grasp_fields(scenes):
-    """The unload's best grasp passes the RRT but its settled path has steps without a kinetic balance."""
-    scene = scenes["tatami_unload"]
+    """The unload with its first goal (tilted 35 deg, see the scene's header): the best grasp passes the RRT,
+    but the settled path's last step onto the floor needs just over the payload with kinetic friction."""
+    import dataclasses
+
+    first_goal = np.array([1.31515072, 0.67, 0.48261996, 0.95371695, 0.0, 0.3007058, 0.0])
+    scene = dataclasses.replace(scenes["tatami_unload"], goal_pose=first_goal)
     plan = mjcplan.plan(scene, seed=0, limits=LIMITS, max_grasps=1)
     assert not plan.success
     assert plan.failure.stage == PlanStage.EXECUTED_FORCES and plan.failure.per_grasp[0].kind == RejectionKind.KINETIC
