@@ -79,6 +79,7 @@ def _replay_row(scene, plan, variant, trajectory_name, remove, trajectory, grasp
             "torque_limits": [round(float(t), 3) for t in scene.robot.torque_limits],
             "peak_torque_ratio": [round(float(r), 4) for r in report.peak_torque_ratio],
             "in_hand_slip": round(report.in_hand_slip, 5), "in_hand_rotation": round(report.in_hand_rotation, 5),
+            "grasp_offset": round(report.grasp_offset, 5), "grasp_offset_rotation": round(report.grasp_offset_rotation, 5),
             "goal_position_error": round(report.goal_position_error, 5),
             "goal_rotation_error": round(report.goal_rotation_error, 5),
             "rest_position_error": round(report.rest_position_error, 5),
@@ -92,21 +93,23 @@ def _replay_row(scene, plan, variant, trajectory_name, remove, trajectory, grasp
 
 def markdown(rows: list[dict]) -> str:
     header = ("| task | grasp | variant | motion | " + " | ".join(f"J{j}" for j in range(1, 8))
-              + " | in-hand slip (mm / deg) | hand force (N): measured / planned | goal after hold / after release (cm / deg) | verdict |")
+              + " | took hold off the plan (mm / deg) | in-hand slip since (mm / deg) | hand force (N): measured / planned | goal after hold / after release (cm / deg) | verdict |")
     lines = ["# Replay: peak |τ|/limit per joint, friction grasp and weld, with the table, without it, and without motion optimisation", "",
              f"Machine: {describe()}.", "Command: `python -m benchmarks.replay_table` (torque limits reported, not enforced; "
              "seed 0, dynamic thickness, project sampler). Rows: `replay.jsonl`.", "",
              "`friction`: the fingers hold the object by friction at the gripper's 30 N (the default replay); "
-             "`weld`: the rigid-attachment idealisation (any wrench). Verdict clauses: torque, slip (≤ 5 mm / 3°), "
+             "`weld`: the rigid-attachment idealisation (any wrench). Verdict clauses: torque, grasp (the pads took hold "
+             "≤ 10 mm / 5° off the planned grasp; the base leans before they close), slip since then (≤ 5 mm / 3°), "
              "payload (≤ 1.05 x 34.3 N), hold and rest (at the goal within 2 cm / 5° after hold and after release).", "",
-             header, "|---|---|---|---|" + "---|" * 11]
+             header, "|---|---|---|---|" + "---|" * 12]
     for row in rows:
         if "peak_torque_ratio" not in row:
-            lines.append(f"| {row['task']} | | {row.get('variant', '')} | {row.get('trajectory', '')} | {row['verdict']} |" + " |" * 10)
+            lines.append(f"| {row['task']} | | {row.get('variant', '')} | {row.get('trajectory', '')} | {row['verdict']} |" + " |" * 11)
             continue
         cells = [f"**{r:.2f}**" if r > 1 else f"{r:.2f}" for r in row["peak_torque_ratio"]]
         verdict = "OK" if not row["failures"] else "FAIL: " + ", ".join(row["failures"])
         lines.append(f"| {row['task']} | {row['grasp_model']} | {row['variant']} | {row['trajectory']} | " + " | ".join(cells)
+                     + f" | {row['grasp_offset'] * 1000:.1f} / {np.degrees(row['grasp_offset_rotation']):.1f}"
                      + f" | {row['in_hand_slip'] * 1000:.1f} / {np.degrees(row['in_hand_rotation']):.1f}"
                      + f" | {row['peak_hand_force']:.1f} / {row['peak_hand_force_predicted']:.1f}"
                      + f" | {row['goal_position_error'] * 100:.1f} / {np.degrees(row['goal_rotation_error']):.1f},"

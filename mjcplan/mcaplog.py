@@ -111,7 +111,7 @@ MJCPLAN_SCHEMAS = {
         "position_error": _number("|position - planned position|, m", minimum=0),
         "rotation_error": _number("angle between orientation and planned orientation, rad", minimum=0),
         "path_index": {"type": "integer", "description": "index of the current object path step", "minimum": 0},
-        "in_hand_slip": _number("TCP offset in the object frame from the planned grasp, m", minimum=0),
+        "in_hand_slip": _number("TCP move in the object frame since the pads took hold (during close: from the planned grasp), m", minimum=0),
         "in_hand_rotation": _number("hand rotation relative to the object from the planned grasp, rad", minimum=0),
     }),
     "mjcplan.Contacts": _object("Environment-object contacts", {
@@ -407,7 +407,7 @@ class ReplaySample:
     planned_pose: np.ndarray  # (7,)
     path_index: int
     grasp_wrench: np.ndarray  # (6,) force, torque the fingers apply to the object at the TCP, gripper frame
-    in_hand_slip: float  # m, TCP offset in the object frame from the planned grasp
+    in_hand_slip: float  # m, TCP move in the object frame since the pads took hold (close: from the planned grasp)
     in_hand_rotation: float  # rad
 
 

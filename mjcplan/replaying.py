@@ -26,7 +26,9 @@ way); the peaks are over every step, not over the log's ``log_rate`` samples (sa
 between two samples was missed: without the table the lower cabinet's J4 read 0.95 of its limit, per
 step 1.05): joint torques are the arm actuators' forces; the hand wrench comes from the F/T sensor at the
 flange, moved to the TCP and corrected for the gripper's own weight; the in-hand pose is the TCP pose in
-the object frame against the planned grasp. Forces are those of the step that led to the instant (dm_control's
+the object frame: where the pads took hold (the move's first step) against the planned grasp is the grasp
+offset (the compliant base leans before the fingers close: 1-4 mm on the four tasks), and the in-hand slip
+counts from there (it once counted from the planned grasp, and the lean used 4 of its 5 mm). Forces are those of the step that led to the instant (dm_control's
 ``legacy_step``); the log's contacts are read after an ``mj_forward`` at the state reached.
 :class:`ReplayReport` summarises them; its verdict says whether the plan held.
 """
@@ -54,6 +56,11 @@ GOAL_POSITION_TOLERANCE = 0.02  # m
 GOAL_ROTATION_TOLERANCE = np.radians(5.0)
 SLIP_TOLERANCE = 0.005  # m
 SLIP_ROTATION_TOLERANCE = np.radians(3.0)
+# Where the pads took hold, against the planned grasp: the compliant base leans 1-4 mrad under the arm before
+# the fingers close (the TCP 1-4 mm off on the four tasks). Slip counts from where the pads took hold; this
+# bounds the placement itself.
+GRASP_OFFSET_TOLERANCE = 0.01  # m
+GRASP_OFFSET_ROTATION_TOLERANCE = np.radians(5.0)
 PAYLOAD_MARGIN = 1.05
 COMPLIANCE = [JOINT_NAMES.index(j) for j in COMPLIANCE_JOINTS]
 
@@ -74,8 +81,10 @@ class ReplayReport:
     hand_force_error_rms: float  # N, measured vs predicted along the motion
     peak_hand_torque: float  # N m, |torque| the hand applied about the TCP
     peak_grasp_wrench: np.ndarray  # (6,) largest |force|, |torque| per axis at the TCP in the gripper frame
-    in_hand_slip: float  # m, largest TCP offset in the object frame from the planned grasp (move, hold)
+    in_hand_slip: float  # m, largest TCP move in the object frame since the pads took hold (move, hold)
     in_hand_rotation: float  # rad
+    grasp_offset: float  # m, where the pads took hold (the TCP in the object frame) from the planned grasp
+    grasp_offset_rotation: float  # rad
     hold_drift: float  # m, how far the TCP moved in the object frame from the start to the end of hold (creep)
     hold_drift_rotation: float  # rad
     release_distance: float  # m, TCP from its grasp position in the object frame after release and rest
@@ -109,10 +118,13 @@ class ReplayReport:
 
     @property
     def failures(self) -> tuple[str, ...]:
-        """The clauses of the verdict that fail: a subset of ``torque``, ``slip``, ``payload``, ``hold``, ``rest``."""
+        """The clauses of the verdict that fail: a subset of ``torque``, ``grasp``, ``slip``, ``payload``,
+        ``hold``, ``rest``."""
         failed = []
         if not self.within_limits:
             failed.append("torque")
+        if not (self.grasp_offset <= GRASP_OFFSET_TOLERANCE and self.grasp_offset_rotation <= GRASP_OFFSET_ROTATION_TOLERANCE):
+            failed.append("grasp")
         if not (self.in_hand_slip <= SLIP_TOLERANCE and self.in_hand_rotation <= SLIP_ROTATION_TOLERANCE):
             failed.append("slip")
         if not self.peak_hand_force <= PAYLOAD_MARGIN * self.payload_force:
@@ -143,6 +155,9 @@ class ReplayReport:
         clauses = [torque]
         slip = f"in-hand slip {self.in_hand_slip * 1000:.1f} mm / {np.degrees(self.in_hand_rotation):.1f} deg"
         clauses.append(slip + (f" (over {SLIP_TOLERANCE * 1000:.0f} mm / {np.degrees(SLIP_ROTATION_TOLERANCE):.0f} deg)" if "slip" in failed else ""))
+        offset = f"{self.grasp_offset * 1000:.1f} mm / {np.degrees(self.grasp_offset_rotation):.1f} deg off the planned grasp"
+        clauses.append(f"took hold {offset}" + (f" (over {GRASP_OFFSET_TOLERANCE * 1000:.0f} mm / "
+                                                 f"{np.degrees(GRASP_OFFSET_ROTATION_TOLERANCE):.0f} deg)" if "grasp" in failed else ""))
         if "payload" in failed:
             clauses.append(f"hand force {self.peak_hand_force:.1f} N over the payload's {self.payload_force:.1f} N")
         else:
@@ -184,6 +199,8 @@ class Measurements:
         self.peak_force = self.peak_force_pred = self.peak_hand_torque = 0.0
         self.peak_grasp_wrench = np.zeros(6)
         self.slip = self.slip_rotation = 0.0
+        self.took_hold = None  # the TCP in the object frame at the move's first step
+        self.grasp_offset = (0.0, 0.0)
         self.force_sq_err, self.force_samples = 0.0, 0
         self.max_track = 0.0
         self.compliance_peak = np.zeros(2)
@@ -213,11 +230,11 @@ class Measurements:
         return sensor_force, sensor_torque, hand_force, hand_torque, grasp_wrench
 
     def in_hand(self, obs: dict) -> tuple[float, float]:
-        """(m, rad) of the TCP pose in the object frame against the planned grasp."""
+        """(m, rad) the TCP moved in the object frame since the pads took hold (before: from the planned grasp)."""
         tcp_in_object = obs["tcp_in_object"]
-        offset = tcp_in_object[:3] - self.grasp_in_object[:3]
-        return (math.sqrt(float(offset @ offset)),
-                rotation_angle(tcp_in_object, self.grasp_in_object))
+        reference = self.grasp_in_object if self.took_hold is None else self.took_hold
+        offset = tcp_in_object[:3] - reference[:3]
+        return math.sqrt(float(offset @ offset)), rotation_angle(tcp_in_object, reference)
 
     def release_distance(self, obs: dict) -> float:
         """m, the TCP from its planned grasp position in the object frame."""
@@ -256,6 +273,9 @@ class Measurements:
         phase = policy.phase(t)
         if phase not in ("move", "hold"):  # during close the object rests on its support: the sensor sees the fingers
             return
+        if self.took_hold is None:
+            self.grasp_offset = self.in_hand(obs)
+            self.took_hold = obs["tcp_in_object"].copy()
         planned_force = policy.planned_wrench(t)[:3]
         _, _, hand_force, hand_torque, grasp_wrench = self.hand_wrench(obs)
         slip, slip_rotation = self.in_hand(obs)
@@ -289,7 +309,8 @@ class Measurements:
             peak_hand_force_predicted=self.peak_force_pred, payload_force=self.scene.robot.max_hand_force,
             hand_force_error_rms=float(np.sqrt(self.force_sq_err / max(self.force_samples, 1))),
             peak_hand_torque=self.peak_hand_torque, peak_grasp_wrench=self.peak_grasp_wrench,
-            in_hand_slip=self.slip, in_hand_rotation=self.slip_rotation, hold_drift=drift[0],
+            in_hand_slip=self.slip, in_hand_rotation=self.slip_rotation, grasp_offset=self.grasp_offset[0],
+            grasp_offset_rotation=self.grasp_offset[1], hold_drift=drift[0],
             hold_drift_rotation=drift[1], release_distance=self.release_distance(final),
             max_tracking_error=self.max_track, goal_position_error=hold_error[0], goal_rotation_error=hold_error[1],
             rest_position_error=rest_error[0], rest_rotation_error=rest_error[1],
@@ -408,6 +429,7 @@ def _summary(report: ReplayReport) -> dict:
     return {"verdict": report.verdict, "grasp_model": report.grasp_model,
             "peak_torque_ratio": json_list(report.peak_torque_ratio), "peak_hand_force": f"{report.peak_hand_force:.3f}",
             "in_hand_slip": f"{report.in_hand_slip:.5f}", "in_hand_rotation": f"{report.in_hand_rotation:.5f}",
+            "grasp_offset": f"{report.grasp_offset:.5f}", "grasp_offset_rotation": f"{report.grasp_offset_rotation:.5f}",
             "peak_grasp_wrench": json_list(report.peak_grasp_wrench),
             "goal_position_error": f"{report.goal_position_error:.4f}", "goal_rotation_error": f"{report.goal_rotation_error:.4f}",
             "rest_position_error": f"{report.rest_position_error:.4f}", "rest_rotation_error": f"{report.rest_rotation_error:.4f}"}

@@ -18,7 +18,8 @@ def report(**changes) -> ReplayReport:
         scene_name="toy", variant="with everything", torque_limits_mode="reported", grasp_model="friction", grip_force=30.0,
         peak_torque=peak, torque_limits=LIMITS, peak_torque_ratio=peak / LIMITS, peak_hand_force=20.0,
         peak_hand_force_predicted=19.0, payload_force=34.3, hand_force_error_rms=0.5, peak_hand_torque=0.2,
-        peak_grasp_wrench=np.zeros(6), in_hand_slip=0.001, in_hand_rotation=0.01, hold_drift=0.0, hold_drift_rotation=0.0,
+        peak_grasp_wrench=np.zeros(6), in_hand_slip=0.001, in_hand_rotation=0.01, grasp_offset=0.004,
+        grasp_offset_rotation=0.003, hold_drift=0.0, hold_drift_rotation=0.0,
         release_distance=0.05, max_tracking_error=0.002, goal_position_error=0.005, goal_rotation_error=0.01,
         rest_position_error=0.006, rest_rotation_error=0.01, compliance_peak=np.zeros(2), sim_time=4.0, wall_time=2.0,
         log_path=None)
@@ -35,6 +36,8 @@ def test_a_replay_within_every_clause_is_ok():
 @pytest.mark.parametrize("changes, failure, words", [
     ({"peak_torque_ratio": np.r_[0.5, 0.5, 1.3, 0.5, 0.5, 0.5, 0.5]}, "torque", "over the torque limits: joint3 1.30x"),
     ({"in_hand_slip": replaying.SLIP_TOLERANCE * 2}, "slip", "(over"),
+    ({"grasp_offset": replaying.GRASP_OFFSET_TOLERANCE * 1.5}, "grasp", "took hold 15.0 mm / 0.2 deg off the planned grasp (over"),
+    ({"grasp_offset_rotation": replaying.GRASP_OFFSET_ROTATION_TOLERANCE * 2}, "grasp", "10.0 deg off the planned grasp (over"),
     ({"peak_hand_force": 34.3 * replaying.PAYLOAD_MARGIN + 1.0}, "payload", "over the payload's 34.3 N"),
     ({"goal_position_error": replaying.GOAL_POSITION_TOLERANCE * 2}, "hold", "NOT at the goal after hold"),
     ({"rest_rotation_error": replaying.GOAL_ROTATION_TOLERANCE * 2}, "rest", "NOT at the goal after release"),
@@ -47,6 +50,7 @@ def test_each_failing_clause_is_named(changes, failure, words):
 
 def test_a_nan_measurement_fails_rather_than_passes():
     assert "slip" in report(in_hand_slip=float("nan")).failures
+    assert "grasp" in report(grasp_offset=float("nan")).failures
     assert "payload" in report(peak_hand_force=float("nan")).failures
 
 

@@ -22,3 +22,7 @@ def test_task_holds_with_the_friction_grasp(scenes, task):
     assert plan.success, plan.reason
     report = mjcplan.replay(scene, plan, grasp="friction")
     assert report.ok, report.verdict
+    # The grip holds: the object moves in the hand by at most a couple of mm once the pads took hold (measured
+    # 0.4-0.6 mm), and the pads took hold where the compliant base's lean put them (1-4 mm off the plan).
+    assert report.in_hand_slip < 0.002, report.verdict
+    assert report.grasp_offset < 0.006, report.verdict
