@@ -99,7 +99,8 @@ class PlanFailure:
         tried = [a for a in self.per_grasp if a.grasp is not None]
         if not tried:
             return f"{self.stage}: {self.detail or (self.per_grasp[-1].reason if self.per_grasp else 'no grasp tried')}"
-        ends = Counter(f"{a.stage}: {a.kind or a.status}" for a in tried)
+        # An RRT's end is its kind or status; a later stage ran after a successful RRT: it failed.
+        ends = Counter(f"{a.stage}: {a.kind or (a.status if a.stage == PlanStage.OBJECT_MOTION else 'failed')}" for a in tried)
         line = f"{len(tried)} grasp(s) tried (" + ", ".join(f"{end} x{n}" for end, n in ends.most_common()) + ")"
         if self.per_grasp[-1].grasp is None:
             line += f", then {self.per_grasp[-1].stage}: {self.per_grasp[-1].reason[:60]}"

@@ -17,7 +17,7 @@ from mjcplan.compliance import dynamic_thickness
 from mjcplan.errors import ParameterError
 from mjcplan.grasps import LazyCandidates, filter_grasps
 from mjcplan.outcomes import PlanStage, Rejection, RejectionKind, RRTStatus
-from mjcplan.pipeline import PlanFailure, check_thickness_mode, grasp_independent, rotation_weight, scene_candidates
+from mjcplan.pipeline import GraspAttempt, PlanFailure, check_thickness_mode, grasp_independent, rotation_weight, scene_candidates
 from mjcplan.rrt import RRTLimits
 
 
@@ -198,3 +198,15 @@ def test_rays_against_all_faces_are_trimeshs_first_hits(scenes, name):
     np.testing.assert_array_equal(expected[1][a], got[1][b])
     np.testing.assert_array_equal(expected[0][a], got[0][b])
     np.testing.assert_array_equal(mesh.face_normals[expected[2][a]], mesh.face_normals[got[2][b]])
+
+
+def test_the_failure_summary_says_a_later_stage_failed_not_its_rrts_success():
+    """A grasp whose RRT succeeded and whose robot motion (or executed forces) then failed reads "failed",
+    never "robot motion: success"."""
+    attempts = (GraspAttempt(3, PlanStage.ROBOT_MOTION, RRTStatus.SUCCESS, None, "TCP 5.2 mm off the hand pose"),
+                GraspAttempt(7, PlanStage.EXECUTED_FORCES, RRTStatus.SUCCESS, RejectionKind.KINETIC, "1 of 190 steps"),
+                GraspAttempt(9, PlanStage.OBJECT_MOTION, RRTStatus.ITERATION_LIMIT, None, "no path"))
+    summary = PlanFailure(PlanStage.ROBOT_MOTION, 3, {}, attempts).summary()
+    assert summary.startswith("3 grasp(s) tried (")
+    assert "robot motion: failed x1" in summary and "executed forces: kinetic friction x1" in summary
+    assert "object motion: iteration limit x1" in summary and "success" not in summary
