@@ -217,6 +217,27 @@ def time_parameterise(path: np.ndarray, qpos: np.ndarray, scene: Scene) -> np.nd
     return times
 
 
+def knot_velocities(velocities: np.ndarray) -> np.ndarray:
+    """(N, nq) joint velocities at the N path poses from the N-1 steps' own: the mean of the two steps
+    either side (the ends take their step's), so the reference's velocity is continuous across poses (the
+    piecewise-linear reference jumped at each, by K_d Δq̇ in one physics step: the flip's J2 +0.09 of its
+    limit at one pose, 0.91 -> 1.01)."""
+    if len(velocities) == 0:
+        return np.zeros((1, velocities.shape[1]))
+    inner = 0.5 * (velocities[:-1] + velocities[1:])
+    return np.vstack([velocities[:1], inner, velocities[-1:]])
+
+
+def hermite(alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """The cubic Hermite basis at ``alpha`` in [0, 1] for the control points (p0, m0, p1, m1) (m the end
+    slopes times the interval) and its derivative in ``alpha``: q = value @ points, dq/dα = slope @ points."""
+    a2 = alpha * alpha
+    a3 = a2 * alpha
+    value = np.array([2 * a3 - 3 * a2 + 1, a3 - 2 * a2 + alpha, 3 * a2 - 2 * a3, a3 - a2])
+    slope = np.array([6 * a2 - 6 * alpha, 3 * a2 - 4 * alpha + 1, 6 * alpha - 6 * a2, 3 * a2 - 2 * alpha])
+    return value, slope
+
+
 def smoothstep(alpha: float) -> tuple[float, float]:
     """(s, ds/dα) of s = 3α² − 2α³ on [0, 1]: a move that starts and ends at rest (the back-off; a
     linear ramp's velocity step put K_d q̇ into one physics step: 1.6x joint 4's limit on crate_push)."""
@@ -515,7 +536,8 @@ class PlanPolicy:
         times = time_parameterise(self.path, self.qpos, scene) + timing.close
         self.times = times
         self.durations = np.maximum(np.diff(times), 1e-9)
-        self.velocities = np.diff(self.qpos, axis=0) / self.durations[:, None]
+        self.velocities = np.diff(self.qpos, axis=0) / self.durations[:, None]  # each path step's, at full speed
+        self.knot_velocities = knot_velocities(self.velocities)
         # Phase boundaries: close | move | hold | release (open, back off) | rest.
         self.ramp = min(MOVE_RAMP, float(times[-1] - times[0]))
         self.move_end = times[-1] + self.ramp
@@ -549,18 +571,23 @@ class PlanPolicy:
         self.reset()
 
     def _segments(self) -> None:
-        """The reference as K_p q_ref + K_d q̇_ref = C + α D + r V on each piece of the schedule (r the
-        path's or the back-off's rate), for the per-step code: the move's path steps, then hold, back-off
-        and rest."""
+        """The reference K_p q_ref + K_d q̇_ref on each piece of the schedule, for the per-step code: on the
+        move's path steps the cubic Hermite through the poses (control points times K_p, and times K_d / d_k
+        for the velocity, which the path's rate then scales), then hold, back-off (a smoothstep) and rest."""
         arm, base = self.qpos[:, self.arm_q], self.qpos[:, self.base_q]
         back_arm, back_base = self.q_back[self.arm_q], float(self.q_back[self.base_q])
         back_time = max(self.back_off_time, 1e-9)
         self._times = self.times.tolist()
         self._inverse_durations = (1.0 / self.durations).tolist()
-        self._c = KP * arm[:-1]
-        self._c_velocity = KD * self.velocities[:, self.arm_q]
-        self._d = KP * np.diff(arm, axis=0)
-        self._base, self._base_step = base.tolist(), np.diff(base).tolist()
+        # Per path step k, the arm's Hermite control points (q_k, d_k m_k, q_k+1, d_k m_k+1), (N-1, 4, 7).
+        slopes = self.knot_velocities[:, self.arm_q]
+        d = self.durations[:, None]
+        points = np.stack([arm[:-1], d * slopes[:-1], arm[1:], d * slopes[1:]], axis=1)
+        self._hermite_position = KP * points
+        self._hermite_velocity = KD * points * (1.0 / self.durations)[:, None, None]
+        base_slopes = self.knot_velocities[:, self.base_q]
+        self._hermite_base = np.stack([base[:-1], self.durations * base_slopes[:-1], base[1:], self.durations * base_slopes[1:]], axis=1)
+        self._base = base.tolist()
         self._wrench_step = np.diff(self.wrenches, axis=0)
         self._close = KP * arm[0]
         self._hold = KP * arm[-1]
@@ -625,9 +652,12 @@ class PlanPolicy:
         k = self._index(tau)
         if self.times[0] <= t < self.move_end and k < len(self.times) - 1:
             alpha = (tau - self.times[k]) / self.durations[k]
-            q_ref = self.qpos[k] + alpha * (self.qpos[k + 1] - self.qpos[k])
+            d = self.durations[k]
+            points = np.stack([self.qpos[k], d * self.knot_velocities[k], self.qpos[k + 1], d * self.knot_velocities[k + 1]])
+            value, slope = hermite(alpha)
+            q_ref = value @ points
             wrench = self.wrenches[k] + alpha * (self.wrenches[k + 1] - self.wrenches[k])
-            return q_ref, self.velocities[k] * rate, wrench
+            return q_ref, (slope @ points) * (rate / d), wrench
         nq = self.model.nq
         if t < self.times[0]:
             return self.qpos[0], np.zeros(nq), np.zeros(6)  # the object rests: the hand carries nothing
@@ -653,7 +683,7 @@ class PlanPolicy:
 
     # -- the policy ----------------------------------------------------------------------------------------
     def __call__(self, timestep) -> np.ndarray:
-        """The action for ``timestep`` (``reference(t)`` computed piecewise: C + α D + r V, the same numbers)."""
+        """The action for ``timestep`` (``reference(t)`` from the per-step tables, the same numbers)."""
         obs = timestep.observation
         if timestep.first():
             self.reset()
@@ -663,8 +693,9 @@ class PlanPolicy:
             tau, rate = self.path_time(t)
             k = self._index(tau)
             alpha = (tau - self._times[k]) * self._inverse_durations[k]
-            reference = self._c[k] + alpha * self._d[k] + rate * self._c_velocity[k]
-            base = self._base[k] + alpha * self._base_step[k]
+            value, slope = hermite(alpha)
+            reference = value @ self._hermite_position[k] + rate * (slope @ self._hermite_velocity[k])
+            base = float(value @ self._hermite_base[k])
             if self.steps % FEEDFORWARD_EVERY == 0:
                 wrench = self.wrenches[k] + alpha * self._wrench_step[k]
         elif t < self._times[0]:

@@ -12,8 +12,13 @@ comparison, "the robot followed the same motion"; its report and log say ``grasp
 
 **Timing** (:class:`ReplayTiming`): phases ``close`` (the fingers close on the object resting on its
 support), ``move`` (the planned motion, quasi-static: the object at most 5 cm/s and 0.2 rad/s, the arm
-joints 0.3 rad/s, the base 5 cm/s), ``hold`` (1 s at the goal), ``release`` (the fingers open, then the
-hand backs off 5 cm along its approach axis), ``rest`` (1 s: the object must stay at the goal by itself).
+joints 0.3 rad/s, the base 5 cm/s; the arm's reference is the cubic Hermite through the trajectory's poses,
+so its velocity is continuous, and its speed ramps up from rest over the first 0.3 s and down over the
+last), ``hold`` (1 s at the goal), ``release`` (the fingers open, then the hand backs off 5 cm along its
+approach axis, a smoothstep no faster than the move), ``rest`` (1 s: the object must stay at the goal by
+itself). A velocity step in the reference is K_d Δq̇ of torque in one physics step, which the per-step
+peaks below see: the piecewise-linear reference of earlier versions put the flip's J2 at 1.01 of its limit
+for 2 ms, against the 0.95 the motion stage planned.
 
 **Control** (:class:`mjcplan.envs.PlanPolicy`): computed torque on the arm motors, τ = bias(q, q̇) + J_pᵀ F̂_h
 + J_rᵀ τ̂_h + K_p (q_ref − q) + K_d (q̇_ref − q̇), every physics step, from the environment's observations.

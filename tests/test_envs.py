@@ -223,7 +223,7 @@ def test_a_zero_torque_policy_drops_the_object_and_ends_with_discount_zero(plann
 
 
 def test_the_policy_is_its_schedule_s_feedforward_plus_pd(planned, policy):
-    """The policy's per-step arithmetic (C + alpha D per piece) against ``reference(t)``, in every phase;
+    """The policy's per-step arithmetic (its Hermite and smoothstep tables) against ``reference(t)``, in every phase;
     its feed-forward (its own model of the robot) against the environment's physics."""
     scene, _ = planned
     env = envs.load(scene, initial_qpos=policy.initial_qpos)
@@ -292,3 +292,25 @@ def test_view_without_a_display_says_so_in_one_line():
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("mjcplan: error:") and "no display" in lines[0], result.stderr
     assert "Traceback" not in result.stderr and result.stdout == ""
+
+
+def test_the_reference_velocity_is_continuous_and_starts_and_ends_at_rest(policy):
+    """A step in q̇_ref is K_d Δq̇ of torque in one physics step (the flip's J2 went 0.91 -> 1.01 of its limit
+    at a path pose with a piecewise-linear reference; crate_push's J4 1.59x at the back-off's start): the
+    reference passes through every pose with a continuous velocity, from rest at the move's start to rest at
+    the end of the back-off."""
+    eps = 1e-7
+    start, end = policy.times[0], policy.move_end
+    np.testing.assert_allclose(policy.reference(start + eps)[1], 0.0, atol=1e-5)
+    np.testing.assert_allclose(policy.reference(end - eps)[1], 0.0, atol=1e-5)
+    for k in range(1, len(policy.times) - 1, 7):  # path poses: both sides of each agree
+        tau = policy.times[k]
+        t = start + (tau - start) + 0.5 * policy.ramp if tau - start > policy.ramp else None
+        if t is None or t >= end - policy.ramp:
+            continue
+        before, after = policy.reference(t - eps), policy.reference(t + eps)
+        np.testing.assert_allclose(before[1], after[1], atol=1e-4)
+        np.testing.assert_allclose(after[0], policy.qpos[k], atol=1e-5)
+    back = policy.open_end
+    np.testing.assert_allclose(policy.reference(back + eps)[1], 0.0, atol=1e-5)
+    np.testing.assert_allclose(policy.reference(policy.release_end - eps)[1], 0.0, atol=1e-5)
