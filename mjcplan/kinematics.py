@@ -15,6 +15,8 @@ differential-IK loop to a TCP pose; :meth:`ArmModel.robot_collisions` lists robo
 
 from __future__ import annotations
 
+import copy
+import weakref
 from dataclasses import dataclass
 
 import mink
@@ -37,23 +39,40 @@ class IKResult:
     iterations: int
 
 
+# The compiled planning model per loaded scene (a ``Scene`` of another file or other poses is another key):
+# compiling it costs about 25 ms, a copy of it 2 ms. Each ArmModel gets its own copy, so no one shares state.
+_PLANNING_MODELS: "weakref.WeakKeyDictionary[Scene, mujoco.MjModel]" = weakref.WeakKeyDictionary()
+
+
+def planning_model(scene: Scene) -> mujoco.MjModel:
+    """A copy of the scene's planning model (see the module docstring), compiled once per ``Scene``."""
+    model = _PLANNING_MODELS.get(scene)
+    if model is None:
+        model = _PLANNING_MODELS[scene] = _compile_planning_model(scene)
+    return copy.copy(model)
+
+
+def _compile_planning_model(scene: Scene) -> mujoco.MjModel:
+    spec = mujoco.MjSpec.from_file(str(scene.path))
+    for name in COMPLIANCE_JOINTS:
+        spec.delete(spec.joint(name))
+    for element in list(spec.actuators) + list(spec.sensors) + list(spec.keys):
+        spec.delete(element)
+    obj = spec.body("object")
+    for joint in list(obj.joints):
+        spec.delete(joint)
+    obj.mocap = True
+    for body in GRIPPER_BODIES:
+        spec.add_exclude(bodyname1=body, bodyname2="object")
+    return spec.compile()
+
+
 class ArmModel:
     """See the module docstring."""
 
     def __init__(self, scene: Scene):
         self.scene = scene
-        spec = mujoco.MjSpec.from_file(str(scene.path))
-        for name in COMPLIANCE_JOINTS:
-            spec.delete(spec.joint(name))
-        for element in list(spec.actuators) + list(spec.sensors) + list(spec.keys):
-            spec.delete(element)
-        obj = spec.body("object")
-        for joint in list(obj.joints):
-            spec.delete(joint)
-        obj.mocap = True
-        for body in GRIPPER_BODIES:
-            spec.add_exclude(bodyname1=body, bodyname2="object")
-        self.model = spec.compile()
+        self.model = planning_model(scene)
         self.data = mujoco.MjData(self.model)
         self.base_qpos = int(self.model.joint("base_x").qposadr[0])
         self.arm_qpos = np.array([self.model.joint(n).qposadr[0] for n in ARM_JOINTS])
