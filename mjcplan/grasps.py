@@ -223,17 +223,31 @@ def annotate_grasps(
     kept = []
     hits = _GripperObjectTest(scene, boxes)
     winners = [best[bin_key] for bin_key in sorted(best)]
-    frames = np.array([np.column_stack([np.cross(axis, approach), axis, approach]) for _, axis, approach, _, _ in winners])
-    rotations = _rot_from_mat(frames.reshape(-1, 3, 3)) if winners else []
-    for (centre, _, _, depth, width), rot in zip(winners, rotations):
+    for (centre, _, _, depth, width), tcp, rot in zip(winners, *_winner_frames(winners)):
         _check_deadline(deadline, "annotation")
-        tcp = make_pose(centre, rot)
-        if not hits(tcp):
+        if not hits(tcp, rot):
             kept.append((tcp, width, depth))
     grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(kept)]
     if use_cache:
         _write_annotation(cache, grasps, infeasible_width)
     return GraspSet(grasps, infeasible_width, params)
+
+
+def _winner_frames(winners: list) -> tuple[np.ndarray, np.ndarray]:
+    """The bins' winners' TCP poses (n, 7), frame (x = y × z, y = closing axis, z = approach) at the centre,
+    qw >= 0 as :func:`make_pose` gives them, and each pose's rotation matrix as :func:`rotation` gives it
+    (n, 3, 3): the same arithmetic as one winner at a time, for all at once."""
+    if not winners:
+        return np.zeros((0, 7)), np.zeros((0, 3, 3))
+    from scipy.spatial.transform import Rotation
+
+    centres, axes, approaches = (np.array([w[k] for w in winners], dtype=float) for k in range(3))
+    frames = np.stack([np.cross(axes, approaches), axes, approaches], axis=2)
+    xyzw = _rot_from_mat(frames).as_quat()
+    quats = xyzw[:, [3, 0, 1, 2]]
+    quats[quats[:, 0] < 0] *= -1.0
+    poses = np.concatenate([centres, quats], axis=1)
+    return poses, Rotation.from_quat(quats[:, [1, 2, 3, 0]]).as_matrix()
 
 
 def _annotation_key(mesh: trimesh.Trimesh, params: dict, boxes: list) -> str:
@@ -294,7 +308,9 @@ def _best_per_bin(mesh: trimesh.Trimesh, points, closing, widths, params: dict, 
     theta = np.arange(steps) * params["approach_step"]
     approaches = (np.cos(theta)[None, :, None] * u0[:, None, :] + np.sin(theta)[None, :, None] * u1[:, None, :]).reshape(-1, 3)
     ray_centres = np.repeat(centres, steps, axis=0)
-    exits, exit_ray, _ = _first_hits(mesh, ray_centres, -approaches, deadline, need_faces=False)
+    # Only depths up to max_depth are kept: the rays' hits beyond it need not be the first (1 mm to spare).
+    exits, exit_ray, _ = _first_hits(mesh, ray_centres, -approaches, deadline, need_faces=False,
+                                     reach=params["max_depth"] + 1e-3)
     depths = np.full(len(ray_centres), np.inf)
     depths[exit_ray] = np.linalg.norm(exits - ray_centres[exit_ray], axis=1)
     # Bin key (centre cell, approach step, closing axis to 1e-3); per bin the depth closest to the target,
@@ -342,14 +358,39 @@ def _ray_bounds(origins: np.ndarray, directions: np.ndarray, bounds: np.ndarray,
     return np.hstack((on_plane.min(axis=1), on_plane.max(axis=1))) + np.array([-1, -1, -1, 1, 1, 1]) * buffer
 
 
-def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, need_faces: bool = True):
+def _overlapping(boxes: np.ndarray, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(ray, face) index pairs whose boxes meet (``boxes`` (n, 6) against faces' ``low``/``high`` (f, 3)),
+    by ray then face: one face at a time (a column of six comparisons) rather than an (n, f, 3) array."""
+    meets = np.empty((len(low), len(boxes)), dtype=bool)
+    columns = [np.ascontiguousarray(boxes[:, k]) for k in range(6)]
+    for f in range(len(low)):
+        row = meets[f]
+        np.less_equal(columns[0], high[f, 0], out=row)
+        for k in range(1, 6):
+            row &= columns[k] <= high[f, k] if k < 3 else columns[k] >= low[f, k - 3]
+    return np.nonzero(meets.T)  # row-major in (ray, face), as the (n, f, 3) test's
+
+
+def _segment_bounds(origins: np.ndarray, directions: np.ndarray, reach: float, buffer: float = 1e-5) -> np.ndarray:
+    """Each ray's bounding box (n, 6) from ``2 buffer`` behind its origin to ``reach + 2 buffer`` along it,
+    padded by ``buffer``: it holds every point of the ray at a distance in (-1 µm, ``reach``] (where a hit
+    counts) with ``buffer`` to spare, so a face with such a hit has a box that meets it."""
+    ends = np.stack([origins - 2 * buffer * directions, origins + (reach + 2 * buffer) * directions], axis=1)
+    return np.hstack((ends.min(axis=1), ends.max(axis=1))) + np.array([-1, -1, -1, 1, 1, 1]) * buffer
+
+
+def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, need_faces: bool = True,
+                          reach: float | None = None):
     """The first hit of every ray, as trimesh's ray query finds it, with its own steps: the candidate faces
     are those whose bounding box meets the ray's (``ray_bounds``, which starts 10 µm along the ray, so
     the face a ray leaves from is not one), then ``planes_lines``, the barycentric test within
     ``tol.zero`` and hits from 1 µm behind the origin on; only the candidate search (an r-tree walk,
     one Python call per ray) is replaced by one box-overlap test of every (ray, face) pair. Where two
     faces tie for a ray's first hit (panels that meet), trimesh's pick depends on its r-tree's order:
-    those rays are asked of trimesh itself."""
+    those rays are asked of trimesh itself. With ``reach`` (m, unit directions), a ray whose first hit is
+    farther than ``reach`` may come back with a later hit or none: only the pairs whose box meets the ray's
+    first ``reach`` (:func:`_segment_bounds`) are tested, and of those the ones the full test keeps, so
+    every hit within ``reach`` and its pick are the same as without it."""
     from trimesh.constants import tol
     from trimesh.intersections import planes_lines
     from trimesh.triangles import points_to_barycentric
@@ -357,8 +398,12 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
     triangles, normals = mesh.triangles, mesh.face_normals
     boxes = _ray_bounds(origins, directions, np.stack([triangles.min(axis=(0, 1)), triangles.max(axis=(0, 1))]))
     low, high = triangles.min(axis=1), triangles.max(axis=1)
-    overlap = np.all((boxes[:, None, :3] <= high[None]) & (boxes[:, None, 3:] >= low[None]), axis=2)
-    ray, face = np.nonzero(overlap)
+    if reach is None:
+        ray, face = _overlapping(boxes, low, high)
+    else:
+        ray, face = _overlapping(_segment_bounds(origins, directions, reach), low, high)
+        full = np.all((boxes[ray, :3] <= high[face]) & (boxes[ray, 3:] >= low[face]), axis=1)
+        ray, face = ray[full], face[full]
     location, valid = planes_lines(triangles[face, 0], normals[face], origins[ray], directions[ray])
     ray, face = ray[valid], face[valid]
     barycentric = points_to_barycentric(triangles[face], location)
@@ -383,10 +428,12 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
 
 
 def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None,
-                need_faces: bool = True):
+                need_faces: bool = True, reach: float | None = None):
     """trimesh's first hit of every ray (locations (k, 3), ray indices, faces), queried in chunks with the
     deadline checked between them (each ray's hit is independent of the others, so chunks change nothing).
-    Without ``need_faces`` the face of a hit two faces tie for may be either (the location is the same)."""
+    Without ``need_faces`` the face of a hit two faces tie for may be either (the location is the same).
+    With ``reach`` (m) only hits within it are sure to be the first (:func:`_first_hits_all_faces`); a ray
+    whose first hit is farther may come back with a later hit or none."""
     points, rays, faces = [np.zeros((0, 3))], [np.zeros(0, dtype=int)], [np.zeros(0, dtype=int)]
     brute = len(mesh.faces) <= BRUTE_FORCE_FACES
     chunk = max(1, BRUTE_FORCE_PAIRS // len(mesh.faces)) if brute else RAY_CHUNK
@@ -394,7 +441,7 @@ def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarr
         _check_deadline(deadline, "annotation")
         if brute:
             hit, ray, face = _first_hits_all_faces(mesh, origins[start : start + chunk], directions[start : start + chunk],
-                                                   need_faces)
+                                                   need_faces, reach)
         else:
             hit, ray, face = mesh.ray.intersects_location(origins[start : start + chunk],
                                                           directions[start : start + chunk], multiple_hits=False)
@@ -411,17 +458,19 @@ class _GripperObjectTest:
     def __init__(self, scene: Scene, boxes: list):
         self.gripper = [fcl.CollisionObject(fcl.Box(*(2 * size)), fcl.Transform()) for size, _ in boxes]
         self.local = [(rotation(pose).as_matrix(), np.asarray(pose[:3], dtype=float)) for _, pose in boxes]
+        self.request = fcl.CollisionRequest()  # read only by collide: one for every call
         reference = FclCrustModel(scene)
         self.parts = reference.object  # fcl objects of the object geoms, placed in the object frame
         for part, (_, local) in zip(self.parts, reference.object_parts):
             part.setTransform(local)
 
-    def __call__(self, tcp: np.ndarray) -> bool:
-        rot = rotation(tcp).as_matrix()
+    def __call__(self, tcp: np.ndarray, rot: np.ndarray | None = None) -> bool:
+        """Whether the gripper at ``tcp`` cuts the object; ``rot``: the pose's rotation matrix, if known."""
+        rot = rotation(tcp).as_matrix() if rot is None else rot
         for obj, (local_rot, local_pos) in zip(self.gripper, self.local):
             obj.setTransform(fcl.Transform(rot @ local_rot, rot @ local_pos + tcp[:3]))
             for part in self.parts:
-                if fcl.collide(obj, part, fcl.CollisionRequest(), fcl.CollisionResult()):
+                if fcl.collide(obj, part, self.request, fcl.CollisionResult()):
                     return True
         return False
 
