@@ -91,6 +91,11 @@ class ArmModel:
         self._torques = JointTorqueLimit(self.model, "tcp", self.arm_dof, scene.robot.torque_limits)
         self.configuration = mink.Configuration(self.model)
         self.q_rest = self.rest_configuration()
+        self._ik_problems: dict = {}
+        self._rest_gripper = None  # (q_rest bytes, inverse TCP pose, gripper geom positions, matrices) at q_rest
+        self._rbound = np.where(self.model.geom_rbound > 0, self.model.geom_rbound, np.inf)
+        self.static_environment = bool(np.all(self.model.body_weldid[self.model.geom_bodyid[self.environment_geoms]] == 0))
+        self.environment_names = {int(g): self.model.geom(int(g)).name or f"geom{g}" for g in self.environment_geoms}
         self.joint_range = self.model.jnt_range[[self.model.joint(n).id for n in ("base_x",) + ARM_JOINTS]].copy()
 
     # ------------------------------------------------------------------ configurations
@@ -135,8 +140,13 @@ class ArmModel:
     def tcp_pose_error(self, q: np.ndarray, target: np.ndarray) -> tuple[float, float]:
         self.data.qpos[:] = q
         mujoco.mj_kinematics(self.model, self.data)
-        pos = self.data.site_xpos[self.tcp_site]
-        return float(np.linalg.norm(pos - target[:3])), quat_angle(target[3:7], _mat_to_quat(self.data.site_xmat[self.tcp_site]))
+        return self.site_error(self.data, target)
+
+    def site_error(self, data: mujoco.MjData, target: np.ndarray) -> tuple[float, float]:
+        """(m, rad) from the TCP of ``data`` (this model's, kinematics done: a mink Configuration's after
+        ``update``) to ``target``: :meth:`tcp_pose_error` without running the kinematics again."""
+        pos = data.site_xpos[self.tcp_site]
+        return float(np.linalg.norm(pos - target[:3])), quat_angle(target[3:7], _mat_to_quat(data.site_xmat[self.tcp_site]))
 
     # ------------------------------------------------------------------ IK
 
@@ -153,22 +163,31 @@ class ArmModel:
         """Differential IK (mink, daqp) to put the TCP at ``target``; joints within range, base along x."""
         config = self.configuration
         config.update(self.with_fingers(q_init))
-        frame = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3)
+        frame, posture, limits = self._ik_problem(posture_cost)
         frame.set_target(to_se3(target))
-        posture = mink.PostureTask(self.model, cost=posture_cost)
         posture.set_target(self.q_rest)
-        limits = [mink.ConfigurationLimit(self.model)]
         pos_err = rot_err = np.inf
         for iteration in range(1, max_iterations + 1):
             velocity = mink.solve_ik(config, [frame, posture], dt, "daqp", damping=1e-4, limits=limits)
-            config.integrate_inplace(velocity, dt)
+            # config.integrate_inplace, without its kinematics: the update below redoes them anyway.
+            mujoco.mj_integratePos(self.model, config.data.qpos, velocity, dt)
             config.update(self.with_fingers(config.q))  # the fingers hold the grasp width
-            pos_err, rot_err = self.tcp_pose_error(config.q, target)
+            pos_err, rot_err = self.site_error(config.data, target)
             if pos_err < position_tolerance and rot_err < rotation_tolerance:
                 return IKResult(True, config.q.copy(), pos_err, rot_err, iteration)
             if iteration > 30 and np.linalg.norm(velocity) < 1e-4:
                 break  # stalled: a joint limit or the reach stops it
         return IKResult(False, config.q.copy(), pos_err, rot_err, max_iterations)
+
+    def _ik_problem(self, posture_cost: float):
+        """:meth:`solve_tcp`'s tasks and limits, built once per posture cost (they keep nothing between
+        solves but the targets, which every solve sets)."""
+        problem = self._ik_problems.get(posture_cost)
+        if problem is None:
+            frame = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3)
+            posture = mink.PostureTask(self.model, cost=posture_cost)
+            problem = self._ik_problems[posture_cost] = (frame, posture, [mink.ConfigurationLimit(self.model)])
+        return problem
 
     # ------------------------------------------------------------------ statics
 
@@ -210,26 +229,41 @@ class ArmModel:
         """{environment geom: the smallest signed distance (m) of any gripper geom to it} for the geoms within
         ``distmax`` of the gripper alone with its TCP at ``tcp_pose``; negative is penetration."""
         self.set_object(object_pose if object_pose is not None else np.array([0, 0, -100.0, 1, 0, 0, 0]))
-        self.data.qpos[:] = self.q_rest
-        mujoco.mj_kinematics(self.model, self.data)
         # Gripper geom poses relative to the TCP, then moved rigidly to the target TCP.
-        tcp_now = np.concatenate([self.data.site_xpos[self.tcp_site], _mat_to_quat(self.data.site_xmat[self.tcp_site])])
-        move = compose(tcp_pose, inverse(tcp_now))
+        tcp_inverse, geom_pos, geom_mat = self._gripper_at_rest()
+        move = compose(tcp_pose, tcp_inverse)
         distances: dict[str, float] = {}
         fromto = np.zeros(6)
         rot_move = rotation(move)
-        geom_pos = self.data.geom_xpos.copy()
-        geom_mat = self.data.geom_xmat.copy()
-        for g in self.gripper_geoms:
-            self.data.geom_xpos[g] = rot_move.apply(geom_pos[g]) + move[:3]
-            self.data.geom_xmat[g] = (rot_move.as_matrix() @ geom_mat[g].reshape(3, 3)).ravel()
-        for g in self.gripper_geoms:
-            for other in self.environment_geoms:  # not the object: fingers and palm may touch what they hold
+        matrix = rot_move.as_matrix()
+        for g, pos, mat in zip(self.gripper_geoms, geom_pos, geom_mat):
+            self.data.geom_xpos[g] = rot_move.apply(pos) + move[:3]
+            self.data.geom_xmat[g] = (matrix @ mat.reshape(3, 3)).ravel()
+        # A pair whose bounding spheres are more than distmax apart is farther than distmax: mj_geomDistance
+        # would return distmax, which is not kept. (A plane's rbound is 0: always asked.)
+        gaps = (np.linalg.norm(self.data.geom_xpos[self.gripper_geoms][:, None] - self.data.geom_xpos[self.environment_geoms][None], axis=2)
+                - self._rbound[self.gripper_geoms][:, None] - self._rbound[self.environment_geoms][None])
+        for g, gap in zip(self.gripper_geoms, gaps):
+            for other in self.environment_geoms[gap <= distmax]:  # not the object: fingers and palm may touch what they hold
                 distance = mujoco.mj_geomDistance(self.model, self.data, int(g), int(other), distmax, fromto)
                 if distance < distmax:
-                    name = self.model.geom(other).name or f"geom{other}"
+                    name = self.environment_names[int(other)]
                     distances[name] = min(distance, distances.get(name, np.inf))
         return distances
+
+    def _gripper_at_rest(self):
+        """(inverse TCP pose, gripper geom positions (k, 3), matrices (k, 9)) at ``q_rest``, with the
+        environment's geoms placed at ``q_rest``. The kinematics run once per ``q_rest`` (the fingers'
+        opening changes it) when the environment is welded to the world: any kinematics of this data then
+        leave its geoms where they are at ``q_rest``."""
+        key = self.q_rest.tobytes()
+        if self._rest_gripper is None or self._rest_gripper[0] != key or not self.static_environment:
+            self.data.qpos[:] = self.q_rest
+            mujoco.mj_kinematics(self.model, self.data)
+            tcp_now = np.concatenate([self.data.site_xpos[self.tcp_site], _mat_to_quat(self.data.site_xmat[self.tcp_site])])
+            self._rest_gripper = (key, inverse(tcp_now), self.data.geom_xpos[self.gripper_geoms].copy(),
+                                  self.data.geom_xmat[self.gripper_geoms].copy())
+        return self._rest_gripper[1:]
 
 
 def _mat_to_quat(mat9: np.ndarray) -> np.ndarray:

@@ -24,6 +24,7 @@ import time
 from dataclasses import dataclass
 
 import mink
+import mujoco
 import numpy as np
 
 from .kinematics import ArmModel
@@ -99,7 +100,7 @@ def optimise_robot_motion(scene: Scene, candidate, path: np.ndarray, hand_forces
         arm.set_object(path[i])
         configuration.data.mocap_pos[:] = arm.data.mocap_pos
         configuration.data.mocap_quat[:] = arm.data.mocap_quat
-        pos_err, rot_err = arm.tcp_pose_error(configuration.q, target)
+        pos_err, rot_err = arm.site_error(configuration.data, target)  # its kinematics are at configuration.q
         for _ in range(max_iterations):
             if pos_err < POSITION_TOLERANCE * 0.2 and rot_err < ROTATION_TOLERANCE * 0.2:
                 break
@@ -107,9 +108,10 @@ def optimise_robot_motion(scene: Scene, candidate, path: np.ndarray, hand_forces
                 dq = mink.solve_ik(configuration, [frame], 1.0, "daqp", damping=1e-3, limits=limits)
             except mink.NoSolutionFound:
                 break
-            configuration.integrate_inplace(dq, 1.0)
+            # configuration.integrate_inplace, without its kinematics: the update below redoes them anyway.
+            mujoco.mj_integratePos(model, configuration.data.qpos, dq, 1.0)
             configuration.update(arm.with_fingers(configuration.q))
-            pos_err, rot_err = arm.tcp_pose_error(configuration.q, target)
+            pos_err, rot_err = arm.site_error(configuration.data, target)
         qs[i] = configuration.q
         taus[i] = torque.torques(configuration.q)
         pos_errors[i], rot_errors[i] = pos_err, rot_err
