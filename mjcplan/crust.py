@@ -183,9 +183,9 @@ class FclCrustModel:
     def _fcl_geometry(model: mujoco.MjModel, geom: int, world: bool):
         gtype = model.geom_type[geom]
         size = model.geom_size[geom]
-        data = mujoco.MjData(model)
-        mujoco.mj_kinematics(model, data)
         if world:
+            data = mujoco.MjData(model)
+            mujoco.mj_kinematics(model, data)
             pos, mat = data.geom_xpos[geom].copy(), data.geom_xmat[geom].reshape(3, 3).copy()
         else:
             mat = np.zeros(9)

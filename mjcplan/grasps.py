@@ -218,30 +218,28 @@ def annotate_grasps(
     _check_deadline(deadline, "annotation")
     max_width = scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE
     points, closing, widths, infeasible_width = _antipodal_pairs(mesh, params, max_width, deadline)
-    best = _best_per_bin(mesh, points, closing, widths, params, deadline)
+    centres, axes, approaches, depths, widths = _best_per_bin(mesh, points, closing, widths, params, deadline)
     # The gripper's own geometry only for the bins' winners (the expensive test).
     kept = []
     hits = _GripperObjectTest(scene, boxes)
-    winners = [best[bin_key] for bin_key in sorted(best)]
-    for (centre, _, _, depth, width), tcp, rot in zip(winners, *_winner_frames(winners)):
+    for tcp, rot, depth, width in zip(*_winner_frames(centres, axes, approaches), depths.tolist(), widths.tolist()):
         _check_deadline(deadline, "annotation")
         if not hits(tcp, rot):
-            kept.append((tcp, width, depth))
+            kept.append((tcp.copy(), width, depth))
     grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(kept)]
     if use_cache:
         _write_annotation(cache, grasps, infeasible_width)
     return GraspSet(grasps, infeasible_width, params)
 
 
-def _winner_frames(winners: list) -> tuple[np.ndarray, np.ndarray]:
+def _winner_frames(centres: np.ndarray, axes: np.ndarray, approaches: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The bins' winners' TCP poses (n, 7), frame (x = y × z, y = closing axis, z = approach) at the centre,
     qw >= 0 as :func:`make_pose` gives them, and each pose's rotation matrix as :func:`rotation` gives it
     (n, 3, 3): the same arithmetic as one winner at a time, for all at once."""
-    if not winners:
+    if not len(centres):
         return np.zeros((0, 7)), np.zeros((0, 3, 3))
     from scipy.spatial.transform import Rotation
 
-    centres, axes, approaches = (np.array([w[k] for w in winners], dtype=float) for k in range(3))
     frames = np.stack([np.cross(axes, approaches), axes, approaches], axis=2)
     xyzw = _rot_from_mat(frames).as_quat()
     quats = xyzw[:, [3, 0, 1, 2]]
@@ -297,8 +295,9 @@ def _antipodal_pairs(mesh: trimesh.Trimesh, params: dict, max_width: float, dead
 
 def _best_per_bin(mesh: trimesh.Trimesh, points, closing, widths, params: dict, deadline: float | None) -> dict:
     """Steps 2-4 up to the gripper test: every (pair, approach) at once (one batch of rays for the
-    material's edge behind the TCP), binned, the depth closest to the target kept per bin:
-    bin -> (centre, closing axis, approach, depth, width)."""
+    material's edge behind the TCP), binned, the depth closest to the target kept per bin. The bins'
+    winners in the order of their keys ((centre cell), approach step, (closing axis)), as arrays:
+    centres (n, 3), closing axes (n, 3), approaches (n, 3), depths (n,), widths (n,)."""
     centres = points + closing * widths[:, None] / 2
     helper = np.eye(3)[np.argmin(np.abs(closing), axis=1)]
     u0 = np.cross(closing, helper)
@@ -314,7 +313,8 @@ def _best_per_bin(mesh: trimesh.Trimesh, points, closing, widths, params: dict, 
     depths = np.full(len(ray_centres), np.inf)
     depths[exit_ray] = np.linalg.norm(exits - ray_centres[exit_ray], axis=1)
     # Bin key (centre cell, approach step, closing axis to 1e-3); per bin the depth closest to the target,
-    # the first such ray on a tie. One lexsort: bins in key order, then by that cost, then by ray.
+    # the first such ray on a tie. One lexsort: bins in key order (the keys' tuple order: the columns
+    # compared in turn), then by that cost, then by ray; a bin's winner is its first row.
     rays = np.flatnonzero((depths >= params["min_depth"]) & (depths <= params["max_depth"]))
     pair, k = np.divmod(rays, steps)
     cells = np.floor(centres[pair] / params["spacing"]).astype(int)
@@ -325,11 +325,8 @@ def _best_per_bin(mesh: trimesh.Trimesh, points, closing, widths, params: dict, 
     keys = np.column_stack(columns)[order]
     first = np.ones(len(order), dtype=bool)
     first[1:] = np.any(keys[1:] != keys[:-1], axis=1)
-    best: dict = {}
-    for r, p, key in zip(rays[order][first], pair[order][first], keys[first]):
-        bin_key = (tuple(int(c) for c in key[:3]), int(key[3]), tuple(float(a) for a in key[4:]))
-        best[bin_key] = (centres[p], closing[p], approaches[r], float(depths[r]), float(widths[p]))
-    return best
+    r, p = rays[order][first], pair[order][first]
+    return centres[p], closing[p], approaches[r], depths[r], widths[p]
 
 
 RAY_CHUNK = 4000  # rays per query: about 0.2 s each, so the deadline is checked that often
@@ -459,10 +456,9 @@ class _GripperObjectTest:
         self.gripper = [fcl.CollisionObject(fcl.Box(*(2 * size)), fcl.Transform()) for size, _ in boxes]
         self.local = [(rotation(pose).as_matrix(), np.asarray(pose[:3], dtype=float)) for _, pose in boxes]
         self.request = fcl.CollisionRequest()  # read only by collide: one for every call
-        reference = FclCrustModel(scene)
-        self.parts = reference.object  # fcl objects of the object geoms, placed in the object frame
-        for part, (_, local) in zip(self.parts, reference.object_parts):
-            part.setTransform(local)
+        # The object's geoms as FclCrustModel builds them (not its environment's), placed in the object frame.
+        self.parts = [fcl.CollisionObject(geometry, local) for geometry, local in
+                      (FclCrustModel._fcl_geometry(scene.model, int(g), world=False) for g in scene.object.geom_ids)]
 
     def __call__(self, tcp: np.ndarray, rot: np.ndarray | None = None) -> bool:
         """Whether the gripper at ``tcp`` cuts the object; ``rot``: the pose's rotation matrix, if known."""
