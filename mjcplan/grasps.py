@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import fcl
+import mujoco
 import numpy as np
 import trimesh
 
@@ -100,6 +101,13 @@ class Grasp:
     def tcp_pose(self, object_pose: np.ndarray) -> np.ndarray:
         """The TCP pose in the world for the object at ``object_pose``."""
         return compose(object_pose, self.tcp_in_object)
+
+    def tcp_position(self, object_pose: np.ndarray) -> np.ndarray:
+        """``tcp_pose(object_pose)[:3]``, the same arithmetic (the object's quaternion applied to the grasp's
+        position, as mink's SE3 product does), without building the transforms."""
+        position = np.empty(3)
+        mujoco.mju_rotVecQuat(position, np.asarray(self.tcp_in_object[:3], dtype=float), np.asarray(object_pose[3:7], dtype=float))
+        return position + object_pose[:3]
 
 
 @dataclass(frozen=True, eq=False)
@@ -542,7 +550,7 @@ def _hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray, next_pose: np.ndar
     kinetic friction (what the grip must overcome when the object is pushed along its support)."""
     from .constraints import slip_directions
 
-    tcp = grasp.tcp_pose(pose)[:3]
+    tcp = grasp.tcp_position(pose)
     thickness = max(dynamic_thickness(scene, tcp), 1e-3)
     state = classify(scene, pose, thickness)
     directions = None if next_pose is None else slip_directions(pose, next_pose, state.contacts)
@@ -634,7 +642,7 @@ class LazyCandidates:
             grasp = self.grasps[self._ranked]
             _check_deadline(deadline, f"filtering ({self._ranked} of {len(self.grasps)} grasps ranked)")
             self._ranked += 1
-            reach = sum(10.0 for probe, _ in self.probes if not reach_possible(scene, grasp.tcp_pose(probe)[:3]))
+            reach = sum(10.0 for probe, _ in self.probes if not reach_possible(scene, grasp.tcp_position(probe)))
             heapq.heappush(self._bounds, (reach, grasp.index, -1, grasp, (), reach))
 
     def _refine(self) -> None:

@@ -237,7 +237,7 @@ class ArmModel:
         rot_move = rotation(move)
         matrix = rot_move.as_matrix()
         for g, pos, mat in zip(self.gripper_geoms, geom_pos, geom_mat):
-            self.data.geom_xpos[g] = rot_move.apply(pos) + move[:3]
+            self.data.geom_xpos[g] = matrix @ pos + move[:3]  # = rot_move.apply(pos), bit for bit (one vector)
             self.data.geom_xmat[g] = (matrix @ mat.reshape(3, 3)).ravel()
         # A pair whose bounding spheres are more than distmax apart is farther than distmax: mj_geomDistance
         # would return distmax, which is not kept. (A plane's rbound is 0: always asked.)

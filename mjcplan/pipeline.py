@@ -335,7 +335,7 @@ def grasp_independent(scene: Scene, cause, thickness, grasps, pose: np.ndarray) 
         return False
     if thickness != DYNAMIC:
         return True
-    largest = max((dynamic_thickness(scene, g.tcp_pose(pose)[:3]) for g in grasps), default=0.0)
+    largest = max((dynamic_thickness(scene, g.tcp_position(pose)) for g in grasps), default=0.0)
     return cause.value > largest
 
 
