@@ -37,6 +37,7 @@ zero for every grasp and does not rank them. Two terms rank them instead:
 from __future__ import annotations
 
 import hashlib
+import heapq
 import logging
 import os
 import time
@@ -609,10 +610,12 @@ class LazyCandidates:
     grasp first gets the probes' reach terms, a lower bound of its score. Then, best bound first, a grasp
     gets its next stage: the cheap tests at start and goal (:func:`precheck_grasp`, which may reject it),
     one probe's force (the bound becomes the largest term so far plus the reach terms), and after the
-    last probe IK at start and goal and the posture term (its score). ``self[k]`` is handed out once no grasp's
+    last probe IK at the start (the bound adds the start's posture), IK at the goal (the whole posture),
+    then the hand forces at start and goal (its score). ``self[k]`` is handed out once no grasp's
     bound can beat it (ties broken by grasp index, as the full sort): the order is exactly the full
-    filter's, and a grasp whose bound is already high (a probe beyond the payload or out of reach) never
-    costs an IK solve. Work done is kept, so a second plan of the scene repeats none. Past ``deadline``,
+    filter's, a grasp whose bound is already high (a probe beyond the payload or out of reach) never
+    costs an IK solve, and one whose posture already puts it behind never costs the start's and goal's
+    force QPs. Work done is kept, so a second plan of the scene repeats none. Past ``deadline``,
     :class:`GraspFilteringTimeout`; a later call may pass a later deadline and go on."""
 
     def __init__(self, scene: Scene, grasps: list | None = None, deadline: float | None = None):
@@ -627,6 +630,7 @@ class LazyCandidates:
         self.rejected: list = []  # (Grasp, "start"|"goal", PoseCheck), in the order they were found
         self.checked: list = []  # GraspCandidate, best first: self[k] for k < len(self.checked)
         self._bounds: list = []  # heap of (bound, index, next stage, grasp, probe terms, reach terms)
+        self._final: dict = {}  # grasp index -> (start PoseCheck, start posture) then (start, goal PoseCheck, posture)
         self._scored: list = []  # heap of (score, index, candidate) checked, not yet handed out
         self._ranked = 0  # grasps with their reach terms
         self._prechecked = 0  # grasps through the cheap tests (the progress log counts them)
@@ -635,8 +639,6 @@ class LazyCandidates:
 
     def rank(self, deadline: float | None = None) -> None:
         """The probes' reach for every grasp not yet ranked (resumes where a deadline stopped it)."""
-        import heapq
-
         scene = self.scene
         while self._ranked < len(self.grasps):
             grasp = self.grasps[self._ranked]
@@ -648,8 +650,6 @@ class LazyCandidates:
     def _refine(self) -> None:
         """The next stage of the grasp with the lowest bound: the cheap tests at start and goal, a probe's
         force, or its final check."""
-        import heapq
-
         bound, index, stage, grasp, terms, reach = heapq.heappop(self._bounds)
         if stage < 0:
             scene = self.scene
@@ -670,26 +670,42 @@ class LazyCandidates:
             terms = terms + (min(_hand_force(self.scene, grasp, probe, ahead) / self.scene.robot.max_hand_force, 10.0),)
             heapq.heappush(self._bounds, (max(terms) + reach, index, stage + 1, grasp, terms, reach))
             return
-        candidate = self._check(max(terms) + reach, grasp)
-        if candidate is not None:
-            heapq.heappush(self._scored, (candidate.score, index, candidate))
+        final = stage - len(self.probes)
+        bound = self._check(final, max(terms) + reach, grasp)
+        if final < 2 and bound is not None:
+            heapq.heappush(self._bounds, (bound, index, stage + 1, grasp, terms, reach))
 
-    def _check(self, lever: float, grasp: Grasp) -> GraspCandidate | None:
-        """IK at start and goal, then the score (the full filter's sum, in its order of terms)."""
-        scene, arm = self.scene, self.arm
-        checks = {}
-        for where, pose in (("start", scene.start_pose), ("goal", scene.goal_pose)):
-            checks[where] = _ik_check(scene, grasp, pose, arm)
-            if checks[where].status != FEASIBLE:
-                self.rejected.append((grasp, where, checks[where]))
-                return None
-        start, goal = checks["start"], checks["goal"]
-        f_start, f_goal = _hand_force(scene, grasp, scene.start_pose), _hand_force(scene, grasp, scene.goal_pose)
+    def _posture(self, check: PoseCheck) -> float:
+        """The posture term at one IK solution: the largest torque ratio holding the design load."""
+        scene = self.scene
         design = np.array([0.0, 0.0, min(scene.robot.max_hand_force, scene.object.weight / 2)])
-        limits = scene.robot.torque_limits
-        posture = max(np.max(np.abs(arm.joint_torques(check.q, design)) / limits) for check in (start, goal))
+        return np.max(np.abs(self.arm.joint_torques(check.q, design)) / scene.robot.torque_limits)
+
+    def _check(self, final: int, lever: float, grasp: Grasp) -> float | None:
+        """The last stages, each a lower bound of the score (the full filter's sum, in its order of terms):
+        ``final`` 0, IK at the start (``lever`` + its posture); 1, IK at the goal (``lever`` + the posture);
+        2, the hand forces at start and goal, and the candidate is scored. Returns the new bound, or None
+        (rejected, or scored)."""
+        scene = self.scene
+        where, pose = (("start", scene.start_pose), ("goal", scene.goal_pose), (None, None))[final]
+        if where is not None:
+            check = _ik_check(scene, grasp, pose, self.arm)
+            if check.status != FEASIBLE:
+                self.rejected.append((grasp, where, check))
+                self._final.pop(grasp.index, None)
+                return None
+            if final == 0:
+                self._final[grasp.index] = (check, self._posture(check))
+                return self._final[grasp.index][1] + lever
+            start, posture_start = self._final[grasp.index]
+            posture = max(posture_start, self._posture(check))  # max over (start, goal): the first on a tie
+            self._final[grasp.index] = (start, check, posture)
+            return posture + lever
+        start, goal, posture = self._final.pop(grasp.index)
+        f_start, f_goal = _hand_force(scene, grasp, scene.start_pose), _hand_force(scene, grasp, scene.goal_pose)
         score = posture + lever + (10.0 if not np.isfinite(max(f_start, f_goal)) else 0.0)
-        return GraspCandidate(grasp, start, goal, f_start, f_goal, score)
+        heapq.heappush(self._scored, (score, grasp.index, GraspCandidate(grasp, start, goal, f_start, f_goal, score)))
+        return None
 
     def __getitem__(self, k):
         """The k-th best candidate (``IndexError`` past the last), or a list for a slice ``[:n]``;
@@ -720,8 +736,6 @@ class LazyCandidates:
         return len(self.checked) + len(self._scored) + len(self._bounds) + len(self.grasps) - self._ranked
 
     def get(self, k: int, deadline: float | None = None) -> GraspCandidate:
-        import heapq
-
         self.rank(deadline)
         while len(self.checked) <= k:
             best = self._scored[0][:2] if self._scored else None
