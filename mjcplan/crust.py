@@ -37,7 +37,7 @@ from .contacts import ContactSet
 from .errors import ParameterError
 from .outcomes import CrustStatus
 from .poses import UNIT_QUAT_TOLERANCE, as_pose, rotation
-from .scene import Scene, body_geoms, environment_geoms, geom_mesh, robot_root
+from .scene import Scene, body_geoms, environment_geoms, geom_mesh, robot_root, without_textures
 
 FREE, CONTACT, COLLISION = CrustStatus.FREE, CrustStatus.CONTACT, CrustStatus.COLLISION
 # Penetration shallower than this still counts as touching: poses resting exactly on a surface (the
@@ -109,7 +109,7 @@ class CrustModel:
     def __init__(self, scene: Scene, max_thickness: float = COMPILED_MARGIN):
         self.scene = scene
         self.max_thickness = max_thickness
-        spec = planning_spec(scene)
+        spec = without_textures(planning_spec(scene))  # never rendered
         for geom in spec.body("object").geoms:
             geom.margin = max_thickness
         self.model = spec.compile()

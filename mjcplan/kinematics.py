@@ -25,7 +25,8 @@ import numpy as np
 
 from .limits import JointTorqueLimit
 from .poses import compose, inverse, quat_angle, rotation, to_se3
-from .scene import ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, OBJECT_BODY, Scene, body_geoms, environment_geoms, robot_bodies
+from .scene import (ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, OBJECT_BODY, Scene, body_geoms, environment_geoms, robot_bodies,
+                    without_textures)
 
 GRIPPER_BODIES = ("gripper_base", "left_finger", "right_finger")
 
@@ -53,7 +54,7 @@ def planning_model(scene: Scene) -> mujoco.MjModel:
 
 
 def _compile_planning_model(scene: Scene) -> mujoco.MjModel:
-    spec = mujoco.MjSpec.from_file(str(scene.path))
+    spec = without_textures(mujoco.MjSpec.from_file(str(scene.path)))  # never rendered
     for name in COMPLIANCE_JOINTS:
         spec.delete(spec.joint(name))
     for element in list(spec.actuators) + list(spec.sensors) + list(spec.keys):

@@ -235,6 +235,17 @@ def geom_mesh(model: mujoco.MjModel, geom_id: int) -> trimesh.Trimesh:
     return mesh
 
 
+def without_textures(spec: mujoco.MjSpec) -> mujoco.MjSpec:
+    """``spec`` with no texture (and its materials pointing at none): for a model that is only asked for
+    kinematics, collisions and dynamics, never rendered. Generating the shared environment's textures (a
+    512 x 3072 gradient skybox, a checker) is most of a scene's compile time (about 14 of 15 ms)."""
+    for texture in list(spec.textures):
+        spec.delete(texture)
+    for material in spec.materials:
+        material.textures = [""] * len(material.textures)
+    return spec
+
+
 # ---------------------------------------------------------------------- which geom is whose
 # One rule each, for every model built from a scene (the scene as written, the planning models, the replay
 # model with bodies removed): they go by name, because an edited model renumbers its bodies.
