@@ -159,13 +159,12 @@ def _cache_dir() -> Path:
 
 
 def _gripper_boxes(arm: ArmModel) -> list:
-    """(half sizes, pose in the TCP frame) of every gripper geom, fingers open."""
-    import mujoco
-
+    """(half sizes, pose in the TCP frame) of every gripper geom, fingers open (whatever ``arm``'s are set to)."""
     from .poses import inverse
 
     data = arm.data
     data.qpos[:] = arm.q_rest
+    data.qpos[arm.finger_qpos] = arm.scene.robot.gripper_max_opening / 2.0
     mujoco.mj_kinematics(arm.model, data)
     tcp = make_pose(data.site_xpos[arm.tcp_site], _rot_from_mat(data.site_xmat[arm.tcp_site]))
     boxes = []
@@ -198,17 +197,19 @@ def annotate_grasps(
     use_cache: bool = True,
     max_faces: int = MAX_ANNOTATION_FACES,
     deadline: float | None = None,
+    arm: ArmModel | None = None,
 ) -> GraspSet:
     """Antipodal grasps on the object mesh; see the module docstring. A mesh of more than ``max_faces``
     faces is refused (:class:`ParameterError`); past ``deadline`` (``time.perf_counter()`` seconds),
-    :class:`GraspFilteringTimeout`."""
+    :class:`GraspFilteringTimeout`. ``arm``: the scene's :class:`ArmModel`, if one is at hand (only its
+    gripper's geometry at rest is read)."""
     if not 0 < approach_step <= np.pi:
         raise ParameterError(f"approach_step must be in (0, pi] rad, got {approach_step}")
     mesh = scene.object.mesh
     params = dict(spacing=spacing, approach_step=approach_step, cone=cone, min_depth=min_depth,
                   target_depth=target_depth, max_depth=max_depth, samples_per_m2=samples_per_m2, seed=seed,
                   opening=scene.robot.gripper_max_opening, clearance=WIDTH_CLEARANCE, version=1)
-    boxes = _gripper_boxes(ArmModel(scene))
+    boxes = _gripper_boxes(arm or ArmModel(scene))
     cache = _cache_dir() / f"grasps-{_annotation_key(mesh, params, boxes)}.npz"
     if use_cache and cache.is_file():
         try:
@@ -621,11 +622,11 @@ class LazyCandidates:
     def __init__(self, scene: Scene, grasps: list | None = None, deadline: float | None = None):
         self.scene = scene
         self.grasp_set = None
+        self.arm = ArmModel(scene)
         if grasps is None:
-            self.grasp_set = annotate_grasps(scene, deadline=deadline)
+            self.grasp_set = annotate_grasps(scene, deadline=deadline, arm=self.arm)
             grasps = self.grasp_set.grasps
         self.grasps = list(grasps)
-        self.arm = ArmModel(scene)
         self.probes = probe_motions(scene)
         self.rejected: list = []  # (Grasp, "start"|"goal", PoseCheck), in the order they were found
         self.checked: list = []  # GraspCandidate, best first: self[k] for k < len(self.checked)
