@@ -288,7 +288,7 @@ def _antipodal_pairs(mesh: trimesh.Trimesh, params: dict, max_width: float, dead
     points, faces = trimesh.sample.sample_surface(mesh, count, seed=int(rng.integers(2**31)))
     normals = mesh.face_normals[faces]
     origins = points - normals * 1e-6
-    hit_points, ray_ids, hit_faces = _first_hits(mesh, origins, -normals, deadline)
+    hit_points, ray_ids, hit_faces = _first_hits_near_first(mesh, origins, -normals, deadline, max_width + 1e-3)
     widths = np.full(count, np.inf)
     opposite = np.zeros((count, 3))
     widths[ray_ids] = np.linalg.norm(hit_points - points[ray_ids], axis=1)
@@ -378,12 +378,27 @@ def _overlapping(boxes: np.ndarray, low: np.ndarray, high: np.ndarray) -> tuple[
     return np.nonzero(meets.T)  # row-major in (ray, face), as the (n, f, 3) test's
 
 
+def _full_test(origins, directions, bounds, low, high, ray, face, distance, near: float = 1e-4) -> np.ndarray:
+    """Whether each (ray, face) pair with a hit at ``distance`` passes the full query's box test (the
+    ray's :func:`_ray_bounds` meets the face's box). A hit farther than ``near`` along the ray passes it:
+    it lies on a face, so within the mesh's bounds, on the part of the ray the box spans (from 10 µm on),
+    with the box's 10 µm padding to spare. So only the hits nearer than ``near`` are tested, with the boxes
+    of their rays alone (each row of :func:`_ray_bounds` is its ray's)."""
+    passes = np.ones(len(ray), dtype=bool)
+    close = np.flatnonzero(distance < near)
+    if len(close):
+        rows, faces = ray[close], face[close]
+        boxes = _ray_bounds(origins[rows], directions[rows], bounds)
+        passes[close] = np.all((boxes[:, :3] <= high[faces]) & (boxes[:, 3:] >= low[faces]), axis=1)
+    return passes
+
+
 def _segment_bounds(origins: np.ndarray, directions: np.ndarray, reach: float, buffer: float = 1e-5) -> np.ndarray:
     """Each ray's bounding box (n, 6) from ``2 buffer`` behind its origin to ``reach + 2 buffer`` along it,
     padded by ``buffer``: it holds every point of the ray at a distance in (-1 µm, ``reach``] (where a hit
     counts) with ``buffer`` to spare, so a face with such a hit has a box that meets it."""
-    ends = np.stack([origins - 2 * buffer * directions, origins + (reach + 2 * buffer) * directions], axis=1)
-    return np.hstack((ends.min(axis=1), ends.max(axis=1))) + np.array([-1, -1, -1, 1, 1, 1]) * buffer
+    start, end = origins - 2 * buffer * directions, origins + (reach + 2 * buffer) * directions
+    return np.hstack((np.minimum(start, end) - buffer, np.maximum(start, end) + buffer))
 
 
 def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, need_faces: bool = True,
@@ -396,21 +411,19 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
     faces tie for a ray's first hit (panels that meet), trimesh's pick depends on its r-tree's order:
     those rays are asked of trimesh itself. With ``reach`` (m, unit directions), a ray whose first hit is
     farther than ``reach`` may come back with a later hit or none: only the pairs whose box meets the ray's
-    first ``reach`` (:func:`_segment_bounds`) are tested, and of those the ones the full test keeps, so
-    every hit within ``reach`` and its pick are the same as without it."""
+    first ``reach`` (:func:`_segment_bounds`) are tested, and of those the ones the full test keeps
+    (:func:`_full_test`), so every hit within ``reach`` and its pick are the same as without it."""
     from trimesh.constants import tol
     from trimesh.intersections import planes_lines
     from trimesh.triangles import points_to_barycentric
 
     triangles, normals = mesh.triangles, mesh.face_normals
-    boxes = _ray_bounds(origins, directions, np.stack([triangles.min(axis=(0, 1)), triangles.max(axis=(0, 1))]))
+    bounds = np.stack([triangles.min(axis=(0, 1)), triangles.max(axis=(0, 1))])
     low, high = triangles.min(axis=1), triangles.max(axis=1)
     if reach is None:
-        ray, face = _overlapping(boxes, low, high)
+        ray, face = _overlapping(_ray_bounds(origins, directions, bounds), low, high)
     else:
         ray, face = _overlapping(_segment_bounds(origins, directions, reach), low, high)
-        full = np.all((boxes[ray, :3] <= high[face]) & (boxes[ray, 3:] >= low[face]), axis=1)
-        ray, face = ray[full], face[full]
     location, valid = planes_lines(triangles[face, 0], normals[face], origins[ray], directions[ray])
     ray, face = ray[valid], face[valid]
     barycentric = points_to_barycentric(triangles[face], location)
@@ -418,6 +431,8 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
     ray, face, location = ray[hit], face[hit], location[hit]
     distance = np.einsum("ij,ij->i", location - origins[ray], directions[ray])
     forward = distance > -1e-6
+    if reach is not None:
+        forward &= _full_test(origins, directions, bounds, low, high, ray, face, distance)
     ray, face, location, distance = ray[forward], face[forward], location[forward], distance[forward]
     order = np.lexsort((distance, ray))
     _, first = np.unique(ray[order], return_index=True)
@@ -456,6 +471,23 @@ def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarr
         rays.append(np.asarray(ray, dtype=int) + start)
         faces.append(np.asarray(face, dtype=int))
     return np.concatenate(points), np.concatenate(rays), np.concatenate(faces)
+
+
+def _first_hits_near_first(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None,
+                           reach: float):
+    """:func:`_first_hits` (faces too) of every ray, found in two passes: all rays with only the faces
+    within ``reach`` (m) of their origins, whose hits within ``reach`` are their first; then, in full, only
+    the rays without such a hit. Most of an object's rays end within the gripper's reach (across a panel or
+    a tatami), so the full query is asked for few. (Above :data:`BRUTE_FORCE_FACES` trimesh's r-tree
+    answers every query in full: one pass.)"""
+    if len(mesh.faces) > BRUTE_FORCE_FACES:
+        return _first_hits(mesh, origins, directions, deadline)
+    points, rays, faces = _first_hits(mesh, origins, directions, deadline, reach=reach)
+    near = np.einsum("ij,ij->i", points - origins[rays], directions[rays]) <= reach  # the distance the query compares
+    rest = np.setdiff1d(np.arange(len(origins)), rays[near])
+    far_points, far_rays, far_faces = _first_hits(mesh, origins[rest], directions[rest], deadline)
+    return (np.concatenate([points[near], far_points]), np.concatenate([rays[near], rest[far_rays]]),
+            np.concatenate([faces[near], far_faces]))
 
 
 class _GripperObjectTest:
