@@ -21,6 +21,7 @@ without the torque constraint.
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import dataclass
 
 import mink
@@ -62,28 +63,63 @@ def optimise_robot_motion(scene: Scene, candidate, path: np.ndarray, hand_forces
                           hand_torques: np.ndarray | None = None, torque_limit: bool = True,
                           max_iterations: int = 30, collision_avoidance: bool = True) -> RobotTrajectory:
     """See the module docstring. ``candidate`` is a :class:`~mjcplan.grasps.GraspCandidate`."""
-    grasp = candidate.grasp
+    problem = _checkout(scene)
+    try:
+        return _optimise(scene, problem, candidate, path, hand_forces, hand_torques, torque_limit, max_iterations,
+                         collision_avoidance)
+    finally:
+        _PROBLEMS.setdefault(scene, []).append(problem)
+
+
+@dataclass
+class _MotionProblem:
+    """The planning model with the motion's task and limits, built once per scene and reused: nothing in
+    them outlives a trajectory but what each one sets again (the fingers, the configuration, the
+    object's pose, the target, the wrench, the base's reference)."""
+
+    arm: ArmModel
+    frame: mink.FrameTask
+    torque: JointTorqueLimit
+    base: BaseStepLimit
+    fixed: list  # ConfigurationLimit, VelocityLimit, BaseStepLimit
+    collision: mink.CollisionAvoidanceLimit
+
+
+# Idle problems per loaded scene: a call takes one (or builds one) and gives it back, so calls at the same
+# time (threads) never share one.
+_PROBLEMS: "weakref.WeakKeyDictionary[Scene, list]" = weakref.WeakKeyDictionary()
+
+
+def _checkout(scene: Scene) -> _MotionProblem:
+    idle = _PROBLEMS.get(scene)
+    if idle:
+        return idle.pop()
     arm = ArmModel(scene)
+    model = arm.model
+    base = BaseStepLimit(model, "base_x", scene.robot.base_step)
+    velocity = mink.VelocityLimit(model, {name: JOINT_SPEED_PER_QP for name in [model.joint(j).name for j in range(model.njnt)]
+                                          if name.startswith("joint")})
+    arm_geoms = [int(g) for g in arm.robot_geoms if model.geom_bodyid[g] != model.body("base").id]
+    env_geoms = [int(g) for g in arm.environment_geoms]
+    collision = mink.CollisionAvoidanceLimit(model, [(arm_geoms, env_geoms)], minimum_distance_from_collisions=0.005,
+                                             collision_detection_distance=0.03)
+    return _MotionProblem(arm, mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3),
+                          JointTorqueLimit(model, "tcp", arm.arm_dof, scene.robot.torque_limits), base,
+                          [mink.ConfigurationLimit(model), velocity, base], collision)
+
+
+def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_forces, hand_torques, torque_limit: bool,
+              max_iterations: int, collision_avoidance: bool) -> RobotTrajectory:
+    """:func:`optimise_robot_motion` on ``problem``."""
+    grasp = candidate.grasp
+    arm, frame, torque, base = problem.arm, problem.frame, problem.torque, problem.base
     arm.set_fingers(grasp.width)
     model = arm.model
     n = len(path)
     hand_torques = np.zeros((n, 3)) if hand_torques is None else hand_torques
     configuration = arm.configuration
     configuration.update(arm.with_fingers(candidate.start.q))
-
-    frame = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3)
-    torque = JointTorqueLimit(model, "tcp", arm.arm_dof, scene.robot.torque_limits)
-    base = BaseStepLimit(model, "base_x", scene.robot.base_step)
-    velocity = mink.VelocityLimit(model, {name: JOINT_SPEED_PER_QP for name in [model.joint(j).name for j in range(model.njnt)]
-                                          if name.startswith("joint")})
-    limits = [mink.ConfigurationLimit(model), velocity, base]
-    if collision_avoidance:
-        arm_geoms = [int(g) for g in arm.robot_geoms if model.geom_bodyid[g] != model.body("base").id]
-        env_geoms = [int(g) for g in arm.environment_geoms]
-        limits.append(mink.CollisionAvoidanceLimit(model, [(arm_geoms, env_geoms)], minimum_distance_from_collisions=0.005,
-                                                   collision_detection_distance=0.03))
-    if torque_limit:
-        limits.append(torque)
+    limits = problem.fixed + ([problem.collision] if collision_avoidance else []) + ([torque] if torque_limit else [])
 
     qs = np.zeros((n, model.nq))
     taus = np.zeros((n, 7))
