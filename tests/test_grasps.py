@@ -3,6 +3,7 @@
 import mujoco
 import numpy as np
 import pytest
+import trimesh
 
 from mjcplan.grasps import COLLIDED, FEASIBLE, UNREACHABLE, Grasp, annotate_grasps, check_grasp, filter_grasps
 from mjcplan.kinematics import ArmModel
@@ -106,3 +107,32 @@ def test_grasp_3m_away_is_unreachable(scenes):
     tcp_world = make_pose([0.0, 3.0, 0.8], Rotation.identity())
     grasp = Grasp(compose(inverse(scene.start_pose), tcp_world), 0.03, 0.015, -1)
     assert check_grasp(scene, grasp, scene.start_pose).status == UNREACHABLE
+
+
+@pytest.mark.parametrize("name", ["tatami_flip", "cabinet_upright"])
+def test_rays_within_a_reach_find_the_full_querys_first_hits(scenes, name):
+    """The annotation's short ray queries: every first hit within ``reach`` is the full query's (location
+    and face normal, bit for bit), and the two-pass query is the full one for every ray."""
+    from mjcplan import grasps as grasps_module
+
+    mesh = scenes[name].object.mesh
+    rng = np.random.default_rng(5)
+    points, faces = trimesh.sample.sample_surface(mesh, 2000, seed=5)
+    inward = -mesh.face_normals[faces]
+    directions = np.concatenate([inward, rng.normal(size=(2000, 3))])
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    origins = np.concatenate([points + 1e-6 * inward, points + 0.01 * inward])
+    full = grasps_module._first_hits(mesh, origins, directions, None)
+    by_ray = {int(r): (p, mesh.face_normals[f]) for p, r, f in zip(*full)}
+    reach = 0.03
+    short = grasps_module._first_hits(mesh, origins, directions, None, reach=reach)
+    within = 0
+    for p, r, f in zip(*short):
+        if np.dot(p - origins[r], directions[r]) <= reach:
+            within += 1
+            assert np.array_equal(p, by_ray[int(r)][0]) and np.array_equal(mesh.face_normals[f], by_ray[int(r)][1])
+    assert within > 500
+    two_pass = grasps_module._first_hits_near_first(mesh, origins, directions, None, reach)
+    assert sorted(two_pass[1].tolist()) == sorted(by_ray)
+    for p, r, f in zip(*two_pass):
+        assert np.array_equal(p, by_ray[int(r)][0]) and np.array_equal(mesh.face_normals[f], by_ray[int(r)][1])

@@ -78,3 +78,30 @@ def test_static_torques_are_gravity_plus_the_virtual_work_of_the_hand_force(arm)
 
 def test_the_rest_pose_touches_nothing(arm):
     assert arm.robot_collisions(arm.q_rest) == []
+
+
+def test_each_arm_model_has_its_own_copy_of_the_planning_model(arm):
+    """Compiled once per scene, copied per ArmModel: editing one arm's model leaves the next one's alone;
+    the planning model carries no textures (never rendered)."""
+    other = ArmModel(arm.scene)
+    assert other.model is not arm.model and other.model.ntex == 0
+    saved = other.model.geom_margin.copy()
+    other.model.geom_margin[:] = 0.5
+    assert np.array_equal(ArmModel(arm.scene).model.geom_margin, saved)
+
+
+def test_the_cached_gripper_rest_pose_gives_the_distances_of_a_fresh_arm(arm):
+    """gripper_distances_at reuses the rest pose's kinematics per finger opening: the same distances as
+    a fresh arm's, also after other calls moved the arm and the fingers."""
+    scene = arm.scene
+    tcp = make_pose([0.2, 0.55, 0.765], Rotation.from_euler("x", np.pi))  # the fingertips at the table top
+    arm.set_fingers(0.02)
+    first = arm.gripper_distances_at(tcp)
+    assert "table_top" in first
+    arm.robot_collisions(arm.q_rest + 0.1)
+    arm.set_fingers(0.05)
+    arm.gripper_distances_at(tcp)
+    arm.set_fingers(0.02)
+    fresh = ArmModel(scene)
+    fresh.set_fingers(0.02)
+    assert arm.gripper_distances_at(tcp) == first == fresh.gripper_distances_at(tcp)

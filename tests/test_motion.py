@@ -98,3 +98,18 @@ def test_trajectory_respects_limits(scenes, trajectories, name, record_property)
     record_property("peak_ratio_sequential_ik", baseline.peak_torque_ratio.round(3).tolist())
     print(name, "optimised", trajectory.peak_torque_ratio.round(2), "sequential IK", baseline.peak_torque_ratio.round(2))
     assert len(baseline.qpos) > 0
+
+
+def test_a_second_trajectory_of_the_same_plan_is_the_same(scenes):
+    """The motion's model, task and limits are kept per scene and reused: a second call (after one with
+    other limits) gives the same trajectory, bit for bit."""
+    from mjcplan.motion import optimise_robot_motion
+
+    scene = scenes["cabinet_upright"]
+    plan = mjcplan.plan(scene, thickness="dynamic", seed=0, optimise_motion=False)
+    args = (scene, plan.candidate, plan.object_path, plan.hand_forces, plan.hand_torques)
+    first = optimise_robot_motion(*args)
+    optimise_robot_motion(*args, torque_limit=False, collision_avoidance=False)
+    again = optimise_robot_motion(*args)
+    assert first.success and np.array_equal(first.qpos, again.qpos)
+    assert np.array_equal(first.predicted_torques, again.predicted_torques)
