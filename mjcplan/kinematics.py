@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import mink
 import mujoco
 import numpy as np
+import qpsolvers
 
 from .limits import JointTorqueLimit
 from .poses import compose, inverse, quat_angle, rotation, to_se3
@@ -51,6 +52,17 @@ def planning_model(scene: Scene) -> mujoco.MjModel:
     if model is None:
         model = _PLANNING_MODELS[scene] = _compile_planning_model(scene)
     return copy.copy(model)
+
+
+def ik_velocity(configuration: mink.Configuration, tasks: list, dt: float, damping: float, limits: list) -> np.ndarray:
+    """``mink.solve_ik(configuration, tasks, dt, "daqp", damping=damping, limits=limits)``, the same velocity
+    bit for bit, without its check of the configuration against the joint ranges (which, with
+    ``safety_break`` off as here, only logs at DEBUG): about a tenth of an IK iteration.
+    :class:`mink.NoSolutionFound` when daqp finds none."""
+    result = qpsolvers.solve_problem(mink.build_ik(configuration, tasks, dt, damping, limits), solver="daqp")
+    if not result.found:
+        raise mink.NoSolutionFound("daqp")
+    return result.x / dt
 
 
 def _compile_planning_model(scene: Scene) -> mujoco.MjModel:
@@ -169,7 +181,7 @@ class ArmModel:
         posture.set_target(self.q_rest)
         pos_err = rot_err = np.inf
         for iteration in range(1, max_iterations + 1):
-            velocity = mink.solve_ik(config, [frame, posture], dt, "daqp", damping=1e-4, limits=limits)
+            velocity = ik_velocity(config, [frame, posture], dt, 1e-4, limits)
             # config.integrate_inplace, without its kinematics: the update below redoes them anyway.
             mujoco.mj_integratePos(self.model, config.data.qpos, velocity, dt)
             config.update(self.with_fingers(config.q))  # the fingers hold the grasp width

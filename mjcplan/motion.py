@@ -28,7 +28,7 @@ import mink
 import mujoco
 import numpy as np
 
-from .kinematics import ArmModel
+from .kinematics import ArmModel, ik_velocity
 from .limits import BaseStepLimit, JointTorqueLimit
 from .scene import Scene
 
@@ -141,7 +141,7 @@ def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_force
             if pos_err < POSITION_TOLERANCE * 0.2 and rot_err < ROTATION_TOLERANCE * 0.2:
                 break
             try:
-                dq = mink.solve_ik(configuration, [frame], 1.0, "daqp", damping=1e-3, limits=limits)
+                dq = ik_velocity(configuration, [frame], 1.0, 1e-3, limits)
             except mink.NoSolutionFound:
                 break
             # configuration.integrate_inplace, without its kinematics: the update below redoes them anyway.
