@@ -37,6 +37,7 @@ zero for every grasp and does not rank them. Two terms rank them instead:
 from __future__ import annotations
 
 import hashlib
+import heapq
 import logging
 import os
 import time
@@ -44,6 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import fcl
+import mujoco
 import numpy as np
 import trimesh
 
@@ -101,6 +103,13 @@ class Grasp:
         """The TCP pose in the world for the object at ``object_pose``."""
         return compose(object_pose, self.tcp_in_object)
 
+    def tcp_position(self, object_pose: np.ndarray) -> np.ndarray:
+        """``tcp_pose(object_pose)[:3]``, the same arithmetic (the object's quaternion applied to the grasp's
+        position, as mink's SE3 product does), without building the transforms."""
+        position = np.empty(3)
+        mujoco.mju_rotVecQuat(position, np.asarray(self.tcp_in_object[:3], dtype=float), np.asarray(object_pose[3:7], dtype=float))
+        return position + object_pose[:3]
+
 
 @dataclass(frozen=True, eq=False)
 class GraspSet:
@@ -150,13 +159,12 @@ def _cache_dir() -> Path:
 
 
 def _gripper_boxes(arm: ArmModel) -> list:
-    """(half sizes, pose in the TCP frame) of every gripper geom, fingers open."""
-    import mujoco
-
+    """(half sizes, pose in the TCP frame) of every gripper geom, fingers open (whatever ``arm``'s are set to)."""
     from .poses import inverse
 
     data = arm.data
     data.qpos[:] = arm.q_rest
+    data.qpos[arm.finger_qpos] = arm.scene.robot.gripper_max_opening / 2.0
     mujoco.mj_kinematics(arm.model, data)
     tcp = make_pose(data.site_xpos[arm.tcp_site], _rot_from_mat(data.site_xmat[arm.tcp_site]))
     boxes = []
@@ -189,17 +197,19 @@ def annotate_grasps(
     use_cache: bool = True,
     max_faces: int = MAX_ANNOTATION_FACES,
     deadline: float | None = None,
+    arm: ArmModel | None = None,
 ) -> GraspSet:
     """Antipodal grasps on the object mesh; see the module docstring. A mesh of more than ``max_faces``
     faces is refused (:class:`ParameterError`); past ``deadline`` (``time.perf_counter()`` seconds),
-    :class:`GraspFilteringTimeout`."""
+    :class:`GraspFilteringTimeout`. ``arm``: the scene's :class:`ArmModel`, if one is at hand (only its
+    gripper's geometry at rest is read)."""
     if not 0 < approach_step <= np.pi:
         raise ParameterError(f"approach_step must be in (0, pi] rad, got {approach_step}")
     mesh = scene.object.mesh
     params = dict(spacing=spacing, approach_step=approach_step, cone=cone, min_depth=min_depth,
                   target_depth=target_depth, max_depth=max_depth, samples_per_m2=samples_per_m2, seed=seed,
                   opening=scene.robot.gripper_max_opening, clearance=WIDTH_CLEARANCE, version=1)
-    boxes = _gripper_boxes(ArmModel(scene))
+    boxes = _gripper_boxes(arm or ArmModel(scene))
     cache = _cache_dir() / f"grasps-{_annotation_key(mesh, params, boxes)}.npz"
     if use_cache and cache.is_file():
         try:
@@ -218,22 +228,34 @@ def annotate_grasps(
     _check_deadline(deadline, "annotation")
     max_width = scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE
     points, closing, widths, infeasible_width = _antipodal_pairs(mesh, params, max_width, deadline)
-    best = _best_per_bin(mesh, points, closing, widths, params, deadline)
+    centres, axes, approaches, depths, widths = _best_per_bin(mesh, points, closing, widths, params, deadline)
     # The gripper's own geometry only for the bins' winners (the expensive test).
     kept = []
     hits = _GripperObjectTest(scene, boxes)
-    winners = [best[bin_key] for bin_key in sorted(best)]
-    frames = np.array([np.column_stack([np.cross(axis, approach), axis, approach]) for _, axis, approach, _, _ in winners])
-    rotations = _rot_from_mat(frames.reshape(-1, 3, 3)) if winners else []
-    for (centre, _, _, depth, width), rot in zip(winners, rotations):
+    for tcp, rot, depth, width in zip(*_winner_frames(centres, axes, approaches), depths.tolist(), widths.tolist()):
         _check_deadline(deadline, "annotation")
-        tcp = make_pose(centre, rot)
-        if not hits(tcp):
-            kept.append((tcp, width, depth))
+        if not hits(tcp, rot):
+            kept.append((tcp.copy(), width, depth))
     grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(kept)]
     if use_cache:
         _write_annotation(cache, grasps, infeasible_width)
     return GraspSet(grasps, infeasible_width, params)
+
+
+def _winner_frames(centres: np.ndarray, axes: np.ndarray, approaches: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The bins' winners' TCP poses (n, 7), frame (x = y × z, y = closing axis, z = approach) at the centre,
+    qw >= 0 as :func:`make_pose` gives them, and each pose's rotation matrix as :func:`rotation` gives it
+    (n, 3, 3): the same arithmetic as one winner at a time, for all at once."""
+    if not len(centres):
+        return np.zeros((0, 7)), np.zeros((0, 3, 3))
+    from scipy.spatial.transform import Rotation
+
+    frames = np.stack([np.cross(axes, approaches), axes, approaches], axis=2)
+    xyzw = _rot_from_mat(frames).as_quat()
+    quats = xyzw[:, [3, 0, 1, 2]]
+    quats[quats[:, 0] < 0] *= -1.0
+    poses = np.concatenate([centres, quats], axis=1)
+    return poses, Rotation.from_quat(quats[:, [1, 2, 3, 0]]).as_matrix()
 
 
 def _annotation_key(mesh: trimesh.Trimesh, params: dict, boxes: list) -> str:
@@ -266,7 +288,7 @@ def _antipodal_pairs(mesh: trimesh.Trimesh, params: dict, max_width: float, dead
     points, faces = trimesh.sample.sample_surface(mesh, count, seed=int(rng.integers(2**31)))
     normals = mesh.face_normals[faces]
     origins = points - normals * 1e-6
-    hit_points, ray_ids, hit_faces = _first_hits(mesh, origins, -normals, deadline)
+    hit_points, ray_ids, hit_faces = _first_hits_near_first(mesh, origins, -normals, deadline, max_width + 1e-3)
     widths = np.full(count, np.inf)
     opposite = np.zeros((count, 3))
     widths[ray_ids] = np.linalg.norm(hit_points - points[ray_ids], axis=1)
@@ -283,8 +305,9 @@ def _antipodal_pairs(mesh: trimesh.Trimesh, params: dict, max_width: float, dead
 
 def _best_per_bin(mesh: trimesh.Trimesh, points, closing, widths, params: dict, deadline: float | None) -> dict:
     """Steps 2-4 up to the gripper test: every (pair, approach) at once (one batch of rays for the
-    material's edge behind the TCP), binned, the depth closest to the target kept per bin:
-    bin -> (centre, closing axis, approach, depth, width)."""
+    material's edge behind the TCP), binned, the depth closest to the target kept per bin. The bins'
+    winners in the order of their keys ((centre cell), approach step, (closing axis)), as arrays:
+    centres (n, 3), closing axes (n, 3), approaches (n, 3), depths (n,), widths (n,)."""
     centres = points + closing * widths[:, None] / 2
     helper = np.eye(3)[np.argmin(np.abs(closing), axis=1)]
     u0 = np.cross(closing, helper)
@@ -294,11 +317,14 @@ def _best_per_bin(mesh: trimesh.Trimesh, points, closing, widths, params: dict, 
     theta = np.arange(steps) * params["approach_step"]
     approaches = (np.cos(theta)[None, :, None] * u0[:, None, :] + np.sin(theta)[None, :, None] * u1[:, None, :]).reshape(-1, 3)
     ray_centres = np.repeat(centres, steps, axis=0)
-    exits, exit_ray, _ = _first_hits(mesh, ray_centres, -approaches, deadline, need_faces=False)
+    # Only depths up to max_depth are kept: the rays' hits beyond it need not be the first (1 mm to spare).
+    exits, exit_ray, _ = _first_hits(mesh, ray_centres, -approaches, deadline, need_faces=False,
+                                     reach=params["max_depth"] + 1e-3)
     depths = np.full(len(ray_centres), np.inf)
     depths[exit_ray] = np.linalg.norm(exits - ray_centres[exit_ray], axis=1)
     # Bin key (centre cell, approach step, closing axis to 1e-3); per bin the depth closest to the target,
-    # the first such ray on a tie. One lexsort: bins in key order, then by that cost, then by ray.
+    # the first such ray on a tie. One lexsort: bins in key order (the keys' tuple order: the columns
+    # compared in turn), then by that cost, then by ray; a bin's winner is its first row.
     rays = np.flatnonzero((depths >= params["min_depth"]) & (depths <= params["max_depth"]))
     pair, k = np.divmod(rays, steps)
     cells = np.floor(centres[pair] / params["spacing"]).astype(int)
@@ -309,11 +335,8 @@ def _best_per_bin(mesh: trimesh.Trimesh, points, closing, widths, params: dict, 
     keys = np.column_stack(columns)[order]
     first = np.ones(len(order), dtype=bool)
     first[1:] = np.any(keys[1:] != keys[:-1], axis=1)
-    best: dict = {}
-    for r, p, key in zip(rays[order][first], pair[order][first], keys[first]):
-        bin_key = (tuple(int(c) for c in key[:3]), int(key[3]), tuple(float(a) for a in key[4:]))
-        best[bin_key] = (centres[p], closing[p], approaches[r], float(depths[r]), float(widths[p]))
-    return best
+    r, p = rays[order][first], pair[order][first]
+    return centres[p], closing[p], approaches[r], depths[r], widths[p]
 
 
 RAY_CHUNK = 4000  # rays per query: about 0.2 s each, so the deadline is checked that often
@@ -342,23 +365,65 @@ def _ray_bounds(origins: np.ndarray, directions: np.ndarray, bounds: np.ndarray,
     return np.hstack((on_plane.min(axis=1), on_plane.max(axis=1))) + np.array([-1, -1, -1, 1, 1, 1]) * buffer
 
 
-def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, need_faces: bool = True):
+def _overlapping(boxes: np.ndarray, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(ray, face) index pairs whose boxes meet (``boxes`` (n, 6) against faces' ``low``/``high`` (f, 3)),
+    by ray then face: one face at a time (a column of six comparisons) rather than an (n, f, 3) array."""
+    meets = np.empty((len(low), len(boxes)), dtype=bool)
+    columns = [np.ascontiguousarray(boxes[:, k]) for k in range(6)]
+    for f in range(len(low)):
+        row = meets[f]
+        np.less_equal(columns[0], high[f, 0], out=row)
+        for k in range(1, 6):
+            row &= columns[k] <= high[f, k] if k < 3 else columns[k] >= low[f, k - 3]
+    return np.nonzero(meets.T)  # row-major in (ray, face), as the (n, f, 3) test's
+
+
+def _full_test(origins, directions, bounds, low, high, ray, face, distance, near: float = 1e-4) -> np.ndarray:
+    """Whether each (ray, face) pair with a hit at ``distance`` passes the full query's box test (the
+    ray's :func:`_ray_bounds` meets the face's box). A hit farther than ``near`` along the ray passes it:
+    it lies on a face, so within the mesh's bounds, on the part of the ray the box spans (from 10 µm on),
+    with the box's 10 µm padding to spare. So only the hits nearer than ``near`` are tested, with the boxes
+    of their rays alone (each row of :func:`_ray_bounds` is its ray's)."""
+    passes = np.ones(len(ray), dtype=bool)
+    close = np.flatnonzero(distance < near)
+    if len(close):
+        rows, faces = ray[close], face[close]
+        boxes = _ray_bounds(origins[rows], directions[rows], bounds)
+        passes[close] = np.all((boxes[:, :3] <= high[faces]) & (boxes[:, 3:] >= low[faces]), axis=1)
+    return passes
+
+
+def _segment_bounds(origins: np.ndarray, directions: np.ndarray, reach: float, buffer: float = 1e-5) -> np.ndarray:
+    """Each ray's bounding box (n, 6) from ``2 buffer`` behind its origin to ``reach + 2 buffer`` along it,
+    padded by ``buffer``: it holds every point of the ray at a distance in (-1 µm, ``reach``] (where a hit
+    counts) with ``buffer`` to spare, so a face with such a hit has a box that meets it."""
+    start, end = origins - 2 * buffer * directions, origins + (reach + 2 * buffer) * directions
+    return np.hstack((np.minimum(start, end) - buffer, np.maximum(start, end) + buffer))
+
+
+def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, need_faces: bool = True,
+                          reach: float | None = None):
     """The first hit of every ray, as trimesh's ray query finds it, with its own steps: the candidate faces
     are those whose bounding box meets the ray's (``ray_bounds``, which starts 10 µm along the ray, so
     the face a ray leaves from is not one), then ``planes_lines``, the barycentric test within
     ``tol.zero`` and hits from 1 µm behind the origin on; only the candidate search (an r-tree walk,
     one Python call per ray) is replaced by one box-overlap test of every (ray, face) pair. Where two
     faces tie for a ray's first hit (panels that meet), trimesh's pick depends on its r-tree's order:
-    those rays are asked of trimesh itself."""
+    those rays are asked of trimesh itself. With ``reach`` (m, unit directions), a ray whose first hit is
+    farther than ``reach`` may come back with a later hit or none: only the pairs whose box meets the ray's
+    first ``reach`` (:func:`_segment_bounds`) are tested, and of those the ones the full test keeps
+    (:func:`_full_test`), so every hit within ``reach`` and its pick are the same as without it."""
     from trimesh.constants import tol
     from trimesh.intersections import planes_lines
     from trimesh.triangles import points_to_barycentric
 
     triangles, normals = mesh.triangles, mesh.face_normals
-    boxes = _ray_bounds(origins, directions, np.stack([triangles.min(axis=(0, 1)), triangles.max(axis=(0, 1))]))
+    bounds = np.stack([triangles.min(axis=(0, 1)), triangles.max(axis=(0, 1))])
     low, high = triangles.min(axis=1), triangles.max(axis=1)
-    overlap = np.all((boxes[:, None, :3] <= high[None]) & (boxes[:, None, 3:] >= low[None]), axis=2)
-    ray, face = np.nonzero(overlap)
+    if reach is None:
+        ray, face = _overlapping(_ray_bounds(origins, directions, bounds), low, high)
+    else:
+        ray, face = _overlapping(_segment_bounds(origins, directions, reach), low, high)
     location, valid = planes_lines(triangles[face, 0], normals[face], origins[ray], directions[ray])
     ray, face = ray[valid], face[valid]
     barycentric = points_to_barycentric(triangles[face], location)
@@ -366,6 +431,8 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
     ray, face, location = ray[hit], face[hit], location[hit]
     distance = np.einsum("ij,ij->i", location - origins[ray], directions[ray])
     forward = distance > -1e-6
+    if reach is not None:
+        forward &= _full_test(origins, directions, bounds, low, high, ray, face, distance)
     ray, face, location, distance = ray[forward], face[forward], location[forward], distance[forward]
     order = np.lexsort((distance, ray))
     _, first = np.unique(ray[order], return_index=True)
@@ -383,10 +450,12 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
 
 
 def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None,
-                need_faces: bool = True):
+                need_faces: bool = True, reach: float | None = None):
     """trimesh's first hit of every ray (locations (k, 3), ray indices, faces), queried in chunks with the
     deadline checked between them (each ray's hit is independent of the others, so chunks change nothing).
-    Without ``need_faces`` the face of a hit two faces tie for may be either (the location is the same)."""
+    Without ``need_faces`` the face of a hit two faces tie for may be either (the location is the same).
+    With ``reach`` (m) only hits within it are sure to be the first (:func:`_first_hits_all_faces`); a ray
+    whose first hit is farther may come back with a later hit or none."""
     points, rays, faces = [np.zeros((0, 3))], [np.zeros(0, dtype=int)], [np.zeros(0, dtype=int)]
     brute = len(mesh.faces) <= BRUTE_FORCE_FACES
     chunk = max(1, BRUTE_FORCE_PAIRS // len(mesh.faces)) if brute else RAY_CHUNK
@@ -394,7 +463,7 @@ def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarr
         _check_deadline(deadline, "annotation")
         if brute:
             hit, ray, face = _first_hits_all_faces(mesh, origins[start : start + chunk], directions[start : start + chunk],
-                                                   need_faces)
+                                                   need_faces, reach)
         else:
             hit, ray, face = mesh.ray.intersects_location(origins[start : start + chunk],
                                                           directions[start : start + chunk], multiple_hits=False)
@@ -404,6 +473,23 @@ def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarr
     return np.concatenate(points), np.concatenate(rays), np.concatenate(faces)
 
 
+def _first_hits_near_first(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None,
+                           reach: float):
+    """:func:`_first_hits` (faces too) of every ray, found in two passes: all rays with only the faces
+    within ``reach`` (m) of their origins, whose hits within ``reach`` are their first; then, in full, only
+    the rays without such a hit. Most of an object's rays end within the gripper's reach (across a panel or
+    a tatami), so the full query is asked for few. (Above :data:`BRUTE_FORCE_FACES` trimesh's r-tree
+    answers every query in full: one pass.)"""
+    if len(mesh.faces) > BRUTE_FORCE_FACES:
+        return _first_hits(mesh, origins, directions, deadline)
+    points, rays, faces = _first_hits(mesh, origins, directions, deadline, reach=reach)
+    near = np.einsum("ij,ij->i", points - origins[rays], directions[rays]) <= reach  # the distance the query compares
+    rest = np.setdiff1d(np.arange(len(origins)), rays[near])
+    far_points, far_rays, far_faces = _first_hits(mesh, origins[rest], directions[rest], deadline)
+    return (np.concatenate([points[near], far_points]), np.concatenate([rays[near], rest[far_rays]]),
+            np.concatenate([faces[near], far_faces]))
+
+
 class _GripperObjectTest:
     """Whether the open gripper at a TCP pose (object frame) cuts the object (FCL boxes against the
     object's geoms); the gripper boxes' poses in the TCP frame are composed as matrices."""
@@ -411,17 +497,18 @@ class _GripperObjectTest:
     def __init__(self, scene: Scene, boxes: list):
         self.gripper = [fcl.CollisionObject(fcl.Box(*(2 * size)), fcl.Transform()) for size, _ in boxes]
         self.local = [(rotation(pose).as_matrix(), np.asarray(pose[:3], dtype=float)) for _, pose in boxes]
-        reference = FclCrustModel(scene)
-        self.parts = reference.object  # fcl objects of the object geoms, placed in the object frame
-        for part, (_, local) in zip(self.parts, reference.object_parts):
-            part.setTransform(local)
+        self.request = fcl.CollisionRequest()  # read only by collide: one for every call
+        # The object's geoms as FclCrustModel builds them (not its environment's), placed in the object frame.
+        self.parts = [fcl.CollisionObject(geometry, local) for geometry, local in
+                      (FclCrustModel._fcl_geometry(scene.model, int(g), world=False) for g in scene.object.geom_ids)]
 
-    def __call__(self, tcp: np.ndarray) -> bool:
-        rot = rotation(tcp).as_matrix()
+    def __call__(self, tcp: np.ndarray, rot: np.ndarray | None = None) -> bool:
+        """Whether the gripper at ``tcp`` cuts the object; ``rot``: the pose's rotation matrix, if known."""
+        rot = rotation(tcp).as_matrix() if rot is None else rot
         for obj, (local_rot, local_pos) in zip(self.gripper, self.local):
             obj.setTransform(fcl.Transform(rot @ local_rot, rot @ local_pos + tcp[:3]))
             for part in self.parts:
-                if fcl.collide(obj, part, fcl.CollisionRequest(), fcl.CollisionResult()):
+                if fcl.collide(obj, part, self.request, fcl.CollisionResult()):
                     return True
         return False
 
@@ -497,7 +584,7 @@ def _hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray, next_pose: np.ndar
     kinetic friction (what the grip must overcome when the object is pushed along its support)."""
     from .constraints import slip_directions
 
-    tcp = grasp.tcp_pose(pose)[:3]
+    tcp = grasp.tcp_position(pose)
     thickness = max(dynamic_thickness(scene, tcp), 1e-3)
     state = classify(scene, pose, thickness)
     directions = None if next_pose is None else slip_directions(pose, next_pose, state.contacts)
@@ -556,24 +643,27 @@ class LazyCandidates:
     grasp first gets the probes' reach terms, a lower bound of its score. Then, best bound first, a grasp
     gets its next stage: the cheap tests at start and goal (:func:`precheck_grasp`, which may reject it),
     one probe's force (the bound becomes the largest term so far plus the reach terms), and after the
-    last probe IK at start and goal and the posture term (its score). ``self[k]`` is handed out once no grasp's
+    last probe IK at the start (the bound adds the start's posture), IK at the goal (the whole posture),
+    then the hand forces at start and goal (its score). ``self[k]`` is handed out once no grasp's
     bound can beat it (ties broken by grasp index, as the full sort): the order is exactly the full
-    filter's, and a grasp whose bound is already high (a probe beyond the payload or out of reach) never
-    costs an IK solve. Work done is kept, so a second plan of the scene repeats none. Past ``deadline``,
+    filter's, a grasp whose bound is already high (a probe beyond the payload or out of reach) never
+    costs an IK solve, and one whose posture already puts it behind never costs the start's and goal's
+    force QPs. Work done is kept, so a second plan of the scene repeats none. Past ``deadline``,
     :class:`GraspFilteringTimeout`; a later call may pass a later deadline and go on."""
 
     def __init__(self, scene: Scene, grasps: list | None = None, deadline: float | None = None):
         self.scene = scene
         self.grasp_set = None
+        self.arm = ArmModel(scene)
         if grasps is None:
-            self.grasp_set = annotate_grasps(scene, deadline=deadline)
+            self.grasp_set = annotate_grasps(scene, deadline=deadline, arm=self.arm)
             grasps = self.grasp_set.grasps
         self.grasps = list(grasps)
-        self.arm = ArmModel(scene)
         self.probes = probe_motions(scene)
         self.rejected: list = []  # (Grasp, "start"|"goal", PoseCheck), in the order they were found
         self.checked: list = []  # GraspCandidate, best first: self[k] for k < len(self.checked)
         self._bounds: list = []  # heap of (bound, index, next stage, grasp, probe terms, reach terms)
+        self._final: dict = {}  # grasp index -> (start PoseCheck, start posture) then (start, goal PoseCheck, posture)
         self._scored: list = []  # heap of (score, index, candidate) checked, not yet handed out
         self._ranked = 0  # grasps with their reach terms
         self._prechecked = 0  # grasps through the cheap tests (the progress log counts them)
@@ -582,21 +672,17 @@ class LazyCandidates:
 
     def rank(self, deadline: float | None = None) -> None:
         """The probes' reach for every grasp not yet ranked (resumes where a deadline stopped it)."""
-        import heapq
-
         scene = self.scene
         while self._ranked < len(self.grasps):
             grasp = self.grasps[self._ranked]
             _check_deadline(deadline, f"filtering ({self._ranked} of {len(self.grasps)} grasps ranked)")
             self._ranked += 1
-            reach = sum(10.0 for probe, _ in self.probes if not reach_possible(scene, grasp.tcp_pose(probe)[:3]))
+            reach = sum(10.0 for probe, _ in self.probes if not reach_possible(scene, grasp.tcp_position(probe)))
             heapq.heappush(self._bounds, (reach, grasp.index, -1, grasp, (), reach))
 
     def _refine(self) -> None:
         """The next stage of the grasp with the lowest bound: the cheap tests at start and goal, a probe's
         force, or its final check."""
-        import heapq
-
         bound, index, stage, grasp, terms, reach = heapq.heappop(self._bounds)
         if stage < 0:
             scene = self.scene
@@ -617,26 +703,42 @@ class LazyCandidates:
             terms = terms + (min(_hand_force(self.scene, grasp, probe, ahead) / self.scene.robot.max_hand_force, 10.0),)
             heapq.heappush(self._bounds, (max(terms) + reach, index, stage + 1, grasp, terms, reach))
             return
-        candidate = self._check(max(terms) + reach, grasp)
-        if candidate is not None:
-            heapq.heappush(self._scored, (candidate.score, index, candidate))
+        final = stage - len(self.probes)
+        bound = self._check(final, max(terms) + reach, grasp)
+        if final < 2 and bound is not None:
+            heapq.heappush(self._bounds, (bound, index, stage + 1, grasp, terms, reach))
 
-    def _check(self, lever: float, grasp: Grasp) -> GraspCandidate | None:
-        """IK at start and goal, then the score (the full filter's sum, in its order of terms)."""
-        scene, arm = self.scene, self.arm
-        checks = {}
-        for where, pose in (("start", scene.start_pose), ("goal", scene.goal_pose)):
-            checks[where] = _ik_check(scene, grasp, pose, arm)
-            if checks[where].status != FEASIBLE:
-                self.rejected.append((grasp, where, checks[where]))
-                return None
-        start, goal = checks["start"], checks["goal"]
-        f_start, f_goal = _hand_force(scene, grasp, scene.start_pose), _hand_force(scene, grasp, scene.goal_pose)
+    def _posture(self, check: PoseCheck) -> float:
+        """The posture term at one IK solution: the largest torque ratio holding the design load."""
+        scene = self.scene
         design = np.array([0.0, 0.0, min(scene.robot.max_hand_force, scene.object.weight / 2)])
-        limits = scene.robot.torque_limits
-        posture = max(np.max(np.abs(arm.joint_torques(check.q, design)) / limits) for check in (start, goal))
+        return np.max(np.abs(self.arm.joint_torques(check.q, design)) / scene.robot.torque_limits)
+
+    def _check(self, final: int, lever: float, grasp: Grasp) -> float | None:
+        """The last stages, each a lower bound of the score (the full filter's sum, in its order of terms):
+        ``final`` 0, IK at the start (``lever`` + its posture); 1, IK at the goal (``lever`` + the posture);
+        2, the hand forces at start and goal, and the candidate is scored. Returns the new bound, or None
+        (rejected, or scored)."""
+        scene = self.scene
+        where, pose = (("start", scene.start_pose), ("goal", scene.goal_pose), (None, None))[final]
+        if where is not None:
+            check = _ik_check(scene, grasp, pose, self.arm)
+            if check.status != FEASIBLE:
+                self.rejected.append((grasp, where, check))
+                self._final.pop(grasp.index, None)
+                return None
+            if final == 0:
+                self._final[grasp.index] = (check, self._posture(check))
+                return self._final[grasp.index][1] + lever
+            start, posture_start = self._final[grasp.index]
+            posture = max(posture_start, self._posture(check))  # max over (start, goal): the first on a tie
+            self._final[grasp.index] = (start, check, posture)
+            return posture + lever
+        start, goal, posture = self._final.pop(grasp.index)
+        f_start, f_goal = _hand_force(scene, grasp, scene.start_pose), _hand_force(scene, grasp, scene.goal_pose)
         score = posture + lever + (10.0 if not np.isfinite(max(f_start, f_goal)) else 0.0)
-        return GraspCandidate(grasp, start, goal, f_start, f_goal, score)
+        heapq.heappush(self._scored, (score, grasp.index, GraspCandidate(grasp, start, goal, f_start, f_goal, score)))
+        return None
 
     def __getitem__(self, k):
         """The k-th best candidate (``IndexError`` past the last), or a list for a slice ``[:n]``;
@@ -667,8 +769,6 @@ class LazyCandidates:
         return len(self.checked) + len(self._scored) + len(self._bounds) + len(self.grasps) - self._ranked
 
     def get(self, k: int, deadline: float | None = None) -> GraspCandidate:
-        import heapq
-
         self.rank(deadline)
         while len(self.checked) <= k:
             best = self._scored[0][:2] if self._scored else None
