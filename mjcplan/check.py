@@ -178,6 +178,11 @@ def _reason(start: PoseReport, goal: PoseReport, both: int, annotated: int) -> s
             where = (f"{report.distance * 1000:.1f} mm from {report.nearest}" if np.isfinite(report.distance)
                      else "more than 10 cm from any environment geom")
             return f"the object floats at the {report.name} ({where}; the crust is {report.thickness * 1000:.0f} mm)"
+    for report in (start, goal):
+        if not report.at_rest:  # the replay lets go at the goal: the object must stay there by itself
+            return (f"the object does not stay at the {report.name} by itself (alone for {SETTLE_TIME:g} s it moves "
+                    f"{report.settle_motion * 1000:.1f} mm / {np.degrees(report.settle_rotation):.1f} deg): give it a support "
+                    f"there or choose a resting pose")
     if annotated == 0:
         return "no grasp is annotated on the object: it has no feature the gripper can pinch"
     if both == 0:

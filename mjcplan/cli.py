@@ -254,6 +254,7 @@ def _report_dict(report) -> dict:
             "peak_hand_force_predicted": round(report.peak_hand_force_predicted, 3),
             "goal_position_error": round(report.goal_position_error, 5), "goal_rotation_error": round(report.goal_rotation_error, 5),
             "rest_position_error": round(report.rest_position_error, 5), "rest_rotation_error": round(report.rest_rotation_error, 5),
+            "hand_force_after_release": round(report.hand_force_after_release, 3),
             "in_hand_slip": round(report.in_hand_slip, 5), "in_hand_rotation": round(report.in_hand_rotation, 5),
             "grasp_offset": round(report.grasp_offset, 5), "grasp_offset_rotation": round(report.grasp_offset_rotation, 5),
             "peak_grasp_wrench": report.peak_grasp_wrench.round(3).tolist(),

@@ -190,7 +190,7 @@ class ReplayTiming:
     open: float = 0.3
     back_off_time: float = 0.7  # the shortest back-off; longer where a joint would pass JOINT_SPEED
     rest: float = 1.0
-    back_off: float = 0.05
+    back_off: float = 0.05  # m, the shortest back-off (longer where the pads held material deeper in)
 
     def __post_init__(self):
         for name in ("close", "hold", "open", "back_off_time", "rest", "back_off"):
@@ -254,6 +254,15 @@ def _site_pose(data: mujoco.MjData, site: int) -> np.ndarray:
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, data.site_xmat[site])
     return np.concatenate([data.site_xpos[site], quat])
+
+
+def back_off_distance(scene: Scene, grasp, minimum: float) -> float:
+    """m the hand backs off along its approach axis after letting go: ``minimum``, or far enough that the
+    pads clear the material they held (the grasp's depth in from the edge, plus the pads' reach beyond the
+    TCP towards it, plus 1 cm). A pad 58 mm in from an edge once stayed on it after a 5 cm back-off and
+    held the object up through the rest phase."""
+    reach = float(scene.robot.pad_centre[1] + scene.robot.pad_half_size[1])
+    return max(float(minimum), float(grasp.depth) + reach + 0.01)
 
 
 def back_off_configuration(scene: Scene, q_final: np.ndarray, grasp, distance: float) -> np.ndarray:
@@ -543,7 +552,8 @@ class PlanPolicy:
         self.move_end = times[-1] + self.ramp
         self.hold_end = self.move_end + timing.hold
         self.open_end = self.hold_end + timing.open
-        self.q_back = back_off_configuration(scene, self.qpos[-1], self.grasp, timing.back_off) if timing.back_off > 0 else self.qpos[-1]
+        self.back_off = back_off_distance(scene, self.grasp, timing.back_off) if timing.back_off > 0 else 0.0
+        self.q_back = back_off_configuration(scene, self.qpos[-1], self.grasp, self.back_off) if self.back_off > 0 else self.qpos[-1]
         self.back_off_time = back_off_duration(self.q_back[robot.arm_qpos_adr] - self.qpos[-1, robot.arm_qpos_adr],
                                                timing.back_off_time)
         self.release_end = self.open_end + self.back_off_time

@@ -67,6 +67,9 @@ SLIP_ROTATION_TOLERANCE = np.radians(3.0)
 GRASP_OFFSET_TOLERANCE = 0.01  # m
 GRASP_OFFSET_ROTATION_TOLERANCE = np.radians(5.0)
 PAYLOAD_MARGIN = 1.05
+# N the hand may still press on the object at the end of rest: "after release" means by itself (a pad left on
+# the material after the back-off once held a case up that could not stand alone, and it read "at the goal").
+RELEASE_FORCE_TOLERANCE = 0.5
 COMPLIANCE = [JOINT_NAMES.index(j) for j in COMPLIANCE_JOINTS]
 
 
@@ -98,6 +101,7 @@ class ReplayReport:
     goal_rotation_error: float  # rad
     rest_position_error: float  # m, after release and rest
     rest_rotation_error: float  # rad
+    hand_force_after_release: float  # N, the hand's force on the object at the end of rest (0: let go)
     compliance_peak: np.ndarray  # (2,) rad, |compliance_x|, |compliance_y|
     sim_time: float
     wall_time: float
@@ -136,7 +140,8 @@ class ReplayReport:
             failed.append("payload")
         if not (self.goal_position_error <= GOAL_POSITION_TOLERANCE and self.goal_rotation_error <= GOAL_ROTATION_TOLERANCE):
             failed.append("hold")
-        if not (self.rest_position_error <= GOAL_POSITION_TOLERANCE and self.rest_rotation_error <= GOAL_ROTATION_TOLERANCE):
+        if not (self.rest_position_error <= GOAL_POSITION_TOLERANCE and self.rest_rotation_error <= GOAL_ROTATION_TOLERANCE
+                and self.hand_force_after_release <= RELEASE_FORCE_TOLERANCE):
             failed.append("rest")
         return tuple(failed)
 
@@ -170,7 +175,10 @@ class ReplayReport:
         hold = f"{self.goal_position_error * 100:.1f} cm / {np.degrees(self.goal_rotation_error):.1f} deg"
         rest = f"{self.rest_position_error * 100:.1f} cm / {np.degrees(self.rest_rotation_error):.1f} deg"
         clauses.append(("NOT at the goal" if "hold" in failed else "at the goal") + f" after hold ({hold})")
-        clauses.append(("NOT at the goal" if "rest" in failed else "at the goal") + f" after release ({rest})")
+        placed = self.rest_position_error <= GOAL_POSITION_TOLERANCE and self.rest_rotation_error <= GOAL_ROTATION_TOLERANCE
+        clauses.append(("at the goal" if placed else "NOT at the goal") + f" after release ({rest})")
+        if self.hand_force_after_release > RELEASE_FORCE_TOLERANCE:
+            clauses.append(f"NOT let go: the hand still presses on it with {self.hand_force_after_release:.1f} N")
         return f"{'OK' if not failed else 'FAIL'}: " + "; ".join(clauses)
 
 
@@ -319,6 +327,7 @@ class Measurements:
             hold_drift_rotation=drift[1], release_distance=self.release_distance(final),
             max_tracking_error=self.max_track, goal_position_error=hold_error[0], goal_rotation_error=hold_error[1],
             rest_position_error=rest_error[0], rest_rotation_error=rest_error[1],
+            hand_force_after_release=float(np.linalg.norm(final["contact_forces"][0])),
             compliance_peak=self.compliance_peak, sim_time=float(final["time"][0]), wall_time=wall_time, log_path=None)
 
 
@@ -437,4 +446,5 @@ def _summary(report: ReplayReport) -> dict:
             "grasp_offset": f"{report.grasp_offset:.5f}", "grasp_offset_rotation": f"{report.grasp_offset_rotation:.5f}",
             "peak_grasp_wrench": json_list(report.peak_grasp_wrench),
             "goal_position_error": f"{report.goal_position_error:.4f}", "goal_rotation_error": f"{report.goal_rotation_error:.4f}",
-            "rest_position_error": f"{report.rest_position_error:.4f}", "rest_rotation_error": f"{report.rest_rotation_error:.4f}"}
+            "rest_position_error": f"{report.rest_position_error:.4f}", "rest_rotation_error": f"{report.rest_rotation_error:.4f}",
+            "hand_force_after_release": f"{report.hand_force_after_release:.3f}"}

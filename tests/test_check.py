@@ -184,3 +184,14 @@ def test_a_board_beyond_the_reach_is_told_how_far(tmp_path):
     assert check.advice[0].startswith("alone at the goal the object moves")
     assert check.advice[1].startswith("the grasps at the start and at the goal lie beyond the arm's reach (the nearest")
     assert "within 0.944 m of the shoulder" in check.advice[1]
+
+
+CASE_NO_WALL = ROOT / "tests" / "scenes" / "case_no_wall.xml"
+
+
+def test_a_goal_the_object_cannot_rest_at_is_refused():
+    """A case tipped 35 deg with its centre of mass past its edge and no wall behind it: the replay lets go
+    at the goal, so a goal the object does not stay at by itself cannot be attempted."""
+    check = check_scene(mjcplan.load_scene(CASE_NO_WALL))
+    assert check.goal.status == "contact" and not check.goal.at_rest and check.start.at_rest
+    assert not check.ok and "does not stay at the goal by itself" in check.reason

@@ -106,3 +106,19 @@ def test_bad_grasp_arguments(bar):
         replay(bar, plan, grip_force=-1)
     with pytest.raises(mjcplan.ParameterError, match="ReplayTiming.hold"):
         ReplayTiming(hold=float("nan"))
+
+
+def test_after_release_the_object_must_stand_by_itself():
+    """The case of tests/scenes/case_no_wall.xml cannot stand at its goal (its centre of mass is past its
+    edge) and its grasp holds the lid 58 mm in from its edge. The hand backs off until its pads clear the
+    material, and the case falls: the rest clause fails. Without a back-off the pad keeps pressing on the
+    lid and the case stays: that is not letting go, and fails too (it once read "at the goal")."""
+    scene = mjcplan.load_scene(ROOT / "tests" / "scenes" / "case_no_wall.xml")
+    plan = mjcplan.plan(scene, thickness="dynamic", seed=0)
+    assert plan.success, plan.reason
+    backed_off = replay(scene, plan)
+    assert backed_off.failures == ("rest",) and backed_off.rest_position_error > 0.1, backed_off.verdict
+    assert backed_off.hand_force_after_release <= 0.5
+    stayed = replay(scene, plan, timing=ReplayTiming(back_off=0.0))
+    assert stayed.failures == ("rest",) and stayed.rest_position_error < 0.02, stayed.verdict
+    assert stayed.hand_force_after_release > 2.0 and "NOT let go" in stayed.verdict

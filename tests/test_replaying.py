@@ -21,7 +21,7 @@ def report(**changes) -> ReplayReport:
         peak_grasp_wrench=np.zeros(6), in_hand_slip=0.001, in_hand_rotation=0.01, grasp_offset=0.004,
         grasp_offset_rotation=0.003, hold_drift=0.0, hold_drift_rotation=0.0,
         release_distance=0.05, max_tracking_error=0.002, goal_position_error=0.005, goal_rotation_error=0.01,
-        rest_position_error=0.006, rest_rotation_error=0.01, compliance_peak=np.zeros(2), sim_time=4.0, wall_time=2.0,
+        rest_position_error=0.006, rest_rotation_error=0.01, hand_force_after_release=0.0, compliance_peak=np.zeros(2), sim_time=4.0, wall_time=2.0,
         log_path=None)
     return dataclasses.replace(base, **changes)
 
@@ -41,6 +41,7 @@ def test_a_replay_within_every_clause_is_ok():
     ({"peak_hand_force": 34.3 * replaying.PAYLOAD_MARGIN + 1.0}, "payload", "over the payload's 34.3 N"),
     ({"goal_position_error": replaying.GOAL_POSITION_TOLERANCE * 2}, "hold", "NOT at the goal after hold"),
     ({"rest_rotation_error": replaying.GOAL_ROTATION_TOLERANCE * 2}, "rest", "NOT at the goal after release"),
+    ({"hand_force_after_release": 8.0}, "rest", "at the goal after release (0.6 cm / 0.6 deg); NOT let go: the hand still presses on it with 8.0 N"),
 ])
 def test_each_failing_clause_is_named(changes, failure, words):
     bad = report(**changes)
