@@ -134,6 +134,10 @@ class _PlanningProgress(logging.Handler):
 
 def _thickness(args):
     if args.thickness_cm is not None:
+        from .crust import COMPILED_MARGIN
+
+        if not (np.isfinite(args.thickness_cm) and 0 < args.thickness_cm <= 100 * COMPILED_MARGIN):
+            raise ParameterError(f"--thickness-cm must be in (0, {100 * COMPILED_MARGIN:g}] cm, got {args.thickness_cm:g}")
         return args.thickness_cm / 100.0
     if args.thickness == "dynamic":
         return "dynamic"
@@ -286,10 +290,10 @@ def cmd_scenes(args) -> int:
 
 def cmd_check(args) -> int:
     from .check import DEFAULT_THICKNESS, check_scene, format_check, render_check
-    from .crust import check_thickness
+    from .pipeline import check_thickness_mode
     from .scene import load_scene
 
-    thickness = check_thickness(DEFAULT_THICKNESS if args.thickness is None else args.thickness)
+    thickness = check_thickness_mode(DEFAULT_THICKNESS if args.thickness is None else args.thickness)
     out = check_output(Path(args.out), "--out") if args.out else None
     if out is not None and out.suffix.lower() != ".png":
         raise ParameterError(f"--out must end in .png, got {out.name}")
@@ -315,8 +319,10 @@ def cmd_plan(args) -> int:
     from .scene import load_scene
 
     _check_planning_args(args)
-    out = check_output(Path(args.out), "--out")
+    out = check_output(Path(args.out), "--out") if args.out is not None else None
     scene = load_scene(args.scene)
+    if out is None:  # logs/<scene>.plan.npz, as `run` names it: plans of two scenes never overwrite each other
+        out = check_output(Path("logs") / f"{scene.name}.plan.npz", "--out")
     _writable_dir(_parent(out))
     with OutputLock([out]):
         result = _plan(args, scene)
@@ -416,10 +422,12 @@ def _run(args, scene, removed, plan_path, with_log, without_log) -> int:
             f"with the {removed} ({with_table.grasp_model} grasp) {with_table.verdict}; without it (same motion, weld "
             "grasp) " + ("over the torque limits: " + ", ".join(over) if over else "torques within limits"))
     summary["replays"] = [_report_dict(r) for r in reports]
+    summary["plan_file"] = str(plan_path)
     if args.json:
         print(json.dumps(summary))
     else:
         print(_format_plan(summary))
+        print(f"plan written to {plan_path}")
         for r in reports:
             print(f"replay {r.variant:<18} {r.grasp_model:<8} peak |tau|/limit " + " ".join(f"{x:.2f}" for x in r.peak_torque_ratio)
                   + f"  hand {r.peak_hand_force:.1f} N  in-hand slip {r.in_hand_slip * 1000:.1f} mm"
@@ -680,7 +688,7 @@ def build_parser() -> argparse.ArgumentParser:
     plan = sub.add_parser("plan", parents=[common], help="plan only, to a plan file")
     plan.add_argument("scene", help=SCENE_HELP)
     _planning_args(plan)
-    plan.add_argument("--out", default="logs/plan.npz", help="plan file to write (.npz)")
+    plan.add_argument("--out", default=None, help="plan file to write (.npz; default logs/SCENE.plan.npz)")
     replay = sub.add_parser("replay", parents=[common], help="replay a plan file in physics")
     replay.add_argument("plan")
     replay.add_argument("--remove", action="append", help="environment body to remove (repeatable)")

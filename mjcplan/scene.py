@@ -196,7 +196,13 @@ def _compile(path: Path) -> tuple[mujoco.MjModel, list[str]]:
             return mujoco.MjModel.from_xml_path(str(path)), warnings
     except ValueError as err:
         text = str(err)
-        first = " ".join(text.strip().splitlines()[:1])
+        # MuJoCo's first line names the error; for an XML parse error the second says which (the mismatched element).
+        lines = [line.strip() for line in text.strip().splitlines() if line.strip()]
+        first = lines[0] if lines else text
+        if len(lines) > 1 and "XML parse error" in first:
+            first = f"{first} {lines[1]}"[:240]
+        if "invalid qpos size" in text:
+            first += " (a keyframe's qpos lists every joint's coordinates: does body 'object' have its <freejoint/>?)"
         line = re.search(r"[Ll]ine(?: number)?[= ](\d+)", text)
         where = f" (line {line.group(1)})" if line else ""
         if "mass and inertia of moving bodies" in text or "mass, inertia or density are negative" in text:

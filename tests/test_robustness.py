@@ -529,7 +529,9 @@ def _():
 @case("signals", "SIGTERM during planning")
 def _():
     folder = workdir()
-    process = spawn("plan", "tatami_unload", "--out", folder / "p.npz", "-q")
+    # The paper's planner at 0.5 cm runs to its iteration limit (tens of seconds): still planning at 2 s on any
+    # machine (the default plan of the unload can finish in under 2 s).
+    process = spawn("plan", "tatami_unload", "--out", folder / "p.npz", "-q", "--sampler", "uniform", "--thickness", "0.005")
     time.sleep(2.0)
     os.kill(process.pid, signal.SIGTERM)
     run = finish(process, 20)
