@@ -423,7 +423,9 @@ def _():
 def _():
     folder = workdir()
     out = folder / "p.npz"
-    runs = [spawn("plan", SCENE, "--out", out, "--seed", str(seed), "-q") for seed in (0, 1)]
+    # The lower cabinet plans for about 5 s: the two processes surely overlap (the upright cabinet now plans in
+    # 0.3 s, less than the spread of two interpreters' start-up, and the second then simply follows the first).
+    runs = [spawn("plan", "cabinet_lower_table", "--out", out, "--seed", str(seed), "-q") for seed in (0, 1)]
     results = [finish(p, 120) for p in runs]
     if any("Traceback" in r.err for r in results):
         return "traceback", repr(results)
