@@ -57,11 +57,12 @@ def format_summary(summary: dict) -> str:
              f"{summary['duration']:.1f} s"]
     lines.append("channels: " + ", ".join(f"{t} ({c['schema']}) x{c['messages']}" for t, c in summary["channels"].items()))
     lines.append("metadata: " + ", ".join(f"{k}={v}" for k, v in sorted(meta.items()) if not k.startswith("report.")))
-    lines.append("joint    peak |tau| (N m)  limit (N m)  ratio")
+    lines.append("joint    peak |tau| (N m)  limit (N m)  ratio   (over the log's samples; the verdict's peaks are over every physics step)")
     for j in summary["joints"]:
         flag = "  OVER" if j["ratio"] > 1.0 else ""
         lines.append(f"{j['joint']:<8} {j['peak_torque']:>16.2f}  {j['limit']:>11.0f}  {j['ratio']:>5.2f}{flag}")
-    lines.append(f"peak hand force: {summary['peak_hand_force']:.1f} N measured, {summary['peak_hand_force_predicted']:.1f} N planned")
+    lines.append(f"peak hand force: {summary['peak_hand_force']:.1f} N measured, {summary['peak_hand_force_predicted']:.1f} N planned "
+                 "(the log's samples, every phase; the verdict's: move and hold, every physics step)")
     lines.append(f"grasp ({summary['grasp_model']}): in-hand slip {summary['in_hand_slip'] * 1000:.1f} mm / "
                  f"{np.degrees(summary['in_hand_rotation']):.1f} deg; peak wrench at the TCP (gripper frame) |F| "
                  + " ".join(f"{v:.1f}" for v in summary["peak_grasp_wrench"][:3]) + " N, |tau| "
@@ -82,7 +83,8 @@ def _series(path):
     predicted = np.array([m["predicted_force_norm"] for _, m in messages["/hand_wrench"]])
     payload = messages["/hand_wrench"][0][1]["payload_force"]
     error = np.array([m["position_error"] for _, m in messages["/object_pose"]])
-    return t, torques, limits, hand, predicted, payload, error
+    phases = [m.get("phase", "") for _, m in messages["/object_pose"]]
+    return t, torques, limits, hand, predicted, payload, error, phases
 
 
 def plot(paths, out) -> Path:
@@ -96,7 +98,7 @@ def plot(paths, out) -> Path:
     groups = ((0, 1), (2, 3, 4), (5, 6))
     fig, axes = plt.subplots(4, len(paths), figsize=(5.5 * len(paths), 9), squeeze=False, sharex="col")
     for col, path in enumerate(paths):
-        t, torques, limits, hand, predicted, payload, _ = _series(path)
+        t, torques, limits, hand, predicted, payload, _, _ = _series(path)
         meta, _, _ = read_log(path)
         ax = axes[0, col]
         ax.plot(t, np.linalg.norm(hand, axis=1), label="measured |F_h|")
@@ -125,13 +127,13 @@ def plot(paths, out) -> Path:
 
 
 def export_csv(path, out) -> Path:
-    t, torques, limits, hand, predicted, payload, error = _series(path)
+    t, torques, limits, hand, predicted, payload, error, phases = _series(path)
     out = Path(out)
     with atomic_write(out) as tmp, open(tmp, "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["time"] + [f"tau_{n}" for n in ARM_JOINTS] + ["hand_fx", "hand_fy", "hand_fz", "hand_force",
-                                                                       "planned_hand_force", "object_position_error"])
+                                                                       "planned_hand_force", "object_position_error", "phase"])
         for i in range(len(t)):
             writer.writerow([f"{t[i]:.4f}", *[f"{v:.4f}" for v in torques[i]], *[f"{v:.4f}" for v in hand[i]],
-                             f"{np.linalg.norm(hand[i]):.4f}", f"{predicted[i]:.4f}", f"{error[i]:.5f}"])
+                             f"{np.linalg.norm(hand[i]):.4f}", f"{predicted[i]:.4f}", f"{error[i]:.5f}", phases[i]])
     return out

@@ -58,5 +58,6 @@ def test_csv_has_one_row_per_sample_and_the_plot_is_a_png(tmp_path):
     rows = list(csv.reader(open(export_csv(log, tmp_path / "x.csv"))))
     assert rows[0][0] == "time" and rows[0][1] == "tau_joint1" and len(rows) == 11
     assert float(rows[5][rows[0].index("hand_force")]) == pytest.approx(8.0)
+    assert rows[0][-1] == "phase" and [row[-1] for row in rows[1:]] == ["move"] * 8 + ["rest"] * 2
     out = plot([log, log], tmp_path / "fig8.png")
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
