@@ -642,32 +642,37 @@ class PlanPolicy:
 
     def path_index(self, t: float) -> int:
         """The path step whose interval contains replay time ``t``."""
-        return self._index(self.path_time(t)[0])
+        if self._times[0] <= t < self.move_end:
+            return self._move_state(t)[0]
+        return self._index(t)
 
     def _index(self, tau: float) -> int:
-        """The step whose interval holds path time ``tau``; never the last pose during the move (rounding
-        can put the ramp's end a hair past it)."""
+        """The step whose interval holds path time ``tau`` (the last pose from its instant on)."""
         times = self._times
         if tau < times[self.k]:
             self.k = 0
         while self.k < len(times) - 1 and tau >= times[self.k + 1]:
             self.k += 1
-        if self.k == len(times) - 1 and times[0] <= tau < times[-1] + self.ramp and len(times) > 1:
-            return len(times) - 2
         return self.k
+
+    def _move_state(self, t: float) -> tuple[int, float, float]:
+        """During the move: (the path step k, the fraction α through it, the path's rate) at replay time ``t``;
+        never the last pose (rounding can put the ramp's end a hair past it)."""
+        tau, rate = self.path_time(t)
+        k = min(self._index(tau), len(self._times) - 2)
+        return k, (tau - self._times[k]) * self._inverse_durations[k], rate
+
+    def _wrench_at(self, k: int, alpha: float) -> np.ndarray:
+        return self.wrenches[k] + alpha * self._wrench_step[k]
 
     def reference(self, t: float):
         """(q_ref, v_ref (both in the scene's qpos layout), planned hand wrench (6,)) at time ``t``."""
-        tau, rate = self.path_time(t)
-        k = self._index(tau)
-        if self.times[0] <= t < self.move_end and k < len(self.times) - 1:
-            alpha = (tau - self.times[k]) / self.durations[k]
+        if self.times[0] <= t < self.move_end and len(self.times) > 1:
+            k, alpha, rate = self._move_state(t)
             d = self.durations[k]
             points = np.stack([self.qpos[k], d * self.knot_velocities[k], self.qpos[k + 1], d * self.knot_velocities[k + 1]])
             value, slope = hermite(alpha)
-            q_ref = value @ points
-            wrench = self.wrenches[k] + alpha * (self.wrenches[k + 1] - self.wrenches[k])
-            return q_ref, (slope @ points) * (rate / d), wrench
+            return value @ points, (slope @ points) * (rate / d), self._wrench_at(k, alpha)
         nq = self.model.nq
         if t < self.times[0]:
             return self.qpos[0], np.zeros(nq), np.zeros(6)  # the object rests: the hand carries nothing
@@ -680,12 +685,8 @@ class PlanPolicy:
 
     def planned_wrench(self, t: float) -> np.ndarray:
         """The planned hand wrench (6,) at time ``t``: :meth:`reference`'s third item, without the rest."""
-        if self.times[0] <= t < self.move_end:
-            tau = self.path_time(t)[0]
-            k = self._index(tau)
-            if k < len(self.times) - 1:
-                alpha = (tau - self.times[k]) / self.durations[k]
-                return self.wrenches[k] + alpha * (self.wrenches[k + 1] - self.wrenches[k])
+        if self.times[0] <= t < self.move_end and len(self.times) > 1:
+            return self._wrench_at(*self._move_state(t)[:2])
         return self.reference(t)[2]
 
     def gripper_command(self, t: float) -> float:
@@ -700,14 +701,12 @@ class PlanPolicy:
         t = float(obs["time"][0])
         wrench = None
         if self._times[0] <= t < self.move_end:
-            tau, rate = self.path_time(t)
-            k = self._index(tau)
-            alpha = (tau - self._times[k]) * self._inverse_durations[k]
+            k, alpha, rate = self._move_state(t)
             value, slope = hermite(alpha)
             reference = value @ self._hermite_position[k] + rate * (slope @ self._hermite_velocity[k])
             base = float(value @ self._hermite_base[k])
             if self.steps % FEEDFORWARD_EVERY == 0:
-                wrench = self.wrenches[k] + alpha * self._wrench_step[k]
+                wrench = self._wrench_at(k, alpha)
         elif t < self._times[0]:
             reference, base = self._close, self._base[0]
         elif t < self.open_end:
