@@ -41,6 +41,14 @@ class IKResult:
     iterations: int
 
 
+# Iterations per IK solve. Measured over the full grasp filter of the nine scenes in mjcf/scenes (2326
+# solves, three seeds per pose): the solves that converged took 5 iterations (median), 1044 of 1049
+# within 60; a solve past that is wandering (TCP errors of 0.1-0.9 m for dozens of steps, the full mink
+# step overshooting) and lands by chance, which is what the next seed is for. At 200, the failing solves
+# were 0.55 s of the unload's first plan. At 60 every scene's candidates come out in the same order, with
+# the same configurations but for three whose seed changed (plank_pivot's 2nd, crate_tumble's 32nd, 36th).
+IK_MAX_ITERATIONS = 60
+
 # The compiled planning model per loaded scene (a ``Scene`` of another file or other poses is another key):
 # compiling it costs about 25 ms, a copy of it 2 ms. Each ArmModel gets its own copy, so no one shares state.
 _PLANNING_MODELS: "weakref.WeakKeyDictionary[Scene, mujoco.MjModel]" = weakref.WeakKeyDictionary()
@@ -167,7 +175,7 @@ class ArmModel:
         self,
         target: np.ndarray,
         q_init: np.ndarray,
-        max_iterations: int = 200,
+        max_iterations: int = IK_MAX_ITERATIONS,
         position_tolerance: float = 5e-4,
         rotation_tolerance: float = np.radians(0.3),
         dt: float = 0.1,
