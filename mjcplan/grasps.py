@@ -662,7 +662,8 @@ class LazyCandidates:
         self.probes = probe_motions(scene)
         self.rejected: list = []  # (Grasp, "start"|"goal", PoseCheck), in the order they were found
         self.checked: list = []  # GraspCandidate, best first: self[k] for k < len(self.checked)
-        self._bounds: list = []  # heap of (bound, index, next stage, grasp, probe terms, reach terms)
+        self._bounds: list = []  # heap of (bound, index, next stage, grasp, ((probe, term), ...), reach terms)
+        self._probe_wins = [0] * len(self.probes)  # per probe: how many grasps' lever it set (see _next_probe)
         self._final: dict = {}  # grasp index -> (start PoseCheck, start posture) then (start, goal PoseCheck, posture)
         self._scored: list = []  # heap of (score, index, candidate) checked, not yet handed out
         self._ranked = 0  # grasps with their reach terms
@@ -699,14 +700,31 @@ class LazyCandidates:
                 self._passed_start.add(grasp.index)
             return
         if stage < len(self.probes):
-            probe, ahead = self.probes[stage]
-            terms = terms + (min(_hand_force(self.scene, grasp, probe, ahead) / self.scene.robot.max_hand_force, 10.0),)
-            heapq.heappush(self._bounds, (max(terms) + reach, index, stage + 1, grasp, terms, reach))
+            # Until some grasp has all its terms, the first to get one gets them all: which probe sets the
+            # levers is known after one grasp rather than after every grasp's first term.
+            for _ in range(1 if any(self._probe_wins) else len(self.probes) - stage):
+                k = self._next_probe(terms)
+                probe, ahead = self.probes[k]
+                terms = terms + ((k, min(_hand_force(self.scene, grasp, probe, ahead) / self.scene.robot.max_hand_force, 10.0)),)
+            stage = len(terms) - 1
+            lever = max(term for _, term in terms)
+            if len(terms) == len(self.probes):  # the probe that set this grasp's lever is asked first from now on
+                self._probe_wins[max(terms, key=lambda t: t[1])[0]] += 1
+            heapq.heappush(self._bounds, (lever + reach, index, stage + 1, grasp, terms, reach))
             return
         final = stage - len(self.probes)
-        bound = self._check(final, max(terms) + reach, grasp)
+        bound = self._check(final, max(term for _, term in terms) + reach, grasp)
         if final < 2 and bound is not None:
             heapq.heappush(self._bounds, (bound, index, stage + 1, grasp, terms, reach))
+
+    def _next_probe(self, terms: tuple) -> int:
+        """The probe a grasp with ``terms`` ((probe, term), ...) is asked next: of those it has not been
+        asked, the one that most often set a grasp's lever so far (then the first). The bound is the
+        largest term in any order, so the order only decides how soon a grasp's bound passes the best
+        score: on the upright cabinet the last probe sets every lever, and asking it first saves a third of
+        the force QPs before the first candidate."""
+        asked = {k for k, _ in terms}
+        return max((k for k in range(len(self.probes)) if k not in asked), key=lambda k: (self._probe_wins[k], -k))
 
     def _posture(self, check: PoseCheck) -> float:
         """The posture term at one IK solution: the largest torque ratio holding the design load."""
