@@ -409,7 +409,7 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
     ``tol.zero`` and hits from 1 µm behind the origin on; only the candidate search (an r-tree walk,
     one Python call per ray) is replaced by one box-overlap test of every (ray, face) pair. Where two
     faces tie for a ray's first hit (panels that meet), trimesh's pick depends on its r-tree's order:
-    those rays are asked of trimesh itself. With ``reach`` (m, unit directions), a ray whose first hit is
+    that order is read once from the r-tree and the tie broken by it. With ``reach`` (m, unit directions), a ray whose first hit is
     farther than ``reach`` may come back with a later hit or none: only the pairs whose box meets the ray's
     first ``reach`` (:func:`_segment_bounds`) are tested, and of those the ones the full test keeps
     (:func:`_full_test`), so every hit within ``reach`` and its pick are the same as without it."""
@@ -441,12 +441,22 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
     tied = (first + 1 < len(order)) & (ray[order[runner_up]] == ray[pick]) & (distance[order[runner_up]] == distance[pick])
     if not need_faces or not np.any(tied):
         return location[pick], ray[pick], face[pick]
-    asked = ray[pick][tied]
-    hit, asked_ray, asked_face = mesh.ray.intersects_location(origins[asked], directions[asked], multiple_hits=False)
-    keep = ~tied
-    return (np.concatenate([location[pick][keep], np.reshape(hit, (-1, 3))]),
-            np.concatenate([ray[pick][keep], asked[np.asarray(asked_ray, dtype=int)]]),
-            np.concatenate([face[pick][keep], np.asarray(asked_face, dtype=int)]))
+    # Where faces tie, trimesh's pick: the least of its own distances (util.diagonal_dot), the first of
+    # those in its r-tree's order. Any query of that r-tree lists its faces in the order the query of the
+    # whole mesh does (a depth-first walk visits a subset of the same nodes in the same order).
+    from trimesh.util import diagonal_dot
+
+    tree = mesh.triangles_tree
+    rank = np.empty(len(mesh.faces), dtype=int)
+    rank[np.fromiter(tree.intersection(tree.bounds), dtype=int)] = np.arange(len(mesh.faces))
+    asked = np.isin(ray, ray[pick][tied])
+    r, f = ray[asked], face[asked]
+    trimesh_distance = diagonal_dot(location[asked] - origins[r], directions[r])
+    resolved = np.lexsort((rank[f], trimesh_distance, r))
+    resolved = np.flatnonzero(asked)[resolved[np.unique(r[resolved], return_index=True)[1]]]
+    pick = np.where(tied, 0, pick)
+    pick[tied] = resolved
+    return location[pick], ray[pick], face[pick]
 
 
 def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None,

@@ -185,9 +185,10 @@ def test_lazy_checks_respect_the_deadline(scenes):
     assert lazy.get(0).grasp.index == filter_grasps(scenes["cabinet_lower_table"]).candidates[0].grasp.index
 
 
-@pytest.mark.parametrize("name", ["tatami_flip", "cabinet_upright"])
+@pytest.mark.parametrize("name", ["tatami_flip", "cabinet_upright", "cabinet_lower_table"])
 def test_rays_against_all_faces_are_trimeshs_first_hits(scenes, name):
-    """The annotation's ray query without the r-tree: the same hits (cabinet panels meet, so faces tie)."""
+    """The annotation's ray query without the r-tree: the same hits and faces, also where faces tie (the
+    cabinet's panels meet; there the pick follows trimesh's r-tree order without asking trimesh)."""
     mesh = scenes[name].object.mesh
     points, faces = trimesh.sample.sample_surface(mesh, 3000, seed=3)
     normals = mesh.face_normals[faces]
@@ -197,7 +198,16 @@ def test_rays_against_all_faces_are_trimeshs_first_hits(scenes, name):
     a, b = np.argsort(expected[1]), np.argsort(got[1])
     np.testing.assert_array_equal(expected[1][a], got[1][b])
     np.testing.assert_array_equal(expected[0][a], got[0][b])
-    np.testing.assert_array_equal(mesh.face_normals[expected[2][a]], mesh.face_normals[got[2][b]])
+    np.testing.assert_array_equal(expected[2][a], got[2][b])
+    if name.startswith("cabinet"):  # the tie-break is what this asks: the panels' rays tie
+        from trimesh.ray.ray_triangle import ray_triangle_id
+
+        _, rays, locations = ray_triangle_id(mesh.triangles, origins, -normals, tree=mesh.triangles_tree,
+                                             triangles_normal=mesh.face_normals)
+        first = {}
+        for ray, distance in zip(rays, np.linalg.norm(locations - origins[rays], axis=1)):
+            first.setdefault(ray, []).append(distance)
+        assert sum(sorted(d)[:2].count(min(d)) == 2 for d in first.values()) > 50  # rays with two first hits
 
 
 def test_the_failure_summary_says_a_later_stage_failed_not_its_rrts_success():
