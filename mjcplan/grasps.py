@@ -652,9 +652,11 @@ class LazyCandidates:
     0`` and ``lever = max over the probes of min(force / payload, 10) + 10 per probe out of reach``. Every
     grasp first gets the probes' reach terms, a lower bound of its score. Then, best bound first, a grasp
     gets its next stage: the cheap tests at start and goal (:func:`precheck_grasp`, which may reject it),
-    one probe's force (the bound becomes the largest term so far plus the reach terms), and after the
-    last probe IK at the start (the bound adds the start's posture), IK at the goal (the whole posture),
-    then the hand forces at start and goal (its score). ``self[k]`` is handed out once no grasp's
+    the force at the probe that most often set a lever (the bound becomes that term plus the reach terms),
+    IK at the start (the bound adds the start's posture), the other probes' forces (the largest term so
+    far), IK at the goal (the whole posture), then the hand forces at start and goal (its score). Every
+    bound is a sum of lower bounds of the score's terms, so the stages' order changes what is computed
+    before a candidate is known, never the candidates. ``self[k]`` is handed out once no grasp's
     bound can beat it (ties broken by grasp index, as the full sort): the order is exactly the full
     filter's, a grasp whose bound is already high (a probe beyond the payload or out of reach) never
     costs an IK solve, and one whose posture already puts it behind never costs the start's and goal's
@@ -672,8 +674,13 @@ class LazyCandidates:
         self.probes = probe_motions(scene)
         self.rejected: list = []  # (Grasp, "start"|"goal", PoseCheck), in the order they were found
         self.checked: list = []  # GraspCandidate, best first: self[k] for k < len(self.checked)
-        self._bounds: list = []  # heap of (bound, index, next stage, grasp, ((probe, term), ...), reach terms)
+        self._bounds: list = []  # heap of (bound, index, next stage (-1 or in _plan), grasp, ((probe, term), ...), reach terms)
         self._probe_wins = [0] * len(self.probes)  # per probe: how many grasps' lever it set (see _next_probe)
+        # A grasp's stages after the cheap tests: the probe most likely to set its lever, IK at the start,
+        # the other probes, IK at the goal, the score. IK at the start before the other probes: on the
+        # tasks the first probe asked is nearly always the largest term, and a solve that succeeds costs
+        # about one force QP; the posture it adds then often puts the grasp behind without two more QPs.
+        self._plan = ("probe", "start") + ("probe",) * (len(self.probes) - 1) + ("goal", "score")
         self._final: dict = {}  # grasp index -> (start PoseCheck, start posture) then (start, goal PoseCheck, posture)
         self._scored: list = []  # heap of (score, index, candidate) checked, not yet handed out
         self._ranked = 0  # grasps with their reach terms
@@ -692,8 +699,8 @@ class LazyCandidates:
             heapq.heappush(self._bounds, (reach, grasp.index, -1, grasp, (), reach))
 
     def _refine(self) -> None:
-        """The next stage of the grasp with the lowest bound: the cheap tests at start and goal, a probe's
-        force, or its final check."""
+        """The next stage of the grasp with the lowest bound: the cheap tests at start and goal, then the
+        stages of :attr:`_plan` (a probe's force, IK at start or goal, the score)."""
         bound, index, stage, grasp, terms, reach = heapq.heappop(self._bounds)
         if stage < 0:
             scene = self.scene
@@ -709,23 +716,36 @@ class LazyCandidates:
             if rejection[0] == "goal":
                 self._passed_start.add(grasp.index)
             return
-        if stage < len(self.probes):
+        step = self._plan[stage]
+        if step == "probe":
             # Until some grasp has all its terms, the first to get one gets them all: which probe sets the
             # levers is known after one grasp rather than after every grasp's first term.
-            for _ in range(1 if any(self._probe_wins) else len(self.probes) - stage):
+            for _ in range(1 if any(self._probe_wins) else len(self.probes) - len(terms)):
                 k = self._next_probe(terms)
                 probe, ahead = self.probes[k]
                 terms = terms + ((k, min(_hand_force(self.scene, grasp, probe, ahead) / self.scene.robot.max_hand_force, 10.0)),)
-            stage = len(terms) - 1
             lever = max(term for _, term in terms)
             if len(terms) == len(self.probes):  # the probe that set this grasp's lever is asked first from now on
                 self._probe_wins[max(terms, key=lambda t: t[1])[0]] += 1
-            heapq.heappush(self._bounds, (lever + reach, index, stage + 1, grasp, terms, reach))
+            heapq.heappush(self._bounds, (self._posture_so_far(index) + (lever + reach), index, self._after(stage, terms),
+                                          grasp, terms, reach))
             return
-        final = stage - len(self.probes)
-        bound = self._check(final, max(term for _, term in terms) + reach, grasp)
-        if final < 2 and bound is not None:
-            heapq.heappush(self._bounds, (bound, index, stage + 1, grasp, terms, reach))
+        bound = self._check(("start", "goal", "score").index(step), max(term for _, term in terms) + reach, grasp)
+        if step != "score" and bound is not None:
+            heapq.heappush(self._bounds, (bound, index, self._after(stage, terms), grasp, terms, reach))
+
+    def _after(self, stage: int, terms: tuple) -> int:
+        """The stage after ``stage`` in :attr:`_plan`, past probe stages once every probe has its term."""
+        stage += 1
+        while self._plan[stage] == "probe" and len(terms) == len(self.probes):
+            stage += 1
+        return stage
+
+    def _posture_so_far(self, index: int) -> float:
+        """The posture term known for grasp ``index``: 0 before IK at the start, then the start's, then
+        the larger of start's and goal's."""
+        known = self._final.get(index)
+        return 0.0 if known is None else known[-1]
 
     def _next_probe(self, terms: tuple) -> int:
         """The probe a grasp with ``terms`` ((probe, term), ...) is asked next: of those it has not been
