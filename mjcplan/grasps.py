@@ -343,7 +343,7 @@ RAY_CHUNK = 4000  # rays per query: about 0.2 s each, so the deadline is checked
 # Up to this many faces every (ray, face) pair is tested at once (numpy, 12-faced box: about 60x faster
 # than trimesh's r-tree walk); above it, trimesh's r-tree picks the candidate faces.
 BRUTE_FORCE_FACES = 512
-BRUTE_FORCE_PAIRS = 200000  # (ray, face) pairs per chunk: about 50 MB of temporaries
+BRUTE_FORCE_PAIRS = 200000  # (ray, face) pairs per chunk (two boolean (faces, rays) arrays of 200 kB); the deadline is checked between chunks
 
 
 def _ray_bounds(origins: np.ndarray, directions: np.ndarray, bounds: np.ndarray, buffer: float = 1e-5) -> np.ndarray:
@@ -367,15 +367,19 @@ def _ray_bounds(origins: np.ndarray, directions: np.ndarray, bounds: np.ndarray,
 
 def _overlapping(boxes: np.ndarray, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(ray, face) index pairs whose boxes meet (``boxes`` (n, 6) against faces' ``low``/``high`` (f, 3)),
-    by ray then face: one face at a time (a column of six comparisons) rather than an (n, f, 3) array."""
-    meets = np.empty((len(low), len(boxes)), dtype=bool)
-    columns = [np.ascontiguousarray(boxes[:, k]) for k in range(6)]
-    for f in range(len(low)):
-        row = meets[f]
-        np.less_equal(columns[0], high[f, 0], out=row)
-        for k in range(1, 6):
-            row &= columns[k] <= high[f, k] if k < 3 else columns[k] >= low[f, k - 3]
-    return np.nonzero(meets.T)  # row-major in (ray, face), as the (n, f, 3) test's
+    by ray then face: six comparisons of (f, n) arrays, the pairs read face-major (a contiguous scan) and
+    put in ray order by a stable sort (faces stay ascending within a ray)."""
+    meets = np.less_equal(boxes[None, :, 0], high[:, None, 0])
+    scratch = np.empty_like(meets)
+    for k in range(1, 6):
+        if k < 3:
+            np.less_equal(boxes[None, :, k], high[:, None, k], out=scratch)
+        else:
+            np.greater_equal(boxes[None, :, k], low[:, None, k - 3], out=scratch)
+        meets &= scratch
+    face, ray = np.nonzero(meets)
+    order = np.argsort(ray, kind="stable")
+    return ray[order], face[order]
 
 
 def _full_test(origins, directions, bounds, low, high, ray, face, distance, near: float = 1e-4) -> np.ndarray:
