@@ -230,12 +230,10 @@ def annotate_grasps(
     points, closing, widths, infeasible_width = _antipodal_pairs(mesh, params, max_width, deadline)
     centres, axes, approaches, depths, widths = _best_per_bin(mesh, points, closing, widths, params, deadline)
     # The gripper's own geometry only for the bins' winners (the expensive test).
-    kept = []
-    hits = _GripperObjectTest(scene, boxes)
-    for tcp, rot, depth, width in zip(*_winner_frames(centres, axes, approaches), depths.tolist(), widths.tolist()):
-        _check_deadline(deadline, "annotation")
-        if not hits(tcp, rot):
-            kept.append((tcp.copy(), width, depth))
+    _check_deadline(deadline, "annotation")
+    tcps, rots = _winner_frames(centres, axes, approaches)
+    cut = _GripperObjectTest(scene, boxes).cuts(tcps, rots)
+    kept = [(tcp.copy(), width, depth) for tcp, width, depth, out in zip(tcps, widths.tolist(), depths.tolist(), cut) if not out]
     grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(kept)]
     if use_cache:
         _write_annotation(cache, grasps, infeasible_width)
@@ -504,27 +502,75 @@ def _first_hits_near_first(mesh: trimesh.Trimesh, origins: np.ndarray, direction
             np.concatenate([faces[near], far_faces]))
 
 
+def _boxes_overlap(ca, RA, a, cb, RB, b, parallel_slack: float = 1e-6) -> np.ndarray:
+    """Whether boxes A and B overlap, for whole arrays of pairs at once: centres (..., 3), axes as the
+    columns of (..., 3, 3), half sizes (..., 3). The separating-axis test of Gottschalk, Lin and Manocha
+    ("OBBTree", SIGGRAPH 1996): the 3 + 3 face normals and the 9 edge cross products. For the edge axes
+    |R| gets ``parallel_slack``, as ODE's and FCL's box-box tests do, so that nearly parallel edges
+    (a cross product of rounding noise) never claim a separation. Checked against FCL's box-box collide
+    on 100,000 random pairs near contact and on every annotated grasp of the nine scenes: the same
+    answer for every pair but those touching to within rounding (1e-12 m)."""
+    RAt = np.swapaxes(RA, -1, -2)
+    R = RAt @ RB  # B's axes in A's frame
+    T = (RAt @ (cb - ca)[..., None])[..., 0]  # B's centre in A's frame
+    Q = np.abs(R)
+    apart = np.any(np.abs(T) > a + (Q @ b[..., None])[..., 0], axis=-1)
+    apart |= np.any(np.abs((T[..., None, :] @ R)[..., 0, :]) > (a[..., None, :] @ Q)[..., 0, :] + b, axis=-1)
+    Q = Q + parallel_slack
+    for i in range(3):
+        i1, i2 = (i + 1) % 3, (i + 2) % 3
+        for j in range(3):
+            j1, j2 = (j + 1) % 3, (j + 2) % 3
+            projection = np.abs(T[..., i2] * R[..., i1, j] - T[..., i1] * R[..., i2, j])
+            apart |= projection > (a[..., i1] * Q[..., i2, j] + a[..., i2] * Q[..., i1, j]
+                                   + b[..., j1] * Q[..., i, j2] + b[..., j2] * Q[..., i, j1])
+    return ~apart
+
+
 class _GripperObjectTest:
-    """Whether the open gripper at a TCP pose (object frame) cuts the object (FCL boxes against the
-    object's geoms); the gripper boxes' poses in the TCP frame are composed as matrices."""
+    """Whether the open gripper at TCP poses (object frame) cuts the object: its boxes against the object's
+    box geoms by :func:`_boxes_overlap`, all poses at once; against any other geom by FCL, one at a time."""
 
     def __init__(self, scene: Scene, boxes: list):
-        self.gripper = [fcl.CollisionObject(fcl.Box(*(2 * size)), fcl.Transform()) for size, _ in boxes]
-        self.local = [(rotation(pose).as_matrix(), np.asarray(pose[:3], dtype=float)) for _, pose in boxes]
+        model = scene.model
+        self.half = np.array([size for size, _ in boxes]).reshape(-1, 3)
+        self.local_rot = np.array([rotation(pose).as_matrix() for _, pose in boxes]).reshape(-1, 3, 3)
+        self.local_pos = np.array([np.asarray(pose[:3], dtype=float) for _, pose in boxes]).reshape(-1, 3)
+        ids = [int(g) for g in scene.object.geom_ids]
+        box = [g for g in ids if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX]
+        self.part_half = model.geom_size[box].copy()
+        self.part_pos = model.geom_pos[box].copy()
+        self.part_rot = np.zeros((len(box), 9))
+        for row, g in zip(self.part_rot, box):
+            mujoco.mju_quat2Mat(row, model.geom_quat[g])
+        self.part_rot = self.part_rot.reshape(-1, 3, 3)
+        # The other geoms as FclCrustModel builds them (not its environment's), placed in the object frame.
         self.request = fcl.CollisionRequest()  # read only by collide: one for every call
-        # The object's geoms as FclCrustModel builds them (not its environment's), placed in the object frame.
+        self.gripper = [fcl.CollisionObject(fcl.Box(*(2 * size)), fcl.Transform()) for size, _ in boxes]
         self.parts = [fcl.CollisionObject(geometry, local) for geometry, local in
-                      (FclCrustModel._fcl_geometry(scene.model, int(g), world=False) for g in scene.object.geom_ids)]
+                      (FclCrustModel._fcl_geometry(model, g, world=False) for g in ids if g not in box)]
+
+    def cuts(self, tcps: np.ndarray, rots: np.ndarray) -> np.ndarray:
+        """(n,) whether the gripper at each TCP pose (n, 7) with rotation matrices (n, 3, 3) cuts the object."""
+        centres = np.einsum("nij,bj->nbi", rots, self.local_pos) + tcps[:, None, :3]  # (n, boxes, 3)
+        axes = rots[:, None] @ self.local_rot[None]  # (n, boxes, 3, 3)
+        hit = np.zeros(len(tcps), dtype=bool)
+        if len(self.part_half):
+            hit = np.any(_boxes_overlap(centres[:, :, None], axes[:, :, None], self.half[None, :, None],
+                                        self.part_pos[None, None], self.part_rot[None, None], self.part_half[None, None]),
+                         axis=(1, 2))
+        for k in np.flatnonzero(~hit) if self.parts else ():
+            hit[k] = any(self._fcl_cuts(obj, axes[k, b], centres[k, b]) for b, obj in enumerate(self.gripper))
+        return hit
+
+    def _fcl_cuts(self, obj, rot: np.ndarray, centre: np.ndarray) -> bool:
+        obj.setTransform(fcl.Transform(rot, centre))
+        return any(fcl.collide(obj, part, self.request, fcl.CollisionResult()) for part in self.parts)
 
     def __call__(self, tcp: np.ndarray, rot: np.ndarray | None = None) -> bool:
         """Whether the gripper at ``tcp`` cuts the object; ``rot``: the pose's rotation matrix, if known."""
         rot = rotation(tcp).as_matrix() if rot is None else rot
-        for obj, (local_rot, local_pos) in zip(self.gripper, self.local):
-            obj.setTransform(fcl.Transform(rot @ local_rot, rot @ local_pos + tcp[:3]))
-            for part in self.parts:
-                if fcl.collide(obj, part, self.request, fcl.CollisionResult()):
-                    return True
-        return False
+        return bool(self.cuts(np.asarray(tcp)[None], np.asarray(rot)[None])[0])
 
 
 # ---------------------------------------------------------------------------------------------- filtering

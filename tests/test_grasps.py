@@ -136,3 +136,29 @@ def test_rays_within_a_reach_find_the_full_querys_first_hits(scenes, name):
     assert sorted(two_pass[1].tolist()) == sorted(by_ray)
     for p, r, f in zip(*two_pass):
         assert np.array_equal(p, by_ray[int(r)][0]) and np.array_equal(mesh.face_normals[f], by_ray[int(r)][1])
+
+
+def test_the_vectorised_box_test_answers_as_fcl_near_contact():
+    """The annotation's gripper-object test (:func:`mjcplan.grasps._boxes_overlap`) against FCL's box-box
+    collide, on pairs placed near contact (a third of them with parallel axes, where the edge axes are
+    degenerate): the same answer for every pair."""
+    import fcl
+    from scipy.spatial.transform import Rotation
+
+    from mjcplan.grasps import _boxes_overlap
+
+    rng = np.random.default_rng(7)
+    n = 3000
+    a, b = rng.uniform(0.005, 0.05, (n, 3)), rng.uniform(0.005, 0.3, (n, 3))
+    RA, RB = Rotation.random(n, random_state=1).as_matrix(), Rotation.random(n, random_state=2).as_matrix()
+    RB[: n // 3] = RA[: n // 3]
+    direction = rng.normal(size=(n, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    cb = direction * rng.uniform(0.0, 1.0, (n, 1)) * (np.linalg.norm(a, axis=1) + np.linalg.norm(b, axis=1))[:, None]
+    got = _boxes_overlap(np.zeros((n, 3)), RA, a, cb, RB, b)
+    request = fcl.CollisionRequest()
+    expected = [fcl.collide(fcl.CollisionObject(fcl.Box(*(2 * a[k])), fcl.Transform(RA[k], np.zeros(3))),
+                            fcl.CollisionObject(fcl.Box(*(2 * b[k])), fcl.Transform(RB[k], cb[k])), request,
+                            fcl.CollisionResult()) > 0 for k in range(n)]
+    assert 0.3 < np.mean(expected) < 0.8  # near contact: both answers are common
+    np.testing.assert_array_equal(got, expected)
