@@ -602,21 +602,35 @@ def check_grasp(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmMod
 def precheck_grasp(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel) -> PoseCheck | None:
     """The cheap tests of :func:`check_grasp` (width, the gripper alone against the environment, the
     reach from the slide): their rejection, or ``None`` when only IK can tell."""
+    return precheck_grasps(scene, [grasp], object_pose, arm)[0]
+
+
+def precheck_grasps(scene: Scene, grasps: list, object_pose: np.ndarray, arm: ArmModel) -> list:
+    """:func:`precheck_grasp` of each of ``grasps`` at one object pose, the gripper's geometry moved to
+    all the TCPs of a finger opening at once (:meth:`ArmModel.gripper_distances_many`). Leaves the
+    fingers at the last opening asked."""
     max_width = scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE
-    if grasp.width > max_width:
-        return PoseCheck(INFEASIBLE_WIDTH, f"{grasp.width * 1000:.0f} mm does not fit the {scene.robot.gripper_max_opening * 1000:.0f} mm gripper",
-                         cause=TOO_WIDE, miss=grasp.width - max_width)
-    tcp = grasp.tcp_pose(object_pose)
-    arm.set_fingers(grasp.width + 2 * WIDTH_CLEARANCE)
-    distances = arm.gripper_distances_at(tcp)
-    hits = sorted(name for name, distance in distances.items() if distance < 0)
-    if hits:
-        return PoseCheck(COLLIDED, "gripper cuts " + ", ".join(hits), cause=GRIPPER_COLLISION, geoms=tuple(hits),
-                         miss=-min(distances.values()))
-    if not reach_possible(scene, tcp[:3]):
-        beyond = np.linalg.norm(tcp[:3] - shoulder_position(scene, base_position_for_tcp(scene, tcp[:3]))) - scene.robot.tcp_reach
-        return PoseCheck(UNREACHABLE, "TCP beyond the arm's reach from every base position", cause=OUT_OF_REACH, miss=float(beyond))
-    return None
+    checks: list = [None] * len(grasps)
+    by_opening: dict = {}
+    for k, grasp in enumerate(grasps):
+        if grasp.width > max_width:
+            checks[k] = PoseCheck(INFEASIBLE_WIDTH, f"{grasp.width * 1000:.0f} mm does not fit the {scene.robot.gripper_max_opening * 1000:.0f} mm gripper",
+                                  cause=TOO_WIDE, miss=grasp.width - max_width)
+        else:
+            by_opening.setdefault(grasp.width + 2 * WIDTH_CLEARANCE, []).append(k)
+    for opening, ks in by_opening.items():
+        arm.set_fingers(opening)
+        tcps = np.array([grasps[k].tcp_pose(object_pose) for k in ks])
+        for k, tcp, distances in zip(ks, tcps, arm.gripper_distances_many(tcps)):
+            hits = sorted(name for name, distance in distances.items() if distance < 0)
+            if hits:
+                checks[k] = PoseCheck(COLLIDED, "gripper cuts " + ", ".join(hits), cause=GRIPPER_COLLISION, geoms=tuple(hits),
+                                      miss=-min(distances.values()))
+            elif not reach_possible(scene, tcp[:3]):
+                beyond = np.linalg.norm(tcp[:3] - shoulder_position(scene, base_position_for_tcp(scene, tcp[:3]))) - scene.robot.tcp_reach
+                checks[k] = PoseCheck(UNREACHABLE, "TCP beyond the arm's reach from every base position", cause=OUT_OF_REACH,
+                                      miss=float(beyond))
+    return checks
 
 
 def _ik_check(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel) -> PoseCheck:
@@ -725,6 +739,8 @@ class LazyCandidates:
         self.rejected: list = []  # (Grasp, "start"|"goal", PoseCheck), in the order they were found
         self.checked: list = []  # GraspCandidate, best first: self[k] for k < len(self.checked)
         self._bounds: list = []  # heap of (bound, index, next stage (-1 or in _plan), grasp, ((probe, term), ...), reach terms)
+        self._reach: list = []  # per grasp ranked, its reach terms
+        self._prechecks: dict = {}  # grasp index -> the cheap tests' rejection (where, check) or None
         self._probe_wins = [0] * len(self.probes)  # per probe: how many grasps' lever it set (see _next_probe)
         # A grasp's stages after the cheap tests: the probe most likely to set its lever, IK at the start,
         # the other probes, IK at the goal, the score. IK at the start before the other probes: on the
@@ -746,6 +762,7 @@ class LazyCandidates:
             _check_deadline(deadline, f"filtering ({self._ranked} of {len(self.grasps)} grasps ranked)")
             self._ranked += 1
             reach = sum(10.0 for probe, _ in self.probes if not reach_possible(scene, grasp.tcp_position(probe)))
+            self._reach.append(reach)
             heapq.heappush(self._bounds, (reach, grasp.index, -1, grasp, (), reach))
 
     def _refine(self) -> None:
@@ -757,8 +774,7 @@ class LazyCandidates:
             self._prechecked += 1
             logger.debug("grasp filtering %d/%d (#%d)", self._prechecked, len(self.grasps), grasp.index,
                          extra={"mjcplan_stage": True})
-            rejection = next(((where, check) for where, pose in (("start", scene.start_pose), ("goal", scene.goal_pose))
-                              if (check := precheck_grasp(scene, grasp, pose, self.arm)) is not None), None)
+            rejection = self._precheck(grasp, reach)
             if rejection is None:
                 heapq.heappush(self._bounds, (bound, index, 0, grasp, terms, reach))
                 return
@@ -796,6 +812,22 @@ class LazyCandidates:
         the larger of start's and goal's."""
         known = self._final.get(index)
         return 0.0 if known is None else known[-1]
+
+    def _precheck(self, grasp: Grasp, reach: float):
+        """(where, PoseCheck) of the cheap tests' rejection of ``grasp`` at start, else goal, or None. The
+        first asked for a reach term checks every grasp of that term at once (:func:`precheck_grasps`):
+        a grasp's bound before its cheap tests is its reach term, so all of a term come up before a
+        candidate whose score is above it (the zero term, always)."""
+        if grasp.index not in self._prechecks:
+            scene = self.scene
+            batch = [g for g, r in zip(self.grasps, self._reach) if r == reach and g.index not in self._prechecks]
+            starts = precheck_grasps(scene, batch, scene.start_pose, self.arm)
+            passed = [g for g, check in zip(batch, starts) if check is None]
+            goals = dict(zip((g.index for g in passed), precheck_grasps(scene, passed, scene.goal_pose, self.arm)))
+            for g, start in zip(batch, starts):
+                self._prechecks[g.index] = ("start", start) if start is not None else (
+                    ("goal", goals[g.index]) if goals[g.index] is not None else None)
+        return self._prechecks[grasp.index]
 
     def _next_probe(self, terms: tuple) -> int:
         """The probe a grasp with ``terms`` ((probe, term), ...) is asked next: of those it has not been

@@ -249,28 +249,37 @@ class ArmModel:
                              distmax: float = 0.01) -> dict[str, float]:
         """{environment geom: the smallest signed distance (m) of any gripper geom to it} for the geoms within
         ``distmax`` of the gripper alone with its TCP at ``tcp_pose``; negative is penetration."""
+        return self.gripper_distances_many(np.asarray(tcp_pose, dtype=float)[None], object_pose, distmax)[0]
+
+    def gripper_distances_many(self, tcp_poses: np.ndarray, object_pose: np.ndarray | None = None,
+                               distmax: float = 0.01) -> list[dict[str, float]]:
+        """:meth:`gripper_distances_at` for each TCP pose of ``tcp_poses`` (n, 7), the fingers as they are
+        set: the gripper's geoms moved rigidly from the rest pose to every TCP at once, then MuJoCo's
+        distance only for the pairs whose bounding spheres come within ``distmax``."""
+        from scipy.spatial.transform import Rotation
+
         self.set_object(object_pose if object_pose is not None else np.array([0, 0, -100.0, 1, 0, 0, 0]))
-        # Gripper geom poses relative to the TCP, then moved rigidly to the target TCP.
         tcp_inverse, geom_pos, geom_mat = self._gripper_at_rest()
-        move = compose(tcp_pose, tcp_inverse)
-        distances: dict[str, float] = {}
-        fromto = np.zeros(6)
-        rot_move = rotation(move)
-        matrix = rot_move.as_matrix()
-        for g, pos, mat in zip(self.gripper_geoms, geom_pos, geom_mat):
-            self.data.geom_xpos[g] = matrix @ pos + move[:3]  # = rot_move.apply(pos), bit for bit (one vector)
-            self.data.geom_xmat[g] = (matrix @ mat.reshape(3, 3)).ravel()
+        moves = np.array([compose(tcp, tcp_inverse) for tcp in tcp_poses]).reshape(-1, 7)
+        matrices = Rotation.from_quat(moves[:, [4, 5, 6, 3]]).as_matrix()  # as rotation(move) gives each
+        positions = (matrices[:, None] @ geom_pos[None, :, :, None])[..., 0] + moves[:, None, :3]  # (n, gripper, 3)
+        frames = (matrices[:, None] @ geom_mat.reshape(1, -1, 3, 3)).reshape(len(moves), -1, 9)
         # A pair whose bounding spheres are more than distmax apart is farther than distmax: mj_geomDistance
         # would return distmax, which is not kept. (A plane's rbound is 0: always asked.)
-        gaps = (np.linalg.norm(self.data.geom_xpos[self.gripper_geoms][:, None] - self.data.geom_xpos[self.environment_geoms][None], axis=2)
-                - self._rbound[self.gripper_geoms][:, None] - self._rbound[self.environment_geoms][None])
-        for g, gap in zip(self.gripper_geoms, gaps):
-            for other in self.environment_geoms[gap <= distmax]:  # not the object: fingers and palm may touch what they hold
-                distance = mujoco.mj_geomDistance(self.model, self.data, int(g), int(other), distmax, fromto)
-                if distance < distmax:
-                    name = self.environment_names[int(other)]
-                    distances[name] = min(distance, distances.get(name, np.inf))
-        return distances
+        environment = self.data.geom_xpos[self.environment_geoms]
+        gaps = (np.linalg.norm(positions[:, :, None] - environment[None, None], axis=3)
+                - self._rbound[self.gripper_geoms][None, :, None] - self._rbound[self.environment_geoms][None, None])
+        out: list[dict[str, float]] = [{} for _ in range(len(moves))]
+        fromto = np.zeros(6)
+        for n, g, e in zip(*np.nonzero(gaps <= distmax)):  # not the object: fingers and palm may touch what they hold
+            geom, other = int(self.gripper_geoms[g]), int(self.environment_geoms[e])
+            self.data.geom_xpos[geom] = positions[n, g]
+            self.data.geom_xmat[geom] = frames[n, g]
+            distance = mujoco.mj_geomDistance(self.model, self.data, geom, other, distmax, fromto)
+            if distance < distmax:
+                name = self.environment_names[other]
+                out[n][name] = min(distance, out[n].get(name, np.inf))
+        return out
 
     def _gripper_at_rest(self):
         """(inverse TCP pose, gripper geom positions (k, 3), matrices (k, 9)) at ``q_rest``, with the
