@@ -367,13 +367,15 @@ def _overlapping(boxes: np.ndarray, low: np.ndarray, high: np.ndarray) -> tuple[
     """(ray, face) index pairs whose boxes meet (``boxes`` (n, 6) against faces' ``low``/``high`` (f, 3)),
     by ray then face: six comparisons of (f, n) arrays, the pairs read face-major (a contiguous scan) and
     put in ray order by a stable sort (faces stay ascending within a ray)."""
-    meets = np.less_equal(boxes[None, :, 0], high[:, None, 0])
+    columns = np.ascontiguousarray(boxes.T)[:, None, :]  # (6, 1, n)
+    high_t, low_t = np.ascontiguousarray(high.T)[:, :, None], np.ascontiguousarray(low.T)[:, :, None]  # (3, f, 1)
+    meets = np.less_equal(columns[0], high_t[0])
     scratch = np.empty_like(meets)
     for k in range(1, 6):
         if k < 3:
-            np.less_equal(boxes[None, :, k], high[:, None, k], out=scratch)
+            np.less_equal(columns[k], high_t[k], out=scratch)
         else:
-            np.greater_equal(boxes[None, :, k], low[:, None, k - 3], out=scratch)
+            np.greater_equal(columns[k], low_t[k - 3], out=scratch)
         meets &= scratch
     face, ray = np.nonzero(meets)
     order = np.argsort(ray, kind="stable")
