@@ -512,21 +512,26 @@ def _boxes_overlap(ca, RA, a, cb, RB, b, parallel_slack: float = 1e-6) -> np.nda
     (a cross product of rounding noise) never claim a separation. Checked against FCL's box-box collide
     on 100,000 random pairs near contact and on every annotated grasp of the nine scenes: the same
     answer for every pair but those touching to within rounding (1e-12 m)."""
-    RAt = np.swapaxes(RA, -1, -2)
-    R = RAt @ RB  # B's axes in A's frame
-    T = (RAt @ (cb - ca)[..., None])[..., 0]  # B's centre in A's frame
+    shape = np.broadcast_shapes(ca.shape[:-1], RA.shape[:-2], a.shape[:-1], cb.shape[:-1], RB.shape[:-2], b.shape[:-1])
+
+    def flat(x, tail):  # components first, the pairs along the last axis: every row below is contiguous
+        x = np.broadcast_to(x, shape + tail).reshape((-1,) + tail)
+        return np.ascontiguousarray(np.moveaxis(x, 0, -1))
+
+    RA, RB, a, b, d = flat(RA, (3, 3)), flat(RB, (3, 3)), flat(a, (3,)), flat(b, (3,)), flat(cb - ca, (3,))
+    R = np.einsum("kin,kjn->ijn", RA, RB)  # B's axes in A's frame
+    T = np.einsum("kin,kn->in", RA, d)  # B's centre in A's frame
     Q = np.abs(R)
-    apart = np.any(np.abs(T) > a + (Q @ b[..., None])[..., 0], axis=-1)
-    apart |= np.any(np.abs((T[..., None, :] @ R)[..., 0, :]) > (a[..., None, :] @ Q)[..., 0, :] + b, axis=-1)
-    Q = Q + parallel_slack
+    apart = np.any(np.abs(T) > a + np.einsum("ijn,jn->in", Q, b), axis=0)
+    apart |= np.any(np.abs(np.einsum("in,ijn->jn", T, R)) > np.einsum("in,ijn->jn", a, Q) + b, axis=0)
+    Q += parallel_slack
     for i in range(3):
         i1, i2 = (i + 1) % 3, (i + 2) % 3
         for j in range(3):
             j1, j2 = (j + 1) % 3, (j + 2) % 3
-            projection = np.abs(T[..., i2] * R[..., i1, j] - T[..., i1] * R[..., i2, j])
-            apart |= projection > (a[..., i1] * Q[..., i2, j] + a[..., i2] * Q[..., i1, j]
-                                   + b[..., j1] * Q[..., i, j2] + b[..., j2] * Q[..., i, j1])
-    return ~apart
+            apart |= np.abs(T[i2] * R[i1, j] - T[i1] * R[i2, j]) > (a[i1] * Q[i2, j] + a[i2] * Q[i1, j]
+                                                                    + b[j1] * Q[i, j2] + b[j2] * Q[i, j1])
+    return ~apart.reshape(shape)
 
 
 class _GripperObjectTest:
