@@ -178,6 +178,35 @@ def test_lazy_candidates_come_in_the_full_filters_order(scenes):
     assert sorted(g.index for g, _, _ in lazy.rejected) == sorted(g.index for g, _, _ in full.rejected)
 
 
+@pytest.mark.parametrize("name", ["cabinet_upright", "tatami_flip"])
+def test_the_lazy_filter_hands_out_the_brute_force_order(scenes, name):
+    """Every grasp checked in full, without the lazy filter's bounds, stages or batching, and scored by
+    the formula of LazyCandidates' docstring: the candidates come out in that order with those scores."""
+    from mjcplan.grasps import FEASIBLE, _hand_force, check_grasp, probe_motions, reach_possible
+    from mjcplan.kinematics import ArmModel
+
+    scene = scenes[name]
+    grasps = LazyCandidates(scene).grasps
+    arm, probes, payload = ArmModel(scene), probe_motions(scene), scene.robot.max_hand_force
+    design = np.array([0.0, 0.0, min(payload, scene.object.weight / 2)])
+    expected = []
+    for grasp in grasps:
+        start, goal = check_grasp(scene, grasp, scene.start_pose, arm), None
+        if start.status == FEASIBLE:
+            goal = check_grasp(scene, grasp, scene.goal_pose, arm)
+        if goal is None or goal.status != FEASIBLE:
+            continue
+        reach = sum(10.0 for probe, _ in probes if not reach_possible(scene, grasp.tcp_position(probe)))
+        lever = max(min(_hand_force(scene, grasp, probe, ahead) / payload, 10.0) for probe, ahead in probes) + reach
+        posture = max(np.max(np.abs(arm.joint_torques(check.q, design)) / scene.robot.torque_limits) for check in (start, goal))
+        forces = _hand_force(scene, grasp, scene.start_pose), _hand_force(scene, grasp, scene.goal_pose)
+        expected.append((posture + lever + (10.0 if not np.isfinite(max(forces)) else 0.0), grasp.index))
+    got = [(c.score, c.grasp.index) for c in filter_grasps(scene).candidates]
+    assert len(got) > 10
+    assert [i for _, i in got] == [i for _, i in sorted(expected)]
+    np.testing.assert_allclose([s for s, _ in got], [s for s, _ in sorted(expected)], rtol=1e-12)
+
+
 def test_lazy_checks_respect_the_deadline(scenes):
     lazy = LazyCandidates(scenes["cabinet_lower_table"])  # every grasp's lever is 10: all need IK
     with pytest.raises(grasps_module.GraspFilteringTimeout, match="time limit"):
