@@ -34,39 +34,50 @@ class JointTorqueLimit(mink.Limit):
         self.epsilon = epsilon
         self.force = np.zeros(3)
         self.torque = np.zeros(3)
+        # The limit's own MjData: its velocities stay at MjData's zeros (nothing else writes them), so mj_rne
+        # without mj_comVel gives the gravity torque alone.
         self.data = mujoco.MjData(model)
-        self._jacp = np.zeros((3, model.nv))
-        self._jacr = np.zeros((3, model.nv))
-        self._bias = np.zeros(model.nv)
+        # Gravity torque and site Jacobians of q (row 0) and of q moved along each DOF (row k + 1).
+        self._bias = np.zeros((model.nv + 1, model.nv))
+        self._jacp = np.zeros((model.nv + 1, 3, model.nv))
+        self._jacr = np.zeros((model.nv + 1, 3, model.nv))
+        self._steps = np.eye(model.nv) * epsilon  # row k moves DOF k by epsilon
 
     def set_wrench(self, force, torque=None) -> None:
         self.force = np.asarray(force, dtype=float)
         self.torque = np.zeros(3) if torque is None else np.asarray(torque, dtype=float)
 
+    def _kinematics(self, row: int) -> None:
+        """Gravity torque and site Jacobians at ``self.data.qpos``, into row ``row``."""
+        model, data = self.model, self.data
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_rne(model, data, 0, self._bias[row])
+        mujoco.mj_jacSite(model, data, self._jacp[row], self._jacr[row], self.site)
+
+    def _torques(self, rows: slice) -> np.ndarray:
+        """τ of the class docstring (arm joints) for the configurations in ``rows``, one per row."""
+        bias, jacp, jacr = self._bias[rows], self._jacp[rows], self._jacr[rows]
+        return (bias + jacp.transpose(0, 2, 1) @ self.force + jacr.transpose(0, 2, 1) @ self.torque)[:, self.arm_dofs]
+
     def torques(self, q: np.ndarray) -> np.ndarray:
         """τ(q) of the class docstring (arm joints)."""
-        data = self.data
-        data.qpos[:] = q
-        data.qvel[:] = 0.0
-        mujoco.mj_kinematics(self.model, data)
-        mujoco.mj_comPos(self.model, data)
-        mujoco.mj_rne(self.model, data, 0, self._bias)
-        mujoco.mj_jacSite(self.model, data, self._jacp, self._jacr, self.site)
-        return (self._bias + self._jacp.T @ self.force + self._jacr.T @ self.torque)[self.arm_dofs]
+        self.data.qpos[:] = q
+        self._kinematics(0)
+        return self._torques(slice(0, 1))[0]
 
     def jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """τ(q) and T = ∂τ/∂Δq (7 × nv) by finite differences on the tangent space."""
-        tau = self.torques(q)
-        T = np.zeros((len(self.arm_dofs), self.model.nv))
-        step = np.zeros(self.model.nv)
-        moved = np.empty(self.model.nq)
-        for k in range(self.model.nv):
-            step[:] = 0.0
-            step[k] = self.epsilon
-            moved[:] = q
-            mujoco.mj_integratePos(self.model, moved, step, 1.0)
-            T[:, k] = (self.torques(moved) - tau) / self.epsilon
-        return tau, T
+        """τ(q) and T = ∂τ/∂Δq (7 × nv) by forward differences on the tangent space. The kinematics of
+        the nv + 1 configurations come first and their torques in one product: it runs once per IK
+        iteration of the motion stage, and the products one by one were half of its time."""
+        qpos = self.data.qpos
+        for k in range(self.model.nv + 1):
+            qpos[:] = q
+            if k:
+                mujoco.mj_integratePos(self.model, qpos, self._steps[k - 1], 1.0)
+            self._kinematics(k)
+        tau = self._torques(slice(None))
+        return tau[0], np.ascontiguousarray(((tau[1:] - tau[0]) / self.epsilon).T)
 
     def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> Constraint:
         del dt
