@@ -19,6 +19,7 @@ import copy
 import weakref
 from dataclasses import dataclass
 
+import daqp
 import mink
 import mujoco
 import numpy as np
@@ -67,10 +68,20 @@ def ik_velocity(configuration: mink.Configuration, tasks: list, dt: float, dampi
     bit for bit, without its check of the configuration against the joint ranges (which, with
     ``safety_break`` off as here, only logs at DEBUG): about a tenth of an IK iteration.
     :class:`mink.NoSolutionFound` when daqp finds none."""
-    result = qpsolvers.solve_problem(mink.build_ik(configuration, tasks, dt, damping, limits), solver="daqp")
-    if not result.found:
+    problem = mink.build_ik(configuration, tasks, dt, damping, limits)
+    if problem.G is None or problem.A is not None or problem.lb is not None or problem.ub is not None:
+        result = qpsolvers.solve_problem(problem, solver="daqp")
+        if not result.found:
+            raise mink.NoSolutionFound("daqp")
+        return result.x / dt
+    # Inequalities only (the limits), as every caller here has: daqp called with the arrays qpsolvers'
+    # wrapper would build for them (upper h, lower -1e30, every sense 0), without its repacking of the
+    # problem and its Solution: the same velocity, a tenth of an iteration's time.
+    x, _, exitflag, _ = daqp.solve(problem.P, problem.q, problem.G, problem.h, np.full(len(problem.h), -1e30),
+                                   np.zeros(len(problem.h), dtype=np.intc))
+    if exitflag <= 0:
         raise mink.NoSolutionFound("daqp")
-    return result.x / dt
+    return x / dt
 
 
 def _compile_planning_model(scene: Scene) -> mujoco.MjModel:
