@@ -16,6 +16,9 @@ only supports within :data:`SUPPORT_GAP` (2 mm) carry load.
 ``plan(scene, thickness="dynamic" | metres, sampler="project" | "uniform", seed=0)`` returns a
 :class:`ManipulationPlan`. Limits (the paper's by default) bound each RRT's iterations and the whole
 call's time: grasp filtering (annotation included), every grasp's RRT and motion share ``limits.max_time``.
+It is checked inside grasp filtering and inside each RRT (every iteration, every step of a connect);
+a grasp whose RRT finished before it still gets the stages after (settling, the executed force check,
+the robot motion: about 0.2 s on the tatami tasks), so a plan can end that much after ``max_time``.
 Every argument is checked first (:class:`~mjcplan.errors.ParameterError`, one line).
 
 Grasps are checked lazily (:class:`~mjcplan.grasps.LazyCandidates`): the cheap tests and the score's

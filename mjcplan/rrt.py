@@ -271,13 +271,17 @@ class RRT:
             return screw_interpolate(a, b, fraction)
         return interpolate(a, b, fraction)
 
-    def _extend(self, tree: _Tree, target: np.ndarray, rng, rejections, steps: int):
+    def _extend(self, tree: _Tree, target: np.ndarray, rng, rejections, steps: int, clock=None):
         """Grow ``tree`` towards ``target`` by up to ``steps`` steps; return the last node added (or -1)
-        and whether it reached ``target`` (within the goal tolerance, with a valid last edge)."""
+        and whether it reached ``target`` (within the goal tolerance, with a valid last edge). A connect
+        (many steps, each an edge of kinetic force checks: 0.2 s on the unload) stops at ``clock``'s
+        deadline, so that the search's limit is not overrun by one iteration's connect."""
         s = self.settings
         near = int(np.argmin(self.distance(tree.nodes[: tree.count], target)))
         last = -1
-        for _ in range(steps):
+        for step in range(steps):
+            if step and clock is not None and clock.passed():
+                break
             current = tree.nodes[near]
             if (np.linalg.norm(current[:3] - target[:3]) < s.goal_translation_tolerance
                     and rotation_angle(current, target) < s.goal_rotation_tolerance):
@@ -357,7 +361,7 @@ class RRT:
                 if reached:
                     return True, tree.segments_from_root(node), iteration, tree.count
                 continue
-            node, reached = self._extend(tree, target, rng, rejections, self.settings.connect if towards_goal else 1)
+            node, reached = self._extend(tree, target, rng, rejections, self.settings.connect if towards_goal else 1, clock)
             if reached and towards_goal:
                 return True, tree.segments_from_root(node), iteration, tree.count
         return False, [], iteration, tree.count
@@ -377,7 +381,7 @@ class RRT:
             node, _ = self._extend(a, target, rng, rejections, 1)
             if node < 0:
                 continue
-            meet, reached = self._extend(b, a.nodes[node].copy(), rng, rejections, self.settings.connect)
+            meet, reached = self._extend(b, a.nodes[node].copy(), rng, rejections, self.settings.connect, clock)
             if reached:
                 # The meeting pose ends the start tree's branch; the goal tree's branch is walked back from
                 # the pose after it.

@@ -821,36 +821,46 @@ def _():
 
 @case("deadline", "grasp filtering inside max_time")
 def _():
-    scene = mjcplan.load_scene("tatami_unload")  # a new Scene: its grasps are filtered again (about 2 s)
+    # A new Scene: its grasps are filtered again. A third of what that takes here is the budget, so the
+    # deadline falls inside the filtering on any machine.
+    filtering = mjcplan.plan(mjcplan.load_scene("tatami_unload"), optimise_motion=False).stats["time_grasps"]
+    scene, budget = mjcplan.load_scene("tatami_unload"), filtering / 3
     start = time.perf_counter()
     try:
-        result = mjcplan.plan(scene, limits=mjcplan.RRTLimits(max_time=0.3), optimise_motion=False)
+        result = mjcplan.plan(scene, limits=mjcplan.RRTLimits(max_time=budget), optimise_motion=False)
     except Exception as err:  # noqa: BLE001
         return "traceback", f"{type(err).__name__}: {err}"
     elapsed = time.perf_counter() - start
-    if elapsed > 1.0:
-        return "hang", f"max_time 0.3 s, the call took {elapsed:.1f} s"
-    if result.success:
-        return "wrong result", "planned within 0.3 s?"
+    if elapsed > budget + 0.5:
+        return "hang", f"max_time {budget:.2f} s, the call took {elapsed:.1f} s"
+    if result.success or "grasp filtering" not in result.reason:
+        return "wrong result", f"max_time {budget:.2f} s, a third of the filtering: {result.success}, {result.reason[:80]}"
     return "clean", f"{elapsed:.2f} s: {result.reason}"
 
 
 @case("deadline", "grasp annotation inside max_time (nothing cached)")
 def _():
+    from mjcplan.grasps import annotate_grasps
+
     scene = mjcplan.load_scene("tatami_unload")
+    started = time.perf_counter()
+    annotate_grasps(scene, use_cache=False)  # what the annotation takes here: a third of it is the budget
+    budget = (time.perf_counter() - started) / 3
     cache = os.environ["MJCPLAN_CACHE"]
-    os.environ["MJCPLAN_CACHE"] = str(workdir())  # empty: the annotation itself runs (about 4 s here)
+    os.environ["MJCPLAN_CACHE"] = str(workdir())  # empty: the annotation itself runs
     start = time.perf_counter()
     try:
-        result = mjcplan.plan(scene, limits=mjcplan.RRTLimits(max_time=0.3), optimise_motion=False)
+        result = mjcplan.plan(scene, limits=mjcplan.RRTLimits(max_time=budget), optimise_motion=False)
     except Exception as err:  # noqa: BLE001
         return "traceback", f"{type(err).__name__}: {err}"
     finally:
         os.environ["MJCPLAN_CACHE"] = cache
     elapsed = time.perf_counter() - start
-    if elapsed > 1.0:
-        return "hang", f"max_time 0.3 s, the call took {elapsed:.1f} s"
-    return ("wrong result", "planned?") if result.success else ("clean", f"{elapsed:.2f} s: {result.reason[:80]}")
+    if elapsed > budget + 0.5:
+        return "hang", f"max_time {budget:.2f} s, the call took {elapsed:.1f} s"
+    if result.success or "annotation" not in result.reason:
+        return "wrong result", f"max_time {budget:.2f} s, a third of the annotation: {result.success}, {result.reason[:80]}"
+    return "clean", f"{elapsed:.2f} s: {result.reason[:80]}"
 
 
 @functools.lru_cache(maxsize=None)
