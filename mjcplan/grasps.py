@@ -566,18 +566,14 @@ class _GripperObjectTest:
             hit = np.any(_boxes_overlap(centres[:, :, None], axes[:, :, None], self.half[None, :, None],
                                         self.part_pos[None, None], self.part_rot[None, None], self.part_half[None, None]),
                          axis=(1, 2))
-        for k in np.flatnonzero(~hit) if self.parts else ():
-            hit[k] = any(self._fcl_cuts(obj, axes[k, b], centres[k, b]) for b, obj in enumerate(self.gripper))
+        if self.parts:  # the object's other geoms, for the poses the boxes left uncut
+            for k in np.flatnonzero(~hit):
+                hit[k] = any(self._fcl_cuts(obj, axes[k, b], centres[k, b]) for b, obj in enumerate(self.gripper))
         return hit
 
     def _fcl_cuts(self, obj, rot: np.ndarray, centre: np.ndarray) -> bool:
         obj.setTransform(fcl.Transform(rot, centre))
         return any(fcl.collide(obj, part, self.request, fcl.CollisionResult()) for part in self.parts)
-
-    def __call__(self, tcp: np.ndarray, rot: np.ndarray | None = None) -> bool:
-        """Whether the gripper at ``tcp`` cuts the object; ``rot``: the pose's rotation matrix, if known."""
-        rot = rotation(tcp).as_matrix() if rot is None else rot
-        return bool(self.cuts(np.asarray(tcp)[None], np.asarray(rot)[None])[0])
 
 
 # ---------------------------------------------------------------------------------------------- filtering
