@@ -66,8 +66,8 @@ def planning_model(scene: Scene) -> mujoco.MjModel:
 def ik_velocity(configuration: mink.Configuration, tasks: list, dt: float, damping: float, limits: list) -> np.ndarray:
     """``mink.solve_ik(configuration, tasks, dt, "daqp", damping=damping, limits=limits)``, the same velocity
     bit for bit, without its check of the configuration against the joint ranges (which, with
-    ``safety_break`` off as here, only logs at DEBUG): about a tenth of an IK iteration.
-    :class:`mink.NoSolutionFound` when daqp finds none."""
+    ``safety_break`` off as here, only logs at DEBUG) and, for the inequality-only problems every caller
+    here builds, without qpsolvers' wrapper. :class:`mink.NoSolutionFound` when daqp finds none."""
     problem = mink.build_ik(configuration, tasks, dt, damping, limits)
     if problem.G is None or problem.A is not None or problem.lb is not None or problem.ub is not None:
         result = qpsolvers.solve_problem(problem, solver="daqp")
@@ -76,7 +76,7 @@ def ik_velocity(configuration: mink.Configuration, tasks: list, dt: float, dampi
         return result.x / dt
     # Inequalities only (the limits), as every caller here has: daqp called with the arrays qpsolvers'
     # wrapper would build for them (upper h, lower -1e30, every sense 0), without its repacking of the
-    # problem and its Solution: the same velocity, a tenth of an iteration's time.
+    # problem and its Solution: the same velocity, 49 instead of 67 µs a call (the flip's arm).
     x, _, exitflag, _ = daqp.solve(problem.P, problem.q, problem.G, problem.h, np.full(len(problem.h), -1e30),
                                    np.zeros(len(problem.h), dtype=np.intc))
     if exitflag <= 0:
