@@ -458,7 +458,7 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
     trimesh_distance = diagonal_dot(location[asked] - origins[r], directions[r])
     resolved = np.lexsort((rank[f], trimesh_distance, r))
     resolved = np.flatnonzero(asked)[resolved[np.unique(r[resolved], return_index=True)[1]]]
-    pick = np.where(tied, 0, pick)
+    pick = pick.copy()
     pick[tied] = resolved
     return location[pick], ray[pick], face[pick]
 
@@ -799,7 +799,7 @@ class LazyCandidates:
             heapq.heappush(self._bounds, (self._posture_so_far(index) + (lever + reach), index, self._after(stage, terms),
                                           grasp, terms, reach))
             return
-        bound = self._check(("start", "goal", "score").index(step), max(term for _, term in terms) + reach, grasp)
+        bound = self._check(step, max(term for _, term in terms) + reach, grasp)
         if step != "score" and bound is not None:
             heapq.heappush(self._bounds, (bound, index, self._after(stage, terms), grasp, terms, reach))
 
@@ -847,20 +847,19 @@ class LazyCandidates:
         design = np.array([0.0, 0.0, min(scene.robot.max_hand_force, scene.object.weight / 2)])
         return np.max(np.abs(self.arm.joint_torques(check.q, design)) / scene.robot.torque_limits)
 
-    def _check(self, final: int, lever: float, grasp: Grasp) -> float | None:
-        """The last stages, each a lower bound of the score (the full filter's sum, in its order of terms):
-        ``final`` 0, IK at the start (``lever`` + its posture); 1, IK at the goal (``lever`` + the posture);
-        2, the hand forces at start and goal, and the candidate is scored. Returns the new bound, or None
-        (rejected, or scored)."""
+    def _check(self, step: str, lever: float, grasp: Grasp) -> float | None:
+        """The stages of :attr:`_plan` past the probes, each a lower bound of the score (the full filter's
+        sum, in its order of terms): ``"start"``, IK at the start (``lever`` + its posture); ``"goal"``, IK
+        at the goal (``lever`` + the posture); ``"score"``, the hand forces at start and goal, and the
+        candidate is scored. Returns the new bound, or None (rejected, or scored)."""
         scene = self.scene
-        where, pose = (("start", scene.start_pose), ("goal", scene.goal_pose), (None, None))[final]
-        if where is not None:
-            check = _ik_check(scene, grasp, pose, self.arm)
+        if step != "score":
+            check = _ik_check(scene, grasp, scene.start_pose if step == "start" else scene.goal_pose, self.arm)
             if check.status != FEASIBLE:
-                self.rejected.append((grasp, where, check))
+                self.rejected.append((grasp, step, check))
                 self._final.pop(grasp.index, None)
                 return None
-            if final == 0:
+            if step == "start":
                 self._final[grasp.index] = (check, self._posture(check))
                 return self._final[grasp.index][1] + lever
             start, posture_start = self._final[grasp.index]

@@ -309,14 +309,15 @@ class RRT:
         return bool(np.linalg.norm(pose[:3] - target[:3]) < s.goal_translation_tolerance
                     and rotation_angle(pose, target) < s.goal_rotation_tolerance)
 
-    def _extend_full(self, tree: _Tree, target: np.ndarray, goal: np.ndarray, rng, rejections):
+    def _extend_full(self, tree: _Tree, target: np.ndarray, goal: np.ndarray, rng, rejections, clock=None):
         """Grow ``tree`` from its node nearest ``target`` towards it step by step until ``target`` is a node
         or a step (its pose or its edge) is invalid; after each new node within the goal tolerance, try the
-        edge to ``goal``. Return the last node added (or -1) and whether ``goal`` is now a node."""
+        edge to ``goal``. Return the last node added (or -1) and whether ``goal`` is now a node. Stops at
+        ``clock``'s deadline between steps, as :meth:`_extend` does."""
         s = self.settings
         near = int(np.argmin(self.distance(tree.nodes[: tree.count], target)))
         last = -1
-        while True:
+        while last < 0 or clock is None or not clock.passed():
             current = tree.nodes[near]
             steered = self.steer(current, target)
             arrives = np.array_equal(steered, target)
@@ -357,7 +358,7 @@ class RRT:
             towards_goal = rng.random() < self.settings.goal_bias
             target = goal if towards_goal else self.sampler.sample(rng)
             if full:
-                node, reached = self._extend_full(tree, target, goal, rng, rejections)
+                node, reached = self._extend_full(tree, target, goal, rng, rejections, clock)
                 if reached:
                     return True, tree.segments_from_root(node), iteration, tree.count
                 continue
