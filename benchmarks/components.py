@@ -31,10 +31,10 @@ from pathlib import Path
 import numpy as np
 
 import mjcplan
-from mjcplan.contacts import ContactSet
-from mjcplan.crust import CrustModel, FclCrustModel
-from mjcplan.rrt import RRTSettings
-from mjcplan.statics import GraspWrenchModel, solve_hand_force
+from mjcplan.contact.contacts import ContactSet
+from mjcplan.contact.crust import CrustModel, FclCrustModel
+from mjcplan.planning.rrt import RRTSettings
+from mjcplan.contact.statics import GraspWrenchModel, solve_hand_force
 
 from .machine import describe
 
@@ -117,8 +117,8 @@ def qp_table(count: int) -> list[str]:
 
 
 def motion_table() -> list[str]:
-    from mjcplan.motion import optimise_robot_motion
-    from mjcplan.pipeline import plan
+    from mjcplan.robot.motion import optimise_robot_motion
+    from mjcplan.planning.pipeline import plan
 
     rows = ["| scene | steps | with torque limit: median / p95 (ms) | without: median / p95 (ms) |", "|---|---|---|---|"]
     for name in SCENES:
@@ -170,7 +170,7 @@ def _plan_process(name: str, checkout: Path) -> dict:
 
 def _classify_times(name: str, count: int) -> tuple[float, float]:
     """(public, internal) seconds per pose, best of 5 rounds each, the same poses, interleaved."""
-    from mjcplan.crust import crust_model
+    from mjcplan.contact.crust import crust_model
 
     scene = mjcplan.load_scene(ROOT / "mjcf" / "scenes" / f"{name}.xml")
     poses = _near_poses(scene, np.random.default_rng(0), count)
@@ -228,8 +228,8 @@ def plan_table(count: int, rounds: int, before: Path | None) -> tuple[list[str],
 def smoothing_table(seeds: int) -> tuple[list[str], list[dict]]:
     """The first candidate's RRT per task and seed, smoothed with the default patience and with all
     350 iterations (patience None): path length (the planner's metric) and smoothing time."""
-    from mjcplan.pipeline import plan_object_motion, rotation_weight, scene_candidates
-    from mjcplan.rrt import RRTLimits, RRTSettings, path_length
+    from mjcplan.planning.pipeline import plan_object_motion, rotation_weight, scene_candidates
+    from mjcplan.planning.rrt import RRTLimits, RRTSettings, path_length
 
     lines = ["| task | seeds | length, patience (m) | length, 350 iterations (m) | given up | smoothing time: patience / 350 (s) | attempts: patience / 350 |",
              "|---" * 7 + "|"]

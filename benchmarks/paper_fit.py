@@ -1,4 +1,4 @@
-"""The sweep that chose the paper's planner (``mjcplan.samplers.PAPER_SAMPLER`` and ``PAPER_RRT``).
+"""The sweep that chose the paper's planner (``mjcplan.planning.samplers.PAPER_SAMPLER`` and ``PAPER_RRT``).
 
     python -m benchmarks.paper_fit SETTING [SETTING ...] [--seeds 5] [--tasks ...] [--thicknesses ...]
 
@@ -6,7 +6,7 @@ Each setting is a sampler configuration (``UniformSampler.around``'s margin, ori
 and RRTSettings overrides (steering is straight-line in every one: the paper's is a plain RRT; ``full_*`` extend
 every sample all the way, as the authors' WRS does: ``extend="full"`` in :mod:`mjcplan.rrt`). A trial is
 Table I's (``benchmarks.thickness_table``: the best grasp's object-motion RRT, the paper's static force QP
-and limits), with the setting in place of :data:`~mjcplan.samplers.PAPER_SAMPLER` / ``PAPER_RRT``, and the
+and limits), with the setting in place of :data:`~mjcplan.planning.samplers.PAPER_SAMPLER` / ``PAPER_RRT``, and the
 rejection counts of the RRT by kind (what the diagnosis reads). Rows go to ``results/paper_fit.jsonl``.
 """
 
@@ -78,7 +78,7 @@ SETTINGS = {
 @contextmanager
 def paper_configuration(sampler: dict, rrt: dict):
     """``samplers.PAPER_SAMPLER`` / ``PAPER_RRT`` replaced for the duration (restored after)."""
-    from mjcplan import samplers
+    from mjcplan.planning import samplers
 
     saved = dict(samplers.PAPER_SAMPLER), dict(samplers.PAPER_RRT)
     samplers.PAPER_SAMPLER.clear()
@@ -96,8 +96,8 @@ def paper_configuration(sampler: dict, rrt: dict):
 def trial(task: str, thickness: str, seed: int) -> dict:
     """Table I's trial for the uniform sampler, with the RRT's rejections by kind."""
     import mjcplan
-    from mjcplan.pipeline import plan_object_motion, scene_candidates
-    from mjcplan.tasks import shared_scene
+    from mjcplan.planning.pipeline import plan_object_motion, scene_candidates
+    from mjcplan.scene import shared_scene
 
     scene = shared_scene(task)
     candidate = scene_candidates(scene)[0]

@@ -7,7 +7,7 @@ base and torque limits *reported* (not saturated), for each grasp model (``frict
 gripper's 30 N; ``weld``: the rigid-attachment idealisation), three ways: the optimised motion with the
 table, the same motion without the table, and the sequential-IK motion (no torque constraint) with the
 table. Variant ``payload_1.87kg`` (friction grasp, with the table): the joint limits of the paper's robot with
-its hand mounted (:func:`mjcplan.limits.hand_mounted_torque_limits`), the optimised motion made against them
+its hand mounted (:func:`mjcplan.robot.limits.hand_mounted_torque_limits`), the optimised motion made against them
 and the sequential IK, both on the same path; ratios are against those limits. Each torque cell is the peak |τ|/limit of a joint; above 1 means the motion needs more than the
 joint can give. The verdict is the replay's (torques, in-hand slip, payload, at the goal after hold and
 after release). Writes the Markdown table and ``replay.jsonl`` beside it (one row per task x variant x
@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 import mjcplan
-from mjcplan.limits import hand_mounted_torque_limits, with_torque_limits
-from mjcplan.motion import optimise_robot_motion
+from mjcplan.robot.limits import hand_mounted_torque_limits, with_torque_limits
+from mjcplan.robot.motion import optimise_robot_motion
 
 from .machine import describe
 
@@ -58,7 +58,7 @@ def task_rows(task: str, variants=VARIANTS) -> list[dict]:
 
 
 def _hand_mounted_rows(scene, plan, candidate, baseline) -> list[dict]:
-    """Variant ``payload_1.87kg`` (:func:`mjcplan.limits.hand_mounted_torque_limits`): the same object path
+    """Variant ``payload_1.87kg`` (:func:`mjcplan.robot.limits.hand_mounted_torque_limits`): the same object path
     and hand forces, the joint limits of the paper's hand-mounted robot; the optimised motion is made again
     against them, the sequential IK (no torque limit) is the default one. Friction grasp, with the table."""
     limited = with_torque_limits(scene, hand_mounted_torque_limits(scene))
@@ -151,7 +151,7 @@ def paper_comparison(rows: list[dict]) -> list[str]:
     lines = ["", "## For the README: the paper's torque observations beside ours (Figs. 8-9)", "",
              ("Joints whose peak |τ|/limit exceeds 1 in the replay (friction grasp unless marked weld). "
               "`payload_1.87kg`: the same path with the joint limits of the paper's robot with its hand mounted "
-              "(`mjcplan.limits.hand_mounted_torque_limits`: the 1.63 kg of hand and mounting that a 3.5 kg arm "
+              "(`mjcplan.robot.limits.hand_mounted_torque_limits`: the 1.63 kg of hand and mounting that a 3.5 kg arm "
               "rated 1.87 kg with the hand carries, less our 0.80 kg gripper, at each joint's longest lever)."), "",
              "| task | comparison | paper | ours |", "|---|---|---|---|"]
     for task in tasks:

@@ -19,7 +19,7 @@ trials are cancelled, running ones ended (local worker processes are terminated;
 when the driver dies, even by SIGKILL), and every row finished by then is kept.
 
 Workers get only the spec (task name, thickness, sampler, seed, limits) and load the scene by its built-in
-name from the installed package, once per worker process (:func:`mjcplan.tasks.shared_scene`); this
+name from the installed package, once per worker process (:func:`mjcplan.scene.shared_scene`); this
 module's code travels with the task (cloudpickle by value), so a remote worker needs only
 ``pip install mjcplan`` (with ``[dask]`` or ``[ray]``), not this checkout. :func:`run` also takes a
 ``concurrent.futures.Executor`` or a ``dask.distributed.Client`` you made yourself.
@@ -28,7 +28,7 @@ A trial is what Table I measures: the object-motion RRT of ``mjcplan.plan`` for 
 candidate (the grasp loop and the robot-motion stage are not part of the table), with the paper's
 limits (10000 iterations, 350 smoothing iterations, 100 s). Its time is the RRT's (search + smoothing);
 the grasp filtering, done once per scene and process, is not counted. ``uniform`` is the paper's planner
-(``mjcplan.samplers.PAPER_SAMPLER`` and ``PAPER_RRT``, chosen in ``results/paper_fit.md``), ``project`` ours.
+(``mjcplan.planning.samplers.PAPER_SAMPLER`` and ``PAPER_RRT``, chosen in ``results/paper_fit.md``), ``project`` ours.
 
 End to end (``--end-to-end``, the default; ``--no-end-to-end`` leaves it out): for every trial whose RRT
 succeeded, the whole pipeline runs too, ``mjcplan.plan`` with the grasp loop and the robot motion, then the
@@ -104,8 +104,8 @@ def run_trial(spec: TrialSpec) -> dict:
     succeeded and ``spec.run_end_to_end``, the whole pipeline runs too (:func:`end_to_end`); otherwise the
     row's ``end_to_end`` is None (not attempted): a failed RRT has nothing to execute."""
     import mjcplan
-    from mjcplan.pipeline import scene_candidates
-    from mjcplan.tasks import shared_scene
+    from mjcplan.planning.pipeline import scene_candidates
+    from mjcplan.scene import shared_scene
 
     scene = shared_scene(spec.task)  # the built-in task, from the installed package, once per process
     scene_candidates(scene)[:1]  # grasp ranking and the first grasp's IK: once per process, not timed

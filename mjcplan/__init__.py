@@ -10,20 +10,20 @@ import os as _os
 # Offscreen rendering needs the GL backend chosen before mujoco is first imported; EGL works headless.
 _os.environ.setdefault("MUJOCO_GL", "egl")
 
-from .errors import MjcplanError, ParameterError, PoseError, SceneError
-from .outcomes import CrustStatus, PlanStage, Rejection, RejectionKind, RRTStatus
-from .scene import Scene, load_scene
-from .contacts import Contact, ContactSet
-from .compliance import dynamic_thickness
-from .crust import CrustState, classify, expanded_mesh
-from .statics import GraspWrenchModel, HandForceResult, min_hand_force
-from .grasps import candidate_grasps
-from .rrt import RRTLimits, RRTSettings
-from .pipeline import GraspAttempt, ManipulationPlan, PlanFailure, plan
-from .motion import RobotTrajectory
-from .replaying import ReplayReport, replay
-from .check import SceneCheck, check_scene
-from . import envs  # mjcplan.envs.load(scene), mjcplan.envs.PlanPolicy(scene, plan): the dm_control interface
+from mjcplan.errors import MjcplanError, ParameterError, PoseError, SceneError
+from mjcplan.outcomes import CrustStatus, PlanStage, Rejection, RejectionKind, RRTStatus
+from mjcplan.scene import Scene, load_scene
+from mjcplan.contact.contacts import Contact, ContactSet
+from mjcplan.contact.compliance import dynamic_thickness
+from mjcplan.contact.crust import CrustState, classify, expanded_mesh
+from mjcplan.contact.statics import GraspWrenchModel, HandForceResult, min_hand_force
+from mjcplan.grasping.grasps import candidate_grasps
+from mjcplan.planning.rrt import RRTLimits, RRTSettings
+from mjcplan.planning.pipeline import GraspAttempt, ManipulationPlan, PlanFailure, plan
+from mjcplan.robot.motion import RobotTrajectory
+from mjcplan.envs.replaying import ReplayReport, replay
+from mjcplan.planning.check import SceneCheck, check_scene
+from mjcplan import envs  # mjcplan.envs.load(scene), mjcplan.envs.PlanPolicy(scene, plan): the dm_control interface
 
 __all__ = [
     "envs",

@@ -34,7 +34,7 @@ import signal
 import threading
 from pathlib import Path
 
-from .errors import Interrupted, OutputBusy, OutputError, ParameterError
+from mjcplan.errors import Interrupted, OutputBusy, OutputError, ParameterError
 
 PARTIAL = ".partial"
 

@@ -45,7 +45,7 @@ import numpy as np
 from mink.lie.utils import skew
 from scipy.spatial.transform import Rotation
 
-from .errors import PoseError
+from mjcplan.errors import PoseError
 
 UNIT_QUAT_TOLERANCE = 1e-6
 SMALL_ANGLE = 1e-9  # rad: below it a relative rotation is none (the screw degenerates to a slide)

@@ -13,7 +13,7 @@ object to move. The loader recognises, by name:
 - the robot: joints ``base_x``, ``compliance_x``, ``compliance_y``, ``joint1``..``joint7``, sites ``tcp`` and
   ``ft_sensor``, the arm actuators' force ranges (= joint torque limits) and ``<custom><numeric>`` parameters;
   the finger pads, box geoms ``left_pad`` and ``right_pad``: their size in the TCP frame and their sliding
-  friction are the grasp model's numbers (:class:`~mjcplan.statics.GraspWrenchModel`).
+  friction are the grasp model's numbers (:class:`~mjcplan.contact.statics.GraspWrenchModel`).
 
 Anything missing raises :class:`~mjcplan.errors.SceneError` with one line that says what and how to fix it.
 
@@ -36,9 +36,9 @@ import mujoco
 import numpy as np
 import trimesh
 
-from .errors import SceneError
-from .poses import as_pose
-from .tasks import scene_path
+from mjcplan.errors import SceneError
+from mjcplan.poses import as_pose
+from mjcplan.tasks import scene_path
 
 OBJECT_BODY = "object"
 ROBOT_ROOT_JOINT = "base_x"  # the robot's root body is the one this joint moves
@@ -528,3 +528,10 @@ def load_scene(path) -> Scene:
         goal_pose=poses["goal"],
         start_qpos=keys["start"],
     )
+
+
+@functools.lru_cache(maxsize=None)
+def shared_scene(name_or_path: str) -> Scene:
+    """The scene loaded once per process and kept: benchmark trials and cluster workers reuse it, and with
+    it the grasp candidates the planner caches per scene. Treat it as read-only."""
+    return load_scene(name_or_path)

@@ -16,10 +16,9 @@ A name that is an existing file is that file; otherwise a built-in task name; an
 
 from __future__ import annotations
 
-import functools
 from pathlib import Path
 
-from .errors import SceneError
+from mjcplan.errors import SceneError
 
 ROBOT_FILE = "mobile_xarm7.xml"
 
@@ -51,12 +50,3 @@ def scene_path(name_or_path) -> Path:
     if path.suffix or len(path.parts) > 1:
         raise SceneError(f"scene file '{path}' not found: pass an MJCF file or a built-in task ({known})")
     raise SceneError(f"unknown scene '{text}': built-in tasks are {known} (see 'mjcplan scenes'), or pass an MJCF file")
-
-
-@functools.lru_cache(maxsize=None)
-def shared_scene(name_or_path: str):
-    """The scene loaded once per process and kept: benchmark trials and cluster workers reuse it, and with
-    it the grasp candidates the planner caches per scene. Treat it as read-only."""
-    from .scene import load_scene  # the stage below; imported late, as pipeline imports motion
-
-    return load_scene(name_or_path)

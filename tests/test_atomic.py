@@ -7,7 +7,10 @@ import sys
 
 import pytest
 
-from mjcplan.atomic import OutputLock, atomic_write, check_output, exit_code, remove_stale_temps, signals_as_interrupt, temp_path
+from mjcplan.atomic import (
+    OutputLock, atomic_write, check_output, exit_code,
+    remove_stale_temps, signals_as_interrupt, temp_path,
+)
 from mjcplan.errors import Interrupted, OutputBusy, ParameterError
 
 

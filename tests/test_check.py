@@ -12,9 +12,9 @@ import pytest
 
 import mjcplan
 from conftest import ROOT, SCENE_NAMES
-from mjcplan.check import REST_MOTION, check_scene
-from mjcplan.cli import main
-from mjcplan.grasps import FEASIBLE, GRIPPER_COLLISION, REJECTION_CAUSES, TOO_WIDE, check_grasp
+from mjcplan.planning.check import REST_MOTION, check_scene
+from mjcplan.cli.commands import main
+from mjcplan.grasping.grasps import FEASIBLE, GRIPPER_COLLISION, REJECTION_CAUSES, TOO_WIDE, check_grasp
 
 BOARD = ROOT / "tests" / "scenes" / "board_on_floor.xml"
 CLI = [sys.executable, "-m", "mjcplan.cli"]
@@ -34,7 +34,7 @@ def checks(scenes):
 def test_every_shipped_scene_can_be_attempted(checks, scenes, name):
     """Start and goal rest on their supports, at rest by themselves, and the grasps check finds at both ends
     are exactly the planner's candidates."""
-    from mjcplan.pipeline import scene_candidates
+    from mjcplan.planning.pipeline import scene_candidates
 
     check = checks[name]
     assert check.ok, check.reason
@@ -55,7 +55,7 @@ def test_cli_check_exits_0_on_every_shipped_scene(checks, name, capsys, monkeypa
         assert scene.name == name and thickness == 0.005
         return checks[name]
 
-    monkeypatch.setattr("mjcplan.check.check_scene", computed)
+    monkeypatch.setattr("mjcplan.planning.check.check_scene", computed)
     assert main(["check", name, "-q"]) == 0
     out = capsys.readouterr().out
     assert out.strip().splitlines()[-1].startswith(f"OK: the task can be attempted ({checks[name].feasible_both} grasps")

@@ -5,7 +5,10 @@ import numpy as np
 import pytest
 
 import mjcplan
-from mjcplan.compliance import base_position_for_tcp, dynamic_thickness, in_reach, shoulder_position, tcp_displacement
+from mjcplan.contact.compliance import (
+    base_position_for_tcp, dynamic_thickness, in_reach, shoulder_position,
+    tcp_displacement,
+)
 
 
 @pytest.fixture(scope="module")

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 import mjcplan
-from mjcplan.constraints import ForceConstraint, ObjectMotionValidity, tcp_position, tcp_rotation
-from mjcplan.crust import classify
+from mjcplan.planning.constraints import ForceConstraint, ObjectMotionValidity, tcp_position, tcp_rotation
+from mjcplan.contact.crust import classify
 from mjcplan.poses import compose, rotation
-from mjcplan.statics import GRASP_LIMIT, min_hand_force
+from mjcplan.contact.statics import GRASP_LIMIT, min_hand_force
 
 
 def test_tcp_frame_is_pose_compose_grasp():
@@ -22,7 +22,7 @@ def test_tcp_frame_is_pose_compose_grasp():
 @pytest.fixture(scope="module")
 def lifted(scenes):
     """The tatami a tenth of the way through its flip, resting on the table, and its best grasp."""
-    from mjcplan.grasps import probe_poses
+    from mjcplan.grasping.grasps import probe_poses
 
     scene = scenes["tatami_flip"]
     pose = probe_poses(scene, fractions=(0.1,))[0]

@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mjcplan.contacts import Contact, ContactSet
+from mjcplan.contact.contacts import Contact, ContactSet
 
 
 def test_from_points_normalises_normals_and_fills_defaults():

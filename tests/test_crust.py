@@ -5,8 +5,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import mjcplan
-from mjcplan import compliance
-from mjcplan.crust import COLLISION, CONTACT, FREE, CrustModel, FclCrustModel, classify, expanded_mesh
+from mjcplan.contact import compliance
+from mjcplan.contact.crust import COLLISION, CONTACT, FREE, CrustModel, FclCrustModel, classify, expanded_mesh
 from mjcplan.poses import make_pose, rotation
 from conftest import SCENE_NAMES
 

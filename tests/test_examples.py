@@ -10,8 +10,8 @@ import pytest
 
 import mjcplan
 from conftest import EXAMPLE_SCENES, SCENES
-from mjcplan.constraints import ForceConstraint
-from mjcplan.contacts import ContactSet
+from mjcplan.planning.constraints import ForceConstraint
+from mjcplan.contact.contacts import ContactSet
 
 
 @pytest.fixture(scope="module", params=EXAMPLE_SCENES)

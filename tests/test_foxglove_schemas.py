@@ -4,7 +4,7 @@ refuse a wrong one."""
 import jsonschema
 import pytest
 
-from mjcplan.foxglove_schemas import FOXGLOVE_SCHEMAS
+from mjcplan.files.foxglove_schemas import FOXGLOVE_SCHEMAS
 
 STAMP = {"sec": 1, "nsec": 5}
 TRANSFORM = {"timestamp": STAMP, "parent_frame_id": "world", "child_frame_id": "object",

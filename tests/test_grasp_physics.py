@@ -9,10 +9,10 @@ import pytest
 
 import mjcplan
 from conftest import ROOT
-from mjcplan.grasps import Grasp, GraspCandidate, check_grasp
-from mjcplan.motion import optimise_robot_motion
-from mjcplan.pipeline import ManipulationPlan
-from mjcplan.replaying import ReplayTiming, replay
+from mjcplan.grasping.grasps import Grasp, GraspCandidate, check_grasp
+from mjcplan.robot.motion import optimise_robot_motion
+from mjcplan.planning.pipeline import ManipulationPlan
+from mjcplan.envs.replaying import ReplayTiming, replay
 from mjcplan.scene import GRAVITY
 
 BAR = ROOT / "tests" / "scenes" / "held_bar.xml"

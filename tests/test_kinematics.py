@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import mjcplan
-from mjcplan.kinematics import ArmModel
+from mjcplan.robot.kinematics import ArmModel
 from mjcplan.poses import make_pose
 from mjcplan.scene import environment_geoms
 

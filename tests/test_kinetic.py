@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 import mjcplan
-from mjcplan.constraints import SINGLE_SUPPORT_MARGIN, SLIP_PER_STEP, ObjectMotionValidity, slip_directions
-from mjcplan.contacts import ContactSet
-from mjcplan.crust import classify
-from mjcplan.pipeline import SUPPORT_GAP, executed_hand_forces, touching
-from mjcplan.rrt import RRT, RRTLimits, RRTSettings
-from mjcplan.statics import min_hand_force
+from mjcplan.planning.constraints import SINGLE_SUPPORT_MARGIN, SLIP_PER_STEP, ObjectMotionValidity, slip_directions
+from mjcplan.contact.contacts import ContactSet
+from mjcplan.contact.crust import classify
+from mjcplan.planning.pipeline import SUPPORT_GAP, executed_hand_forces, touching
+from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings
+from mjcplan.contact.statics import min_hand_force
 
 
 def test_slip_directions_of_a_translation_and_of_a_point_that_does_not_move():

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import mjcplan
-from mjcplan.kinematics import ArmModel
-from mjcplan.limits import BaseStepLimit, JointTorqueLimit
+from mjcplan.robot.kinematics import ArmModel
+from mjcplan.robot.limits import BaseStepLimit, JointTorqueLimit
 
 
 @pytest.fixture(scope="module")

@@ -21,11 +21,13 @@ from mcap.records import SummaryOffset
 from mcap.stream_reader import StreamReader
 from scipy.spatial.transform import Rotation
 
-from mjcplan.foxglove_schemas import FOXGLOVE_SCHEMAS
-from mjcplan.mcapinspect import format_summary, summarise
-from mjcplan.mcaplog import (FORCE_SCALE, MIN_ARROW_FORCE, SCHEMAS, TOPICS, LogWriter, geom_primitives, read_log,
-                             x_onto)
-from mjcplan.replaying import replay
+from mjcplan.files.foxglove_schemas import FOXGLOVE_SCHEMAS
+from mjcplan.files.mcapinspect import format_summary, summarise
+from mjcplan.files.mcaplog import (
+    FORCE_SCALE, MIN_ARROW_FORCE, SCHEMAS, TOPICS,
+    LogWriter, geom_primitives, read_log, x_onto,
+)
+from mjcplan.envs.replaying import replay
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT_FRAMES = ("base", *(f"link{i}" for i in range(1, 8)), "gripper_base", "left_finger", "right_finger")

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import mjcplan
-from mjcplan.limits import JointTorqueLimit
-from mjcplan.motion import POSITION_TOLERANCE, ROTATION_TOLERANCE
-from mjcplan.rrt import RRTLimits
+from mjcplan.robot.limits import JointTorqueLimit
+from mjcplan.robot.motion import POSITION_TOLERANCE, ROTATION_TOLERANCE
+from mjcplan.planning.rrt import RRTLimits
 from conftest import SCENE_NAMES
 from test_planning import STATIC_ONLY
 
@@ -103,7 +103,7 @@ def test_trajectory_respects_limits(scenes, trajectories, name, record_property)
 def test_a_second_trajectory_of_the_same_plan_is_the_same(scenes):
     """The motion's model, task and limits are kept per scene and reused: a second call (after one with
     other limits) gives the same trajectory, bit for bit."""
-    from mjcplan.motion import optimise_robot_motion
+    from mjcplan.robot.motion import optimise_robot_motion
 
     scene = scenes["cabinet_upright"]
     plan = mjcplan.plan(scene, thickness="dynamic", seed=0, optimise_motion=False)

@@ -9,7 +9,7 @@ import pytest
 
 import mjcplan
 from mjcplan.outcomes import CrustStatus, Rejection, RejectionKind, RRTStatus
-from mjcplan.rrt import RRT, RRTLimits, RRTSettings, path_length
+from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings, path_length
 
 START = np.array([0.0, 0.5, 0, 1, 0, 0, 0])
 GOAL = np.array([1.0, 0.5, 0, 1, 0, 0, 0])
@@ -104,7 +104,7 @@ def test_crust_status_is_an_enum_that_reads_as_the_contract_strings(scenes):
 def test_public_classify_checks_what_the_fast_path_skips(scenes):
     scene = scenes["tatami_flip"]
     pose = scene.start_pose.copy()
-    internal = mjcplan.crust.crust_model(scene).classify_unchecked(pose, 0.01)
+    internal = mjcplan.contact.crust.crust_model(scene).classify_unchecked(pose, 0.01)
     public = mjcplan.classify(scene, pose, 0.01)
     assert public.status == internal.status and public.min_distance == internal.min_distance
     for bad, match in ((np.r_[pose[:3], 2.0, 0, 0, 0], "norm"), (np.r_[np.nan, pose[1:]], "NaN"),

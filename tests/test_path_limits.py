@@ -3,8 +3,8 @@
 For each of the four tasks (seed 0, the default planner: dynamic thickness, kinetic friction) the object
 path is walked again without the planner's own bookkeeping: each pose is classified in the crust
 (:func:`mjcplan.classify` at the thickness the plan records), only the supports within
-:data:`~mjcplan.pipeline.SUPPORT_GAP` carry load, and each step ``path[i] -> path[i + 1]`` gets the force
-QP (:func:`mjcplan.statics.solve_hand_force` with the gripper's :class:`~mjcplan.statics.GraspWrenchModel`)
+:data:`~mjcplan.planning.pipeline.SUPPORT_GAP` carry load, and each step ``path[i] -> path[i + 1]`` gets the force
+QP (:func:`mjcplan.contact.statics.solve_hand_force` with the gripper's :class:`~mjcplan.contact.statics.GraspWrenchModel`)
 with kinetic friction where a contact's material point slides and ``μ − 0.1`` where one support carries
 the object alone. A step passes when that QP balances the object within the payload and within what two
 pads at the grip force transmit. The same check must reject a tampered path (a pose lifted 5 cm off its
@@ -18,11 +18,11 @@ import pytest
 
 import mjcplan
 from conftest import SCENE_NAMES
-from mjcplan.constraints import SINGLE_SUPPORT_MARGIN, slip_directions
-from mjcplan.crust import CONTACT, classify
-from mjcplan.pipeline import touching
+from mjcplan.planning.constraints import SINGLE_SUPPORT_MARGIN, slip_directions
+from mjcplan.contact.crust import CONTACT, classify
+from mjcplan.planning.pipeline import touching
 from mjcplan.poses import rotation, transform_points
-from mjcplan.statics import DEFAULT_FRICTION, GraspWrenchModel, solve_hand_force
+from mjcplan.contact.statics import DEFAULT_FRICTION, GraspWrenchModel, solve_hand_force
 
 LIMITS = mjcplan.RRTLimits(max_time=60.0)
 

@@ -12,13 +12,16 @@ import trimesh
 
 import mjcplan
 from conftest import goal_moved
-from mjcplan import grasps as grasps_module
-from mjcplan.compliance import dynamic_thickness
+from mjcplan.grasping import grasps as grasps_module
+from mjcplan.contact.compliance import dynamic_thickness
 from mjcplan.errors import ParameterError
-from mjcplan.grasps import LazyCandidates, filter_grasps
+from mjcplan.grasping.grasps import LazyCandidates, filter_grasps
 from mjcplan.outcomes import PlanStage, Rejection, RejectionKind, RRTStatus
-from mjcplan.pipeline import GraspAttempt, PlanFailure, check_thickness_mode, grasp_independent, rotation_weight, scene_candidates
-from mjcplan.rrt import RRTLimits
+from mjcplan.planning.pipeline import (
+    GraspAttempt, PlanFailure, check_thickness_mode, grasp_independent,
+    rotation_weight, scene_candidates,
+)
+from mjcplan.planning.rrt import RRTLimits
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +91,7 @@ def test_plan_carries_its_candidate_and_the_baseline(upright):
     assert baseline is not None and len(baseline.qpos) == len(plan.object_path) == len(plan.robot_trajectory.qpos)
     # The baseline is the same path through sequential IK without the torque limit.
     assert plan.robot_trajectory.torque_limited and not baseline.torque_limited
-    from mjcplan.motion import optimise_robot_motion
+    from mjcplan.robot.motion import optimise_robot_motion
 
     again = optimise_robot_motion(scene, plan.candidate, plan.object_path, plan.hand_forces, plan.hand_torques,
                                   torque_limit=False)
@@ -182,8 +185,8 @@ def test_lazy_candidates_come_in_the_full_filters_order(scenes):
 def test_the_lazy_filter_hands_out_the_brute_force_order(scenes, name):
     """Every grasp checked in full, without the lazy filter's bounds, stages or batching, and scored by
     the formula of LazyCandidates' docstring: the candidates come out in that order with those scores."""
-    from mjcplan.grasps import FEASIBLE, _hand_force, check_grasp, probe_motions, reach_possible
-    from mjcplan.kinematics import ArmModel
+    from mjcplan.grasping.grasps import FEASIBLE, _hand_force, check_grasp, probe_motions, reach_possible
+    from mjcplan.robot.kinematics import ArmModel
 
     scene = scenes[name]
     grasps = LazyCandidates(scene).grasps

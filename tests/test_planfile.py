@@ -10,10 +10,10 @@ import pytest
 
 import mjcplan
 from mjcplan.errors import PlanFileError
-from mjcplan.grasps import Grasp
-from mjcplan.motion import RobotTrajectory
-from mjcplan.pipeline import ManipulationPlan
-from mjcplan.planfile import VERSION, check_scene, load_plan, save_plan
+from mjcplan.grasping.grasps import Grasp
+from mjcplan.robot.motion import RobotTrajectory
+from mjcplan.planning.pipeline import ManipulationPlan
+from mjcplan.files.planfile import VERSION, check_scene, load_plan, save_plan
 
 STEPS = 6
 

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 import mjcplan
-from mjcplan import compliance
-from mjcplan.crust import CONTACT, classify
-from mjcplan.pipeline import scene_candidates
+from mjcplan.contact import compliance
+from mjcplan.contact.crust import CONTACT, classify
+from mjcplan.planning.pipeline import scene_candidates
 from mjcplan.poses import rotation_angle
-from mjcplan.rrt import RRTLimits
-from mjcplan.statics import min_hand_force
+from mjcplan.planning.rrt import RRTLimits
+from mjcplan.contact.statics import min_hand_force
 from conftest import SCENE_NAMES, goal_moved
 
 LIMITS = RRTLimits(max_time=60.0)

@@ -7,8 +7,8 @@ import pytest
 from mcap.reader import make_reader
 
 import mjcplan
-from mjcplan.mcaplog import TOPICS, read_log
-from mjcplan.replaying import replay
+from mjcplan.files.mcaplog import TOPICS, read_log
+from mjcplan.envs.replaying import replay
 
 
 @pytest.fixture(scope="module")

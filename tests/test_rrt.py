@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from mjcplan.errors import ParameterError
 from mjcplan.poses import make_pose, rotation_angle
-from mjcplan.rrt import RRT, RRTLimits, RRTSettings
+from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings
 
 WALL = (0.45, 0.55)
 GAP = (0.4, 0.6)

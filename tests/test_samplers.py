@@ -8,15 +8,9 @@ from scipy import stats
 from scipy.spatial.transform import Rotation
 
 import mjcplan
-from mjcplan.constraints import CrustConstraint
+from mjcplan.planning.constraints import CrustConstraint
 from mjcplan.poses import make_pose, rotation
-from mjcplan.samplers import (
-    PAPER_SAMPLER,
-    ProjectSampler,
-    UniformSampler,
-    paper_sampler,
-    paper_settings,
-)
+from mjcplan.planning.samplers import PAPER_SAMPLER, ProjectSampler, UniformSampler, paper_sampler, paper_settings
 
 THICKNESS = 0.01  # m
 

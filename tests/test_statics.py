@@ -7,10 +7,13 @@ from hypothesis import given, settings, strategies as st
 from scipy.spatial.transform import Rotation
 
 import mjcplan
-from mjcplan.contacts import ContactSet
-from mjcplan.crust import classify
+from mjcplan.contact.contacts import ContactSet
+from mjcplan.contact.crust import classify
 from mjcplan.scene import GRAVITY
-from mjcplan.statics import GRASP_LIMIT, NO_EQUILIBRIUM, OVER_PAYLOAD, GraspWrenchModel, min_hand_force, solve_hand_force
+from mjcplan.contact.statics import (
+    GRASP_LIMIT, NO_EQUILIBRIUM, OVER_PAYLOAD, GraspWrenchModel,
+    min_hand_force, solve_hand_force,
+)
 
 PAYLOAD_FORCE = 3.5 * GRAVITY
 

@@ -6,7 +6,8 @@ import pytest
 
 from conftest import EXAMPLE_SCENES, SCENE_NAMES
 from mjcplan.errors import SceneError
-from mjcplan.tasks import ROBOT_FILE, builtin_scenes, mjcf_dir, scene_path, shared_scene
+from mjcplan.tasks import ROBOT_FILE, builtin_scenes, mjcf_dir, scene_path
+from mjcplan.scene import shared_scene
 
 NAMES = sorted(SCENE_NAMES + EXAMPLE_SCENES)  # the paper's four tasks and the examples
 

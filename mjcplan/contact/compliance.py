@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .scene import Scene
+from mjcplan.scene import Scene
 
 def base_position_for_tcp(scene: Scene, tcp: np.ndarray) -> float:
     """The base_x at which the TCP is straight beside the arm (see module docstring)."""

@@ -50,9 +50,9 @@ from typing import Any, Callable, Protocol
 
 import numpy as np
 
-from .errors import ParameterError
-from .outcomes import RejectionKind, RRTStatus
-from .poses import interpolate, quat_angles, rotation_angle, screw_interpolate, screw_path
+from mjcplan.errors import ParameterError
+from mjcplan.outcomes import RejectionKind, RRTStatus
+from mjcplan.poses import interpolate, quat_angles, rotation_angle, screw_interpolate, screw_path
 
 
 @dataclass(frozen=True)
@@ -62,7 +62,7 @@ class RRTLimits:
     max_time: float = 100.0  # s, finite: a limit that bounds nothing is refused
 
     def __post_init__(self):
-        from .errors import check_int, check_number
+        from mjcplan.errors import check_int, check_number
 
         check_int(self.max_iterations, "RRTLimits.max_iterations", minimum=1)
         check_int(self.smoothing_iterations, "RRTLimits.smoothing_iterations", minimum=0)

@@ -95,10 +95,10 @@ import numpy as np
 import qpsolvers
 import scipy.sparse
 
-from .contacts import ContactSet
-from .errors import ParameterError
-from .poses import as_pose, compose, rotation, transform_points
-from .scene import GRAVITY, Scene
+from mjcplan.contact.contacts import ContactSet
+from mjcplan.errors import ParameterError
+from mjcplan.poses import as_pose, compose, rotation, transform_points
+from mjcplan.scene import GRAVITY, Scene
 
 REGULARISER = 1e-9
 RESIDUAL_TOLERANCE = 1e-6

@@ -49,13 +49,13 @@ import mujoco
 import numpy as np
 import trimesh
 
-from .compliance import base_position_for_tcp, dynamic_thickness, shoulder_position
-from .crust import FclCrustModel, classify
-from .errors import MjcplanError, ParameterError
-from .kinematics import ArmModel
-from .poses import compose, make_pose, rotation
-from .scene import Scene
-from .statics import min_hand_force
+from mjcplan.contact.compliance import base_position_for_tcp, dynamic_thickness, shoulder_position
+from mjcplan.contact.crust import FclCrustModel, classify
+from mjcplan.errors import MjcplanError, ParameterError
+from mjcplan.robot.kinematics import ArmModel
+from mjcplan.poses import compose, make_pose, rotation
+from mjcplan.scene import Scene
+from mjcplan.contact.statics import min_hand_force
 
 FEASIBLE, COLLIDED, UNREACHABLE, INFEASIBLE_WIDTH = "feasible", "collided", "unreachable", "infeasible width"
 # PoseCheck.cause: why a grasp was rejected at a pose, one value per test of check_grasp (in its order).
@@ -160,7 +160,7 @@ def _cache_dir() -> Path:
 
 def _gripper_boxes(arm: ArmModel) -> list:
     """(half sizes, pose in the TCP frame) of every gripper geom, fingers open (whatever ``arm``'s are set to)."""
-    from .poses import inverse
+    from mjcplan.poses import inverse
 
     data = arm.data
     data.qpos[:] = arm.q_rest
@@ -266,7 +266,7 @@ def _annotation_key(mesh: trimesh.Trimesh, params: dict, boxes: list) -> str:
 
 
 def _write_annotation(cache: Path, grasps: list, infeasible_width: int) -> None:
-    from .atomic import atomic_write
+    from mjcplan.atomic import atomic_write
 
     try:  # a cache: a full disk or a read-only home costs the next run this annotation, nothing more
         cache.parent.mkdir(parents=True, exist_ok=True)
@@ -659,7 +659,7 @@ def _ik_check(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel
 def _hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray, next_pose: np.ndarray | None = None) -> float:
     """The least hand force at ``pose``; with ``next_pose`` the contacts that slide on the way there have
     kinetic friction (what the grip must overcome when the object is pushed along its support)."""
-    from .constraints import slip_directions
+    from mjcplan.planning.constraints import slip_directions
 
     tcp = grasp.tcp_position(pose)
     thickness = max(dynamic_thickness(scene, tcp), 1e-3)
@@ -701,7 +701,7 @@ def _lower_onto_environment(scene: Scene, pose: np.ndarray, thickness: float) ->
 def probe_poses(scene: Scene, fractions=(0.1, 0.5, 0.9), thickness: float = 0.01) -> list[np.ndarray]:
     """Poses at ``fractions`` of the screw motion start -> goal, lowered onto the environment. For a turn of more than 150° both senses are tried and the one that needs the
     smaller vertical correction is kept (a tatami flipped the wrong way round would go into the table)."""
-    from .poses import rotation_angle, screw_interpolate
+    from mjcplan.poses import rotation_angle, screw_interpolate
 
     senses = (False, True) if rotation_angle(scene.start_pose, scene.goal_pose) > np.radians(150) else (False,)
     probes = []

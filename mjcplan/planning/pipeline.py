@@ -8,7 +8,7 @@ recomputed as it will be executed (:func:`executed_hand_forces`); the static
 forces of the paper's QP are kept in ``plan.static_hand_forces``.
 
 With ``friction="kinetic"`` (the default) the RRT's edges are checked with kinetic friction too
-(:meth:`~mjcplan.constraints.ObjectMotionValidity.motion`), and a settled step without a balance fails
+(:meth:`~mjcplan.planning.constraints.ObjectMotionValidity.motion`), and a settled step without a balance fails
 the grasp; ``friction="static"`` is the paper's planner (static QP only), whose executed forces keep the
 static force where the kinetic QP fails, counted in ``plan.stats["executed_infeasible"]``. After settling,
 only supports within :data:`SUPPORT_GAP` (2 mm) carry load.
@@ -21,13 +21,13 @@ a grasp whose RRT finished before it still gets the stages after (settling, the 
 the robot motion: about 0.2 s on the tatami tasks), so a plan can end that much after ``max_time``.
 Every argument is checked first (:class:`~mjcplan.errors.ParameterError`, one line).
 
-Grasps are checked lazily (:class:`~mjcplan.grasps.LazyCandidates`): the cheap tests and the score's
+Grasps are checked lazily (:class:`~mjcplan.grasping.grasps.LazyCandidates`): the cheap tests and the score's
 lower bound for all, IK at start and goal only for the grasps the loop reaches, in the full filter's
 order. The loop stops early only for what no grasp changes: the start or goal pose penetrates the
 environment, or has nothing within the largest crust any grasp's TCP could give it
 (:func:`grasp_independent`); a rejection for reach or force moves on to the next grasp.
 
-A plan carries its grasp's :class:`~mjcplan.grasps.GraspCandidate` (``plan.candidate``), on request
+A plan carries its grasp's :class:`~mjcplan.grasping.grasps.GraspCandidate` (``plan.candidate``), on request
 (``baseline=True``) the sequential-IK trajectory without the torque limit (``plan.baseline_trajectory``,
 the paper's comparison), and when it fails a :class:`PlanFailure`: the stage it stopped at, the grasps
 tried, the rejections by kind over all of them, and one :class:`GraspAttempt` per grasp. A failed plan
@@ -45,16 +45,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .compliance import dynamic_thickness
-from .constraints import DYNAMIC, CrustConstraint, ObjectMotionValidity
-from .contacts import ContactSet
-from .crust import COMPILED_MARGIN
-from .errors import ParameterError, check_int
-from .grasps import GraspCandidate, GraspFilteringTimeout, LazyCandidates
-from .outcomes import PlanStage, RejectionKind, RRTStatus
-from .rrt import RRT, RRTLimits, RRTSettings
-from .samplers import ProjectSampler, UniformSampler, paper_sampler, paper_settings
-from .scene import Scene
+from mjcplan.contact.compliance import dynamic_thickness
+from mjcplan.planning.constraints import DYNAMIC, CrustConstraint, ObjectMotionValidity
+from mjcplan.contact.contacts import ContactSet
+from mjcplan.contact.crust import COMPILED_MARGIN
+from mjcplan.errors import ParameterError, check_int
+from mjcplan.grasping.grasps import GraspCandidate, GraspFilteringTimeout, LazyCandidates
+from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
+from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings
+from mjcplan.planning.samplers import ProjectSampler, UniformSampler, paper_sampler, paper_settings
+from mjcplan.scene import Scene
 
 SAMPLERS = ("project", "uniform")
 # "kinetic": every RRT edge's steps are checked with kinetic friction where contacts slide and a settled
@@ -158,7 +158,7 @@ _GRASPS: "weakref.WeakKeyDictionary[Scene, LazyCandidates]" = weakref.WeakKeyDic
 def scene_candidates(scene: Scene, deadline: float | None = None) -> LazyCandidates:
     """The scene's grasp candidates, best first, checked lazily and kept per loaded scene (a ``Scene``
     built with other poses is another key); ``[k]``, ``[:n]`` and iteration check as far as they need.
-    An annotation cut short by ``deadline`` raises :class:`~mjcplan.grasps.GraspFilteringTimeout` and is
+    An annotation cut short by ``deadline`` raises :class:`~mjcplan.grasping.grasps.GraspFilteringTimeout` and is
     not kept; a ranking cut short goes on where it stopped at the next call."""
     lazy = _GRASPS.get(scene)
     if lazy is None:
@@ -199,7 +199,7 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
     Planning in the crust tolerates a gap of up to the thickness, which the real robot's compliance
     closes. The replay's arm is stiff, so an object planned to hover 1.5 cm above the table would really
     hover, and the hand would carry all of its weight. Executing the settled path puts it on its support."""
-    from .poses import rotation_angle
+    from mjcplan.poses import rotation_angle
 
     settled, settled_infos, moved = [], [], []
     for pose, info in zip(path, infos):
@@ -422,7 +422,7 @@ def _attempt(scene, candidate, number, thickness, sampler, rng, limits, settings
         return _Next.GRASP
     trajectory = baseline_trajectory = None
     if optimise_motion:
-        from .motion import optimise_robot_motion  # the stage below; imported late, it needs the path
+        from mjcplan.robot.motion import optimise_robot_motion  # the stage below; imported late, it needs the path
 
         _log_stage(number, candidate, "robot motion", loop.t0, limits)
         t_motion = time.perf_counter()

@@ -25,10 +25,13 @@ import mujoco
 import numpy as np
 import qpsolvers
 
-from .limits import JointTorqueLimit
-from .poses import compose, inverse, quat_angle, rotation, to_se3
-from .scene import (ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, OBJECT_BODY, Scene, body_geoms, environment_geoms, robot_bodies,
-                    without_textures)
+from mjcplan.robot.limits import JointTorqueLimit
+from mjcplan.poses import compose, inverse, quat_angle, rotation, to_se3
+from mjcplan.scene import (
+    ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, OBJECT_BODY,
+    Scene, body_geoms, environment_geoms, robot_bodies,
+    without_textures,
+)
 
 GRIPPER_BODIES = ("gripper_base", "left_finger", "right_finger")
 
@@ -225,7 +228,7 @@ class ArmModel:
 
     def joint_torques(self, q: np.ndarray, hand_force: np.ndarray) -> np.ndarray:
         """Static arm torques τ(q) = g(q) + J(q)ᵀ F_h (7,), F_h the force the hand applies to the object
-        (:meth:`mjcplan.limits.JointTorqueLimit.torques` with no hand torque)."""
+        (:meth:`mjcplan.robot.limits.JointTorqueLimit.torques` with no hand torque)."""
         self._torques.set_wrench(hand_force)
         return self._torques.torques(q)
 

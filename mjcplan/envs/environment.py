@@ -47,7 +47,7 @@ the observed joint state) and the planner's hand wrench as feed-forward, refresh
 ``FEEDFORWARD_EVERY`` steps, and a moderately stiff joint PD along the time-parameterised trajectory (see
 ``KP``) every step; the base tracks the planned ``base_x``; the gripper command follows the phases ``close``,
 ``move``, ``hold``, ``release``, ``rest`` (:class:`ReplayTiming`). The same schedule (``phase``,
-``reference``, ``path_index``) tells :class:`mjcplan.replaying.Measurements` what an observation was meant to be.
+``reference``, ``path_index``) tells :class:`mjcplan.envs.replaying.Measurements` what an observation was meant to be.
 
 Speed: a replay steps this environment some 15000 times, so the per-step code (the ``Physics.step`` below,
 the task's hooks, the policy) is written to cost about what the former bare ``mj_step`` loop's controller did.
@@ -66,9 +66,9 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
-from .errors import ParameterError
-from .poses import compose, inverse, quat_angle, rotation_angle
-from .scene import ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, Scene, load_scene
+from mjcplan.errors import ParameterError
+from mjcplan.poses import compose, inverse, quat_angle, rotation_angle
+from mjcplan.scene import ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, Scene, load_scene
 
 TORQUE_MODES = ("enforced", "reported")
 GRASP_MODELS = ("friction", "weld")
@@ -268,7 +268,7 @@ def back_off_distance(scene: Scene, grasp, minimum: float) -> float:
 def back_off_configuration(scene: Scene, q_final: np.ndarray, grasp, distance: float) -> np.ndarray:
     """The scene qpos with the TCP ``distance`` back along its approach axis from where it is at ``q_final``
     (IK on the planning model, seeded at ``q_final``; the best effort if IK does not converge)."""
-    from .kinematics import ArmModel  # the planning model: built only when a release is replayed
+    from mjcplan.robot.kinematics import ArmModel  # the planning model: built only when a release is replayed
 
     arm = ArmModel(scene)
     arm.set_fingers(min(grasp.width + 4 * FINGER_CLEARANCE, scene.robot.gripper_max_opening))

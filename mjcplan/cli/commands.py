@@ -32,11 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import OutputLock, check_output, exit_code, signals_as_interrupt
-from .errors import MjcplanError, ParameterError
-from .tasks import builtin_scenes, mjcf_dir
+from mjcplan.atomic import OutputLock, check_output, exit_code, signals_as_interrupt
+from mjcplan.errors import MjcplanError, ParameterError
+from mjcplan.tasks import builtin_scenes, mjcf_dir
 
-ROOT = Path(__file__).resolve().parents[1]  # the source checkout, where there is one (benchmarks/)
+ROOT = Path(__file__).resolve().parents[2]  # the source checkout, where there is one (benchmarks/)
 DEFAULT_SCENE = "tatami_flip"
 logger = logging.getLogger("mjcplan")
 
@@ -134,7 +134,7 @@ class _PlanningProgress(logging.Handler):
 
 def _thickness(args):
     if args.thickness_cm is not None:
-        from .crust import COMPILED_MARGIN
+        from mjcplan.contact.crust import COMPILED_MARGIN
 
         if not (np.isfinite(args.thickness_cm) and 0 < args.thickness_cm <= 100 * COMPILED_MARGIN):
             raise ParameterError(f"--thickness-cm must be in (0, {100 * COMPILED_MARGIN:g}] cm, got {args.thickness_cm:g}")
@@ -155,7 +155,7 @@ def _check_planning_args(args) -> None:
         raise ParameterError(f"--max-iterations must be >= 1, got {args.max_iterations}")
     if not (np.isfinite(args.max_time) and args.max_time > 0):
         raise ParameterError(f"--max-time must be a finite number of seconds > 0, got {args.max_time}")
-    from .pipeline import check_thickness_mode
+    from mjcplan.planning.pipeline import check_thickness_mode
 
     check_thickness_mode(_thickness(args))
 
@@ -216,8 +216,8 @@ def _planning_args(p):
 
 
 def _plan(args, scene):
-    from .pipeline import plan
-    from .rrt import RRTLimits
+    from mjcplan.planning.pipeline import plan
+    from mjcplan.planning.rrt import RRTLimits
 
     _check_planning_args(args)
     bar = _PlanningProgress(args.max_time, not args.json)
@@ -268,7 +268,7 @@ def _report_dict(report) -> dict:
 def _saved_scene(scene_path, scene_name):
     """The scene of a plan file or a log: its recorded path, or the built-in task of that name when the
     file was written on another machine or by another install (the path is then gone)."""
-    from .scene import load_scene
+    from mjcplan.scene import load_scene
 
     if scene_path and Path(scene_path).is_file():
         return load_scene(scene_path)
@@ -289,9 +289,9 @@ def cmd_scenes(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from .check import DEFAULT_THICKNESS, check_scene, format_check, render_check
-    from .pipeline import check_thickness_mode
-    from .scene import load_scene
+    from mjcplan.planning.check import DEFAULT_THICKNESS, check_scene, format_check, render_check
+    from mjcplan.planning.pipeline import check_thickness_mode
+    from mjcplan.scene import load_scene
 
     thickness = check_thickness_mode(DEFAULT_THICKNESS if args.thickness is None else args.thickness)
     out = check_output(Path(args.out), "--out") if args.out else None
@@ -303,7 +303,7 @@ def cmd_check(args) -> int:
     with OutputLock([out] if out is not None else []):
         result = check_scene(scene, thickness)
         if out is not None:
-            from .render import save_png
+            from mjcplan.files.render import save_png
 
             save_png(render_check(scene, result), out)
     if args.json:
@@ -316,7 +316,7 @@ def cmd_check(args) -> int:
 
 
 def cmd_plan(args) -> int:
-    from .scene import load_scene
+    from mjcplan.scene import load_scene
 
     _check_planning_args(args)
     out = check_output(Path(args.out), "--out") if args.out is not None else None
@@ -326,7 +326,7 @@ def cmd_plan(args) -> int:
     _writable_dir(_parent(out))
     with OutputLock([out]):
         result = _plan(args, scene)
-        from .planfile import save_plan
+        from mjcplan.files.planfile import save_plan
 
         summary = _plan_summary(result)
         if result.success:
@@ -355,7 +355,7 @@ def _format_plan(summary) -> str:
 
 
 def _replay(scene, result, remove, torque_limits, log_path, json_mode, trajectory=None, grasp="friction", grip_force=None):
-    from .replaying import replay
+    from mjcplan.envs.replaying import replay
 
     bar = _bar(100, f"replay {'without ' + ', '.join(remove) if remove else 'with everything'} ({grasp} grasp)", not json_mode)
 
@@ -374,7 +374,7 @@ def _replay(scene, result, remove, torque_limits, log_path, json_mode, trajector
 
 
 def cmd_run(args) -> int:
-    from .scene import load_scene
+    from mjcplan.scene import load_scene
 
     _check_planning_args(args)
     _check_grip_force(args)
@@ -401,7 +401,7 @@ def _run(args, scene, removed, plan_path, with_log, without_log) -> int:
     if not result.success:
         print(json.dumps(summary) if args.json else _format_plan(summary))
         return 1
-    from .planfile import save_plan
+    from mjcplan.files.planfile import save_plan
 
     save_plan(result, scene, plan_path)
     # With the support, the grasp the user asked for (the real one by default); without it, the paper's
@@ -437,8 +437,8 @@ def _run(args, scene, removed, plan_path, with_log, without_log) -> int:
 
 
 def _plan_and_scene(path):
-    """A plan file and the scene it was planned in (checked: see mjcplan.planfile.check_scene)."""
-    from .planfile import check_scene, load_plan
+    """A plan file and the scene it was planned in (checked: see mjcplan.files.planfile.check_scene)."""
+    from mjcplan.files.planfile import check_scene, load_plan
 
     result, scene_path = load_plan(path)
     scene = _saved_scene(scene_path, result.scene_name)
@@ -467,7 +467,7 @@ def cmd_replay(args) -> int:
 
 
 def cmd_inspect(args) -> int:
-    from . import mcapinspect as inspection
+    from mjcplan.files import mcapinspect as inspection
 
     if args.csv and len(args.logs) != 1:
         raise ParameterError("--csv exports one log at a time")
@@ -491,7 +491,7 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from .render import filmstrip, render_qpos, save_png
+    from mjcplan.files.render import filmstrip, render_qpos, save_png
 
     source = Path(args.source)
     out = check_output(Path(args.out), "--out")
@@ -508,7 +508,7 @@ def cmd_render(args) -> int:
             raise MjcplanError("an .mp4 needs the video extra: pip install -e '.[video]' (or write a .png filmstrip)") from None
     _writable_dir(out.parent if str(out.parent) else Path("."))
     if source.suffix == ".mcap":
-        from .mcaplog import read_log
+        from mjcplan.files.mcaplog import read_log
 
         metadata, messages, _ = read_log(source)
         scene = _saved_scene(metadata.get("scene_path"), metadata.get("scene"))
@@ -538,7 +538,7 @@ def cmd_render(args) -> int:
     if video:
         import imageio
 
-        from .atomic import atomic_write
+        from mjcplan.atomic import atomic_write
 
         with atomic_write(out) as tmp, imageio.get_writer(tmp, fps=25, codec="libx264", quality=7) as writer:
             for image in images:
@@ -551,8 +551,8 @@ def cmd_render(args) -> int:
 
 
 def cmd_render_scenes(args) -> int:
-    from .render import filmstrip, render_qpos, save_png
-    from .scene import load_scene
+    from mjcplan.files.render import filmstrip, render_qpos, save_png
+    from mjcplan.scene import load_scene
 
     folder = _writable_dir(Path(args.out))  # never into the checkout unless asked: --out mjcf/images
     for name in builtin_scenes():
@@ -569,8 +569,8 @@ def cmd_render_scenes(args) -> int:
                  folder / f"{scene.name}.png")
         print(f"{folder / (scene.name + '.png')}")
         if args.grasps:
-            from .grasps import filter_grasps
-            from .render import render_grasps
+            from mjcplan.grasping.grasps import filter_grasps
+            from mjcplan.files.render import render_grasps
 
             report = filter_grasps(scene)
             checks = [(c.grasp, "feasible") for c in report.candidates]
@@ -607,17 +607,17 @@ def cmd_view(args) -> int:
         sys.stdout.flush()
         sys.stderr.flush()
         os.execve(sys.executable, [sys.executable, "-m", "mjcplan.cli", *argv], dict(env, MUJOCO_GL="glfw"))
-    from . import envs
-    from .scene import load_scene
+    from mjcplan import envs
+    from mjcplan.scene import load_scene
 
     source = Path(args.source)
     if source.suffix == ".npz":
-        from .planfile import load_plan
+        from mjcplan.files.planfile import load_plan
 
         result, scene_path = load_plan(source)
         scene = load_scene(scene_path)
     else:
-        from .pipeline import plan
+        from mjcplan.planning.pipeline import plan
 
         scene = load_scene(source)
         result = plan(scene, seed=0)
@@ -647,7 +647,7 @@ def _grasp_args(p):
 def _version() -> str:
     from importlib.metadata import PackageNotFoundError, version
 
-    from . import __version__
+    from mjcplan import __version__
 
     try:
         return version("mjcplan")

@@ -45,10 +45,10 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap.writer import IndexType, Writer
 
-from .errors import MjcplanError, OutputError
-from .foxglove_schemas import FOXGLOVE_SCHEMAS
-from .poses import rotation_angle
-from .scene import OBJECT_BODY, body_geoms, environment_geoms, robot_bodies
+from mjcplan.errors import MjcplanError, OutputError
+from mjcplan.files.foxglove_schemas import FOXGLOVE_SCHEMAS
+from mjcplan.poses import rotation_angle
+from mjcplan.scene import OBJECT_BODY, body_geoms, environment_geoms, robot_bodies
 
 PHASES = ("close", "move", "hold", "release", "rest")
 
@@ -180,7 +180,7 @@ class LogWriter:
     """Write an MCAP log under a temporary name; :meth:`close` renames it into place."""
 
     def __init__(self, path, metadata: dict):
-        from .atomic import check_output, remove_stale_temps, temp_path
+        from mjcplan.atomic import check_output, remove_stale_temps, temp_path
 
         self.path = check_output(Path(path), "log")
         self.partial = temp_path(self.path)  # unique: two writers of one log never share it

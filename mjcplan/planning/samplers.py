@@ -19,10 +19,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .constraints import CrustConstraint, tcp_position
-from .crust import COMPILED_MARGIN, PENETRATION_TOLERANCE
-from .poses import make_pose, rotation
-from .rrt import RRTSettings
+from mjcplan.planning.constraints import CrustConstraint, tcp_position
+from mjcplan.contact.crust import COMPILED_MARGIN, PENETRATION_TOLERANCE
+from mjcplan.poses import make_pose, rotation
+from mjcplan.planning.rrt import RRTSettings
 
 # The paper's planner, one configuration for every task (chosen in benchmarks/results/paper_fit.md).
 # Sampler: positions in the start/goal box grown by ``margin`` (m: 0.6 holds the flip's upright tatami,

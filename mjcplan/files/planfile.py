@@ -1,4 +1,4 @@
-"""Plan files: a :class:`~mjcplan.pipeline.ManipulationPlan` saved as ``.npz`` so ``mjcplan replay`` and
+"""Plan files: a :class:`~mjcplan.planning.pipeline.ManipulationPlan` saved as ``.npz`` so ``mjcplan replay`` and
 ``mjcplan render`` can use it later.
 
 Format (version 2): a JSON ``header`` (``format``, ``version``, the scene's path, name and
@@ -26,11 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_write
-from .errors import PlanFileError
-from .grasps import Grasp
-from .motion import RobotTrajectory
-from .pipeline import ManipulationPlan
+from mjcplan.atomic import atomic_write
+from mjcplan.errors import PlanFileError
+from mjcplan.grasping.grasps import Grasp
+from mjcplan.robot.motion import RobotTrajectory
+from mjcplan.planning.pipeline import ManipulationPlan
 
 FORMAT = "mjcplan-plan"
 VERSION = 2
@@ -61,7 +61,7 @@ def _array_fields(cls) -> list[str]:
 def save_plan(plan: ManipulationPlan, scene, path) -> Path:
     """Write ``plan`` to ``path``. ``scene``: the :class:`~mjcplan.scene.Scene` it was planned in (or its
     file, which is then loaded to take its fingerprint)."""
-    from .scene import Scene, load_scene
+    from mjcplan.scene import Scene, load_scene
 
     path = Path(path)
     if not isinstance(scene, Scene):

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_write
-from .mcaplog import read_log
-from .scene import ARM_JOINTS
+from mjcplan.atomic import atomic_write
+from mjcplan.files.mcaplog import read_log
+from mjcplan.scene import ARM_JOINTS
 
 
 def summarise(path) -> dict:

@@ -46,7 +46,7 @@ def save_png(image: np.ndarray, path) -> None:
     (:func:`mjcplan.atomic.atomic_write`)."""
     import matplotlib.image
 
-    from .atomic import atomic_write
+    from mjcplan.atomic import atomic_write
 
     with atomic_write(path) as tmp:
         matplotlib.image.imsave(str(tmp), image, format="png")
@@ -71,7 +71,7 @@ def render_grasps(scene, checks, pose, qpos, lookat, width=800, height=600, **ca
         renderer.update_scene(data, camera=_camera(lookat, **camera))
         for grasp, status in checks:
             tcp = grasp.tcp_pose(pose)
-            from .poses import rotation
+            from mjcplan.poses import rotation
 
             approach = rotation(tcp).apply([0.0, 0.0, 1.0])
             user = renderer.scene

@@ -9,8 +9,8 @@ solution at the start pose, each step solves, until the TCP is within ε_p = 5 m
 - ConfigurationLimit (joint ranges) and VelocityLimit (joint speed per QP);
 - collision avoidance of the arm links and the gripper against the environment (mink's
   CollisionAvoidanceLimit, 5 mm clearance);
-- :class:`~mjcplan.limits.JointTorqueLimit` with the plan's hand wrench at that step;
-- :class:`~mjcplan.limits.BaseStepLimit`: the base moves along x only, by at most d_x per path step (the
+- :class:`~mjcplan.robot.limits.JointTorqueLimit` with the plan's hand wrench at that step;
+- :class:`~mjcplan.robot.limits.BaseStepLimit`: the base moves along x only, by at most d_x per path step (the
   compliance hinges do not exist in the planning model: they stay at 0).
 
 A step that does not converge, or whose torques exceed the limits, fails the trajectory with a reason
@@ -28,9 +28,9 @@ import mink
 import mujoco
 import numpy as np
 
-from .kinematics import ArmModel, ik_velocity
-from .limits import BaseStepLimit, JointTorqueLimit
-from .scene import Scene
+from mjcplan.robot.kinematics import ArmModel, ik_velocity
+from mjcplan.robot.limits import BaseStepLimit, JointTorqueLimit
+from mjcplan.scene import Scene
 
 POSITION_TOLERANCE = 5e-3  # m, ε_p
 ROTATION_TOLERANCE = np.radians(2.0)  # rad, ε_R
@@ -62,7 +62,7 @@ class RobotTrajectory:
 def optimise_robot_motion(scene: Scene, candidate, path: np.ndarray, hand_forces: np.ndarray,
                           hand_torques: np.ndarray | None = None, torque_limit: bool = True,
                           max_iterations: int = 30, collision_avoidance: bool = True) -> RobotTrajectory:
-    """See the module docstring. ``candidate`` is a :class:`~mjcplan.grasps.GraspCandidate`."""
+    """See the module docstring. ``candidate`` is a :class:`~mjcplan.grasping.grasps.GraspCandidate`."""
     problem = _checkout(scene)
     try:
         return _optimise(scene, problem, candidate, path, hand_forces, hand_torques, torque_limit, max_iterations,

@@ -47,13 +47,16 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from .envs import (JOINT_NAMES, FEEDFORWARD_EVERY, FINGER_CLEARANCE, GRASP_MODELS, KD, KP, NOSLIP_ITERATIONS,  # noqa: F401 (re-exported)
-                   TORQUE_MODES, PlanPolicy, ReplayTiming, back_off_configuration, build_physics_model, load,
-                   time_parameterise)
-from .errors import ParameterError
-from .mcaplog import ReplayLogger, ReplaySample, json_list
-from .poses import rotation_angle
-from .scene import COMPLIANCE_JOINTS, GRAVITY, Scene
+from mjcplan.envs.environment import (
+    JOINT_NAMES, FEEDFORWARD_EVERY, FINGER_CLEARANCE, GRASP_MODELS,
+    KD, KP, NOSLIP_ITERATIONS, TORQUE_MODES,
+    PlanPolicy, ReplayTiming, back_off_configuration, build_physics_model,
+    load, time_parameterise,
+)
+from mjcplan.errors import ParameterError
+from mjcplan.files.mcaplog import ReplayLogger, ReplaySample, json_list
+from mjcplan.poses import rotation_angle
+from mjcplan.scene import COMPLIANCE_JOINTS, GRAVITY, Scene
 
 # The verdict's clauses (the issue's numbers): where the object must be, how far it may move in the hand,
 # and how far over the payload a measured (noisy, dynamic) hand force may go.
@@ -332,7 +335,7 @@ class Measurements:
 
 
 def _metadata(scene: Scene, plan, trajectory, remove, torque_limits, grasp, grip_force, path_steps, extra) -> dict:
-    from . import __version__
+    from mjcplan import __version__
 
     meta = {"scene": scene.name, "scene_path": str(scene.path.resolve()), "variant": variant_name(remove),
             "torque_limits": torque_limits, "grasp_model": grasp, "grip_force": grip_force, "seed": plan.seed,
@@ -356,7 +359,7 @@ def variant_name(remove) -> str:
 
 def _check_replay_arguments(scene, plan, remove, trajectory, log_rate, grip_force):
     """replay()'s arguments, each checked before any work: (remove as a tuple of names, the trajectory)."""
-    from .errors import check_number
+    from mjcplan.errors import check_number
 
     if not isinstance(scene, Scene):
         raise ParameterError(f"scene must be a Scene (mjcplan.load_scene), not {type(scene).__name__}")

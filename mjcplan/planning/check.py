@@ -2,15 +2,15 @@
 
 :func:`check_scene` answers, for the start and the goal pose of the object:
 
-- **contact**: the crust classification (:func:`mjcplan.crust.classify`) at ``thickness`` (default 5 mm, the
+- **contact**: the crust classification (:func:`mjcplan.contact.crust.classify`) at ``thickness`` (default 5 mm, the
   paper's thinnest crust): ``contact`` (resting on its supports, named), ``collision`` (penetrating, by how
   much and into what) or ``free`` (floating, how far above the nearest environment geom, measured up to
   10 cm);
 - **at rest by itself**: the object alone in the environment (the robot removed), let go for
   ``SETTLE_TIME`` of physics: how far it moves and turns. More than ``REST_MOTION`` / ``REST_ROTATION`` means
   it is not at rest where the scene puts it (it would be held, or it slides or tips);
-- **grasps**: every annotated grasp (:func:`mjcplan.grasps.annotate_grasps`) checked at both poses by
-  :func:`mjcplan.grasps.check_grasp`, the rejections counted by cause (:data:`~mjcplan.grasps.REJECTION_CAUSES`)
+- **grasps**: every annotated grasp (:func:`mjcplan.grasping.grasps.annotate_grasps`) checked at both poses by
+  :func:`mjcplan.grasping.grasps.check_grasp`, the rejections counted by cause (:data:`~mjcplan.grasping.grasps.REJECTION_CAUSES`)
   and by what was hit; the nearest misses (rejected grasps with the smallest ``PoseCheck.miss``: how deep the
   gripper cut, how far beyond the reach, how far the IK stopped short); one sentence of advice per dominant
   cause.
@@ -29,14 +29,15 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .crust import COLLISION, CONTACT, COMPILED_MARGIN, check_thickness, classify, planning_spec
-from .grasps import (
-    FEASIBLE, GRIPPER_COLLISION, IK_FAILED, OUT_OF_REACH, ROBOT_COLLISION, TOO_WIDE, WIDTH_CLEARANCE, annotate_grasps,
+from mjcplan.contact.crust import COLLISION, CONTACT, COMPILED_MARGIN, check_thickness, classify, planning_spec
+from mjcplan.grasping.grasps import (
+    FEASIBLE, GRIPPER_COLLISION, IK_FAILED, OUT_OF_REACH,
+    ROBOT_COLLISION, TOO_WIDE, WIDTH_CLEARANCE, annotate_grasps,
     check_grasp,
 )
-from .kinematics import ArmModel
-from .poses import rotation_angle
-from .scene import Scene
+from mjcplan.robot.kinematics import ArmModel
+from mjcplan.poses import rotation_angle
+from mjcplan.scene import Scene
 
 SETTLE_TIME = 0.5  # s of physics with the object alone
 REST_MOTION = 0.005  # m: moving more than this alone, the object is not at rest
@@ -309,7 +310,7 @@ def format_check(check: SceneCheck) -> str:
 
 def render_check(scene: Scene, check: SceneCheck, width: int = 640, height: int = 480) -> np.ndarray:
     """The start and the goal side by side, every grasp drawn at its pose coloured by its outcome there."""
-    from .render import filmstrip, render_grasps
+    from mjcplan.files.render import filmstrip, render_grasps
 
     size = float(np.max(scene.object.mesh.extents))
     frames = []

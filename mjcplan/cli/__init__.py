@@ -1,0 +1,2 @@
+"""TODO"""
+from mjcplan.cli.commands import main  # noqa: F401

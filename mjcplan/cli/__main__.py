@@ -1,0 +1,7 @@
+"""``python -m mjcplan.cli``: the same command line as ``mjcplan``."""
+
+import sys
+
+from mjcplan.cli import main
+
+sys.exit(main())
