@@ -34,7 +34,8 @@ import mjcplan
 from mjcplan.contact.contacts import ContactSet
 from mjcplan.contact.crust import CrustModel, FclCrustModel
 from mjcplan.planning.rrt import RRTSettings
-from mjcplan.contact.statics import GraspWrenchModel, solve_hand_force
+from mjcplan.contact.grasp_wrench import GraspWrenchModel
+from mjcplan.contact.statics import solve_hand_force
 
 from .machine import describe
 
@@ -228,8 +229,11 @@ def plan_table(count: int, rounds: int, before: Path | None) -> tuple[list[str],
 def smoothing_table(seeds: int) -> tuple[list[str], list[dict]]:
     """The first candidate's RRT per task and seed, smoothed with the default patience and with all
     350 iterations (patience None): path length (the planner's metric) and smoothing time."""
-    from mjcplan.planning.pipeline import plan_object_motion, rotation_weight, scene_candidates
-    from mjcplan.planning.rrt import RRTLimits, RRTSettings, path_length
+    from mjcplan.planning.pipeline import plan_object_motion, scene_candidates
+    from mjcplan.planning.space import rotation_weight
+    from mjcplan.planning.request import PlanningRequest
+    from mjcplan.planning.rrt import RRTLimits, RRTSettings
+    from mjcplan.planning.space import PoseSpace
 
     lines = ["| task | seeds | length, patience (m) | length, 350 iterations (m) | given up | smoothing time: patience / 350 (s) | attempts: patience / 350 |",
              "|---" * 7 + "|"]
@@ -243,10 +247,10 @@ def smoothing_table(seeds: int) -> tuple[list[str], list[dict]]:
             settings = RRTSettings(rotation_weight=weight, steer="screw", smoothing_patience=patience)
             lengths, times, attempts = [], [], []
             for seed in range(seeds):
-                rrt, _ = plan_object_motion(scene, candidate, "dynamic", "project", np.random.default_rng(seed),
-                                            RRTLimits(max_time=30.0), settings, 30.0, friction=PLAN_FRICTION.get(name, "kinetic"))
+                request = PlanningRequest("dynamic", "project", PLAN_FRICTION.get(name, "kinetic"), RRTLimits(max_time=30.0), settings)
+                rrt, _ = plan_object_motion(scene, candidate, request, np.random.default_rng(seed), 30.0)
                 if rrt.success:
-                    lengths.append(path_length(rrt.path, weight))
+                    lengths.append(PoseSpace(rotation_weight=weight).path_length(rrt.path))
                     times.append(rrt.time_smoothing)
                     attempts.append(rrt.smoothing_attempts)
             result[patience] = (lengths, times, attempts)

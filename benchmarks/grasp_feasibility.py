@@ -5,7 +5,7 @@
 For every candidate of ``candidate_grasps`` (reachable without collision at start and goal), the force QP
 at the start, the goal and the three probe poses of grasp scoring (10/50/90 % of the screw motion,
 lowered onto the environment), with the crust thickness the dynamic mode gives there: once with the
-paper's point force, once with the gripper's grasp wrench limit (:class:`mjcplan.contact.statics.GraspWrenchModel`).
+paper's point force, once with the gripper's grasp wrench limit (:class:`mjcplan.contact.grasp_wrench.GraspWrenchModel`).
 Then ``mjcplan.plan(scene, seed=0)`` (dynamic thickness, project sampler, robot motion) with the grasp limit.
 ``--pad-friction`` asks what-if with another pad friction than the MJCF's.
 """
@@ -23,7 +23,7 @@ from pathlib import Path
 import mjcplan
 from mjcplan.contact.compliance import dynamic_thickness
 from mjcplan.contact.crust import classify
-from mjcplan.grasping.grasps import probe_poses
+from mjcplan.grasping.probes import probe_poses
 from mjcplan.contact.statics import min_hand_force
 
 ROOT = Path(__file__).resolve().parents[1]

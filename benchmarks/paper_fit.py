@@ -97,6 +97,7 @@ def trial(task: str, thickness: str, seed: int) -> dict:
     """Table I's trial for the uniform sampler, with the RRT's rejections by kind."""
     import mjcplan
     from mjcplan.planning.pipeline import plan_object_motion, scene_candidates
+    from mjcplan.planning.request import PlanningRequest
     from mjcplan.scene import shared_scene
 
     scene = shared_scene(task)
@@ -104,8 +105,8 @@ def trial(task: str, thickness: str, seed: int) -> dict:
     value = thickness if thickness == "dynamic" else float(thickness)
     limits = mjcplan.RRTLimits()
     start = time.perf_counter()
-    result, _ = plan_object_motion(scene, candidate, value, "uniform", np.random.default_rng(seed), limits, None,
-                                   limits.max_time, friction="static")
+    request = PlanningRequest(value, "uniform", "static", limits)
+    result, _ = plan_object_motion(scene, candidate, request, np.random.default_rng(seed), limits.max_time)
     kinds = Counter()
     for reason, count in result.rejections.items():
         kinds[re.sub(r"\s*\(.*", "", str(reason))] += count

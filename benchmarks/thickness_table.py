@@ -112,22 +112,22 @@ def run_trial(spec: TrialSpec) -> dict:
     limits = mjcplan.RRTLimits(spec.max_iterations, spec.smoothing_iterations, spec.max_time)
     thickness = spec.thickness if spec.thickness == "dynamic" else float(spec.thickness)
     start = time.perf_counter()
-    # Table I is the paper's planner: its static force QP, without the kinetic edge checks (issue #14)
-    # that plan() adds by default.
+    # Table I is the paper's planner: its static force QP, without the kinetic edge checks that plan()
+    # adds by default (docs/design.md §6).
     plan = mjcplan.plan(scene, thickness=thickness, sampler=spec.sampler, seed=spec.seed, limits=limits,
                         optimise_motion=False, max_grasps=1, friction="static")
     wall = time.perf_counter() - start
     path = plan.object_path
     length = float(np.linalg.norm(np.diff(path[:, :3], axis=0), axis=1).sum()) if len(path) > 1 else 0.0
     thick = plan.thicknesses
-    outcome = plan.grasp_outcomes[0] if plan.grasp_outcomes else {}
+    first = plan.attempts[0] if plan.attempts else None
     row = {
         **asdict(spec),
         "success": bool(plan.success),
         "time": float(plan.stats.get("time_rrt", wall)),
         "wall_time": wall,
-        "iterations": int(outcome.get("iterations") or 0),
-        "nodes": int(outcome.get("nodes") or 0),
+        "iterations": first.iterations if first else 0,
+        "nodes": first.nodes if first else 0,
         "path_length": length,
         "path_steps": int(len(path)),
         "thickness_min": float(thick.min()) if len(thick) else None,

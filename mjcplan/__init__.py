@@ -16,12 +16,15 @@ from mjcplan.scene import Scene, load_scene
 from mjcplan.contact.contacts import Contact, ContactSet
 from mjcplan.contact.compliance import dynamic_thickness
 from mjcplan.contact.crust import CrustState, classify, expanded_mesh
-from mjcplan.contact.statics import GraspWrenchModel, HandForceResult, min_hand_force
-from mjcplan.grasping.grasps import candidate_grasps
+from mjcplan.contact.grasp_wrench import GraspWrenchModel
+from mjcplan.contact.statics import HandForceResult, min_hand_force
+from mjcplan.grasping.ranking import candidate_grasps
 from mjcplan.planning.rrt import RRTLimits, RRTSettings
-from mjcplan.planning.pipeline import GraspAttempt, ManipulationPlan, PlanFailure, plan
+from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
+from mjcplan.planning.pipeline import plan
 from mjcplan.robot.motion import RobotTrajectory
-from mjcplan.envs.replaying import ReplayReport, replay
+from mjcplan.envs.measurements import ReplayReport
+from mjcplan.envs.replaying import replay
 from mjcplan.planning.check import SceneCheck, check_scene
 from mjcplan import envs  # mjcplan.envs.load(scene), mjcplan.envs.PlanPolicy(scene, plan): the dm_control interface
 

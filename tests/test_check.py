@@ -13,8 +13,9 @@ import pytest
 import mjcplan
 from conftest import ROOT, SCENE_NAMES
 from mjcplan.planning.check import REST_MOTION, check_scene
-from mjcplan.cli.commands import main
-from mjcplan.grasping.grasps import FEASIBLE, GRIPPER_COLLISION, REJECTION_CAUSES, TOO_WIDE, check_grasp
+from mjcplan.cli.parser import main
+from mjcplan.grasping.types import FEASIBLE, GRIPPER_COLLISION, REJECTION_CAUSES, TOO_WIDE
+from mjcplan.grasping.feasibility import check_grasp
 
 BOARD = ROOT / "tests" / "scenes" / "board_on_floor.xml"
 CLI = [sys.executable, "-m", "mjcplan.cli"]

@@ -22,7 +22,7 @@ def test_tcp_frame_is_pose_compose_grasp():
 @pytest.fixture(scope="module")
 def lifted(scenes):
     """The tatami a tenth of the way through its flip, resting on the table, and its best grasp."""
-    from mjcplan.grasping.grasps import probe_poses
+    from mjcplan.grasping.probes import probe_poses
 
     scene = scenes["tatami_flip"]
     pose = probe_poses(scene, fractions=(0.1,))[0]

@@ -13,7 +13,8 @@ import mjcplan
 from conftest import ROOT, SCENES
 from mjcplan import envs
 from mjcplan.poses import compose, rotation_angle
-from mjcplan.envs.replaying import Measurements, replay
+from mjcplan.envs.measurements import Measurements
+from mjcplan.envs.replaying import replay
 
 LOG_EVERY = 20  # physics steps between the replay's samples (25 Hz at 2 ms)
 OBSERVATIONS = {"time": (1,), "joint_positions": (12,), "joint_velocities": (12,), "joint_torques": (7,),

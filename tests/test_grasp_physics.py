@@ -9,10 +9,12 @@ import pytest
 
 import mjcplan
 from conftest import ROOT
-from mjcplan.grasping.grasps import Grasp, GraspCandidate, check_grasp
+from mjcplan.grasping.types import Grasp, GraspCandidate
+from mjcplan.grasping.feasibility import check_grasp
 from mjcplan.robot.motion import optimise_robot_motion
-from mjcplan.planning.pipeline import ManipulationPlan
-from mjcplan.envs.replaying import ReplayTiming, replay
+from mjcplan.planning.plan import ManipulationPlan
+from mjcplan.envs.schedule import ReplayTiming
+from mjcplan.envs.replaying import replay
 from mjcplan.scene import GRAVITY
 
 BAR = ROOT / "tests" / "scenes" / "held_bar.xml"

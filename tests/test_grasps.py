@@ -5,7 +5,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from mjcplan.grasping.grasps import COLLIDED, FEASIBLE, UNREACHABLE, Grasp, annotate_grasps, check_grasp, filter_grasps
+from mjcplan.grasping.types import COLLIDED, FEASIBLE, UNREACHABLE, Grasp
+from mjcplan.grasping.annotation import annotate_grasps
+from mjcplan.grasping.feasibility import check_grasp
+from mjcplan.grasping.ranking import filter_grasps
 from mjcplan.robot.kinematics import ArmModel
 from mjcplan.poses import make_pose, rotation
 from conftest import ROOT, SCENE_NAMES
@@ -113,7 +116,7 @@ def test_grasp_3m_away_is_unreachable(scenes):
 def test_rays_within_a_reach_find_the_full_querys_first_hits(scenes, name):
     """The annotation's short ray queries: every first hit within ``reach`` is the full query's (location
     and face normal, bit for bit), and the two-pass query is the full one for every ray."""
-    from mjcplan.grasping import grasps as grasps_module
+    from mjcplan.grasping import rays as grasps_module
 
     mesh = scenes[name].object.mesh
     rng = np.random.default_rng(5)
@@ -139,13 +142,13 @@ def test_rays_within_a_reach_find_the_full_querys_first_hits(scenes, name):
 
 
 def test_the_vectorised_box_test_answers_as_fcl_near_contact():
-    """The annotation's gripper-object test (:func:`mjcplan.grasping.grasps._boxes_overlap`) against FCL's box-box
+    """The annotation's gripper-object test (:func:`mjcplan.grasping.overlap._boxes_overlap`) against FCL's box-box
     collide, on pairs placed near contact (a third of them with parallel axes, where the edge axes are
     degenerate): the same answer for every pair."""
     import fcl
     from scipy.spatial.transform import Rotation
 
-    from mjcplan.grasping.grasps import _boxes_overlap
+    from mjcplan.grasping.overlap import _boxes_overlap
 
     rng = np.random.default_rng(7)
     n = 3000
@@ -173,7 +176,8 @@ def test_the_gripper_object_test_with_a_geom_that_is_not_a_box(tmp_path):
 
     import mjcplan
     from mjcplan.contact.crust import FclCrustModel
-    from mjcplan.grasping.grasps import _GripperObjectTest, _gripper_boxes
+    from mjcplan.grasping.overlap import _GripperObjectTest
+    from mjcplan.grasping.annotation import _gripper_boxes
 
     mjcf = ROOT / "mjcf"
     robot = "0 0 0 1.5708 -0.5 0 0.8 0 1.3 0 0.042 0.042"

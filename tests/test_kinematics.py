@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 import mjcplan
 from mjcplan.robot.kinematics import ArmModel
 from mjcplan.poses import make_pose
-from mjcplan.scene import environment_geoms
+from mjcplan.bodies import environment_geoms
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,7 @@ import mjcplan
 from mjcplan.planning.constraints import SINGLE_SUPPORT_MARGIN, SLIP_PER_STEP, ObjectMotionValidity, slip_directions
 from mjcplan.contact.contacts import ContactSet
 from mjcplan.contact.crust import classify
-from mjcplan.planning.pipeline import SUPPORT_GAP, executed_hand_forces, touching
+from mjcplan.planning.executed import SUPPORT_GAP, executed_hand_forces, touching
 from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings
 from mjcplan.contact.statics import min_hand_force
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mjcplan.files.mcapinspect import export_csv, format_summary, plot, summarise
-from mjcplan.files.mcaplog import LogWriter
+from mjcplan.files.logfile import LogWriter
 
 LIMITS = [50.0, 50.0, 30.0, 30.0, 30.0, 20.0, 20.0]
 XYZ = "xyz"

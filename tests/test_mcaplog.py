@@ -23,10 +23,9 @@ from scipy.spatial.transform import Rotation
 
 from mjcplan.files.foxglove_schemas import FOXGLOVE_SCHEMAS
 from mjcplan.files.mcapinspect import format_summary, summarise
-from mjcplan.files.mcaplog import (
-    FORCE_SCALE, MIN_ARROW_FORCE, SCHEMAS, TOPICS,
-    LogWriter, geom_primitives, read_log, x_onto,
-)
+from mjcplan.files.scene_entities import FORCE_SCALE, MIN_ARROW_FORCE, geom_primitives, x_onto
+from mjcplan.files.schemas import SCHEMAS, TOPICS
+from mjcplan.files.logfile import LogWriter, read_log
 from mjcplan.envs.replaying import replay
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -9,7 +9,8 @@ import pytest
 
 import mjcplan
 from mjcplan.outcomes import CrustStatus, Rejection, RejectionKind, RRTStatus
-from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings, path_length
+from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings
+from mjcplan.planning.space import PoseSpace
 
 START = np.array([0.0, 0.5, 0, 1, 0, 0, 0])
 GOAL = np.array([1.0, 0.5, 0, 1, 0, 0, 0])
@@ -85,8 +86,8 @@ def test_smoothing_stops_after_its_patience_and_the_paper_mode_runs_all():
     np.testing.assert_array_equal(runs[0].path, unsmoothed.path)  # the same search: the same tree
     assert 0 < runs[5].smoothing_attempts < runs[None].smoothing_attempts
     # Patience draws the same shortcuts as the full run until it stops: never longer than unsmoothed.
-    assert path_length(runs[5].path, 0.1) <= path_length(unsmoothed.path, 0.1) + 1e-12
-    assert path_length(runs[None].path, 0.1) <= path_length(runs[5].path, 0.1) + 1e-12
+    assert PoseSpace(rotation_weight=0.1).path_length(runs[5].path) <= PoseSpace(rotation_weight=0.1).path_length(unsmoothed.path) + 1e-12
+    assert PoseSpace(rotation_weight=0.1).path_length(runs[None].path) <= PoseSpace(rotation_weight=0.1).path_length(runs[5].path) + 1e-12
     for run in runs.values():  # every returned pose was checked
         assert all(validity(p)[0] for p in run.path)
 

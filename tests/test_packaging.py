@@ -73,7 +73,7 @@ def test_plan_by_name_logs_with_v_and_is_silent_with_q(tmp_path):
 
 
 def test_a_plan_from_another_machine_finds_its_builtin_scene(tmp_path):
-    from mjcplan.cli.commands import _saved_scene
+    from mjcplan.cli.arguments import _saved_scene
 
     gone = tmp_path / "elsewhere" / "tatami_flip.xml"  # the absolute path a plan file or log recorded there
     assert _saved_scene(str(gone), "tatami_flip").path == tasks.scene_path("tatami_flip")

@@ -3,8 +3,8 @@
 For each of the four tasks (seed 0, the default planner: dynamic thickness, kinetic friction) the object
 path is walked again without the planner's own bookkeeping: each pose is classified in the crust
 (:func:`mjcplan.classify` at the thickness the plan records), only the supports within
-:data:`~mjcplan.planning.pipeline.SUPPORT_GAP` carry load, and each step ``path[i] -> path[i + 1]`` gets the force
-QP (:func:`mjcplan.contact.statics.solve_hand_force` with the gripper's :class:`~mjcplan.contact.statics.GraspWrenchModel`)
+:data:`~mjcplan.planning.executed.SUPPORT_GAP` carry load, and each step ``path[i] -> path[i + 1]`` gets the force
+QP (:func:`mjcplan.contact.statics.solve_hand_force` with the gripper's :class:`~mjcplan.contact.grasp_wrench.GraspWrenchModel`)
 with kinetic friction where a contact's material point slides and ``μ − 0.1`` where one support carries
 the object alone. A step passes when that QP balances the object within the payload and within what two
 pads at the grip force transmit. The same check must reject a tampered path (a pose lifted 5 cm off its
@@ -20,9 +20,10 @@ import mjcplan
 from conftest import SCENE_NAMES
 from mjcplan.planning.constraints import SINGLE_SUPPORT_MARGIN, slip_directions
 from mjcplan.contact.crust import CONTACT, classify
-from mjcplan.planning.pipeline import touching
+from mjcplan.planning.executed import touching
 from mjcplan.poses import rotation, transform_points
-from mjcplan.contact.statics import DEFAULT_FRICTION, GraspWrenchModel, solve_hand_force
+from mjcplan.contact.statics import DEFAULT_FRICTION, solve_hand_force
+from mjcplan.contact.grasp_wrench import GraspWrenchModel
 
 LIMITS = mjcplan.RRTLimits(max_time=60.0)
 

@@ -12,15 +12,15 @@ import trimesh
 
 import mjcplan
 from conftest import goal_moved
-from mjcplan.grasping import grasps as grasps_module
+from mjcplan.grasping import rays as ray_queries, types as grasps_types
 from mjcplan.contact.compliance import dynamic_thickness
 from mjcplan.errors import ParameterError
-from mjcplan.grasping.grasps import LazyCandidates, filter_grasps
+from mjcplan.grasping.ranking import LazyCandidates, filter_grasps
 from mjcplan.outcomes import PlanStage, Rejection, RejectionKind, RRTStatus
-from mjcplan.planning.pipeline import (
-    GraspAttempt, PlanFailure, check_thickness_mode, grasp_independent,
-    rotation_weight, scene_candidates,
-)
+from mjcplan.planning.plan import GraspAttempt, PlanFailure
+from mjcplan.planning.request import check_thickness_mode
+from mjcplan.planning.pipeline import grasp_independent, scene_candidates
+from mjcplan.planning.space import rotation_weight
 from mjcplan.planning.rrt import RRTLimits
 
 
@@ -164,7 +164,7 @@ def test_a_failed_plan_keeps_no_grasp_fields(scenes):
         assert len(getattr(plan, field)) == 0, field
     assert not any(k.startswith(("executed_", "motion_")) for k in plan.stats)
     assert plan.failure.causes and all(isinstance(k, RejectionKind) for k in plan.failure.causes)
-    assert plan.grasp_outcomes[0]["stage"] == "executed forces"
+    assert plan.attempts[0].stage == PlanStage.EXECUTED_FORCES and plan.attempts == plan.failure.per_grasp
 
 
 def test_lazy_candidates_come_in_the_full_filters_order(scenes):
@@ -185,7 +185,9 @@ def test_lazy_candidates_come_in_the_full_filters_order(scenes):
 def test_the_lazy_filter_hands_out_the_brute_force_order(scenes, name):
     """Every grasp checked in full, without the lazy filter's bounds, stages or batching, and scored by
     the formula of LazyCandidates' docstring: the candidates come out in that order with those scores."""
-    from mjcplan.grasping.grasps import FEASIBLE, _hand_force, check_grasp, probe_motions, reach_possible
+    from mjcplan.grasping.types import FEASIBLE
+    from mjcplan.grasping.probes import _hand_force, probe_motions
+    from mjcplan.grasping.feasibility import check_grasp, reach_possible
     from mjcplan.robot.kinematics import ArmModel
 
     scene = scenes[name]
@@ -212,7 +214,7 @@ def test_the_lazy_filter_hands_out_the_brute_force_order(scenes, name):
 
 def test_lazy_checks_respect_the_deadline(scenes):
     lazy = LazyCandidates(scenes["cabinet_lower_table"])  # every grasp's lever is 10: all need IK
-    with pytest.raises(grasps_module.GraspFilteringTimeout, match="time limit"):
+    with pytest.raises(grasps_types.GraspFilteringTimeout, match="time limit"):
         lazy.get(0, deadline=time.perf_counter() + 0.05)
     assert lazy.get(0).grasp.index == filter_grasps(scenes["cabinet_lower_table"]).candidates[0].grasp.index
 
@@ -226,7 +228,7 @@ def test_rays_against_all_faces_are_trimeshs_first_hits(scenes, name):
     normals = mesh.face_normals[faces]
     origins = points - normals * 1e-6
     expected = mesh.ray.intersects_location(origins, -normals, multiple_hits=False)
-    got = grasps_module._first_hits_all_faces(mesh, origins, -normals)
+    got = ray_queries._first_hits_all_faces(mesh, origins, -normals)
     a, b = np.argsort(expected[1]), np.argsort(got[1])
     np.testing.assert_array_equal(expected[1][a], got[1][b])
     np.testing.assert_array_equal(expected[0][a], got[0][b])

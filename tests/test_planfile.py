@@ -10,9 +10,10 @@ import pytest
 
 import mjcplan
 from mjcplan.errors import PlanFileError
-from mjcplan.grasping.grasps import Grasp
+from mjcplan.grasping.types import Grasp
 from mjcplan.robot.motion import RobotTrajectory
-from mjcplan.planning.pipeline import ManipulationPlan
+from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
+from mjcplan.planning.plan import GraspAttempt, ManipulationPlan
 from mjcplan.files.planfile import VERSION, check_scene, load_plan, save_plan
 
 STEPS = 6
@@ -44,7 +45,9 @@ def made_up_plan(scene) -> ManipulationPlan:
         contact_counts=rng.integers(0, 5, STEPS),
         robot_trajectory=trajectory(rng, scene.model.nq, True), baseline_trajectory=trajectory(rng, scene.model.nq, False),
         stats={"time_total": np.float64(1.5), "iterations": 120, "per_grasp": [0.5, 1.0]},
-        grasp_outcomes=[{"grasp": 17, "stage": "object motion", "reason": ""}])
+        attempts=(GraspAttempt(3, PlanStage.ROBOT_MOTION, RRTStatus.SUCCESS, None, "robot motion: step 4",
+                               ((RejectionKind.FORCE, 12), ("no contact", 3)), 40, 9, 0.25),
+                  GraspAttempt(17, PlanStage.OBJECT_MOTION, RRTStatus.SUCCESS, None, "", (), 120, 31, 0.5, True)))
 
 
 def rewrite(path, out, header=None, arrays=None):
@@ -81,7 +84,7 @@ def test_every_array_and_scalar_comes_back(scene, tmp_path):
     assert (again.success, again.reason, again.scene_name, again.thickness_mode, again.sampler, again.seed) == \
         (True, "", scene.name, "dynamic", "project", 11)
     assert again.stats == {"time_total": 1.5, "iterations": 120, "per_grasp": [0.5, 1.0]}
-    assert again.grasp_outcomes == plan.grasp_outcomes
+    assert again.attempts == plan.attempts  # every field, the enums and the rejection kinds as they were
     assert again.baseline_trajectory.torque_limited is False and again.robot_trajectory.torque_limited is True
     assert [p.name for p in tmp_path.iterdir()] == ["p.npz"]  # no temporary left behind
 

@@ -7,7 +7,8 @@ import pytest
 from mcap.reader import make_reader
 
 import mjcplan
-from mjcplan.files.mcaplog import TOPICS, read_log
+from mjcplan.files.schemas import TOPICS
+from mjcplan.files.logfile import read_log
 from mjcplan.envs.replaying import replay
 
 

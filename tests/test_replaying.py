@@ -6,8 +6,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mjcplan.envs import replaying
-from mjcplan.envs.replaying import ReplayReport, variant_name
+from mjcplan.envs import measurements as replaying
+from mjcplan.envs.measurements import ReplayReport, variant_name
 
 LIMITS = np.array([50, 50, 30, 30, 30, 20, 20.0])
 

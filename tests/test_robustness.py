@@ -42,7 +42,7 @@ if "MJCPLAN_CACHE" not in os.environ:  # as conftest.py: never the user's ~/.cac
     os.environ["MJCPLAN_CACHE"] = tempfile.mkdtemp(prefix="mjcplan-test-cache-")
 
 import mjcplan  # noqa: E402
-from mjcplan.cli import commands as mjcplan_cli
+from mjcplan import cli as mjcplan_cli
 from mjcplan.errors import MjcplanError  # noqa: E402
 
 MJCF = Path(mjcplan.__file__).resolve().parents[1] / "mjcf"
@@ -370,7 +370,7 @@ def complete(rows, trials=3) -> tuple[str, str]:
 
 @case("concurrency", "two LogWriters on one path, interleaved")
 def _():
-    from mjcplan.files.mcaplog import LogWriter, read_log
+    from mjcplan.files.logfile import LogWriter, read_log
 
     path = workdir() / "x.mcap"
     first = LogWriter(path, {"run": "first"})
@@ -409,7 +409,7 @@ def _():
     if len(succeeded) == 2:
         return "data lost", "both runs report their outputs in the same files"
     if len(succeeded) == 1 and len(refused) == 1:
-        from mjcplan.files.mcaplog import read_log
+        from mjcplan.files.logfile import read_log
 
         seed = 0 if results[0] is succeeded[0] else 1
         for name in (f"{SCENE}_with_table.mcap", f"{SCENE}_without_table.mcap"):
@@ -734,7 +734,7 @@ def _():
     plan.robot_trajectory.qpos = plan.robot_trajectory.qpos[:2]  # a short replay: None must mean nothing removed
     plan.object_path = plan.object_path[:2]
     try:
-        from mjcplan.envs.replaying import ReplayTiming
+        from mjcplan.envs.schedule import ReplayTiming
 
         report = mjcplan.replay(scene, plan, remove=None, timing=ReplayTiming(0, 0, 0, 0, 0, 0))
     except MjcplanError as err:
@@ -840,7 +840,7 @@ def _():
 
 @case("deadline", "grasp annotation inside max_time (nothing cached)")
 def _():
-    from mjcplan.grasping.grasps import annotate_grasps
+    from mjcplan.grasping.annotation import annotate_grasps
 
     scene = mjcplan.load_scene("tatami_unload")
     started = time.perf_counter()
@@ -1586,7 +1586,7 @@ def test_sigterm_raises_interrupted_and_handlers_come_back():
 
 def test_grasp_annotation_face_budget():
     from mjcplan.errors import ParameterError
-    from mjcplan.grasping.grasps import annotate_grasps
+    from mjcplan.grasping.annotation import annotate_grasps
 
     scene = shared_scene(SCENE)
     with pytest.raises(ParameterError, match="decimate"):

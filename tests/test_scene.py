@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import mjcplan
-from mjcplan.scene import ARM_JOINTS
+from mjcplan.bodies import ARM_JOINTS
 from conftest import ROOT, SCENE_NAMES
 
 ROBOT_XML = ROOT / "mjcf" / "mobile_xarm7.xml"

@@ -10,10 +10,8 @@ import mjcplan
 from mjcplan.contact.contacts import ContactSet
 from mjcplan.contact.crust import classify
 from mjcplan.scene import GRAVITY
-from mjcplan.contact.statics import (
-    GRASP_LIMIT, NO_EQUILIBRIUM, OVER_PAYLOAD, GraspWrenchModel,
-    min_hand_force, solve_hand_force,
-)
+from mjcplan.contact.statics import GRASP_LIMIT, NO_EQUILIBRIUM, OVER_PAYLOAD, min_hand_force, solve_hand_force
+from mjcplan.contact.grasp_wrench import GraspWrenchModel
 
 PAYLOAD_FORCE = 3.5 * GRAVITY
 

@@ -1,2 +1,2 @@
 """TODO"""
-from mjcplan.cli.commands import main  # noqa: F401
+from mjcplan.cli.parser import main  # noqa: F401

@@ -20,42 +20,8 @@ checked on the optimum: the objective *is* ‖F_h‖², so if the least hand for
 admissible one exists. ε = 1e-9 makes the Hessian positive definite for solvers that need it; it changes
 the optimal hand force by far less than the 1e-6 N residual we accept.
 
-**The grasp** (:class:`GraspWrenchModel`, GUIDE §3 "The hand is a parallel grip"). In the TCP frame x and z
-span the pads' faces and y is the closing axis; for a grasp of width w the pad faces lie at y = ±w/2, the
-left pad (+y, its finger opens along +y) pushing the object along −y, the right pad along +y. A pad's
-face is a rectangle of half-sizes a (along x) and b (along z). The wrenches a rectangular contact of
-friction μ can transmit are exactly those of four point contacts at its corners, each with its friction
-cone (Caron, Pham, Nakamura, "Stability of surface contacts for humanoid robots: closed-form formulae of
-the contact wrench cone for rectangular support areas", ICRA 2015), and MuJoCo's box-box collision, which
-holds the object in the replay, puts its (up to four) contacts of a pad at those corners too. So each pad
-is its 4 corners p_c, and corner c carries ``f_c = N_c n_c + s_c`` with s_c in the x-z plane and::
-
-    N_c ≥ 0,     u_jᵀ s_c ≤ μ_pad cos(π/k) N_c     (j = 1..k, u_j at angles 2πj/k + π/k from x towards z)
-    Σ_c N_c = 2 F                                   (both pads, F the grip force of one finger)
-    F_h = R Σ_c f_c,    τ_h = R Σ_c p_c × f_c       (τ_h about the TCP; R = world ← TCP)
-
-The k facets u_j bound the same inscribed k-pyramid (edges at 2πj/k in the x-z plane) as the supports'.
-The normal sum is an equality because the replay's fingers are coupled by an equality and driven by one
-force-limited actuator: quasi-statically the pads press with 2F together, and one may take more than F
-when the hand pushes along the closing axis. The grasp's wrench in the TCP frame, (Σ f_c, Σ p_c × f_c),
-is returned as ``grasp_wrench``. Where the grasp holds material of depth d < b in from its edge (the edge
-at z = −d), the pad rectangle is clipped to the material, z ≥ −d.
-
-What the grip holds, for pads centred on the TCP (the tests check each against the QP, 1 % either side):
-
-- force along the closing axis: 2F (all of the squeeze on one pad);
-- shear along an in-plane direction u: 2μF times the k-gon's radial function, cos(π/k)/cos(ψ_u − ψ_facet)
-  (ψ_facet the nearest facet normal's angle): 2μF along a pyramid edge (x and z when 4 divides k);
-- torsion about y: 2μF r cos δ, r = √(a² + b²) the corner's lever and δ the angle between a corner's
-  swirl direction (z_c, −x_c)/r and the nearest pyramid edge (2μF r for the elliptic cone);
-- tilt about x: F (2b + μ w h_z), the normals moved to opposite edges (left pad at z = +b, right at −b:
-  a couple 2F·b) plus the shear couple across the width (μF on each pad, opposite, w apart); h_z =
-  max_j sin φ_j is 1 when 4 divides k. About z: F (2a + μ w h_x), h_x = 1.
-
-For the xArm's pads (a = 15 mm, b = 9.5 mm, menagerie's μ = 0.6, F = 30 N) and a 30 mm plate: 60 N closing, 36 N
-shear, 0.62 N m torsion, 1.11 N m tilt about x, 1.44 N m about z. (A ±5 N m world-frame hand torque, as
-an earlier planner allowed, let plans ask 2-16 times that; replayed with friction fingers, three of four
-tasks slipped or dropped the object.)
+**The grasp** (:class:`~mjcplan.contact.grasp_wrench.GraspWrenchModel`, docs/design.md §6): the pads'
+corner forces, in the TCP frame, limited by the grip force and the pads' friction; see that module.
 
 **Infeasibility.** With a point force, an infeasible QP is ``NO_EQUILIBRIUM``. A free hand wrench always
 balances (the hand alone can carry the weight), so with a grasp model an infeasible QP always means the
@@ -85,158 +51,24 @@ garbage on infeasible problems.
 """
 
 from __future__ import annotations
-
 import functools
 import math
 from dataclasses import dataclass
-
-import daqp
 import numpy as np
 import qpsolvers
-import scipy.sparse
-
 from mjcplan.contact.contacts import ContactSet
 from mjcplan.errors import ParameterError
 from mjcplan.poses import as_pose, compose, rotation, transform_points
 from mjcplan.scene import GRAVITY, Scene
-
-REGULARISER = 1e-9
+from mjcplan.contact.grasp_wrench import DEFAULT_FACETS, GraspWrenchModel, PAD_VARIABLES, _grasp_rows
+from mjcplan.contact.qp import _hessian, _linear_and_bounds, _solve
 RESIDUAL_TOLERANCE = 1e-6
 DEFAULT_FRICTION = 0.5  # the lab's value in a related heavy-plate paper (GUIDE §3)
-DEFAULT_FACETS = 8
-# Backends that want sparse matrices, and tolerances tight enough for the 1e-6 N residual we check.
-# With a nearly singular Hessian (ε = 1e-9) plain daqp can report a feasible problem as infeasible (seen
-# on a plank held at 30°). Then we ask again in daqp's proximal-point mode, which is robust but stops at
-# about 1e-5 N, so it is only the fallback. daqp is called directly (_solve_daqp), the others through qpsolvers.
-RETRY_OPTIONS = {"daqp": {"eps_prox": 1e-6}}
-# When the retry cycles too (about 1 call in 1000 where the first try said infeasible, on the RRT's force
-# checks with the grasp limit), proxqp (already a dependency) decides; its answer is held
-# to the same residual checks.
-DAQP_INFEASIBLE = -1
-FALLBACK_SOLVER = "proxqp"
-SPARSE_SOLVERS = {"osqp", "clarabel", "scs", "highs", "piqp", "qpalm"}
-SOLVER_OPTIONS = {
-    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
-    "osqp": {"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True, "max_iter": 100000},
-    "clarabel": {"tol_feas": 1e-10, "tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10},
-}
 NO_EQUILIBRIUM = "no equilibrium: the contacts and a point force at the hand cannot balance the weight"
 GRASP_LIMIT = "the grasp cannot transmit the wrench the balance needs"
 # HandForceResult.limit: the kind of an infeasible result, for callers to decide on (never on the text).
 LIMIT_PAYLOAD, LIMIT_GRASP, LIMIT_EQUILIBRIUM = "payload", "grasp", "equilibrium"
 OVER_PAYLOAD = "needs more than the payload"
-PAD_VARIABLES = 3  # per corner: the normal force N and the shear (s_x, s_z)
-
-
-@dataclass(frozen=True, eq=False)
-class GraspWrenchModel:
-    """Two pads squeezed at ``grip_force`` (each finger) on material of ``width``: what they can transmit.
-
-    See the module docstring for the model. Frame: the TCP's; pads centred at (x, z) = ``pad_centre``
-    with half-sizes ``pad_half_size`` (a, b), faces at y = ±width/2. ``depth``, when given, is how far the
-    material reaches behind the TCP (its edge at z = −depth): the pads touch only where it is.
-    """
-
-    grip_force: float  # N, one finger's push
-    pad_friction: float  # μ_pad
-    pad_half_size: tuple  # (a, b) m along the TCP's x and z
-    width: float  # m
-    pad_centre: tuple = (0.0, 0.0)  # m, along the TCP's x and z
-    depth: float | None = None  # m
-    facets: int = DEFAULT_FACETS
-
-    def __post_init__(self):
-        if not (self.grip_force > 0 and np.isfinite(self.grip_force)):
-            raise ParameterError(f"grip force must be > 0 N, got {self.grip_force}")
-        if not (self.pad_friction > 0 and np.isfinite(self.pad_friction)):
-            raise ParameterError(f"pad friction must be > 0, got {self.pad_friction}")
-        if not (self.width >= 0 and np.isfinite(self.width)):
-            raise ParameterError(f"grasp width must be >= 0 m, got {self.width}")
-        if self.facets < 3:
-            raise ParameterError(f"a friction pyramid needs at least 3 facets, got {self.facets}")
-        object.__setattr__(self, "pad_half_size", tuple(float(v) for v in self.pad_half_size))
-        object.__setattr__(self, "pad_centre", tuple(float(v) for v in self.pad_centre))
-        if min(self.pad_half_size) <= 0:
-            raise ParameterError(f"pad half-sizes must be > 0 m, got {self.pad_half_size}")
-        low, high = self.pad_z_range
-        if high - low <= 1e-6:
-            raise ParameterError(f"the pads do not reach the material: depth {self.depth} m, pad z from "
-                                 f"{self.pad_centre[1] - self.pad_half_size[1]:.4f} m")
-
-    @staticmethod
-    def from_scene(scene: Scene, width: float, depth: float | None = None, facets: int = DEFAULT_FACETS) -> "GraspWrenchModel":
-        """The scene's gripper (grip force, pad size and friction from the robot MJCF) at ``width``."""
-        robot = scene.robot
-        return _grasp_model(float(robot.gripper_grip_force), float(robot.pad_friction), tuple(robot.pad_half_size),
-                            float(width), tuple(robot.pad_centre), None if depth is None else float(depth), int(facets))
-
-    @property
-    def pad_z_range(self) -> tuple[float, float]:
-        """The pads' touching extent along z, clipped to the material."""
-        low = self.pad_centre[1] - self.pad_half_size[1]
-        if self.depth is not None:
-            low = max(low, -self.depth)
-        return low, self.pad_centre[1] + self.pad_half_size[1]
-
-    @functools.cached_property
-    def corners(self) -> np.ndarray:
-        """(8, 3) contact points in the TCP frame: left pad's 4 corners, then the right pad's."""
-        x0, a = self.pad_centre[0], self.pad_half_size[0]
-        low, high = self.pad_z_range
-        rectangle = [(x0 + a, high), (x0 - a, high), (x0 - a, low), (x0 + a, low)]
-        half = 0.5 * self.width
-        return np.array([(x, y, z) for y in (half, -half) for x, z in rectangle])
-
-    @functools.cached_property
-    def normals(self) -> np.ndarray:
-        """(8, 3) pad normals into the object: −y on the left pad, +y on the right."""
-        return np.repeat([[0.0, -1.0, 0.0], [0.0, 1.0, 0.0]], 4, axis=0)
-
-    @functools.cached_property
-    def wrench_map(self) -> np.ndarray:
-        """(6, 24): the grasp wrench (force, torque about the TCP; TCP frame) of the pad variables, which
-        are (N_c, s_x,c, s_z,c) per corner."""
-        columns = np.zeros((8, PAD_VARIABLES, 3))
-        columns[:, 0] = self.normals
-        columns[:, 1] = (1.0, 0.0, 0.0)
-        columns[:, 2] = (0.0, 0.0, 1.0)
-        torques = np.cross(self.corners[:, None, :], columns)
-        out = np.empty((6, 8 * PAD_VARIABLES))
-        out[:3] = columns.reshape(-1, 3).T
-        out[3:] = torques.reshape(-1, 3).T
-        return out
-
-    @functools.cached_property
-    def facet_rows(self) -> np.ndarray:
-        """(8k, 24): ``rows @ pad ≤ 0`` is every corner's friction pyramid."""
-        k = self.facets
-        angle = 2.0 * np.pi * np.arange(k) / k + np.pi / k
-        block = np.column_stack([np.full(k, -self.pad_friction * math.cos(math.pi / k)), np.cos(angle), np.sin(angle)])
-        rows = np.zeros((8 * k, 8 * PAD_VARIABLES))
-        for c in range(8):
-            rows[c * k : (c + 1) * k, c * PAD_VARIABLES : (c + 1) * PAD_VARIABLES] = block
-        return rows
-
-    @functools.cached_property
-    def grip_row(self) -> np.ndarray:
-        """(24,): ``grip_row @ pad`` is the sum of the normal forces, which must be 2F."""
-        row = np.zeros(8 * PAD_VARIABLES)
-        row[::PAD_VARIABLES] = 1.0
-        return row
-
-    def corner_forces(self, pad: np.ndarray) -> np.ndarray:
-        """(8, 3) corner forces on the object, TCP frame, from the pad variables (24,)."""
-        pad = np.asarray(pad).reshape(8, PAD_VARIABLES)
-        forces = pad[:, :1] * self.normals
-        forces[:, 0] += pad[:, 1]
-        forces[:, 2] += pad[:, 2]
-        return forces
-
-
-@functools.lru_cache(maxsize=1024)
-def _grasp_model(grip, friction, half_size, width, centre, depth, facets) -> GraspWrenchModel:
-    """One model per set of numbers: its matrices are computed once and reused by every check."""
-    return GraspWrenchModel(grip, friction, half_size, width, centre, depth, facets)
 
 
 @dataclass(frozen=True, eq=False)
@@ -263,65 +95,6 @@ class HandForceResult:
     @property
     def hand_force_norm(self) -> float:
         return float(np.linalg.norm(self.hand_force))
-
-
-@functools.lru_cache(maxsize=256)
-def _hessian(nvar: int) -> np.ndarray:
-    """diag(1, 1, 1, ε ... ε): the objective's Hessian, the same for every call of a size. Shared between
-    calls, so never modified (daqp needs a writable buffer, so it is not frozen)."""
-    diagonal = np.full(nvar, REGULARISER)
-    diagonal[0:3] = 1.0
-    return np.diag(diagonal)
-
-
-@functools.lru_cache(maxsize=256)
-def _linear_and_bounds(nvar: int, nlam: int):
-    """q = 0 and the bounds: λ ≥ 0, pad normals N_c ≥ 0, F_h and shears free. Shared, never modified."""
-    lb = np.full(nvar, -np.inf)
-    ub = np.full(nvar, np.inf)
-    lb[3 : 3 + nlam] = 0.0
-    lb[3 + nlam :: PAD_VARIABLES] = 0.0  # empty without pads
-    return np.zeros(nvar), lb, ub
-
-
-@functools.lru_cache(maxsize=256)
-def _grasp_rows(grasp: GraspWrenchModel, nlam: int):
-    """The constant parts of the grasp QP's constraints for ``nlam`` support edges, as one matrix: the 10
-    equality rows (their [I 0 0] rows 0-2 and 6-8 and the grip row 9 filled), then the 8k facet rows; and
-    the equalities' right-hand side with the grip 2F. Copied before use."""
-    npad = 8 * PAD_VARIABLES
-    nvar = 3 + nlam + npad
-    rows = np.zeros((10 + len(grasp.facet_rows), nvar))
-    rows[0:3, 0:3] = np.eye(3)
-    rows[6:9, 0:3] = np.eye(3)
-    rows[9, 3 + nlam :] = grasp.grip_row
-    rows[10:, 3 + nlam :] = grasp.facet_rows
-    b = np.zeros(10)
-    b[9] = 2.0 * grasp.grip_force
-    return rows, b
-
-
-@functools.lru_cache(maxsize=256)
-def _daqp_bounds(nvar: int, nlam: int, neq: int, nineq: int):
-    """daqp's ``bupper``/``blower``/``sense`` for the layout: the variable bounds, then the equality rows
-    (their values filled per call), then the inequalities ``≤ 0``. Shared, never modified."""
-    _, lb, ub = _linear_and_bounds(nvar, nlam)
-    upper = np.concatenate([np.minimum(ub, 1e30), np.zeros(neq + nineq)])
-    lower = np.concatenate([np.maximum(lb, -1e30), np.zeros(neq), np.full(nineq, -1e30)])
-    sense = np.zeros(len(upper), dtype=np.intc)
-    sense[nvar : nvar + neq] = 5  # equality
-    return upper, lower, sense
-
-
-def _solve_daqp(P, rows, b, nvar, nlam, **settings):
-    """daqp called directly (qpsolvers' wrapper rebuilds these arrays on every call: about 30 µs).
-    Returns the solution or None, and daqp's exit flag (1 optimal, −1 infeasible, −2 cycling, ...)."""
-    upper, lower, sense = _daqp_bounds(nvar, nlam, len(b), len(rows) - len(b))
-    upper, lower = upper.copy(), lower.copy()
-    upper[nvar : nvar + len(b)] = b
-    lower[nvar : nvar + len(b)] = b
-    x, _, exitflag, _ = daqp.solve(P, _linear_and_bounds(nvar, nlam)[0], rows, upper, lower, sense, **settings)
-    return (x if exitflag > 0 else None), exitflag
 
 
 @functools.lru_cache(maxsize=64)
@@ -463,32 +236,6 @@ def _equilibrium_rows(weight, com, contacts, hand_point, mu, facets, sliding_dir
         rows[0:3, 3 : 3 + nlam] = force_columns
         rows[3:6, 3 : 3 + nlam] = moment_columns
     return rows, b, edges
-
-
-def _solve(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver):
-    """x, or None when infeasible or undecided."""
-    if solver != "daqp":
-        return _solve_qpsolvers(P, q, A, b, G, lb, ub, solver)
-    x, _ = _solve_daqp(P, rows, b, nvar, nlam)
-    if x is None:
-        x, exitflag = _solve_daqp(P, rows, b, nvar, nlam, **RETRY_OPTIONS["daqp"])
-        # Cycled or gave up: no verdict, ask another backend. proxsuite is a test extra, not a run-time
-        # dependency: without it the undecided problem counts as infeasible (the conservative answer).
-        if x is None and exitflag != DAQP_INFEASIBLE and FALLBACK_SOLVER in qpsolvers.available_solvers:
-            x = _solve_qpsolvers(P, q, A, b, G, lb, ub, FALLBACK_SOLVER)
-    return x
-
-
-def _solve_qpsolvers(P, q, A, b, G, lb, ub, solver):
-    """Any other backend, through qpsolvers, on private (and, where wanted, sparse) copies."""
-    P, q, A, b, lb, ub = P.copy(), q.copy(), A.copy(), b.copy(), lb.copy(), ub.copy()
-    G, h = (G.copy(), np.zeros(len(G))) if len(G) else (None, None)
-    if solver in SPARSE_SOLVERS:
-        P, A = scipy.sparse.csc_matrix(P), scipy.sparse.csc_matrix(A)
-        G = None if G is None else scipy.sparse.csc_matrix(G)
-    problem = qpsolvers.Problem(P, q, G, h, A, b, lb, ub)
-    solution = qpsolvers.solve_problem(problem, solver=solver, **SOLVER_OPTIONS.get(solver, {}))
-    return solution.x if solution.found else None
 
 
 def _infeasible(n: int, reason: str, solver: str) -> HandForceResult:

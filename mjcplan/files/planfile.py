@@ -1,4 +1,4 @@
-"""Plan files: a :class:`~mjcplan.planning.pipeline.ManipulationPlan` saved as ``.npz`` so ``mjcplan replay`` and
+"""Plan files: a :class:`~mjcplan.planning.plan.ManipulationPlan` saved as ``.npz`` so ``mjcplan replay`` and
 ``mjcplan render`` can use it later.
 
 Format (version 2): a JSON ``header`` (``format``, ``version``, the scene's path, name and
@@ -28,12 +28,12 @@ import numpy as np
 
 from mjcplan.atomic import atomic_write
 from mjcplan.errors import PlanFileError
-from mjcplan.grasping.grasps import Grasp
+from mjcplan.grasping.types import Grasp
 from mjcplan.robot.motion import RobotTrajectory
-from mjcplan.planning.pipeline import ManipulationPlan
+from mjcplan.planning.plan import GraspAttempt, ManipulationPlan
 
 FORMAT = "mjcplan-plan"
-VERSION = 2
+VERSION = 3  # 3: the grasp attempts as GraspAttempt.to_dict() rows ("attempts"); 2 had "grasp_outcomes"
 logger = logging.getLogger(__name__)
 
 # Known arrays: trailing shape (None = any length), whether they must be finite, whether one row per step.
@@ -45,7 +45,7 @@ _SHAPES = {
     "step_times": ((), False, True),
 }
 _HEADER_TYPES = {"scene_name": str, "success": bool, "reason": str, "thickness_mode": str, "sampler": str,
-                 "stats": dict, "grasp_outcomes": list}
+                 "stats": dict}
 
 
 def _array_fields(cls) -> list[str]:
@@ -70,7 +70,7 @@ def save_plan(plan: ManipulationPlan, scene, path) -> Path:
     header = {"format": FORMAT, "version": VERSION, "scene_path": str(Path(scene.path).resolve()),
               "scene_fingerprint": scene.fingerprint, "scene_name": plan.scene_name, "success": plan.success,
               "reason": plan.reason, "thickness_mode": plan.thickness_mode, "sampler": plan.sampler, "seed": plan.seed,
-              "stats": plan.stats, "grasp_outcomes": plan.grasp_outcomes}
+              "stats": plan.stats, "attempts": [a.to_dict() for a in plan.attempts]}
     if plan.grasp is not None:
         arrays["grasp_tcp_in_object"] = np.asarray(plan.grasp.tcp_in_object)
         header["grasp"] = {"width": plan.grasp.width, "depth": plan.grasp.depth, "index": plan.grasp.index}
@@ -164,7 +164,7 @@ def _build(path, header, arrays) -> ManipulationPlan:
         raise _malformed(path, "the array 'plan_object_path' is missing")
     steps = len(_checked(path, "plan_object_path", arrays["plan_object_path"], None))
     plan = ManipulationPlan(header["success"], header["reason"], header["scene_name"], header["thickness_mode"],
-                            header["sampler"], seed, stats=header["stats"], grasp_outcomes=header["grasp_outcomes"])
+                            header["sampler"], seed, stats=header["stats"], attempts=_attempts(path, header))
     for k in _array_fields(ManipulationPlan):
         if f"plan_{k}" in arrays:
             setattr(plan, k, _checked(path, f"plan_{k}", arrays[f"plan_{k}"], steps))
@@ -213,3 +213,14 @@ def check_scene(plan: ManipulationPlan, scene, path="the plan") -> None:
         if trajectory is not None and trajectory.qpos.ndim == 2 and trajectory.qpos.shape[1] != scene.model.nq:
             raise PlanFileError(f"{path}: the trajectory has {trajectory.qpos.shape[1]} numbers per step, the scene's "
                                 f"qpos {scene.model.nq}: plan again")
+
+
+def _attempts(path: Path, header: dict) -> tuple:
+    """The grasp attempts of a plan file's header (version 2 files wrote them as "grasp_outcomes")."""
+    rows = header.get("attempts", header.get("grasp_outcomes"))
+    if not isinstance(rows, list):
+        raise _malformed(path, "header 'attempts' is " + ("missing" if rows is None else type(rows).__name__))
+    try:
+        return tuple(GraspAttempt.from_dict(row) for row in rows)
+    except (KeyError, TypeError, ValueError) as err:
+        raise _malformed(path, f"a grasp attempt in its header is unreadable ({err})") from None

@@ -7,7 +7,7 @@ For an object pose and a grasp, the TCP is ``pose ∘ grasp``. In order, cheapes
 - :class:`CrustConstraint`: the object is in ``contact`` for the crust thickness, fixed or, in the
   dynamic mode, the base compliance's at that TCP (zero out of reach);
 - :class:`ForceConstraint`: the force QP finds a hand force within the payload and, given the grasp's
-  width, a hand wrench the two pads can transmit (:class:`~mjcplan.contact.statics.GraspWrenchModel`; the TCP's
+  width, a hand wrench the two pads can transmit (:class:`~mjcplan.contact.grasp_wrench.GraspWrenchModel`; the TCP's
   rotation is ``pose ∘ grasp``'s); without a width the hand is the paper's point force.
 
 :class:`ObjectMotionValidity` runs them and returns ``(ok, rejection, NodeInfo)`` as the RRT expects: a
@@ -40,7 +40,8 @@ from mjcplan.contact.crust import COLLISION, CONTACT, crust_model
 from mjcplan.errors import ParameterError
 from mjcplan.outcomes import Rejection, RejectionKind
 from mjcplan.scene import Scene
-from mjcplan.contact.statics import DEFAULT_FRICTION, LIMIT_GRASP, LIMIT_PAYLOAD, GraspWrenchModel, solve_hand_force
+from mjcplan.contact.statics import DEFAULT_FRICTION, LIMIT_GRASP, LIMIT_PAYLOAD, solve_hand_force
+from mjcplan.contact.grasp_wrench import GraspWrenchModel
 
 DYNAMIC = "dynamic"
 SLIP_PER_STEP = 1e-3  # m: a contact point moving more than this along the surface in one step slides
@@ -150,7 +151,7 @@ class ForceConstraint:
 
     ``grasp_in_object`` (7,) is the TCP in the object frame; with ``grasp_width`` (and ``grasp_depth``,
     the material's reach behind the TCP) the hand's wrench is the scene's gripper's
-    (:class:`~mjcplan.contact.statics.GraspWrenchModel`), otherwise a point force at the TCP."""
+    (:class:`~mjcplan.contact.grasp_wrench.GraspWrenchModel`), otherwise a point force at the TCP."""
 
     def __init__(self, scene: Scene, mu: float = DEFAULT_FRICTION, *, grasp_in_object: np.ndarray | None = None,
                  grasp_width: float | None = None, grasp_depth: float | None = None):

@@ -10,13 +10,9 @@ sampler and a validity checker).
   ``validity``: ``poses`` (with their ``infos``) in the order the path will execute them, the edge's
   start included. A tree grown from the goal executes its edges backwards, so they are passed reversed
   (a check of consecutive pairs, such as kinetic friction against the motion, needs the direction);
-- poses are compared by ``|Δp| + rotation_weight · angle`` and steered by at most
-  ``max_translation_step`` and ``max_rotation_step``, either along a straight line + slerp
-  (``steer="linear"``) or along the screw motion towards the target (``steer="screw"``): steering two
-  poses that rest on the same edge along their screw keeps the edge on its support;
-- an edge is valid when every pose on it, at ``edge_translation_resolution`` / ``edge_rotation_resolution``
-  along the screw motion between its ends, is valid. An object pivoting on an edge moves on a screw, so
-  a pivot stays on its support all along the edge;
+- poses are compared, steered and joined by edges in the object-pose space
+  (:class:`~mjcplan.planning.space.PoseSpace`, built from these settings): an edge is valid when every pose on
+  it is;
 - by default two trees grow, from the start and from the goal (RRT-Connect, Kuffner and LaValle 2000):
   one steps towards a sample, the other greedily (``connect`` steps at most) towards the new node, and
   they swap; with ``bidirectional=False`` a single tree grows from the start and, with probability
@@ -52,7 +48,8 @@ import numpy as np
 
 from mjcplan.errors import ParameterError
 from mjcplan.outcomes import RejectionKind, RRTStatus
-from mjcplan.poses import interpolate, quat_angles, rotation_angle, screw_interpolate, screw_path
+from mjcplan.poses import rotation_angle
+from mjcplan.planning.space import PoseSpace
 
 
 @dataclass(frozen=True)
@@ -129,33 +126,12 @@ def _key(reason):
     return getattr(reason, "kind", reason)
 
 
-def path_length(waypoints, rotation_weight: float) -> float:
-    """Sum over consecutive poses of ``|Δp| + rotation_weight · angle`` (the planner's metric), m."""
-    return float(sum(np.linalg.norm(b[:3] - a[:3]) + rotation_weight * rotation_angle(a, b)
-                     for a, b in zip(waypoints[:-1], waypoints[1:])))
-
-
 class _Deadline:
     def __init__(self, seconds: float):
         self.end = time.perf_counter() + seconds
 
     def passed(self) -> bool:
         return time.perf_counter() > self.end
-
-
-def edge_poses(a: np.ndarray, b: np.ndarray, settings: RRTSettings) -> list[np.ndarray]:
-    """Poses strictly after ``a`` up to and including ``b`` along the screw motion, consecutive ones at
-    most the edge resolutions apart (the origin moves on a helix, longer than the chord: the count is
-    raised until the spacing holds)."""
-    res_t, res_r = settings.edge_translation_resolution, settings.edge_rotation_resolution
-    steps = max(1, int(np.ceil(np.linalg.norm(b[:3] - a[:3]) / res_t)), int(np.ceil(rotation_angle(a, b) / res_r)))
-    while True:
-        poses = screw_path(a, b, np.arange(0, steps + 1) / steps)
-        poses[0], poses[-1] = a, b
-        spacing = np.linalg.norm(np.diff(poses[:, :3], axis=0), axis=1).max()
-        if spacing <= res_t or steps > 100000:
-            return list(poses[1:])
-        steps = int(np.ceil(steps * spacing / res_t * 1.01))
 
 
 def _coarse_to_fine(n: int) -> list[int]:
@@ -172,12 +148,12 @@ def _coarse_to_fine(n: int) -> list[int]:
     return order
 
 
-def _edge_valid(a, b, validity, settings, rejections, end_info=None, motion=None, a_info=None,
+def _edge_valid(a, b, validity, space: PoseSpace, rejections, end_info=None, motion=None, a_info=None,
                 reverse=False) -> list | None:
     """The (pose, info) list of a valid edge a -> b (a excluded), or None. ``end_info``: b is already
     known valid with this info (it is not checked again). With ``motion`` the whole edge, ``a`` (with
     ``a_info``) first, is checked too, in execution order: reversed when ``reverse``."""
-    poses = edge_poses(a, b, settings)
+    poses = space.edge_poses(a, b)
     infos = [None] * len(poses)
     order = _coarse_to_fine(len(poses))
     if end_info is not None:
@@ -252,24 +228,9 @@ class RRT:
         self.validity = validity
         self.motion = motion
         self.settings = settings
+        self.space = PoseSpace.from_settings(settings)  # metric, steering, edges
         self.limits = limits
         self.progress = progress
-
-    def distance(self, poses: np.ndarray, pose: np.ndarray) -> np.ndarray:
-        """Metric from each row of ``poses`` to ``pose``."""
-        translation = np.linalg.norm(poses[:, :3] - pose[:3], axis=1)
-        return translation + self.settings.rotation_weight * quat_angles(poses[:, 3:7], pose[3:7])
-
-    def steer(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        s = self.settings
-        translation = np.linalg.norm(b[:3] - a[:3])
-        angle = rotation_angle(a, b)
-        fraction = min(1.0, s.max_translation_step / max(translation, 1e-12), s.max_rotation_step / max(angle, 1e-12))
-        if fraction >= 1.0:
-            return b.copy()
-        if s.steer == "screw":
-            return screw_interpolate(a, b, fraction)
-        return interpolate(a, b, fraction)
 
     def _extend(self, tree: _Tree, target: np.ndarray, rng, rejections, steps: int, clock=None):
         """Grow ``tree`` towards ``target`` by up to ``steps`` steps; return the last node added (or -1)
@@ -277,7 +238,7 @@ class RRT:
         (many steps, each an edge of kinetic force checks: 0.2 s on the unload) stops at ``clock``'s
         deadline, so that the search's limit is not overrun by one iteration's connect."""
         s = self.settings
-        near = int(np.argmin(self.distance(tree.nodes[: tree.count], target)))
+        near = int(np.argmin(self.space.distance(tree.nodes[: tree.count], target)))
         last = -1
         for step in range(steps):
             if step and clock is not None and clock.passed():
@@ -285,11 +246,11 @@ class RRT:
             current = tree.nodes[near]
             if (np.linalg.norm(current[:3] - target[:3]) < s.goal_translation_tolerance
                     and rotation_angle(current, target) < s.goal_rotation_tolerance):
-                edge = _edge_valid(current, target, self.validity, s, rejections, motion=self.motion,
+                edge = _edge_valid(current, target, self.validity, self.space, rejections, motion=self.motion,
                                    a_info=tree.edges[near][-1][1], reverse=not tree.forward)
                 if edge is not None:
                     return tree.add(target.copy(), near, edge), True
-            proposal = self.sampler.refine(self.steer(current, target), rng)
+            proposal = self.sampler.refine(self.space.steer(current, target), rng)
             if proposal is None:
                 rejections[RejectionKind.PROJECTION] += 1
                 break
@@ -297,7 +258,7 @@ class RRT:
             if not ok:
                 rejections[_key(reason)] += 1
                 break
-            edge = _edge_valid(current, proposal, self.validity, s, rejections, end_info=info, motion=self.motion,
+            edge = _edge_valid(current, proposal, self.validity, self.space, rejections, end_info=info, motion=self.motion,
                                a_info=tree.edges[near][-1][1], reverse=not tree.forward)
             if edge is None:
                 break
@@ -314,12 +275,11 @@ class RRT:
         or a step (its pose or its edge) is invalid; after each new node within the goal tolerance, try the
         edge to ``goal``. Return the last node added (or -1) and whether ``goal`` is now a node. Stops at
         ``clock``'s deadline between steps, as :meth:`_extend` does."""
-        s = self.settings
-        near = int(np.argmin(self.distance(tree.nodes[: tree.count], target)))
+        near = int(np.argmin(self.space.distance(tree.nodes[: tree.count], target)))
         last = -1
         while last < 0 or clock is None or not clock.passed():
             current = tree.nodes[near]
-            steered = self.steer(current, target)
+            steered = self.space.steer(current, target)
             arrives = np.array_equal(steered, target)
             proposal = self.sampler.refine(steered, rng)
             if proposal is None:
@@ -331,7 +291,7 @@ class RRT:
             if not ok:
                 rejections[_key(reason)] += 1
                 break
-            edge = _edge_valid(current, proposal, self.validity, s, rejections, end_info=info, motion=self.motion,
+            edge = _edge_valid(current, proposal, self.validity, self.space, rejections, end_info=info, motion=self.motion,
                                a_info=tree.edges[near][-1][1])
             if edge is None:
                 break
@@ -339,7 +299,7 @@ class RRT:
             if np.array_equal(proposal, goal):
                 return last, True
             if self._near(proposal, goal):
-                goal_edge = _edge_valid(proposal, goal, self.validity, s, rejections, motion=self.motion, a_info=info)
+                goal_edge = _edge_valid(proposal, goal, self.validity, self.space, rejections, motion=self.motion, a_info=info)
                 if goal_edge is not None:
                     return tree.add(goal.copy(), near, goal_edge), True
             if arrives:
@@ -432,7 +392,7 @@ class RRT:
     def _smooth(self, segments: list, rng, clock) -> tuple[list, int]:
         """Shortcut smoothing (see the module docstring); returns the segments and the attempts made.
         ``segments[0]`` is the start itself; ``segments[k][-1]`` is waypoint k."""
-        s, patience = self.settings, self.settings.smoothing_patience
+        patience = self.settings.smoothing_patience
         waypoints = [segment[-1][0].copy() for segment in segments]
         attempts = idle = 0
         for attempts in range(1, self.limits.smoothing_iterations + 1):
@@ -443,7 +403,7 @@ class RRT:
             i, j = sorted(rng.choice(len(waypoints), size=2, replace=False))
             if j - i < 2:
                 continue
-            shortcut = _edge_valid(waypoints[i], waypoints[j], self.validity, s, Counter(), motion=self.motion,
+            shortcut = _edge_valid(waypoints[i], waypoints[j], self.validity, self.space, Counter(), motion=self.motion,
                                    a_info=segments[i][-1][1])
             if shortcut is None:
                 continue

@@ -11,10 +11,15 @@
   environment is pushed towards it along the nearest contact's normal, a penetrating one pushed out along
   the deepest contact's, each time to the middle of the crust, until it is in contact (at most
   ``iterations`` times) or dropped. A thin crust then costs nothing: the projection lands in it anyway.
-  ``plan(sampler="project")`` also steers along screw motions (see :mod:`mjcplan.rrt`).
+  ``plan(sampler="project")`` also steers along screw motions (see :mod:`mjcplan.planning.space`).
+
+Both are registered by name (:data:`SAMPLERS`, :func:`register_sampler`): ``plan(sampler=NAME)`` looks the
+name up, so a new sampler is one registered factory.
 """
 
 from __future__ import annotations
+
+from typing import Callable
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -23,6 +28,8 @@ from mjcplan.planning.constraints import CrustConstraint, tcp_position
 from mjcplan.contact.crust import COMPILED_MARGIN, PENETRATION_TOLERANCE
 from mjcplan.poses import make_pose, rotation
 from mjcplan.planning.rrt import RRTSettings
+from mjcplan.planning.space import rotation_weight
+from mjcplan.scene import Scene
 
 # The paper's planner, one configuration for every task (chosen in benchmarks/results/paper_fit.md).
 # Sampler: positions in the start/goal box grown by ``margin`` (m: 0.6 holds the flip's upright tatami,
@@ -126,3 +133,33 @@ def paper_sampler(start: np.ndarray, goal: np.ndarray) -> UniformSampler:
 def paper_settings(rotation_weight: float) -> RRTSettings:
     """The paper's RRT settings (:data:`PAPER_RRT`) with the scene's metric weight (m/rad)."""
     return RRTSettings(rotation_weight=rotation_weight, **PAPER_RRT)
+
+
+# --- The registry: ``plan(sampler=NAME)`` looks the name up here -------------------------------------------
+
+# A sampler's factory: (scene, thickness (metres or "dynamic"), the grasp's TCP in the object frame (7,)) ->
+# the sampler and the RRT settings it is planned with by default.
+SamplerFactory = Callable[[Scene, "float | str", np.ndarray], "tuple[UniformSampler, RRTSettings]"]
+SAMPLERS: dict[str, SamplerFactory] = {}
+
+
+def register_sampler(name: str):
+    """Register a sampler factory under ``name`` (a decorator); ``plan(sampler=name)`` then uses it."""
+    def register(factory: SamplerFactory) -> SamplerFactory:
+        SAMPLERS[name] = factory
+        return factory
+    return register
+
+
+@register_sampler("project")
+def projection_sampler(scene: Scene, thickness, grasp_pose: np.ndarray) -> tuple[ProjectSampler, RRTSettings]:
+    """Ours: samples projected onto the crust, steered along screw motions."""
+    bounds = UniformSampler.around(scene.start_pose, scene.goal_pose)
+    sampler = ProjectSampler(bounds.low, bounds.high, CrustConstraint(scene, thickness), grasp_pose[:3])
+    return sampler, RRTSettings(rotation_weight=rotation_weight(scene), steer="screw")
+
+
+@register_sampler("uniform")
+def uniform_sampler(scene: Scene, thickness, grasp_pose: np.ndarray) -> tuple[UniformSampler, RRTSettings]:
+    """The paper's: uniform samples kept only where they land in the crust, straight-line steering."""
+    return paper_sampler(scene.start_pose, scene.goal_pose), paper_settings(rotation_weight(scene))

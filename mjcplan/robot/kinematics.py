@@ -26,12 +26,12 @@ import numpy as np
 import qpsolvers
 
 from mjcplan.robot.limits import JointTorqueLimit
-from mjcplan.poses import compose, inverse, quat_angle, rotation, to_se3
-from mjcplan.scene import (
+from mjcplan.poses import compose, inverse, quat_angle, to_se3
+from mjcplan.bodies import (
     ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, OBJECT_BODY,
-    Scene, body_geoms, environment_geoms, robot_bodies,
-    without_textures,
+    body_geoms, environment_geoms, robot_bodies, without_textures,
 )
+from mjcplan.scene import Scene
 
 GRIPPER_BODIES = ("gripper_base", "left_finger", "right_finger")
 

@@ -1,0 +1,303 @@
+"""What a replay measured, and its verdict: peak joint torques against their limits, the hand's force,
+slip in the hand, where the object ended after hold and after rest (:class:`ReplayReport`), computed
+step by step from any controller's run (:class:`Measurements`)."""
+
+from __future__ import annotations
+import math
+from dataclasses import dataclass, field
+import mujoco
+import numpy as np
+from mjcplan.envs.model import JOINT_NAMES
+from mjcplan.envs.policy import PlanPolicy
+from mjcplan.errors import ParameterError
+from mjcplan.files.replaylog import ReplaySample
+from mjcplan.poses import rotation_angle
+from mjcplan.bodies import COMPLIANCE_JOINTS
+from mjcplan.scene import GRAVITY, Scene
+
+# The verdict's clauses (the issue's numbers): where the object must be, how far it may move in the hand,
+# and how far over the payload a measured (noisy, dynamic) hand force may go.
+GOAL_POSITION_TOLERANCE = 0.02  # m
+GOAL_ROTATION_TOLERANCE = np.radians(5.0)
+SLIP_TOLERANCE = 0.005  # m
+SLIP_ROTATION_TOLERANCE = np.radians(3.0)
+# Where the pads took hold, against the planned grasp: the compliant base leans 1-4 mrad under the arm before
+# the fingers close (the TCP 1-4 mm off on the four tasks). Slip counts from where the pads took hold; this
+# bounds the placement itself.
+GRASP_OFFSET_TOLERANCE = 0.01  # m
+GRASP_OFFSET_ROTATION_TOLERANCE = np.radians(5.0)
+PAYLOAD_MARGIN = 1.05
+# N the hand may still press on the object at the end of rest: "after release" means by itself (a pad left on
+# the material after the back-off once held a case up that could not stand alone, and it read "at the goal").
+RELEASE_FORCE_TOLERANCE = 0.5
+COMPLIANCE = [JOINT_NAMES.index(j) for j in COMPLIANCE_JOINTS]
+
+
+@dataclass
+class ReplayReport:
+    scene_name: str
+    variant: str
+    torque_limits_mode: str
+    grasp_model: str
+    grip_force: float  # N per pad (friction grasp); nan for the weld
+    peak_torque: np.ndarray  # (7,) N m
+    torque_limits: np.ndarray  # (7,)
+    peak_torque_ratio: np.ndarray  # (7,)
+    peak_hand_force: float  # N, measured (the hand's force on the object) during move and hold
+    peak_hand_force_predicted: float  # N
+    payload_force: float  # N
+    hand_force_error_rms: float  # N, measured vs predicted along the motion
+    peak_hand_torque: float  # N m, |torque| the hand applied about the TCP
+    peak_grasp_wrench: np.ndarray  # (6,) largest |force|, |torque| per axis at the TCP in the gripper frame
+    in_hand_slip: float  # m, largest TCP move in the object frame since the pads took hold (move, hold)
+    in_hand_rotation: float  # rad
+    grasp_offset: float  # m, where the pads took hold (the TCP in the object frame) from the planned grasp
+    grasp_offset_rotation: float  # rad
+    hold_drift: float  # m, how far the TCP moved in the object frame from the start to the end of hold (creep)
+    hold_drift_rotation: float  # rad
+    release_distance: float  # m, TCP from its grasp position in the object frame after release and rest
+    max_tracking_error: float  # m, object vs planned path
+    goal_position_error: float  # m, at the end of hold
+    goal_rotation_error: float  # rad
+    rest_position_error: float  # m, after release and rest
+    rest_rotation_error: float  # rad
+    hand_force_after_release: float  # N, the hand's force on the object at the end of rest (0: let go)
+    compliance_peak: np.ndarray  # (2,) rad, |compliance_x|, |compliance_y|
+    sim_time: float
+    wall_time: float
+    log_path: str | None
+    message_counts: dict = field(default_factory=dict)
+
+    @property
+    def within_limits(self) -> bool:
+        """Every joint under its limit (with enforced limits a saturated motor counts as over)."""
+        if self.torque_limits_mode == "enforced":
+            return bool(np.all(self.peak_torque_ratio < 0.999))
+        return bool(np.all(self.peak_torque_ratio <= 1.0))
+
+    @property
+    def at_goal(self) -> bool:
+        """At the goal at the end of hold and after release."""
+        return (self.goal_position_error <= GOAL_POSITION_TOLERANCE and self.goal_rotation_error <= GOAL_ROTATION_TOLERANCE
+                and self.rest_position_error <= GOAL_POSITION_TOLERANCE and self.rest_rotation_error <= GOAL_ROTATION_TOLERANCE)
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.sim_time / max(self.wall_time, 1e-9)
+
+    @property
+    def failures(self) -> tuple[str, ...]:
+        """The clauses of the verdict that fail: a subset of ``torque``, ``grasp``, ``slip``, ``payload``,
+        ``hold``, ``rest``."""
+        failed = []
+        if not self.within_limits:
+            failed.append("torque")
+        if not (self.grasp_offset <= GRASP_OFFSET_TOLERANCE and self.grasp_offset_rotation <= GRASP_OFFSET_ROTATION_TOLERANCE):
+            failed.append("grasp")
+        if not (self.in_hand_slip <= SLIP_TOLERANCE and self.in_hand_rotation <= SLIP_ROTATION_TOLERANCE):
+            failed.append("slip")
+        if not self.peak_hand_force <= PAYLOAD_MARGIN * self.payload_force:
+            failed.append("payload")
+        if not (self.goal_position_error <= GOAL_POSITION_TOLERANCE and self.goal_rotation_error <= GOAL_ROTATION_TOLERANCE):
+            failed.append("hold")
+        if not (self.rest_position_error <= GOAL_POSITION_TOLERANCE and self.rest_rotation_error <= GOAL_ROTATION_TOLERANCE
+                and self.hand_force_after_release <= RELEASE_FORCE_TOLERANCE):
+            failed.append("rest")
+        return tuple(failed)
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+    @property
+    def verdict(self) -> str:
+        """"OK: ..." or "FAIL: ..." naming every clause: torques, in-hand slip, payload, goal after hold and release."""
+        failed = set(self.failures)
+        ratio = self.peak_torque_ratio
+        worst = int(np.argmax(ratio))
+        saturated = [f"joint{j + 1}" for j, r in enumerate(ratio) if r >= 0.999]
+        if self.torque_limits_mode == "enforced" and saturated:
+            torque = "motors saturated at their limits: " + ", ".join(saturated)
+        elif "torque" not in failed:
+            torque = f"torques within limits (peak {ratio[worst]:.2f} of joint{worst + 1}'s)"
+        else:
+            torque = "over the torque limits: " + ", ".join(f"joint{j + 1} {r:.2f}x" for j, r in enumerate(ratio) if r > 1.0)
+        clauses = [torque]
+        slip = f"in-hand slip {self.in_hand_slip * 1000:.1f} mm / {np.degrees(self.in_hand_rotation):.1f} deg"
+        clauses.append(slip + (f" (over {SLIP_TOLERANCE * 1000:.0f} mm / {np.degrees(SLIP_ROTATION_TOLERANCE):.0f} deg)" if "slip" in failed else ""))
+        offset = f"{self.grasp_offset * 1000:.1f} mm / {np.degrees(self.grasp_offset_rotation):.1f} deg off the planned grasp"
+        clauses.append(f"took hold {offset}" + (f" (over {GRASP_OFFSET_TOLERANCE * 1000:.0f} mm / "
+                                                 f"{np.degrees(GRASP_OFFSET_ROTATION_TOLERANCE):.0f} deg)" if "grasp" in failed else ""))
+        if "payload" in failed:
+            clauses.append(f"hand force {self.peak_hand_force:.1f} N over the payload's {self.payload_force:.1f} N")
+        else:
+            clauses.append(f"hand force {self.peak_hand_force:.1f} N within the payload's {self.payload_force:.1f} N")
+        hold = f"{self.goal_position_error * 100:.1f} cm / {np.degrees(self.goal_rotation_error):.1f} deg"
+        rest = f"{self.rest_position_error * 100:.1f} cm / {np.degrees(self.rest_rotation_error):.1f} deg"
+        clauses.append(("NOT at the goal" if "hold" in failed else "at the goal") + f" after hold ({hold})")
+        placed = self.rest_position_error <= GOAL_POSITION_TOLERANCE and self.rest_rotation_error <= GOAL_ROTATION_TOLERANCE
+        clauses.append(("at the goal" if placed else "NOT at the goal") + f" after release ({rest})")
+        if self.hand_force_after_release > RELEASE_FORCE_TOLERANCE:
+            clauses.append(f"NOT let go: the hand still presses on it with {self.hand_force_after_release:.1f} N")
+        return f"{'OK' if not failed else 'FAIL'}: " + "; ".join(clauses)
+
+
+class Measurements:
+    """Turns the environment's observations into the report: :meth:`after_step` after every physics step
+    (the peaks and errors, and where the object is when ``hold`` ends), :meth:`sample` at each logged
+    instant (the log's sample), :meth:`report` at the end. ``policy`` is the plan's schedule (a :class:`PlanPolicy`): which
+    phase an instant belongs to and what the planner predicted there. Any controller's run in the
+    environment can be measured so, with the plan it is compared against."""
+
+    def __init__(self, scene: Scene, model: mujoco.MjModel, plan):
+        robot = scene.robot
+        self.scene, self.model = scene, model
+        gripper = model.body("gripper_base").id
+        if not (model.site_bodyid[robot.ft_site] == model.site_bodyid[robot.tcp_site] == gripper):
+            raise ParameterError("the F/T site and the TCP must both be on the robot's gripper_base body")
+        self.gripper_mass = float(model.body_subtreemass[gripper])
+        # The sensor frame and the gripper's centre of mass in the TCP frame: fixed, as the sites sit on one
+        # body and the fingers open symmetrically.
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        tcp_rot = data.site_xmat[robot.tcp_site].reshape(3, 3)
+        tcp_pos = data.site_xpos[robot.tcp_site]
+        self.ft_rot_in_tcp = tcp_rot.T @ data.site_xmat[robot.ft_site].reshape(3, 3)
+        self.ft_pos_in_tcp = tcp_rot.T @ (data.site_xpos[robot.ft_site] - tcp_pos)
+        self.com_in_tcp = tcp_rot.T @ (data.subtree_com[gripper] - tcp_pos)
+        self.grasp_in_object = plan.grasp.tcp_in_object
+        self.limits = robot.torque_limits
+        self.peak_tau = np.zeros(7)
+        self.peak_force = self.peak_force_pred = self.peak_hand_torque = 0.0
+        self.peak_grasp_wrench = np.zeros(6)
+        self.slip = self.slip_rotation = 0.0
+        self.took_hold = None  # the TCP in the object frame at the move's first step
+        self.grasp_offset = (0.0, 0.0)
+        self.force_sq_err, self.force_samples = 0.0, 0
+        self.max_track = 0.0
+        self.compliance_peak = np.zeros(2)
+        self.hold_first = self.hold_last = None
+        self.hold_error = None
+
+    def hand_wrench(self, obs: dict):
+        """(sensor force, sensor torque in the world frame, hand force on the object, hand torque about the
+        TCP, the grasp wrench at the TCP in the gripper frame (6,)).
+
+        The sensor reads the force the flange exerts on the gripper subtree (at rest, holding nothing,
+        +m_g g upwards). Quasi-statically the gripper is in balance between that, its weight at its centre
+        of mass c_g and the object's reaction, so the hand's wrench on the object about the TCP p_t is
+        F_h = F_s − m_g g ẑ and τ_h = τ_s + (p_s − p_t) × F_s + (c_g − p_t) × (−m_g g ẑ)."""
+        tcp_rot = np.zeros(9)
+        mujoco.mju_quat2Mat(tcp_rot, obs["tcp_pose"][3:])
+        tcp_rot = tcp_rot.reshape(3, 3)
+        site_rot = tcp_rot @ self.ft_rot_in_tcp
+        wrench = obs["ft_wrench"]
+        sensor_force = site_rot @ wrench[:3]
+        sensor_torque = site_rot @ wrench[3:]
+        weight = np.array([0.0, 0.0, -self.gripper_mass * GRAVITY])
+        hand_force = sensor_force + weight
+        hand_torque = (sensor_torque + _cross(tcp_rot @ self.ft_pos_in_tcp, sensor_force)
+                       + _cross(tcp_rot @ self.com_in_tcp, weight))
+        grasp_wrench = np.concatenate([tcp_rot.T @ hand_force, tcp_rot.T @ hand_torque])
+        return sensor_force, sensor_torque, hand_force, hand_torque, grasp_wrench
+
+    def in_hand(self, obs: dict) -> tuple[float, float]:
+        """(m, rad) the TCP moved in the object frame since the pads took hold (before: from the planned grasp)."""
+        tcp_in_object = obs["tcp_in_object"]
+        reference = self.grasp_in_object if self.took_hold is None else self.took_hold
+        offset = tcp_in_object[:3] - reference[:3]
+        return math.sqrt(float(offset @ offset)), rotation_angle(tcp_in_object, reference)
+
+    def release_distance(self, obs: dict) -> float:
+        """m, the TCP from its planned grasp position in the object frame."""
+        return float(np.linalg.norm(obs["tcp_in_object"][:3] - self.grasp_in_object[:3]))
+
+    def drift(self) -> tuple[float, float]:
+        """(m, rad) the in-hand pose moved during hold."""
+        if self.hold_first is None:
+            return 0.0, 0.0
+        return float(np.linalg.norm(self.hold_last[:3] - self.hold_first[:3])), rotation_angle(self.hold_first, self.hold_last)
+
+    def sample(self, obs: dict, policy: PlanPolicy) -> ReplaySample:
+        """The log's sample at this instant (the peaks are :meth:`after_step`'s)."""
+        t = float(obs["time"][0])
+        k = policy.path_index(t)
+        _, _, wrench = policy.reference(t)
+        sensor_force, sensor_torque, hand_force, _, grasp_wrench = self.hand_wrench(obs)
+        slip, slip_rotation = self.in_hand(obs)
+        return ReplaySample(t, policy.phase(t), obs["joint_torques"].copy(), self.limits, policy.predicted_torques[k],
+                            sensor_force, sensor_torque, hand_force, wrench[:3], self.scene.robot.max_hand_force,
+                            obs["object_pose"].copy(), policy.path[k], k, grasp_wrench, slip, slip_rotation)
+
+    def goal_error(self, obs: dict) -> tuple[float, float]:
+        obj = obs["object_pose"]
+        goal = self.scene.goal_pose
+        return float(np.linalg.norm(obj[:3] - goal[:3])), rotation_angle(obj, goal)
+
+    def after_step(self, obs: dict, policy: PlanPolicy) -> None:
+        """Every physics step: the peaks (torques, compliance; hand force, torque and in-hand slip while the
+        hand holds), the force and tracking errors, and where the object is when ``hold`` ends."""
+        t = float(obs["time"][0])
+        if self.hold_error is None and t >= policy.hold_end:
+            self.hold_error = self.goal_error(obs)
+        np.maximum(self.peak_tau, np.abs(obs["joint_torques"]), out=self.peak_tau)
+        np.maximum(self.compliance_peak, np.abs(obs["joint_positions"][COMPLIANCE]), out=self.compliance_peak)
+        phase = policy.phase(t)
+        if phase not in ("move", "hold"):  # during close the object rests on its support: the sensor sees the fingers
+            return
+        if self.took_hold is None:
+            self.grasp_offset = self.in_hand(obs)
+            self.took_hold = obs["tcp_in_object"].copy()
+        planned_force = policy.planned_wrench(t)[:3]
+        _, _, hand_force, hand_torque, grasp_wrench = self.hand_wrench(obs)
+        slip, slip_rotation = self.in_hand(obs)
+        self.peak_force = max(self.peak_force, math.sqrt(float(hand_force @ hand_force)))
+        self.peak_force_pred = max(self.peak_force_pred, math.sqrt(float(planned_force @ planned_force)))
+        self.peak_hand_torque = max(self.peak_hand_torque, math.sqrt(float(hand_torque @ hand_torque)))
+        np.maximum(self.peak_grasp_wrench, np.abs(grasp_wrench), out=self.peak_grasp_wrench)
+        self.slip, self.slip_rotation = max(self.slip, slip), max(self.slip_rotation, slip_rotation)
+        if phase == "hold":
+            self.hold_last = obs["tcp_in_object"].copy()
+            if self.hold_first is None:
+                self.hold_first = self.hold_last
+        else:
+            error = hand_force - planned_force
+            self.force_sq_err += float(error @ error)
+            self.force_samples += 1
+            planned = policy.path[policy.path_index(t)]
+            offset = obs["object_pose"][:3] - planned[:3]
+            self.max_track = max(self.max_track, math.sqrt(float(offset @ offset)))
+
+    def report(self, final: dict, remove=(), torque_limits: str = "reported", grasp: str = "friction",
+               grip_force: float = float("nan"), wall_time: float = 0.0) -> ReplayReport:
+        """The report of a run whose last observation is ``final`` (the other arguments say how it ran)."""
+        rest_error = self.goal_error(final)
+        hold_error = self.hold_error or rest_error
+        drift = self.drift()
+        return ReplayReport(
+            scene_name=self.scene.name, variant=variant_name(remove), torque_limits_mode=torque_limits,
+            grasp_model=grasp, grip_force=grip_force, peak_torque=self.peak_tau, torque_limits=self.limits.copy(),
+            peak_torque_ratio=self.peak_tau / self.limits, peak_hand_force=self.peak_force,
+            peak_hand_force_predicted=self.peak_force_pred, payload_force=self.scene.robot.max_hand_force,
+            hand_force_error_rms=float(np.sqrt(self.force_sq_err / max(self.force_samples, 1))),
+            peak_hand_torque=self.peak_hand_torque, peak_grasp_wrench=self.peak_grasp_wrench,
+            in_hand_slip=self.slip, in_hand_rotation=self.slip_rotation, grasp_offset=self.grasp_offset[0],
+            grasp_offset_rotation=self.grasp_offset[1], hold_drift=drift[0],
+            hold_drift_rotation=drift[1], release_distance=self.release_distance(final),
+            max_tracking_error=self.max_track, goal_position_error=hold_error[0], goal_rotation_error=hold_error[1],
+            rest_position_error=rest_error[0], rest_rotation_error=rest_error[1],
+            hand_force_after_release=float(np.linalg.norm(final["contact_forces"][0])),
+            compliance_peak=self.compliance_peak, sim_time=float(final["time"][0]), wall_time=wall_time, log_path=None)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for two 3-vectors (numpy's cross costs 60 µs a call: this runs every physics step)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def variant_name(remove) -> str:
+    return ("without " + ", ".join(remove)) if remove else "with everything"
+

@@ -1,0 +1,117 @@
+"""The replay's physics model: an :class:`mujoco.MjSpec` edit of the scene (supports removed, torque
+limits enforced or reported, the friction grip or a weld), with the sensors the environment observes."""
+
+from __future__ import annotations
+import mujoco
+import numpy as np
+from mjcplan.errors import ParameterError
+from mjcplan.poses import compose, inverse
+from mjcplan.bodies import ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS
+from mjcplan.scene import Scene
+
+TORQUE_MODES = ("enforced", "reported")
+GRASP_MODELS = ("friction", "weld")
+ACTION_NAMES = ("base_x", *ARM_JOINTS, "gripper")  # the robot MJCF's actuator order
+JOINT_NAMES = ("base_x", *COMPLIANCE_JOINTS, *ARM_JOINTS, *FINGER_JOINTS)  # the robot's qpos order
+ARM = slice(3, 10)  # joint1..7 in JOINT_NAMES
+NOSLIP_ITERATIONS = 20  # see build_physics_model
+OBSERVATION_SHAPES = {"time": (1,), "joint_positions": (12,), "joint_velocities": (12,), "joint_torques": (7,),
+                      "ft_wrench": (6,), "tcp_pose": (7,), "object_pose": (7,), "tcp_in_object": (7,),
+                      "contact_forces": (2, 3), "contact_points": (2,)}
+
+
+def build_physics_model(scene: Scene, remove=(), torque_limits: str = "enforced", grasp: str = "friction",
+                        grip_force: float | None = None) -> mujoco.MjModel:
+    """The replay's (and the environment's) model: an :class:`mujoco.MjSpec` edit of the scene.
+
+    The compliance hinges are live (their stiffness and damping are in the MJCF); the object is a free body;
+    environment bodies named in ``remove`` (``("table",)``) are deleted. The grasp is one of
+
+    - ``"friction"`` (the default): nothing but the fingers holds the object. One force-limited servo drives
+      the coupled fingers (``gripper`` in the robot MJCF) and squeezes at the grip force (30 N, the MJCF's
+      ``gripper_grip_force``; ``grip_force=`` overrides it); the pads collide with the object with their own
+      friction (0.6, priority 1, condim 3: up to four corner points per pad face). Contacts use elliptic
+      friction cones (the planner's inscribed pyramids lie inside them) and MuJoCo's noslip solver
+      (``NOSLIP_ITERATIONS``): MuJoCo's soft contacts otherwise let a static grasp creep under a steady
+      tangential load (measured on the 1 kg bar of tests/test_grasp_physics.py held 5 s in the air: 4.4 mm
+      of creep without it, 0.13 mm with 5 iterations, 0.04 mm / 0.14 deg with 20);
+    - ``"weld"``: the rigid-attachment idealisation: a weld ``grasp`` between the gripper and the object
+      transmits any force and torque, and the gripper does not collide with the object. The paper's
+      table-removed comparison ("the robot followed the same motion") uses it. The environment sets the
+      weld's relative pose when it attaches.
+
+    ``torque_limits="enforced"`` keeps the arm motors' force ranges (they saturate, as the real robot's
+    would); ``"reported"`` removes them to show the torque the motion needs. The sensors behind the
+    environment's observations are added (``obs_*``); the robot's own ``hand_force``/``hand_torque`` stay.
+    """
+    if torque_limits not in TORQUE_MODES:
+        raise ParameterError(f"torque_limits must be one of {', '.join(TORQUE_MODES)}, got {torque_limits!r}")
+    if grasp not in GRASP_MODELS:
+        raise ParameterError(f"grasp must be one of {', '.join(GRASP_MODELS)}, got {grasp!r}")
+    spec = mujoco.MjSpec.from_file(str(scene.path))
+    environment = set(scene.environment_body_names) - {"world"}
+    for name in remove:
+        if name not in environment:
+            raise ParameterError(f"cannot remove '{name}': the scene's environment bodies are {', '.join(sorted(environment))}")
+        spec.delete(spec.body(name))
+    if torque_limits == "reported":
+        for joint in ARM_JOINTS:
+            actuator = spec.actuator(joint)
+            actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+            actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    if grasp == "friction":
+        spec.option.noslip_iterations = NOSLIP_ITERATIONS
+        force = scene.robot.gripper_grip_force if grip_force is None else float(grip_force)
+        spec.actuator("gripper").forcerange = [-force, force]
+    else:
+        for body in ("gripper_base", "left_finger", "right_finger"):
+            spec.add_exclude(bodyname1=body, bodyname2="object")
+        weld = spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, name="grasp", name1="gripper_base", name2="object",
+                                 objtype=mujoco.mjtObj.mjOBJ_BODY)
+        weld.solref = [0.01, 1.0]
+        weld.active = False  # attached by the environment when the hand closes
+    _add_observation_sensors(spec)
+    return spec.compile()
+
+
+def _add_observation_sensors(spec: mujoco.MjSpec) -> None:
+    """The sensors behind the observations, in the order of ``OBSERVATION_SHAPES`` (after the robot's F/T)."""
+    sensor, obj = mujoco.mjtSensor, mujoco.mjtObj
+    spec.add_sensor(name="obs_time", type=sensor.mjSENS_CLOCK)
+    for kind, key in ((sensor.mjSENS_JOINTPOS, "position"), (sensor.mjSENS_JOINTVEL, "velocity")):
+        for joint in JOINT_NAMES:
+            spec.add_sensor(name=f"obs_{key}_{joint}", type=kind, objtype=obj.mjOBJ_JOINT, objname=joint)
+    for joint in ARM_JOINTS:
+        spec.add_sensor(name=f"obs_torque_{joint}", type=sensor.mjSENS_ACTUATORFRC, objtype=obj.mjOBJ_ACTUATOR, objname=joint)
+    frames = (("tcp", obj.mjOBJ_SITE, "tcp", obj.mjOBJ_UNKNOWN, ""),
+              ("object", obj.mjOBJ_XBODY, "object", obj.mjOBJ_UNKNOWN, ""),  # xbody: the body frame (= its free joint's qpos)
+              ("tcp_in_object", obj.mjOBJ_SITE, "tcp", obj.mjOBJ_XBODY, "object"))
+    for name, objtype, objname, reftype, refname in frames:
+        for kind, part in ((sensor.mjSENS_FRAMEPOS, "pos"), (sensor.mjSENS_FRAMEQUAT, "quat")):
+            spec.add_sensor(name=f"obs_{name}_{part}", type=kind, objtype=objtype, objname=objname, reftype=reftype, refname=refname)
+    # Contact sensors, net force: [number of contact points, force (3,) of side 1 on side 2, world frame].
+    found_and_force, netforce = 1 | 2, 3
+    spec.add_sensor(name="obs_hand_contact", type=sensor.mjSENS_CONTACT, objtype=obj.mjOBJ_XBODY, objname="gripper_base",
+                    reftype=obj.mjOBJ_BODY, refname="object", intprm=[found_and_force, netforce, 1])
+    spec.add_sensor(name="obs_object_contact", type=sensor.mjSENS_CONTACT, objtype=obj.mjOBJ_BODY, objname="object",
+                    intprm=[found_and_force, netforce, 1])
+
+
+def _set_weld(model: mujoco.MjModel, data: mujoco.MjData, eq: int) -> None:
+    """Weld relpose = the object's pose in the gripper frame, as it is in ``data`` now."""
+    b1, b2 = model.eq_obj1id[eq], model.eq_obj2id[eq]
+    relative = compose(inverse(np.concatenate([data.xpos[b1], data.xquat[b1]])), np.concatenate([data.xpos[b2], data.xquat[b2]]))
+    model.eq_data[eq, 0:3] = 0.0  # anchor at body2's origin
+    model.eq_data[eq, 3:6] = relative[:3]
+    model.eq_data[eq, 6:10] = relative[3:]
+    model.eq_data[eq, 10] = 1.0  # torque scale
+
+
+def _as_slice(indices):
+    """A slice where the indices are consecutive (numpy copies slices several times faster than index lists)."""
+    indices = np.asarray(indices)
+    if len(indices) and np.array_equal(indices, np.arange(indices[0], indices[0] + len(indices))):
+        return slice(int(indices[0]), int(indices[0]) + len(indices))
+    return indices
+

@@ -1,0 +1,249 @@
+"""The plan as a controller (:class:`PlanPolicy`): computed torque and joint PD along the planned
+trajectory, the planned hand wrench as feed-forward, the gripper's phases (close, move, hold, release,
+rest). The one controller the replay and the dm_control environment share."""
+
+from __future__ import annotations
+import mujoco
+import numpy as np
+from mjcplan.errors import ParameterError
+from mjcplan.scene import Scene
+from mjcplan.envs.model import ARM, GRASP_MODELS, JOINT_NAMES, _as_slice
+from mjcplan.envs.schedule import (
+    FINGER_CLEARANCE, ReplayTiming, back_off_configuration, back_off_distance,
+    back_off_duration, hermite, knot_velocities, smoothstep,
+    time_parameterise,
+)
+# s over which the move's speed ramps up from rest and back down to it (see PlanPolicy.path_time): started
+# at full speed, the reference velocity's step put K_d q̇ into one physics step (the flip's J3 jumped by
+# 0.44 of its limit at the move's first step).
+MOVE_RAMP = 0.3
+# Joint servo gains. Moderate on purpose: the feed-forward carries the planned load, and a stiffer servo
+# (measured with 3.3x these gains) makes a rigid grasp fight the supports: an object in line contact
+# then rests on one end of the line after a few mm of tracking error and the hand carries the roll
+# moment (tatami_unload J4 went 0.95 -> 1.11 of its limit). A real arm's reducers are compliant too.
+KP = np.array([1200.0, 1200.0, 900.0, 900.0, 600.0, 300.0, 300.0])  # N m/rad
+KD = np.array([66.0, 66.0, 44.0, 44.0, 27.0, 16.0, 16.0])  # N m s/rad
+FEEDFORWARD_EVERY = 4  # physics steps (8 ms) between updates of the feed-forward torque
+
+
+class PlanPolicy:
+    """The replay's controller as a policy: ``action = policy(timestep)`` (see the module docstring).
+
+    Also the plan's schedule: ``phase(t)``, ``reference(t)``, ``path_index(t)`` and the phase boundaries
+    (``move_end``, ``hold_end``, ``open_end``, ``release_end``, ``end_time``), which the replay's measurements
+    use. ``initial_qpos`` is where its episode starts: the trajectory's first configuration, the pads
+    ``FINGER_CLEARANCE`` off the object. Stateful (the feed-forward is refreshed every few steps); a
+    ``FIRST`` time step resets it."""
+
+    def __init__(self, scene: Scene, plan, grasp: str = "friction", trajectory=None, timing: ReplayTiming = ReplayTiming()):
+        trajectory = trajectory or plan.robot_trajectory
+        if trajectory is None or len(trajectory.qpos) == 0 or plan.grasp is None:
+            raise ParameterError("the plan has no robot trajectory to replay: plan with optimise_motion=True and check plan.success")
+        if grasp not in GRASP_MODELS:
+            raise ParameterError(f"grasp must be one of {', '.join(GRASP_MODELS)}, got {grasp!r}")
+        self.scene, self.grasp_model, self.timing = scene, grasp, timing
+        robot = scene.robot
+        self.qpos = trajectory.qpos
+        self.wrenches = np.hstack([trajectory.hand_forces, trajectory.hand_torques])
+        self.predicted_torques = trajectory.predicted_torques
+        self.path = plan.object_path
+        self.grasp = plan.grasp
+        times = time_parameterise(self.path, self.qpos, scene) + timing.close
+        self.times = times
+        self.durations = np.maximum(np.diff(times), 1e-9)
+        self.velocities = np.diff(self.qpos, axis=0) / self.durations[:, None]  # each path step's, at full speed
+        self.knot_velocities = knot_velocities(self.velocities)
+        # Phase boundaries: close | move | hold | release (open, back off) | rest.
+        self.ramp = min(MOVE_RAMP, float(times[-1] - times[0]))
+        self.move_end = times[-1] + self.ramp
+        self.hold_end = self.move_end + timing.hold
+        self.open_end = self.hold_end + timing.open
+        self.back_off = back_off_distance(scene, self.grasp, timing.back_off) if timing.back_off > 0 else 0.0
+        self.q_back = back_off_configuration(scene, self.qpos[-1], self.grasp, self.back_off) if self.back_off > 0 else self.qpos[-1]
+        self.back_off_time = back_off_duration(self.q_back[robot.arm_qpos_adr] - self.qpos[-1, robot.arm_qpos_adr],
+                                               timing.back_off_time)
+        self.release_end = self.open_end + self.back_off_time
+        self.end_time = self.release_end + timing.rest
+        self.open_width = min(self.grasp.width + 4 * FINGER_CLEARANCE, robot.gripper_max_opening)
+        self.hold_command = 0.0 if grasp == "friction" else self.grasp.width  # friction: 0 squeezes at the force limit
+        initial = self.qpos[0].copy()
+        initial[robot.finger_qpos_adr] = self.grasp.width / 2.0 + FINGER_CLEARANCE
+        self.initial_qpos = initial
+        # The controller's own model of the robot (the scene as written: the same links and masses), for the
+        # bias forces and the TCP Jacobian at the observed joint state.
+        self.model = scene.model
+        self.data = mujoco.MjData(scene.model)
+        self.data.qpos[:] = scene.start_qpos
+        model = self.model
+        joints = [model.joint(j).id for j in JOINT_NAMES]
+        self._robot_q = _as_slice(model.jnt_qposadr[joints])
+        self._robot_v = _as_slice(model.jnt_dofadr[joints])
+        self.arm_q, self.base_q = robot.arm_qpos_adr, robot.base_qpos_adr
+        self.arm_v = _as_slice(robot.arm_dof_adr)
+        self.tcp = robot.tcp_site
+        self.jac = np.zeros((6, model.nv))
+        self.bias = np.zeros(model.nv)
+        self._segments()
+        self.reset()
+
+    def _segments(self) -> None:
+        """The reference K_p q_ref + K_d q̇_ref on each piece of the schedule, for the per-step code: on the
+        move's path steps the cubic Hermite through the poses (control points times K_p, and times K_d / d_k
+        for the velocity, which the path's rate then scales), then hold, back-off (a smoothstep) and rest."""
+        arm, base = self.qpos[:, self.arm_q], self.qpos[:, self.base_q]
+        back_arm, back_base = self.q_back[self.arm_q], float(self.q_back[self.base_q])
+        back_time = max(self.back_off_time, 1e-9)
+        self._times = self.times.tolist()
+        self._inverse_durations = (1.0 / self.durations).tolist()
+        # Per path step k, the arm's Hermite control points (q_k, d_k m_k, q_k+1, d_k m_k+1), (N-1, 4, 7).
+        slopes = self.knot_velocities[:, self.arm_q]
+        d = self.durations[:, None]
+        points = np.stack([arm[:-1], d * slopes[:-1], arm[1:], d * slopes[1:]], axis=1)
+        self._hermite_position = KP * points
+        self._hermite_velocity = KD * points * (1.0 / self.durations)[:, None, None]
+        base_slopes = self.knot_velocities[:, self.base_q]
+        self._hermite_base = np.stack([base[:-1], self.durations * base_slopes[:-1], base[1:], self.durations * base_slopes[1:]], axis=1)
+        self._base = base.tolist()
+        self._wrench_step = np.diff(self.wrenches, axis=0)
+        self._close = KP * arm[0]
+        self._hold = KP * arm[-1]
+        self._back_c = KP * arm[-1]
+        self._back_d = KP * (back_arm - arm[-1])
+        self._back_v = KD * (back_arm - arm[-1]) / back_time
+        self._back_base = (float(base[-1]), back_base - float(base[-1]), 1.0 / back_time)
+        self._rest = KP * back_arm
+
+    def reset(self) -> None:
+        self.k = 0
+        self.steps = 0
+        self.feedforward = np.zeros(7)
+
+    # -- the schedule --------------------------------------------------------------------------------------
+    def phase(self, t: float) -> str:
+        if t < self.times[0]:
+            return "close"
+        if t < self.move_end:
+            return "move"
+        if t < self.hold_end:
+            return "hold"
+        if t < self.release_end:
+            return "release"
+        return "rest"
+
+    def path_time(self, t: float) -> tuple[float, float]:
+        """(the path's time at replay time ``t``, its rate d/dt). ``times`` are the path steps' instants at
+        full speed; during the move the speed ramps linearly from 0 to full over ``ramp`` s and back to 0
+        over the last ``ramp`` s, so the move takes ``ramp`` s longer and its reference velocity starts and
+        ends at 0. Before and after the move, t itself (rate 1)."""
+        start, ramp = self._times[0], self.ramp
+        u, total = t - start, self._times[-1] - start
+        if not (0.0 <= u < total + ramp) or ramp <= 0.0:
+            return t, 1.0
+        if u < ramp:
+            return start + 0.5 * u * u / ramp, u / ramp
+        if u <= total:
+            return start + u - 0.5 * ramp, 1.0
+        late = u - total
+        return start + total - 0.5 * ramp + late - 0.5 * late * late / ramp, (ramp - late) / ramp
+
+    def path_index(self, t: float) -> int:
+        """The path step whose interval contains replay time ``t``."""
+        if self._times[0] <= t < self.move_end:
+            return self._move_state(t)[0]
+        return self._index(t)
+
+    def _index(self, tau: float) -> int:
+        """The step whose interval holds path time ``tau`` (the last pose from its instant on)."""
+        times = self._times
+        if tau < times[self.k]:
+            self.k = 0
+        while self.k < len(times) - 1 and tau >= times[self.k + 1]:
+            self.k += 1
+        return self.k
+
+    def _move_state(self, t: float) -> tuple[int, float, float]:
+        """During the move: (the path step k, the fraction α through it, the path's rate) at replay time ``t``;
+        never the last pose (rounding can put the ramp's end a hair past it)."""
+        tau, rate = self.path_time(t)
+        k = min(self._index(tau), len(self._times) - 2)
+        return k, (tau - self._times[k]) * self._inverse_durations[k], rate
+
+    def _wrench_at(self, k: int, alpha: float) -> np.ndarray:
+        return self.wrenches[k] + alpha * self._wrench_step[k]
+
+    def reference(self, t: float):
+        """(q_ref, v_ref (both in the scene's qpos layout), planned hand wrench (6,)) at time ``t``."""
+        if self.times[0] <= t < self.move_end and len(self.times) > 1:
+            k, alpha, rate = self._move_state(t)
+            d = self.durations[k]
+            points = np.stack([self.qpos[k], d * self.knot_velocities[k], self.qpos[k + 1], d * self.knot_velocities[k + 1]])
+            value, slope = hermite(alpha)
+            return value @ points, (slope @ points) * (rate / d), self._wrench_at(k, alpha)
+        nq = self.model.nq
+        if t < self.times[0]:
+            return self.qpos[0], np.zeros(nq), np.zeros(6)  # the object rests: the hand carries nothing
+        if t < self.open_end:
+            return self.qpos[-1], np.zeros(nq), self.wrenches[-1]
+        s, rate = smoothstep(min(1.0, (t - self.open_end) / max(self.back_off_time, 1e-9)))
+        q_ref = self.qpos[-1] + s * (self.q_back - self.qpos[-1])
+        v_ref = (self.q_back - self.qpos[-1]) * (rate / max(self.back_off_time, 1e-9))
+        return q_ref, v_ref, np.zeros(6)
+
+    def planned_wrench(self, t: float) -> np.ndarray:
+        """The planned hand wrench (6,) at time ``t``: :meth:`reference`'s third item, without the rest."""
+        if self.times[0] <= t < self.move_end and len(self.times) > 1:
+            return self._wrench_at(*self._move_state(t)[:2])
+        return self.reference(t)[2]
+
+    def gripper_command(self, t: float) -> float:
+        return self.open_width if t >= self.hold_end else self.hold_command
+
+    # -- the policy ----------------------------------------------------------------------------------------
+    def __call__(self, timestep) -> np.ndarray:
+        """The action for ``timestep`` (``reference(t)`` from the per-step tables, the same numbers)."""
+        obs = timestep.observation
+        if timestep.first():
+            self.reset()
+        t = float(obs["time"][0])
+        wrench = None
+        if self._times[0] <= t < self.move_end:
+            k, alpha, rate = self._move_state(t)
+            value, slope = hermite(alpha)
+            reference = value @ self._hermite_position[k] + rate * (slope @ self._hermite_velocity[k])
+            base = float(value @ self._hermite_base[k])
+            if self.steps % FEEDFORWARD_EVERY == 0:
+                wrench = self._wrench_at(k, alpha)
+        elif t < self._times[0]:
+            reference, base = self._close, self._base[0]
+        elif t < self.open_end:
+            reference, base, wrench = self._hold, self._base[-1], self.wrenches[-1]
+        elif t < self.release_end:
+            start, step, inverse_time = self._back_base
+            s, rate = smoothstep(min(1.0, (t - self.open_end) * inverse_time))
+            reference, base = self._back_c + s * self._back_d + rate * self._back_v, start + s * step
+        else:
+            reference, base = self._rest, self._back_base[0] + self._back_base[1]
+        positions, velocities = obs["joint_positions"], obs["joint_velocities"]
+        if self.steps % FEEDFORWARD_EVERY == 0:  # quasi-static: bias and Jacobian change slowly
+            self._update_feedforward(positions, velocities, wrench)
+        self.steps += 1
+        action = np.empty(9)
+        action[0] = base
+        action[1:8] = reference + self.feedforward - KP * positions[ARM] - KD * velocities[ARM]
+        action[8] = self.open_width if t >= self.hold_end else self.hold_command
+        return action
+
+    def _update_feedforward(self, positions, velocities, wrench) -> None:
+        model, data = self.model, self.data
+        data.qpos[self._robot_q] = positions
+        data.qvel[self._robot_v] = velocities
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_comVel(model, data)
+        mujoco.mj_rne(model, data, 0, self.bias)
+        feedforward = self.bias[self.arm_v]
+        if wrench is not None:
+            mujoco.mj_jacSite(model, data, self.jac[:3], self.jac[3:], self.tcp)
+            feedforward = feedforward + wrench @ self.jac[:, self.arm_v]
+        self.feedforward = feedforward
+

@@ -1,0 +1,79 @@
+"""What :func:`mjcplan.plan` is asked to do, checked once: a frozen :class:`PlanningRequest` (crust
+thickness, sampler, friction model, limits, RRT settings, seed, how many grasps, which stages). Every
+stage below reads its choices from the request and checks none of them again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mjcplan.contact.crust import COMPILED_MARGIN
+from mjcplan.errors import ParameterError, check_int
+from mjcplan.planning.constraints import DYNAMIC
+from mjcplan.planning.rrt import RRTLimits, RRTSettings
+from mjcplan.planning.samplers import SAMPLERS
+
+# "kinetic": every RRT edge's steps are checked with kinetic friction where contacts slide and a settled
+# step without a balance fails the grasp; "static": the paper's QP only, and where the executed (kinetic)
+# balance has no solution the static force is kept, counted in ``plan.stats["executed_infeasible"]``.
+FRICTION_MODELS = ("kinetic", "static")
+
+
+def check_thickness_mode(thickness) -> str | float:
+    """``"dynamic"`` or a fixed crust thickness in metres (0 < t <= the compiled margin), else a one-line
+    :class:`~mjcplan.errors.ParameterError`."""
+    if isinstance(thickness, str):
+        if thickness != DYNAMIC:
+            raise ParameterError(f"thickness must be 'dynamic' or a number of metres, got {thickness!r}")
+        return DYNAMIC
+    try:
+        value = float(thickness)
+    except (TypeError, ValueError):
+        raise ParameterError(f"thickness must be 'dynamic' or a number of metres, got {thickness!r}") from None
+    if not np.isfinite(value) or value <= 0:
+        raise ParameterError(f"crust thickness must be > 0 m (or 'dynamic'), got {thickness!r}")
+    if value > COMPILED_MARGIN:
+        raise ParameterError(f"crust thickness {value} m is above the supported {COMPILED_MARGIN} m: is it in cm?")
+    return value
+
+
+@dataclass(frozen=True)
+class PlanningRequest:
+    """The choices of one :func:`~mjcplan.plan` call (see its docstring); constructing one checks them.
+
+    ``seed`` may be a :class:`numpy.random.Generator`: one integer is drawn from it, and the request (and
+    the plan) records that integer."""
+
+    thickness: float | str = DYNAMIC
+    sampler: str = "project"
+    friction: str = "kinetic"
+    limits: RRTLimits = RRTLimits()
+    settings: RRTSettings | None = None  # None: the sampler's own
+    seed: int = 0
+    max_grasps: int | None = None  # None: every candidate
+    optimise_motion: bool = True
+    baseline: bool = False  # also the sequential-IK trajectory without the torque limit
+
+    def __post_init__(self):
+        seed = self.seed
+        if isinstance(seed, np.random.Generator):  # a seed or a Generator (docs/design.md §2); an int is kept
+            seed = int(seed.integers(2**63))
+        object.__setattr__(self, "seed", check_int(seed, "seed", minimum=0))
+        if not isinstance(self.limits, RRTLimits):
+            raise ParameterError(f"limits must be an RRTLimits(max_iterations, smoothing_iterations, max_time), not {self.limits!r}")
+        if self.max_grasps is not None:
+            check_int(self.max_grasps, "max_grasps", minimum=1)
+        object.__setattr__(self, "thickness", check_thickness_mode(self.thickness))
+        if self.sampler not in SAMPLERS:
+            raise ParameterError(f"unknown sampler {self.sampler!r}: use one of {', '.join(SAMPLERS)}")
+        if self.friction not in FRICTION_MODELS:
+            raise ParameterError(f"unknown friction model {self.friction!r}: use one of {', '.join(FRICTION_MODELS)}")
+        if self.settings is not None and not isinstance(self.settings, RRTSettings):
+            raise ParameterError(f"settings must be an RRTSettings or None, not {self.settings!r}")
+
+    @property
+    def thickness_mode(self) -> str:
+        """The thickness as the plan records it: ``"dynamic"`` or the metres as text."""
+        return DYNAMIC if self.thickness == DYNAMIC else f"{self.thickness:g}"
