@@ -54,7 +54,7 @@ SETTINGS = {
     "rrt_axis_m0.6_s40_gb0.1": (_axis(0.6, 40), {**SINGLE, "connect": 1, "goal_bias": 0.1}),
     "single_axis_m0.6_s10_big": (_axis(0.6, 10), {**SINGLE, "max_translation_step": 0.06,
                                                   "max_rotation_step": float(np.radians(12.0))}),
-    # WRS's extension (issue #15): every sample followed all the way, each new node trying the goal.
+    # WRS's extension: every sample followed all the way, each new node trying the goal.
     "full_axis_m0.6_s70": (_axis(0.6, 70), FULL),
     "full_axis_m0.6_s40": (_axis(0.6, 40), FULL),
     "full_so3_m0.6": ({**SO3, "margin": 0.6}, FULL),  # WRS's rand_conf: uniform over the whole space

@@ -73,22 +73,16 @@ def _hand_mounted_rows(scene, plan, candidate, baseline) -> list[dict]:
     return rows
 
 
+# The report's fields a row keeps, in the committed rows' order.
+ROW_FIELDS = ("peak_torque_ratio", "in_hand_slip", "in_hand_rotation", "grasp_offset", "grasp_offset_rotation",
+              "goal_position_error", "goal_rotation_error", "rest_position_error", "rest_rotation_error",
+              "peak_hand_force", "peak_hand_force_predicted", "peak_grasp_wrench", "verdict", "failures", "realtime_factor")
+
+
 def _replay_row(scene, plan, variant, trajectory_name, remove, trajectory, grasp) -> dict:
-    report = mjcplan.replay(scene, plan, remove=remove, torque_limits="reported", trajectory=trajectory, grasp=grasp)
+    report = mjcplan.replay(scene, plan, remove=remove, torque_limits="reported", trajectory=trajectory, grasp=grasp).to_dict()
     return {"task": scene.name, "variant": variant, "trajectory": trajectory_name, "grasp_model": grasp,
-            "torque_limits": [round(float(t), 3) for t in scene.robot.torque_limits],
-            "peak_torque_ratio": [round(float(r), 4) for r in report.peak_torque_ratio],
-            "in_hand_slip": round(report.in_hand_slip, 5), "in_hand_rotation": round(report.in_hand_rotation, 5),
-            "grasp_offset": round(report.grasp_offset, 5), "grasp_offset_rotation": round(report.grasp_offset_rotation, 5),
-            "goal_position_error": round(report.goal_position_error, 5),
-            "goal_rotation_error": round(report.goal_rotation_error, 5),
-            "rest_position_error": round(report.rest_position_error, 5),
-            "rest_rotation_error": round(report.rest_rotation_error, 5),
-            "peak_hand_force": round(report.peak_hand_force, 3),
-            "peak_hand_force_predicted": round(report.peak_hand_force_predicted, 3),
-            "peak_grasp_wrench": [round(float(w), 3) for w in report.peak_grasp_wrench],
-            "verdict": report.verdict, "failures": list(report.failures),
-            "realtime_factor": round(report.realtime_factor, 1)}
+            "torque_limits": [round(float(t), 3) for t in scene.robot.torque_limits], **{k: report[k] for k in ROW_FIELDS}}
 
 
 def markdown(rows: list[dict]) -> str:

@@ -80,7 +80,7 @@
       <!-- The slide carrier itself: a light, collision-free body (mass 1 kg so the tree is well posed). -->
       <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
       <body name="compliance_frame_x">
-        <!-- Virtual compliance hinges at floor level under the base centre (paper Sec. IV.A, GUIDE §3).
+        <!-- Virtual compliance hinges at floor level under the base centre (paper Sec. IV.A, docs/design.md §4).
              Stiffness: the paper applied an unstated force to the TCP of the vertically posed arm and saw
              15 mm (x) / 25 mm (y). ASSUMPTION: that force was the rated payload weight, 3.5 kg * 9.80665 =
              34.32 N, applied horizontally at the TCP, so the hinge reaches its range under the largest load

@@ -1,8 +1,11 @@
 """mjcplan: plan and physically verify contact-rich manipulation of objects too heavy for the robot.
 
 Reference implementation of Nakatsuru, Wan, Harada, "Implicit Contact-Rich Manipulation Planning for a
-Manipulator with Insufficient Payload". The modules follow the boxes of the paper's Fig. 2, top to bottom:
-``scene`` -> ``grasps`` -> ``compliance`` -> ``crust`` -> ``statics`` -> ``rrt`` -> ``motion`` -> ``envs`` -> ``replay``.
+Manipulator with Insufficient Payload". The subpackages follow the boxes of the paper's Fig. 2, top to
+bottom (docs/design.md §1): ``scene`` -> ``contact`` (crust, compliance, force QP) and ``robot`` (kinematics,
+torque-limited IK) -> ``grasping`` -> ``planning`` (RRT in the crust, the grasp loop) -> ``files`` (plans,
+logs) -> ``envs`` (the dm_control task, the replay) -> ``cli``. This module is the public face: every name
+the README shows imports from here.
 """
 
 import os as _os
@@ -22,6 +25,7 @@ from mjcplan.grasping.ranking import candidate_grasps
 from mjcplan.planning.rrt import RRTLimits, RRTSettings
 from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
 from mjcplan.planning.pipeline import plan
+from mjcplan.planning.request import PlanningRequest
 from mjcplan.robot.motion import RobotTrajectory
 from mjcplan.envs.measurements import ReplayReport
 from mjcplan.envs.replaying import replay
@@ -44,6 +48,7 @@ __all__ = [
     "SceneError",
     "ManipulationPlan",
     "PlanFailure",
+    "PlanningRequest",
     "PlanStage",
     "Rejection",
     "RejectionKind",

@@ -3,6 +3,7 @@ robot's, the object's and the environment's; geom meshes and the model's fingerp
 cache's key). Everything here reads a compiled :class:`mujoco.MjModel`."""
 
 from __future__ import annotations
+import contextlib
 import hashlib
 import mujoco
 import numpy as np
@@ -119,3 +120,15 @@ def environment_geoms(model: mujoco.MjModel) -> np.ndarray:
         others.add(obj)
     return np.flatnonzero(~np.isin(model.geom_bodyid, np.fromiter(others, dtype=int))).astype(int)
 
+
+@contextlib.contextmanager
+def mujoco_warnings():
+    """Collect MuJoCo's warnings (instead of its printing them and writing MUJOCO_LOG.TXT into the user's
+    folder); the previous handler comes back after."""
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)
+    try:
+        yield messages
+    finally:
+        mujoco.set_mju_user_warning(previous)

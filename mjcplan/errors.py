@@ -17,7 +17,7 @@ class MjcplanError(Exception):
 
 
 class SceneError(MjcplanError, ValueError):
-    """A scene file is missing, malformed, or breaks the scene contract (GUIDE §2)."""
+    """A scene file is missing, malformed, or breaks the scene contract (docs/design.md §2)."""
 
 
 class PoseError(MjcplanError, ValueError):

@@ -1,6 +1,6 @@
 """Load a task: one MJCF scene file -> :class:`Scene` (the paper's "user-defined input" box of Fig. 2).
 
-A scene (GUIDE §2) ``<include>``s the robot ``mjcf/mobile_xarm7.xml`` and adds its environment and the
+A scene (docs/design.md §2) ``<include>``s the robot ``mjcf/mobile_xarm7.xml`` and adds its environment and the
 object to move. The loader recognises, by name:
 
 - the object: body ``object`` with a free joint; its mass, centre of mass and inertia come from the MJCF,
@@ -23,7 +23,6 @@ plan made for another scene, or for this scene before an edit.
 """
 
 from __future__ import annotations
-import contextlib
 import functools
 import logging
 import re
@@ -36,10 +35,11 @@ from mjcplan.errors import SceneError
 from mjcplan.poses import as_pose
 from mjcplan.tasks import scene_path
 from mjcplan.bodies import (
-    ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, OBJECT_BODY,
-    PAD_GEOMS, body_geoms, environment_geoms, geom_mesh,
-    model_fingerprint, robot_bodies, robot_root,
+    mujoco_warnings, ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS,
+    OBJECT_BODY, PAD_GEOMS, body_geoms, environment_geoms,
+    geom_mesh, model_fingerprint, robot_bodies, robot_root,
 )
+from mjcplan.keyframes import check_keyframes, warn_goal_robot
 ROBOT_NUMERICS = (
     "payload",
     "compliance_range_x",
@@ -143,24 +143,13 @@ class Scene:
         return model_fingerprint(self.model)
 
 
-@contextlib.contextmanager
-def _mujoco_warnings():
-    """Collect MuJoCo's warnings (instead of its printing them and writing MUJOCO_LOG.TXT into the user's
-    folder); the previous handler comes back after."""
-    messages: list[str] = []
-    previous = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(messages.append)
-    try:
-        yield messages
-    finally:
-        mujoco.set_mju_user_warning(previous)
 
 
 def _compile(path: Path) -> tuple[mujoco.MjModel, list[str]]:
     """The compiled model and MuJoCo's warnings while compiling it (shown once the keyframes are checked:
     a NaN there has a clearer error of its own)."""
     try:
-        with _mujoco_warnings() as warnings:
+        with mujoco_warnings() as warnings:
             return mujoco.MjModel.from_xml_path(str(path)), warnings
     except ValueError as err:
         text = str(err)
@@ -308,84 +297,6 @@ def _object(model: mujoco.MjModel, path: Path) -> ObjectInfo:
     )
 
 
-def _qpos_names(model: mujoco.MjModel) -> list[str]:
-    """A name for every qpos number: the joint's, with the component for free and ball joints."""
-    names = [""] * model.nq
-    for j in range(model.njnt):
-        joint = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint #{j}"
-        adr = int(model.jnt_qposadr[j])
-        kind = int(model.jnt_type[j])
-        if kind == int(mujoco.mjtJoint.mjJNT_FREE):
-            parts = ("x", "y", "z", "qw", "qx", "qy", "qz")
-        elif kind == int(mujoco.mjtJoint.mjJNT_BALL):
-            parts = ("qw", "qx", "qy", "qz")
-        else:
-            parts = ("",)
-        for k, part in enumerate(parts):
-            names[adr + k] = f"{joint} {part}".strip()
-    return names
-
-
-_SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-RANGE_TOLERANCE = 1e-6  # rad or m: keyframes written with rounded limits (0.042 of a 0.042 range) pass
-
-
-def _check_keyframes(model: mujoco.MjModel, path: Path, warnings=()) -> dict[str, np.ndarray]:
-    """The 'start' and 'goal' qpos, checked: every number given, finite, each limited joint within range;
-    then MuJoCo's ``warnings`` from compiling are logged."""
-    try:  # MuJoCo pads a short keyframe with qpos0; only the parsed spec still knows how many were written
-        with _mujoco_warnings():  # the same warnings as the compile's
-            written = {key.name: len(key.qpos) for key in mujoco.MjSpec.from_file(str(path)).keys}
-    except Exception:  # noqa: BLE001 - the model compiled, so the file parses; be lenient if the spec API differs
-        written = {}
-    names = _qpos_names(model)
-    keys = {}
-    for name in ("start", "goal"):
-        kid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, name)
-        if kid < 0:
-            raise SceneError(f"{path} has no keyframe '{name}': add <key name='{name}' qpos='...'/> with the object's {name} pose")
-        count = written.get(name, model.nq)
-        if count != model.nq:
-            missing = ", ".join(names[count:][:7]) + (", ..." if model.nq - count > 7 else "")
-            raise SceneError(f"{path.name}: keyframe '{name}' has {count} qpos numbers, the model has {model.nq}"
-                             + (f" (missing: {missing})" if count < model.nq else "")
-                             + ": write exactly one number per qpos (MuJoCo would fill missing ones with defaults)")
-        qpos = model.key_qpos[kid].copy()
-        bad = np.flatnonzero(~np.isfinite(qpos))
-        if bad.size:
-            raise SceneError(f"{path.name}: keyframe '{name}' qpos[{bad[0]}] ({names[bad[0]]}) is {qpos[bad[0]]}: "
-                             "give finite numbers")
-        for j in range(model.njnt):
-            if not model.jnt_limited[j] or int(model.jnt_type[j]) not in _SCALAR_JOINTS:
-                continue
-            value = qpos[model.jnt_qposadr[j]]
-            low, high = model.jnt_range[j]
-            if not low - RANGE_TOLERANCE <= value <= high + RANGE_TOLERANCE:
-                joint = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
-                raise SceneError(f"{path.name}: keyframe '{name}' sets {joint} = {value:g}, outside its range "
-                                 f"[{low:g}, {high:g}]: move it within the range")
-        keys[name] = qpos
-    for message in dict.fromkeys(warnings):
-        logger.warning("%s: MuJoCo: %s", path.name, message)
-    return keys
-
-
-_WARNED_GOAL_ROBOT: set = set()
-
-
-def _warn_goal_robot(model: mujoco.MjModel, robot: RobotInfo, keys: dict, path: Path) -> None:
-    """The robot part of keyframe 'goal' is not used (the robot's goal configuration comes from IK at the
-    goal pose of the object): say so, once per scene file, when it differs from 'start''s."""
-    adr = np.concatenate([[robot.base_qpos_adr], robot.compliance_qpos_adr, robot.arm_qpos_adr, robot.finger_qpos_adr])
-    differs = np.flatnonzero(np.abs(keys["goal"][adr] - keys["start"][adr]) > RANGE_TOLERANCE)
-    if differs.size and path not in _WARNED_GOAL_ROBOT:
-        _WARNED_GOAL_ROBOT.add(path)
-        names = _qpos_names(model)
-        logger.warning("%s: the robot part of keyframe 'goal' (%s) is ignored: the robot starts as in 'start' and "
-                       "reaches the goal by IK; only the object's part of 'goal' is used", path.name,
-                       ", ".join(names[adr[i]] for i in differs[:4]) + (", ..." if differs.size > 4 else ""))
-
-
 def load_scene(path) -> Scene:
     """Load and check a scene file, or a built-in task by name (``"tatami_flip"``, see :mod:`mjcplan.tasks`);
     see the module docstring for what a scene must contain."""
@@ -399,8 +310,8 @@ def load_scene(path) -> Scene:
     robot = _robot(model, path)
     if robot.body_ids & {obj.body_id}:
         raise SceneError(f"{path}: body 'object' is inside the robot's tree: make it a child of <worldbody>")
-    keys = _check_keyframes(model, path, warnings)
-    _warn_goal_robot(model, robot, keys, path)
+    keys = check_keyframes(model, path, warnings)
+    warn_goal_robot(model, robot, keys, path)
     poses = {
         name: as_pose(qpos[obj.qpos_adr : obj.qpos_adr + 7], name=f"{path.name}: keyframe '{name}' object pose")
         for name, qpos in keys.items()

@@ -1,4 +1,4 @@
-"""The shape of the code (issue #21): no function in mjcplan/ over 80 lines, no module of mjcplan/
+"""The shape of the code: no function in mjcplan/ over 80 lines, no module of mjcplan/
 named like a standard-library module, and a test file for every module."""
 
 import ast

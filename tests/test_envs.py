@@ -1,4 +1,4 @@
-"""mjcplan.envs: the tasks as dm_control environments, the plan as a policy (issue #18)."""
+"""mjcplan.envs: the tasks as dm_control environments, the plan as a policy."""
 
 import os
 import subprocess

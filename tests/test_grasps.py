@@ -125,30 +125,30 @@ def test_rays_within_a_reach_find_the_full_querys_first_hits(scenes, name):
     directions = np.concatenate([inward, rng.normal(size=(2000, 3))])
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
     origins = np.concatenate([points + 1e-6 * inward, points + 0.01 * inward])
-    full = grasps_module._first_hits(mesh, origins, directions, None)
+    full = grasps_module.first_hits(mesh, origins, directions, None)
     by_ray = {int(r): (p, mesh.face_normals[f]) for p, r, f in zip(*full)}
     reach = 0.03
-    short = grasps_module._first_hits(mesh, origins, directions, None, reach=reach)
+    short = grasps_module.first_hits(mesh, origins, directions, None, reach=reach)
     within = 0
     for p, r, f in zip(*short):
         if np.dot(p - origins[r], directions[r]) <= reach:
             within += 1
             assert np.array_equal(p, by_ray[int(r)][0]) and np.array_equal(mesh.face_normals[f], by_ray[int(r)][1])
     assert within > 500
-    two_pass = grasps_module._first_hits_near_first(mesh, origins, directions, None, reach)
+    two_pass = grasps_module.first_hits_near_first(mesh, origins, directions, None, reach)
     assert sorted(two_pass[1].tolist()) == sorted(by_ray)
     for p, r, f in zip(*two_pass):
         assert np.array_equal(p, by_ray[int(r)][0]) and np.array_equal(mesh.face_normals[f], by_ray[int(r)][1])
 
 
 def test_the_vectorised_box_test_answers_as_fcl_near_contact():
-    """The annotation's gripper-object test (:func:`mjcplan.grasping.overlap._boxes_overlap`) against FCL's box-box
+    """The annotation's gripper-object test (:func:`mjcplan.grasping.overlap.boxes_overlap`) against FCL's box-box
     collide, on pairs placed near contact (a third of them with parallel axes, where the edge axes are
     degenerate): the same answer for every pair."""
     import fcl
     from scipy.spatial.transform import Rotation
 
-    from mjcplan.grasping.overlap import _boxes_overlap
+    from mjcplan.grasping.overlap import boxes_overlap
 
     rng = np.random.default_rng(7)
     n = 3000
@@ -158,7 +158,7 @@ def test_the_vectorised_box_test_answers_as_fcl_near_contact():
     direction = rng.normal(size=(n, 3))
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
     cb = direction * rng.uniform(0.0, 1.0, (n, 1)) * (np.linalg.norm(a, axis=1) + np.linalg.norm(b, axis=1))[:, None]
-    got = _boxes_overlap(np.zeros((n, 3)), RA, a, cb, RB, b)
+    got = boxes_overlap(np.zeros((n, 3)), RA, a, cb, RB, b)
     request = fcl.CollisionRequest()
     expected = [fcl.collide(fcl.CollisionObject(fcl.Box(*(2 * a[k])), fcl.Transform(RA[k], np.zeros(3))),
                             fcl.CollisionObject(fcl.Box(*(2 * b[k])), fcl.Transform(RB[k], cb[k])), request,
@@ -176,8 +176,8 @@ def test_the_gripper_object_test_with_a_geom_that_is_not_a_box(tmp_path):
 
     import mjcplan
     from mjcplan.contact.crust import FclCrustModel
-    from mjcplan.grasping.overlap import _GripperObjectTest
-    from mjcplan.grasping.annotation import _gripper_boxes
+    from mjcplan.grasping.overlap import GripperObjectTest
+    from mjcplan.grasping.annotation import gripper_boxes
 
     mjcf = ROOT / "mjcf"
     robot = "0 0 0 1.5708 -0.5 0 0.8 0 1.3 0 0.042 0.042"
@@ -198,8 +198,8 @@ def test_the_gripper_object_test_with_a_geom_that_is_not_a_box(tmp_path):
       </keyframe>
     </mujoco>""")
     scene = mjcplan.load_scene(path)
-    boxes = _gripper_boxes(ArmModel(scene))
-    test = _GripperObjectTest(scene, boxes)
+    boxes = gripper_boxes(ArmModel(scene))
+    test = GripperObjectTest(scene, boxes)
     assert len(test.part_half) == 1 and len(test.parts) == 1
     rng = np.random.default_rng(3)
     rots = Rotation.random(400, random_state=4).as_matrix()

@@ -1,4 +1,4 @@
-"""Kinetic friction on the RRT's edges and the executed forces of a settled path (issue #14, items 1-3).
+"""Kinetic friction on the RRT's edges and the executed forces of a settled path (docs/design.md §6).
 
 The planned tatami_unload path is re-checked through public functions: every step whose contacts slide
 has a feasible kinetic QP (no fallback to the static force), and only supports within SUPPORT_GAP carry

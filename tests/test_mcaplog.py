@@ -1,4 +1,4 @@
-"""MCAP logs that open in Foxglove (issue #16): official foxglove.* messages, parseable embedded schemas,
+"""MCAP logs that open in Foxglove: official foxglove.* messages, parseable embedded schemas,
 complete mjcplan.* schemas, arrows along their forces, the robot's frames and geometry, a clean summary."""
 
 import io
@@ -101,7 +101,7 @@ def parse_like_foxglove(schema: dict, type_name: str) -> dict:
 
 
 def test_the_parser_rejects_what_foxglove_rejects():
-    """The issue's broken /scene schema (``deletions`` without ``items``) and other unsupported forms."""
+    """A broken /scene schema (``deletions`` without ``items``) and other unsupported forms."""
     with pytest.raises(ValueError, match="without items"):
         parse_like_foxglove({"type": "object", "properties": {"deletions": {"type": "array"}}}, "foxglove.SceneUpdate")
     with pytest.raises(ValueError, match="unsupported type"):

@@ -26,7 +26,7 @@ def _pendulum():
     return spec.compile()
 
 
-def _solve(model, limit=None, steps=200):
+def solve_qp(model, limit=None, steps=200):
     configuration = mink.Configuration(model)
     configuration.update(np.zeros(1))
     task = mink.FrameTask("tip", "site", position_cost=1.0, orientation_cost=0.0)
@@ -42,10 +42,10 @@ def test_torque_limit_holds_exactly_on_a_known_load():
     model = _pendulum()
     limit = JointTorqueLimit(model, "tip", [0], [2.0], safety=1.0)
     limit.set_wrench([0.0, 0.0, 2.0])  # the hand holds up a 2 N load: its weight hangs on the tip
-    free = _solve(model)
+    free = solve_qp(model)
     # Horizontal: gravity 1 kg * g * 0.25 m = 2.45 N m plus 2 N * 0.5 m = 1 N m: 3.45 N m > 2 N m.
     assert abs(limit.torques(free)[0]) == pytest.approx(9.80665 * 0.25 + 1.0, rel=1e-3)
-    held = _solve(model, limit)
+    held = solve_qp(model, limit)
     tau = abs(limit.torques(held)[0])
     assert tau <= 2.0 + 1e-3  # the limit holds ...
     assert tau == pytest.approx(2.0, abs=2e-2)  # ... exactly: the arm stops where the torque reaches it

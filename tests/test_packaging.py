@@ -73,12 +73,12 @@ def test_plan_by_name_logs_with_v_and_is_silent_with_q(tmp_path):
 
 
 def test_a_plan_from_another_machine_finds_its_builtin_scene(tmp_path):
-    from mjcplan.cli.arguments import _saved_scene
+    from mjcplan.cli.arguments import saved_scene
 
     gone = tmp_path / "elsewhere" / "tatami_flip.xml"  # the absolute path a plan file or log recorded there
-    assert _saved_scene(str(gone), "tatami_flip").path == tasks.scene_path("tatami_flip")
+    assert saved_scene(str(gone), "tatami_flip").path == tasks.scene_path("tatami_flip")
     with pytest.raises(mjcplan.SceneError, match="not found"):
-        _saved_scene(str(tmp_path / "mine.xml"), "mine")
+        saved_scene(str(tmp_path / "mine.xml"), "mine")
 
 
 def test_library_logs_the_grasp_loop(caplog):
@@ -145,7 +145,7 @@ def test_wheel_installs_in_a_fresh_venv_and_runs_from_an_empty_directory(tmp_pat
     out = tmp_path / "out"
     env = _env(MJCPLAN_CACHE=str(tmp_path / "cache"))  # a fresh machine has no grasp cache either
     # The installed package doing the whole job (plan, optimise, two replays, logs, verdict) on the task
-    # that holds with the friction grasp (with the kinetic edge checks of issue #14 the flip has no plan
+    # that holds with the friction grasp (with the kinetic edge checks the flip has no plan
     # until it is re-laid).
     run = subprocess.run([str(venv / "bin" / "mjcplan"), "run", "tatami_unload", "--out", str(out)],
                          capture_output=True, text=True, cwd=empty, env=env, timeout=900)

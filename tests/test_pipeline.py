@@ -59,7 +59,7 @@ def test_no_candidate_grasp_is_a_failed_plan_with_its_reason(scene):
 
 
 def test_a_board_no_finger_gets_under_fails_naming_the_floor():
-    """The structured breakdown reaches the reason: the rejections by cause and geom (issue #20)."""
+    """The structured breakdown reaches the reason: the rejections by cause and geom."""
     board = mjcplan.load_scene(str(Path(__file__).parent / "scenes" / "board_on_floor.xml"))
     result = mjcplan.plan(board, limits=mjcplan.RRTLimits(max_time=60))
     assert not result.success and result.failure.stage == mjcplan.PlanStage.GRASPS
@@ -186,7 +186,7 @@ def test_the_lazy_filter_hands_out_the_brute_force_order(scenes, name):
     """Every grasp checked in full, without the lazy filter's bounds, stages or batching, and scored by
     the formula of LazyCandidates' docstring: the candidates come out in that order with those scores."""
     from mjcplan.grasping.types import FEASIBLE
-    from mjcplan.grasping.probes import _hand_force, probe_motions
+    from mjcplan.grasping.probes import least_hand_force, probe_motions
     from mjcplan.grasping.feasibility import check_grasp, reach_possible
     from mjcplan.robot.kinematics import ArmModel
 
@@ -202,9 +202,9 @@ def test_the_lazy_filter_hands_out_the_brute_force_order(scenes, name):
         if goal is None or goal.status != FEASIBLE:
             continue
         reach = sum(10.0 for probe, _ in probes if not reach_possible(scene, grasp.tcp_position(probe)))
-        lever = max(min(_hand_force(scene, grasp, probe, ahead) / payload, 10.0) for probe, ahead in probes) + reach
+        lever = max(min(least_hand_force(scene, grasp, probe, ahead) / payload, 10.0) for probe, ahead in probes) + reach
         posture = max(np.max(np.abs(arm.joint_torques(check.q, design)) / scene.robot.torque_limits) for check in (start, goal))
-        forces = _hand_force(scene, grasp, scene.start_pose), _hand_force(scene, grasp, scene.goal_pose)
+        forces = least_hand_force(scene, grasp, scene.start_pose), least_hand_force(scene, grasp, scene.goal_pose)
         expected.append((posture + lever + (10.0 if not np.isfinite(max(forces)) else 0.0), grasp.index))
     got = [(c.score, c.grasp.index) for c in filter_grasps(scene).candidates]
     assert len(got) > 10
@@ -228,7 +228,7 @@ def test_rays_against_all_faces_are_trimeshs_first_hits(scenes, name):
     normals = mesh.face_normals[faces]
     origins = points - normals * 1e-6
     expected = mesh.ray.intersects_location(origins, -normals, multiple_hits=False)
-    got = ray_queries._first_hits_all_faces(mesh, origins, -normals)
+    got = ray_queries.first_hits_all_faces(mesh, origins, -normals)
     a, b = np.argsort(expected[1]), np.argsort(got[1])
     np.testing.assert_array_equal(expected[1][a], got[1][b])
     np.testing.assert_array_equal(expected[0][a], got[0][b])

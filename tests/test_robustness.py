@@ -1,4 +1,4 @@
-"""Robustness catalogue (issue #19): hostile inputs and situations, tried as a new user would.
+"""Robustness catalogue: hostile inputs and situations, tried as a new user would.
 
 Every case does one hostile thing and returns ``(outcome, detail)``, the outcome one of
 ``clean``, ``traceback`` (a raw Python error, or messy error output), ``data lost`` (rows or files lost

@@ -2,7 +2,7 @@
 <mujoco>
   <default>
     <!-- Environment and object geoms collide with each other and with the robot (contype 2, conaffinity 1).
-         Friction 0.5: the planner's default friction coefficient (GUIDE §3), so physics and plan agree. -->
+         Friction 0.5: the planner's default friction coefficient (docs/design.md §5), so physics and plan agree. -->
     <default class="environment">
       <geom contype="1" conaffinity="1" friction="0.5 0.005 0.0001" rgba="0.72 0.6 0.45 1"/>
     </default>

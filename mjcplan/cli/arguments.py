@@ -9,7 +9,7 @@ from mjcplan.errors import MjcplanError, ParameterError
 from mjcplan.tasks import builtin_scenes
 
 
-def _thickness(args):
+def thickness_argument(args):
     if args.thickness_cm is not None:
         from mjcplan.contact.crust import COMPILED_MARGIN
 
@@ -24,7 +24,7 @@ def _thickness(args):
         raise ParameterError(f"--thickness must be 'dynamic' or metres (e.g. 0.015), got {args.thickness!r}") from None
 
 
-def _check_planning_args(args) -> None:
+def check_planning_args(args) -> None:
     """Every planning argument, before any work (argparse has made them ints and floats already)."""
     if args.seed < 0:
         raise ParameterError(f"--seed must be an integer >= 0, got {args.seed}")
@@ -34,10 +34,10 @@ def _check_planning_args(args) -> None:
         raise ParameterError(f"--max-time must be a finite number of seconds > 0, got {args.max_time}")
     from mjcplan.planning.request import check_thickness_mode
 
-    check_thickness_mode(_thickness(args))
+    check_thickness_mode(thickness_argument(args))
 
 
-def _check_grip_force(args) -> None:
+def check_grip_force(args) -> None:
     if args.grip_force is not None and not (np.isfinite(args.grip_force) and args.grip_force > 0):
         raise ParameterError(f"--grip-force must be a positive force in N, got {args.grip_force}")
 
@@ -45,7 +45,7 @@ def _check_grip_force(args) -> None:
 NO_COMPARISON = "none"  # run --remove none: no replay without a support
 
 
-def _comparison_body(scene, name) -> str | None:
+def comparison_body(scene, name) -> str | None:
     """The body run's comparison removes: ``name``, or the body named ``table`` when none was given; None
     for ``--remove none``. Checked before any planning."""
     if name is None:
@@ -56,22 +56,22 @@ def _comparison_body(scene, name) -> str | None:
         return "table"
     if name == NO_COMPARISON and NO_COMPARISON not in scene.removable_bodies:
         return None
-    _check_removable(scene, [name])
+    check_removable(scene, [name])
     return name
 
 
-def _check_removable(scene, names) -> None:
+def check_removable(scene, names) -> None:
     for name in names:
         if name not in scene.removable_bodies:
             raise ParameterError(f"--remove {name}: not an environment body of {scene.name}; its environment bodies "
                                  f"are {', '.join(scene.removable_bodies) or 'none'}")
 
 
-def _parent(path: Path) -> Path:
+def parent_folder(path: Path) -> Path:
     return path.parent if str(path.parent) else Path(".")
 
 
-def _writable_dir(folder: Path) -> Path:
+def writable_dir(folder: Path) -> Path:
     try:
         folder.mkdir(parents=True, exist_ok=True)
         probe = folder / f".mjcplan-{os.getpid()}.probe"
@@ -82,7 +82,7 @@ def _writable_dir(folder: Path) -> Path:
     return folder
 
 
-def _planning_args(p):
+def add_planning_args(p):
     p.add_argument("--thickness", default="dynamic", help="crust thickness in m, or 'dynamic' (default)")
     p.add_argument("--thickness-cm", type=float, default=None, help="crust thickness in cm (overrides --thickness)")
     p.add_argument("--sampler", default="project", choices=["project", "uniform"])
@@ -92,7 +92,7 @@ def _planning_args(p):
     p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
 
 
-def _saved_scene(scene_path, scene_name):
+def saved_scene(scene_path, scene_name):
     """The scene of a plan file or a log: its recorded path, or the built-in task of that name when the
     file was written on another machine or by another install (the path is then gone)."""
     from mjcplan.scene import load_scene
@@ -104,17 +104,17 @@ def _saved_scene(scene_path, scene_name):
     return load_scene(scene_path or scene_name)
 
 
-def _plan_and_scene(path):
+def plan_and_scene(path):
     """A plan file and the scene it was planned in (checked: see mjcplan.files.planfile.check_scene)."""
     from mjcplan.files.planfile import check_scene, load_plan
 
     result, scene_path = load_plan(path)
-    scene = _saved_scene(scene_path, result.scene_name)
+    scene = saved_scene(scene_path, result.scene_name)
     check_scene(result, scene, path)
     return result, scene
 
 
-def _grasp_args(p):
+def add_grasp_args(p):
     p.add_argument("--grasp", default="friction", choices=["friction", "weld"],
                    help="how the hand holds the object in the replay: the fingers by friction (default) or a weld (idealisation)")
     p.add_argument("--grip-force", type=float, default=None, help="grip force per pad in N (default: the robot MJCF's, 30 N)")

@@ -7,8 +7,8 @@ import os
 import sys
 from mjcplan.atomic import exit_code, signals_as_interrupt
 from mjcplan.errors import MjcplanError, ParameterError
-from mjcplan.cli.progress import _configure_logging
-from mjcplan.cli.arguments import _grasp_args, _planning_args
+from mjcplan.cli.progress import configure_logging
+from mjcplan.cli.arguments import add_grasp_args, add_planning_args
 from mjcplan.cli.viewing import cmd_bench, cmd_inspect, cmd_render, cmd_render_scenes, cmd_view
 from mjcplan.cli.planning import DEFAULT_SCENE, cmd_check, cmd_plan, cmd_replay, cmd_run, cmd_scenes
 
@@ -52,23 +52,23 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", parents=[common], help="plan, optimise, replay with and without the table")
     run.add_argument("scene", help=SCENE_HELP)
     for p in (demo, run):
-        _planning_args(p)
+        add_planning_args(p)
         p.add_argument("--out", default="logs", help="folder for the plan file and the two logs (default logs/)")
         p.add_argument("--remove", default=None,
                        help="the supporting body the comparison removes (default: the body named table; a scene "
                             "without one must name it) or 'none': no comparison")
         p.add_argument("--torque-limits", default="reported", choices=["reported", "enforced"])
-        _grasp_args(p)
+        add_grasp_args(p)
     plan = sub.add_parser("plan", parents=[common], help="plan only, to a plan file")
     plan.add_argument("scene", help=SCENE_HELP)
-    _planning_args(plan)
+    add_planning_args(plan)
     plan.add_argument("--out", default=None, help="plan file to write (.npz; default logs/SCENE.plan.npz)")
     replay = sub.add_parser("replay", parents=[common], help="replay a plan file in physics")
     replay.add_argument("plan")
     replay.add_argument("--remove", action="append", help="environment body to remove (repeatable)")
     replay.add_argument("--torque-limits", default="reported", choices=["reported", "enforced"])
     replay.add_argument("--trajectory", default="optimised", choices=["optimised", "sequential"])
-    _grasp_args(replay)
+    add_grasp_args(replay)
     replay.add_argument("--log", default=None, help="MCAP log to write")
     replay.add_argument("--json", action="store_true")
     inspect = sub.add_parser("inspect", parents=[common], help="summarise MCAP logs, plot, export CSV")
@@ -96,7 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("which", choices=["thickness", "components"])
     view = sub.add_parser("view", help="dm_control's viewer on a scene (planned first) or a plan file, the plan driving")
     view.add_argument("source", help="scene .xml or plan .npz")
-    _grasp_args(view)
+    add_grasp_args(view)
     return parser
 
 
@@ -105,7 +105,7 @@ def _dispatch(argv) -> int:
     args, rest = parser.parse_known_args(argv)
     if args.command != "bench" and rest:
         parser.parse_args(argv)  # the one-line error for what is not understood
-    _configure_logging(args.verbose, args.quiet)
+    configure_logging(args.verbose, args.quiet)
     if args.command == "bench":
         return cmd_bench(args, rest)
     if args.command == "demo":

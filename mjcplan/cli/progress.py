@@ -12,7 +12,7 @@ logger = logging.getLogger("mjcplan")
 _QUIET = False  # -q: no progress bars
 
 
-def _bar(total, desc, enabled, **options):
+def progress_bar(total, desc, enabled, **options):
     try:
         from tqdm import tqdm
     except ImportError:
@@ -43,7 +43,7 @@ class _Format(logging.Formatter):
         return f"{record.name}: {level}{record.getMessage()}"
 
 
-def _configure_logging(verbose: int, quiet: bool) -> None:
+def configure_logging(verbose: int, quiet: bool) -> None:
     """-q: errors only; default: warnings; -v: info (grasp loop, stages); -vv: debug (every grasp checked)."""
     global _QUIET
     _QUIET = quiet
@@ -56,7 +56,7 @@ def _configure_logging(verbose: int, quiet: bool) -> None:
     logger.setLevel(logging.DEBUG)  # the planning bar follows the debug-level stage records too
 
 
-class _PlanningProgress(logging.Handler):
+class PlanningProgress(logging.Handler):
     """The planning bar: the time budget used (s of --max-time), the stage in its text (grasp filtering k/n,
     grasp i/n object motion or robot motion, from the library's records marked ``mjcplan_stage``) and the
     RRT's iterations and nodes."""
@@ -64,7 +64,7 @@ class _PlanningProgress(logging.Handler):
     def __init__(self, budget: float, enabled: bool):
         super().__init__(logging.DEBUG)
         self.start = time.perf_counter()
-        self.bar = _bar(budget, "planning", enabled, bar_format="{desc}: {bar} {n:.1f}/{total:.0f} s{postfix}")
+        self.bar = progress_bar(budget, "planning", enabled, bar_format="{desc}: {bar} {n:.1f}/{total:.0f} s{postfix}")
         if self.bar is not None and not self.bar.disable:
             logger.addHandler(self)
         else:

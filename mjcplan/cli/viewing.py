@@ -10,7 +10,7 @@ import numpy as np
 from mjcplan.atomic import check_output
 from mjcplan.errors import MjcplanError, ParameterError
 from mjcplan.tasks import builtin_scenes
-from mjcplan.cli.arguments import _parent, _plan_and_scene, _saved_scene, _writable_dir
+from mjcplan.cli.arguments import parent_folder, plan_and_scene, saved_scene, writable_dir
 from mjcplan.cli.planning import ROOT
 
 
@@ -22,7 +22,7 @@ def cmd_inspect(args) -> int:
     outputs = [check_output(Path(output), flag) for output, flag in ((args.plot, "--plot"), (args.csv, "--csv")) if output]
     summaries = [inspection.summarise(p) for p in args.logs]
     for output in outputs:
-        _writable_dir(_parent(output))
+        writable_dir(parent_folder(output))
     if args.plot:
         inspection.plot(args.logs, args.plot)
     if args.csv:
@@ -54,12 +54,12 @@ def cmd_render(args) -> int:
             import imageio_ffmpeg  # noqa: F401
         except ImportError:
             raise MjcplanError("an .mp4 needs the video extra: pip install -e '.[video]' (or write a .png filmstrip)") from None
-    _writable_dir(out.parent if str(out.parent) else Path("."))
+    writable_dir(out.parent if str(out.parent) else Path("."))
     if source.suffix == ".mcap":
         from mjcplan.files.logfile import read_log
 
         metadata, messages, _ = read_log(source)
-        scene = _saved_scene(metadata.get("scene_path"), metadata.get("scene"))
+        scene = saved_scene(metadata.get("scene_path"), metadata.get("scene"))
         if metadata.get("scene_fingerprint", scene.fingerprint) != scene.fingerprint:
             raise MjcplanError(f"{source} was replayed in another scene than {scene.path} (edited since?): replay the plan again")
         qpos_list = []
@@ -71,7 +71,7 @@ def cmd_render(args) -> int:
             qpos[scene.object.qpos_adr : scene.object.qpos_adr + 7] = [p["x"], p["y"], p["z"], o["w"], o["x"], o["y"], o["z"]]
             qpos_list.append(qpos)
     else:
-        result, scene = _plan_and_scene(source)
+        result, scene = plan_and_scene(source)
         if result.robot_trajectory is None:
             raise MjcplanError("the plan file has no robot trajectory to render")
         qpos_list = list(result.robot_trajectory.qpos)
@@ -102,7 +102,7 @@ def cmd_render_scenes(args) -> int:
     from mjcplan.files.render import filmstrip, render_qpos, save_png
     from mjcplan.scene import load_scene
 
-    folder = _writable_dir(Path(args.out))  # never into the checkout unless asked: --out mjcf/images
+    folder = writable_dir(Path(args.out))  # never into the checkout unless asked: --out mjcf/images
     for name in builtin_scenes():
         scene = load_scene(name)
         qs = []
@@ -136,12 +136,23 @@ def cmd_bench(args, rest) -> int:
     if not (ROOT / "benchmarks" / "thickness_table.py").is_file():
         raise MjcplanError("mjcplan bench needs the source checkout (its benchmarks/ folder; cluster workers need only "
                            "the package): run it from a clone installed with pip install -e .")
-    sys.path.insert(0, str(ROOT))
-    if args.which == "thickness":
-        from benchmarks.thickness_table import main as bench_main
-    else:
-        from benchmarks.components import main as bench_main
-    return bench_main(rest)
+    module = "thickness_table" if args.which == "thickness" else "components"
+    return _checkout_benchmarks(module).main(rest)
+
+
+def _checkout_benchmarks(module: str):
+    """The checkout's ``benchmarks.<module>``, imported from its folder (``sys.path`` untouched)."""
+    import importlib
+    import importlib.util
+
+    if "benchmarks" not in sys.modules:
+        folder = ROOT / "benchmarks"
+        spec = importlib.util.spec_from_file_location("benchmarks", folder / "__init__.py",
+                                                      submodule_search_locations=[str(folder)])
+        package = importlib.util.module_from_spec(spec)
+        sys.modules["benchmarks"] = package
+        spec.loader.exec_module(package)
+    return importlib.import_module(f"benchmarks.{module}")
 
 
 def cmd_view(args) -> int:

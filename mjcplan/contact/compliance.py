@@ -1,4 +1,4 @@
-"""Crust thickness from the mobile base's mechanical compliance (paper Sec. IV.A, GUIDE §3).
+"""Crust thickness from the mobile base's mechanical compliance (paper Sec. IV.A, docs/design.md §4).
 
 The base is modelled as two orthogonal virtual hinges at floor level under its centre, with ranges
 δθx, δθy (0.5° and 0.859°, MJCF ``compliance_range_x/y``). Deflecting both to their range moves a TCP at

@@ -1,4 +1,4 @@
-"""The crust contact model (paper Sec. IV.A, Fig. 3; GUIDE §3).
+"""The crust contact model (paper Sec. IV.A, Fig. 3; docs/design.md §3).
 
 M_o is the object model, M_e = M_o grown by the thickness t (the Minkowski sum with a ball of radius t).
 For an object pose:

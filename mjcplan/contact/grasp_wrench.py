@@ -163,7 +163,7 @@ def _grasp_model(grip, friction, half_size, width, centre, depth, facets) -> Gra
 
 
 @functools.lru_cache(maxsize=256)
-def _grasp_rows(grasp: GraspWrenchModel, nlam: int):
+def grasp_rows(grasp: GraspWrenchModel, nlam: int):
     """The constant parts of the grasp QP's constraints for ``nlam`` support edges, as one matrix: the 10
     equality rows (their [I 0 0] rows 0-2 and 6-8 and the grip row 9 filled), then the 8k facet rows; and
     the equalities' right-hand side with the grip 2F. Copied before use."""

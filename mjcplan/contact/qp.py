@@ -30,7 +30,7 @@ SOLVER_OPTIONS = {
 
 
 @functools.lru_cache(maxsize=256)
-def _hessian(nvar: int) -> np.ndarray:
+def qp_hessian(nvar: int) -> np.ndarray:
     """diag(1, 1, 1, ε ... ε): the objective's Hessian, the same for every call of a size. Shared between
     calls, so never modified (daqp needs a writable buffer, so it is not frozen)."""
     diagonal = np.full(nvar, REGULARISER)
@@ -39,7 +39,7 @@ def _hessian(nvar: int) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=256)
-def _linear_and_bounds(nvar: int, nlam: int):
+def qp_linear_and_bounds(nvar: int, nlam: int):
     """q = 0 and the bounds: λ ≥ 0, pad normals N_c ≥ 0, F_h and shears free. Shared, never modified."""
     lb = np.full(nvar, -np.inf)
     ub = np.full(nvar, np.inf)
@@ -52,7 +52,7 @@ def _linear_and_bounds(nvar: int, nlam: int):
 def _daqp_bounds(nvar: int, nlam: int, neq: int, nineq: int):
     """daqp's ``bupper``/``blower``/``sense`` for the layout: the variable bounds, then the equality rows
     (their values filled per call), then the inequalities ``≤ 0``. Shared, never modified."""
-    _, lb, ub = _linear_and_bounds(nvar, nlam)
+    _, lb, ub = qp_linear_and_bounds(nvar, nlam)
     upper = np.concatenate([np.minimum(ub, 1e30), np.zeros(neq + nineq)])
     lower = np.concatenate([np.maximum(lb, -1e30), np.zeros(neq), np.full(nineq, -1e30)])
     sense = np.zeros(len(upper), dtype=np.intc)
@@ -67,11 +67,11 @@ def _solve_daqp(P, rows, b, nvar, nlam, **settings):
     upper, lower = upper.copy(), lower.copy()
     upper[nvar : nvar + len(b)] = b
     lower[nvar : nvar + len(b)] = b
-    x, _, exitflag, _ = daqp.solve(P, _linear_and_bounds(nvar, nlam)[0], rows, upper, lower, sense, **settings)
+    x, _, exitflag, _ = daqp.solve(P, qp_linear_and_bounds(nvar, nlam)[0], rows, upper, lower, sense, **settings)
     return (x if exitflag > 0 else None), exitflag
 
 
-def _solve(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver):
+def solve_qp(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver):
     """x, or None when infeasible or undecided."""
     if solver != "daqp":
         return _solve_qpsolvers(P, q, A, b, G, lb, ub, solver)

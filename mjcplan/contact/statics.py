@@ -60,10 +60,10 @@ from mjcplan.contact.contacts import ContactSet
 from mjcplan.errors import ParameterError
 from mjcplan.poses import as_pose, compose, rotation, transform_points
 from mjcplan.scene import GRAVITY, Scene
-from mjcplan.contact.grasp_wrench import DEFAULT_FACETS, GraspWrenchModel, PAD_VARIABLES, _grasp_rows
-from mjcplan.contact.qp import _hessian, _linear_and_bounds, _solve
+from mjcplan.contact.grasp_wrench import DEFAULT_FACETS, GraspWrenchModel, PAD_VARIABLES, grasp_rows
+from mjcplan.contact.qp import qp_hessian, qp_linear_and_bounds, solve_qp
 RESIDUAL_TOLERANCE = 1e-6
-DEFAULT_FRICTION = 0.5  # the lab's value in a related heavy-plate paper (GUIDE §3)
+DEFAULT_FRICTION = 0.5  # the lab's value in a related heavy-plate paper (docs/design.md §5)
 NO_EQUILIBRIUM = "no equilibrium: the contacts and a point force at the hand cannot balance the weight"
 GRASP_LIMIT = "the grasp cannot transmit the wrench the balance needs"
 # HandForceResult.limit: the kind of an infeasible result, for callers to decide on (never on the text).
@@ -167,9 +167,9 @@ def solve_hand_force(
                                        grasp, tcp_rotation)
     nvar = rows.shape[1]
     A, G = rows[: len(b)], rows[len(b) :]  # equalities; the pads' facet inequalities G x ≤ 0
-    P = _hessian(nvar)
-    q, lb, ub = _linear_and_bounds(nvar, nlam)
-    x = _solve(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver)
+    P = qp_hessian(nvar)
+    q, lb, ub = qp_linear_and_bounds(nvar, nlam)
+    x = solve_qp(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver)
     infeasible = NO_EQUILIBRIUM if grasp is None else GRASP_LIMIT
     if x is None or not np.isfinite(x).all():
         return _infeasible(n, infeasible, solver)
@@ -223,7 +223,7 @@ def _equilibrium_rows(weight, com, contacts, hand_point, mu, facets, sliding_dir
         rows[0, 0] = rows[1, 1] = rows[2, 2] = 1.0
         b = np.array([0.0, 0.0, weight, 0.0, 0.0, 0.0])
     else:
-        rows, b = _grasp_rows(grasp, nlam)
+        rows, b = grasp_rows(grasp, nlam)
         rows, b = rows.copy(), b.copy()
         b[2] = weight
         R = np.asarray(tcp_rotation, dtype=float)

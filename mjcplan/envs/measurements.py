@@ -15,7 +15,7 @@ from mjcplan.poses import rotation_angle
 from mjcplan.bodies import COMPLIANCE_JOINTS
 from mjcplan.scene import GRAVITY, Scene
 
-# The verdict's clauses (the issue's numbers): where the object must be, how far it may move in the hand,
+# The verdict's clauses (docs/design.md §9): where the object must be, how far it may move in the hand,
 # and how far over the payload a measured (noisy, dynamic) hand force may go.
 GOAL_POSITION_TOLERANCE = 0.02  # m
 GOAL_ROTATION_TOLERANCE = np.radians(5.0)
@@ -108,6 +108,23 @@ class ReplayReport:
     @property
     def ok(self) -> bool:
         return not self.failures
+
+    def to_dict(self) -> dict:
+        """The report as JSON-ready values, rounded to what the measurement resolves (the CLI's ``--json``,
+        the replay benchmark's rows)."""
+        return {"variant": self.variant, "torque_limits": self.torque_limits_mode, "grasp_model": self.grasp_model,
+                "grip_force": None if np.isnan(self.grip_force) else self.grip_force, "verdict": self.verdict,
+                "ok": self.ok, "failures": list(self.failures),
+                "within_limits": self.within_limits, "peak_torque_ratio": self.peak_torque_ratio.round(4).tolist(),
+                "peak_torque": self.peak_torque.round(3).tolist(), "peak_hand_force": round(self.peak_hand_force, 3),
+                "peak_hand_force_predicted": round(self.peak_hand_force_predicted, 3),
+                "goal_position_error": round(self.goal_position_error, 5), "goal_rotation_error": round(self.goal_rotation_error, 5),
+                "rest_position_error": round(self.rest_position_error, 5), "rest_rotation_error": round(self.rest_rotation_error, 5),
+                "hand_force_after_release": round(self.hand_force_after_release, 3),
+                "in_hand_slip": round(self.in_hand_slip, 5), "in_hand_rotation": round(self.in_hand_rotation, 5),
+                "grasp_offset": round(self.grasp_offset, 5), "grasp_offset_rotation": round(self.grasp_offset_rotation, 5),
+                "peak_grasp_wrench": self.peak_grasp_wrench.round(3).tolist(),
+                "realtime_factor": round(self.realtime_factor, 1), "log": self.log_path}
 
     @property
     def verdict(self) -> str:

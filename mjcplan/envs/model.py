@@ -98,7 +98,7 @@ def _add_observation_sensors(spec: mujoco.MjSpec) -> None:
                     intprm=[found_and_force, netforce, 1])
 
 
-def _set_weld(model: mujoco.MjModel, data: mujoco.MjData, eq: int) -> None:
+def set_weld(model: mujoco.MjModel, data: mujoco.MjData, eq: int) -> None:
     """Weld relpose = the object's pose in the gripper frame, as it is in ``data`` now."""
     b1, b2 = model.eq_obj1id[eq], model.eq_obj2id[eq]
     relative = compose(inverse(np.concatenate([data.xpos[b1], data.xquat[b1]])), np.concatenate([data.xpos[b2], data.xquat[b2]]))
@@ -108,7 +108,7 @@ def _set_weld(model: mujoco.MjModel, data: mujoco.MjData, eq: int) -> None:
     model.eq_data[eq, 10] = 1.0  # torque scale
 
 
-def _as_slice(indices):
+def as_slice(indices):
     """A slice where the indices are consecutive (numpy copies slices several times faster than index lists)."""
     indices = np.asarray(indices)
     if len(indices) and np.array_equal(indices, np.arange(indices[0], indices[0] + len(indices))):

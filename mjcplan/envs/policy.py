@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 from mjcplan.errors import ParameterError
 from mjcplan.scene import Scene
-from mjcplan.envs.model import ARM, GRASP_MODELS, JOINT_NAMES, _as_slice
+from mjcplan.envs.model import ARM, GRASP_MODELS, JOINT_NAMES, as_slice
 from mjcplan.envs.schedule import (
     FINGER_CLEARANCE, ReplayTiming, back_off_configuration, back_off_distance,
     back_off_duration, hermite, knot_velocities, smoothstep,
@@ -76,10 +76,10 @@ class PlanPolicy:
         self.data.qpos[:] = scene.start_qpos
         model = self.model
         joints = [model.joint(j).id for j in JOINT_NAMES]
-        self._robot_q = _as_slice(model.jnt_qposadr[joints])
-        self._robot_v = _as_slice(model.jnt_dofadr[joints])
+        self._robot_q = as_slice(model.jnt_qposadr[joints])
+        self._robot_v = as_slice(model.jnt_dofadr[joints])
         self.arm_q, self.base_q = robot.arm_qpos_adr, robot.base_qpos_adr
-        self.arm_v = _as_slice(robot.arm_dof_adr)
+        self.arm_v = as_slice(robot.arm_dof_adr)
         self.tcp = robot.tcp_site
         self.jac = np.zeros((6, model.nv))
         self.bias = np.zeros(model.nv)

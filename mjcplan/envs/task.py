@@ -1,4 +1,4 @@
-"""The tasks as dm_control environments, and the plan as a policy (issue #18).
+"""The tasks as dm_control environments, and the plan as a policy.
 
 ``env = load(scene)`` is a ``dm_control.rl.control.Environment`` (the ``dm_env`` interface) over the replay's
 physics (:func:`build_physics_model`: one model, built one way); ``PlanPolicy(scene, plan)`` is the replay's
@@ -66,7 +66,7 @@ from mjcplan.errors import ParameterError
 from mjcplan.poses import quat_angle
 from mjcplan.bodies import ARM_JOINTS
 from mjcplan.scene import Scene, load_scene
-from mjcplan.envs.model import ACTION_NAMES, JOINT_NAMES, OBSERVATION_SHAPES, _set_weld, build_physics_model
+from mjcplan.envs.model import ACTION_NAMES, JOINT_NAMES, OBSERVATION_SHAPES, set_weld, build_physics_model
 HINGE_SETTLE_ITERATIONS = 4
 DROP_HEIGHT = 0.1  # m below the lower of the object's start and goal heights: dropped
 SLIP_ROTATION_LENGTH = 0.1  # m/rad: 3 deg of in-hand turn weigh as 5 mm of travel (the verdict's 5 mm / 3 deg)
@@ -216,7 +216,7 @@ class ManipulationTask(control.Task):
             if attach != self.attached:
                 model, data = physics.model.ptr, physics.data.ptr
                 if attach:
-                    _set_weld(model, data, self.weld)
+                    set_weld(model, data, self.weld)
                 data.eq_active[self.weld] = int(attach)
                 self.attached = attach
                 mujoco.mj_step1(model, data)  # the coming step's constraints, with the weld as it is now

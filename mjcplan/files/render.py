@@ -5,6 +5,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from mjcplan.planning.check import SceneCheck
+from mjcplan.scene import Scene
+
 
 def _camera(lookat, distance=3.2, azimuth=-60.0, elevation=-22.0):
     cam = mujoco.MjvCamera()
@@ -83,3 +86,19 @@ def render_grasps(scene, checks, pose, qpos, lookat, width=800, height=600, **ca
             mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.004, tcp[:3] - 0.06 * approach, tcp[:3])
             user.ngeom += 1
         return renderer.render().copy()
+
+
+def render_check(scene: Scene, check: SceneCheck, width: int = 640, height: int = 480) -> np.ndarray:
+    """The start and the goal side by side, every grasp drawn at its pose coloured by its outcome there."""
+    size = float(np.max(scene.object.mesh.extents))
+    frames = []
+    for index, pose in enumerate((scene.start_pose, scene.goal_pose)):
+        qpos = scene.start_qpos.copy()
+        qpos[scene.object.qpos_adr : scene.object.qpos_adr + 7] = pose
+        checks = [(grasp, outcome[index].status) for grasp, *outcome in check.outcomes]
+        # From beyond the object, looking back towards the robot (which then hides nothing), 30 deg to one side.
+        away = pose[:2] - np.array([np.clip(pose[0], *scene.robot.base_range), 0.0])
+        azimuth = np.degrees(np.arctan2(-away[1], -away[0])) + 30.0 if np.linalg.norm(away) > 1e-6 else 60.0
+        frames.append(render_grasps(scene, checks, pose, qpos, pose[:3], width=width, height=height,
+                                    distance=max(1.2, 1.6 * size), azimuth=azimuth, elevation=-40))
+    return filmstrip(frames)

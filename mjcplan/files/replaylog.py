@@ -1,4 +1,4 @@
-"""MCAP logs of a replay (GUIDE §4): JSON messages, every channel with a complete JSON schema. The
+"""MCAP logs of a replay (docs/design.md §10): JSON messages, every channel with a complete JSON schema. The
 ``foxglove.*`` channels carry Foxglove's official schemas (:mod:`mjcplan.foxglove_schemas`, verbatim), so
 Foxglove's panels show them without set-up.
 
@@ -40,7 +40,7 @@ import numpy as np
 from mjcplan.poses import rotation_angle
 from mjcplan.bodies import OBJECT_BODY, body_geoms, environment_geoms, robot_bodies
 from mjcplan.files.logfile import LogWriter, pose_dict, quat_wxyz, stamp, vec3
-from mjcplan.files.scene_entities import FORCE_SCALE, HAND_COLOUR, SUPPORT_COLOUR, _arrow, entity, geom_primitives
+from mjcplan.files.scene_entities import FORCE_SCALE, HAND_COLOUR, SUPPORT_COLOUR, force_arrow, entity, geom_primitives
 
 
 # --- The replay's channels --------------------------------------------------------------------------------------
@@ -179,8 +179,8 @@ class ReplayLogger:
         self.samples += 1
         if (self.samples - 1) % SCENE_EVERY:
             return  # the 3D scene at a fifth of the log rate: the geometry follows /tf in between
-        support = [a for a in (_arrow(p, f, SUPPORT_COLOUR) for p, f in zip(points, forces)) if a is not None]
-        hand = _arrow(data.site_xpos[self.tcp], sample.hand_force, HAND_COLOUR)
+        support = [a for a in (force_arrow(p, f, SUPPORT_COLOUR) for p, f in zip(points, forces)) if a is not None]
+        hand = force_arrow(data.site_xpos[self.tcp], sample.hand_force, HAND_COLOUR)
         arrows = writer.dumps("/scene", [
             entity(ts, "world", "support_forces", False, {"scale": f"{FORCE_SCALE} m/N"}, arrows=support),
             entity(ts, "world", "hand_force", False, {"scale": f"{FORCE_SCALE} m/N"}, arrows=[hand] if hand else [])])

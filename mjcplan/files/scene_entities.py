@@ -93,7 +93,7 @@ def x_onto(direction) -> np.ndarray:
     return quat
 
 
-def _arrow(origin, force, rgba, scale: float = FORCE_SCALE) -> dict | None:
+def force_arrow(origin, force, rgba, scale: float = FORCE_SCALE) -> dict | None:
     """A Foxglove arrow from ``origin`` along ``force`` (``scale`` m per N); None below :data:`MIN_ARROW_FORCE`."""
     force = np.asarray(force, dtype=float)
     magnitude = float(np.linalg.norm(force))

@@ -25,9 +25,9 @@ from mjcplan.errors import MjcplanError, ParameterError
 from mjcplan.robot.kinematics import ArmModel
 from mjcplan.poses import compose, make_pose
 from mjcplan.scene import Scene
-from mjcplan.grasping.types import Grasp, GraspSet, _check_deadline
-from mjcplan.grasping.rays import _first_hits, _first_hits_near_first
-from mjcplan.grasping.overlap import _GripperObjectTest
+from mjcplan.grasping.types import Grasp, GraspSet, check_deadline
+from mjcplan.grasping.rays import first_hits, first_hits_near_first
+from mjcplan.grasping.overlap import GripperObjectTest
 from mjcplan.grasping.feasibility import WIDTH_CLEARANCE
 # Annotation costs about 0.12 ms and 25 kB per object face (measured: 16k faces 2.4 s, 99k faces 12.5 s and
 # 2.1 GB); meshes above this are refused with a one-line message that says how to decimate them.
@@ -43,7 +43,7 @@ def _cache_dir() -> Path:
     return Path(os.environ.get("MJCPLAN_CACHE", Path.home() / ".cache" / "mjcplan"))
 
 
-def _gripper_boxes(arm: ArmModel) -> list:
+def gripper_boxes(arm: ArmModel) -> list:
     """(half sizes, pose in the TCP frame) of every gripper geom, fingers open (whatever ``arm``'s are set to)."""
     from mjcplan.poses import inverse
 
@@ -94,7 +94,7 @@ def annotate_grasps(
     params = dict(spacing=spacing, approach_step=approach_step, cone=cone, min_depth=min_depth,
                   target_depth=target_depth, max_depth=max_depth, samples_per_m2=samples_per_m2, seed=seed,
                   opening=scene.robot.gripper_max_opening, clearance=WIDTH_CLEARANCE, version=1)
-    boxes = _gripper_boxes(arm or ArmModel(scene))
+    boxes = gripper_boxes(arm or ArmModel(scene))
     cache = _cache_dir() / f"grasps-{_annotation_key(mesh, params, boxes)}.npz"
     if use_cache and cache.is_file():
         try:
@@ -110,14 +110,14 @@ def annotate_grasps(
             f"{faces * 0.12e-3:.0f} s and {faces * 25e-6:.1f} GB): decimate it to at most {max_faces} faces, e.g. "
             f"trimesh's mesh.simplify_quadric_decimation(face_count={max_faces}) (pip install fast-simplification) or "
             "Blender's Decimate modifier")
-    _check_deadline(deadline, "annotation")
+    check_deadline(deadline, "annotation")
     max_width = scene.robot.gripper_max_opening - 2 * WIDTH_CLEARANCE
     points, closing, widths, infeasible_width = _antipodal_pairs(mesh, params, max_width, deadline)
     centres, axes, approaches, depths, widths = _best_per_bin(mesh, points, closing, widths, params, deadline)
     # The gripper's own geometry only for the bins' winners (the expensive test).
-    _check_deadline(deadline, "annotation")
+    check_deadline(deadline, "annotation")
     tcps, rots = _winner_frames(centres, axes, approaches)
-    cut = _GripperObjectTest(scene, boxes).cuts(tcps, rots)
+    cut = GripperObjectTest(scene, boxes).cuts(tcps, rots)
     kept = [(tcp.copy(), width, depth) for tcp, width, depth, out in zip(tcps, widths.tolist(), depths.tolist(), cut) if not out]
     grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(kept)]
     if use_cache:
@@ -171,7 +171,7 @@ def _antipodal_pairs(mesh: trimesh.Trimesh, params: dict, max_width: float, dead
     points, faces = trimesh.sample.sample_surface(mesh, count, seed=int(rng.integers(2**31)))
     normals = mesh.face_normals[faces]
     origins = points - normals * 1e-6
-    hit_points, ray_ids, hit_faces = _first_hits_near_first(mesh, origins, -normals, deadline, max_width + 1e-3)
+    hit_points, ray_ids, hit_faces = first_hits_near_first(mesh, origins, -normals, deadline, max_width + 1e-3)
     widths = np.full(count, np.inf)
     opposite = np.zeros((count, 3))
     widths[ray_ids] = np.linalg.norm(hit_points - points[ray_ids], axis=1)
@@ -201,7 +201,7 @@ def _best_per_bin(mesh: trimesh.Trimesh, points, closing, widths, params: dict, 
     approaches = (np.cos(theta)[None, :, None] * u0[:, None, :] + np.sin(theta)[None, :, None] * u1[:, None, :]).reshape(-1, 3)
     ray_centres = np.repeat(centres, steps, axis=0)
     # Only depths up to max_depth are kept: the rays' hits beyond it need not be the first (1 mm to spare).
-    exits, exit_ray, _ = _first_hits(mesh, ray_centres, -approaches, deadline, need_faces=False,
+    exits, exit_ray, _ = first_hits(mesh, ray_centres, -approaches, deadline, need_faces=False,
                                      reach=params["max_depth"] + 1e-3)
     depths = np.full(len(ray_centres), np.inf)
     depths[exit_ray] = np.linalg.norm(exits - ray_centres[exit_ray], axis=1)

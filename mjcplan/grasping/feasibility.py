@@ -42,7 +42,7 @@ def reach_possible(scene: Scene, tcp: np.ndarray) -> bool:
 def check_grasp(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel | None = None) -> PoseCheck:
     """Feasibility of ``grasp`` with the object at ``object_pose`` (see the module docstring)."""
     arm = arm or ArmModel(scene)
-    return precheck_grasp(scene, grasp, object_pose, arm) or _ik_check(scene, grasp, object_pose, arm)
+    return precheck_grasp(scene, grasp, object_pose, arm) or ik_check(scene, grasp, object_pose, arm)
 
 
 def precheck_grasp(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel) -> PoseCheck | None:
@@ -79,7 +79,7 @@ def precheck_grasps(scene: Scene, grasps: list, object_pose: np.ndarray, arm: Ar
     return checks
 
 
-def _ik_check(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel) -> PoseCheck:
+def ik_check(scene: Scene, grasp: Grasp, object_pose: np.ndarray, arm: ArmModel) -> PoseCheck:
     """The expensive half of :func:`check_grasp`: IK from three seeds, then the robot's collisions."""
     tcp = grasp.tcp_pose(object_pose)
     arm.set_fingers(grasp.width + 2 * WIDTH_CLEARANCE)

@@ -10,7 +10,7 @@ from mjcplan.poses import rotation
 from mjcplan.scene import Scene
 
 
-def _boxes_overlap(ca, RA, a, cb, RB, b, parallel_slack: float = 1e-6) -> np.ndarray:
+def boxes_overlap(ca, RA, a, cb, RB, b, parallel_slack: float = 1e-6) -> np.ndarray:
     """Whether boxes A and B overlap, for whole arrays of pairs at once: centres (..., 3), axes as the
     columns of (..., 3, 3), half sizes (..., 3). The separating-axis test of Gottschalk, Lin and Manocha
     ("OBBTree", SIGGRAPH 1996): the 3 + 3 face normals and the 9 edge cross products. For the edge axes
@@ -40,9 +40,9 @@ def _boxes_overlap(ca, RA, a, cb, RB, b, parallel_slack: float = 1e-6) -> np.nda
     return ~apart.reshape(shape)
 
 
-class _GripperObjectTest:
+class GripperObjectTest:
     """Whether the open gripper at TCP poses (object frame) cuts the object: its boxes against the object's
-    box geoms by :func:`_boxes_overlap`, all poses at once; against any other geom by FCL, one at a time."""
+    box geoms by :func:`boxes_overlap`, all poses at once; against any other geom by FCL, one at a time."""
 
     def __init__(self, scene: Scene, boxes: list):
         model = scene.model
@@ -69,7 +69,7 @@ class _GripperObjectTest:
         axes = rots[:, None] @ self.local_rot[None]  # (n, boxes, 3, 3)
         hit = np.zeros(len(tcps), dtype=bool)
         if len(self.part_half):
-            hit = np.any(_boxes_overlap(centres[:, :, None], axes[:, :, None], self.half[None, :, None],
+            hit = np.any(boxes_overlap(centres[:, :, None], axes[:, :, None], self.half[None, :, None],
                                         self.part_pos[None, None], self.part_rot[None, None], self.part_half[None, None]),
                          axis=(1, 2))
         if self.parts:  # the object's other geoms, for the poses the boxes left uncut

@@ -10,7 +10,7 @@ from mjcplan.contact.statics import min_hand_force
 from mjcplan.grasping.types import Grasp
 
 
-def _hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray, next_pose: np.ndarray | None = None) -> float:
+def least_hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray, next_pose: np.ndarray | None = None) -> float:
     """The least hand force at ``pose``; with ``next_pose`` the contacts that slide on the way there have
     kinetic friction (what the grip must overcome when the object is pushed along its support)."""
     from mjcplan.planning.constraints import slip_directions

@@ -40,10 +40,10 @@ import logging
 import numpy as np
 from mjcplan.robot.kinematics import ArmModel
 from mjcplan.scene import Scene
-from mjcplan.grasping.types import FEASIBLE, Grasp, GraspCandidate, GraspReport, PoseCheck, _check_deadline
+from mjcplan.grasping.types import FEASIBLE, Grasp, GraspCandidate, GraspReport, PoseCheck, check_deadline
 from mjcplan.grasping.annotation import annotate_grasps
-from mjcplan.grasping.feasibility import _ik_check, precheck_grasps, reach_possible
-from mjcplan.grasping.probes import _hand_force, probe_motions
+from mjcplan.grasping.feasibility import ik_check, precheck_grasps, reach_possible
+from mjcplan.grasping.probes import least_hand_force, probe_motions
 logger = logging.getLogger(__name__)
 
 
@@ -98,7 +98,7 @@ class LazyCandidates:
         scene = self.scene
         while self._ranked < len(self.grasps):
             grasp = self.grasps[self._ranked]
-            _check_deadline(deadline, f"filtering ({self._ranked} of {len(self.grasps)} grasps ranked)")
+            check_deadline(deadline, f"filtering ({self._ranked} of {len(self.grasps)} grasps ranked)")
             self._ranked += 1
             reach = sum(10.0 for probe, _ in self.probes if not reach_possible(scene, grasp.tcp_position(probe)))
             self._reach.append(reach)
@@ -127,7 +127,7 @@ class LazyCandidates:
             for _ in range(1 if any(self._probe_wins) else len(self.probes) - len(terms)):
                 k = self._next_probe(terms)
                 probe, ahead = self.probes[k]
-                terms = terms + ((k, min(_hand_force(self.scene, grasp, probe, ahead) / self.scene.robot.max_hand_force, 10.0)),)
+                terms = terms + ((k, min(least_hand_force(self.scene, grasp, probe, ahead) / self.scene.robot.max_hand_force, 10.0)),)
             lever = max(term for _, term in terms)
             if len(terms) == len(self.probes):  # the probe that set this grasp's lever is asked first from now on
                 self._probe_wins[max(terms, key=lambda t: t[1])[0]] += 1
@@ -189,7 +189,7 @@ class LazyCandidates:
         candidate is scored. Returns the new bound, or None (rejected, or scored)."""
         scene = self.scene
         if step != "score":
-            check = _ik_check(scene, grasp, scene.start_pose if step == "start" else scene.goal_pose, self.arm)
+            check = ik_check(scene, grasp, scene.start_pose if step == "start" else scene.goal_pose, self.arm)
             if check.status != FEASIBLE:
                 self.rejected.append((grasp, step, check))
                 self._final.pop(grasp.index, None)
@@ -202,7 +202,7 @@ class LazyCandidates:
             self._final[grasp.index] = (start, check, posture)
             return posture + lever
         start, goal, posture = self._final.pop(grasp.index)
-        f_start, f_goal = _hand_force(scene, grasp, scene.start_pose), _hand_force(scene, grasp, scene.goal_pose)
+        f_start, f_goal = least_hand_force(scene, grasp, scene.start_pose), least_hand_force(scene, grasp, scene.goal_pose)
         score = posture + lever + (10.0 if not np.isfinite(max(f_start, f_goal)) else 0.0)
         heapq.heappush(self._scored, (score, grasp.index, GraspCandidate(grasp, start, goal, f_start, f_goal, score)))
         return None
@@ -240,7 +240,7 @@ class LazyCandidates:
         while len(self.checked) <= k:
             best = self._scored[0][:2] if self._scored else None
             if self._bounds and (best is None or self._bounds[0][:2] < best):
-                _check_deadline(deadline, f"filtering ({len(self.checked) + len(self._scored)} candidates, "
+                check_deadline(deadline, f"filtering ({len(self.checked) + len(self._scored)} candidates, "
                                 f"{len(self._bounds)} grasps still to check)")
                 self._refine()
             elif best is not None:
@@ -277,9 +277,9 @@ def filter_grasps(scene: Scene, grasps: list | None = None, progress=None, deadl
             progress(len(candidates))
     rejected = []
     for grasp, where, check in sorted(lazy.rejected, key=lambda r: r[0].index):
-        _check_deadline(deadline, "filtering (the rejections' breakdown)")
+        check_deadline(deadline, "filtering (the rejections' breakdown)")
         if grasp.index in lazy._passed_start:  # the full check does IK at the start before any test at the goal
-            start = _ik_check(scene, grasp, scene.start_pose, lazy.arm)
+            start = ik_check(scene, grasp, scene.start_pose, lazy.arm)
             if start.status != FEASIBLE:
                 where, check = "start", start
         rejected.append((grasp, where, check))

@@ -7,7 +7,7 @@ candidate faces. Work is chunked so the planner's deadline is checked between ch
 from __future__ import annotations
 import numpy as np
 import trimesh
-from mjcplan.grasping.types import _check_deadline
+from mjcplan.grasping.types import check_deadline
 
 
 RAY_CHUNK = 4000  # rays per query: about 0.2 s each, so the deadline is checked that often
@@ -78,7 +78,7 @@ def _segment_bounds(origins: np.ndarray, directions: np.ndarray, reach: float, b
     return np.hstack((np.minimum(start, end) - buffer, np.maximum(start, end) + buffer))
 
 
-def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, need_faces: bool = True,
+def first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, need_faces: bool = True,
                           reach: float | None = None):
     """The first hit of every ray, as trimesh's ray query finds it, with its own steps: the candidate faces
     are those whose bounding box meets the ray's (``ray_bounds``, which starts 10 µm along the ray, so
@@ -136,20 +136,20 @@ def _first_hits_all_faces(mesh: trimesh.Trimesh, origins: np.ndarray, directions
     return location[pick], ray[pick], face[pick]
 
 
-def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None,
+def first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None,
                 need_faces: bool = True, reach: float | None = None):
     """trimesh's first hit of every ray (locations (k, 3), ray indices, faces), queried in chunks with the
     deadline checked between them (each ray's hit is independent of the others, so chunks change nothing).
     Without ``need_faces`` the face of a hit two faces tie for may be either (the location is the same).
-    With ``reach`` (m) only hits within it are sure to be the first (:func:`_first_hits_all_faces`); a ray
+    With ``reach`` (m) only hits within it are sure to be the first (:func:`first_hits_all_faces`); a ray
     whose first hit is farther may come back with a later hit or none."""
     points, rays, faces = [np.zeros((0, 3))], [np.zeros(0, dtype=int)], [np.zeros(0, dtype=int)]
     brute = len(mesh.faces) <= BRUTE_FORCE_FACES
     chunk = max(1, BRUTE_FORCE_PAIRS // len(mesh.faces)) if brute else RAY_CHUNK
     for start in range(0, len(origins), chunk):
-        _check_deadline(deadline, "annotation")
+        check_deadline(deadline, "annotation")
         if brute:
-            hit, ray, face = _first_hits_all_faces(mesh, origins[start : start + chunk], directions[start : start + chunk],
+            hit, ray, face = first_hits_all_faces(mesh, origins[start : start + chunk], directions[start : start + chunk],
                                                    need_faces, reach)
         else:
             hit, ray, face = mesh.ray.intersects_location(origins[start : start + chunk],
@@ -160,19 +160,19 @@ def _first_hits(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarr
     return np.concatenate(points), np.concatenate(rays), np.concatenate(faces)
 
 
-def _first_hits_near_first(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None,
+def first_hits_near_first(mesh: trimesh.Trimesh, origins: np.ndarray, directions: np.ndarray, deadline: float | None,
                            reach: float):
-    """:func:`_first_hits` (faces too) of every ray, found in two passes: all rays with only the faces
+    """:func:`first_hits` (faces too) of every ray, found in two passes: all rays with only the faces
     within ``reach`` (m) of their origins, whose hits within ``reach`` are their first; then, in full, only
     the rays without such a hit. Most of an object's rays end within the gripper's reach (across a panel or
     a tatami), so the full query is asked for few. (Above :data:`BRUTE_FORCE_FACES` trimesh's r-tree
     answers every query in full: one pass.)"""
     if len(mesh.faces) > BRUTE_FORCE_FACES:
-        return _first_hits(mesh, origins, directions, deadline)
-    points, rays, faces = _first_hits(mesh, origins, directions, deadline, reach=reach)
+        return first_hits(mesh, origins, directions, deadline)
+    points, rays, faces = first_hits(mesh, origins, directions, deadline, reach=reach)
     near = np.einsum("ij,ij->i", points - origins[rays], directions[rays]) <= reach  # the distance the query compares
     rest = np.setdiff1d(np.arange(len(origins)), rays[near])
-    far_points, far_rays, far_faces = _first_hits(mesh, origins[rest], directions[rest], deadline)
+    far_points, far_rays, far_faces = first_hits(mesh, origins[rest], directions[rest], deadline)
     return (np.concatenate([points[near], far_points]), np.concatenate([rays[near], rest[far_rays]]),
             np.concatenate([faces[near], far_faces]))
 

@@ -20,7 +20,7 @@ class GraspFilteringTimeout(Exception):
     the message says how far it got. The planner turns it into a failed plan with that reason."""
 
 
-def _check_deadline(deadline: float | None, stage: str) -> None:
+def check_deadline(deadline: float | None, stage: str) -> None:
     if deadline is not None and time.perf_counter() > deadline:
         raise GraspFilteringTimeout(f"time limit reached during grasp {stage}: raise max_time (--max-time); a scene's "
                                     "first grasp filtering takes longest, later plans of the same scene reuse it")

@@ -17,7 +17,7 @@
 
 The task can be attempted (:attr:`SceneCheck.ok`) when the start and the goal are both in contact, neither
 penetrates, and some grasp is feasible at both; otherwise :attr:`SceneCheck.reason` says why, in one line.
-:func:`render_check` draws the start and the goal with the grasps coloured by their outcome (the paper's
+:func:`mjcplan.files.render.render_check` draws the start and the goal with the grasps coloured by their outcome (the paper's
 Fig. 5b: green feasible, red collided, yellow unreachable, grey too wide).
 """
 
@@ -304,21 +304,3 @@ def format_check(check: SceneCheck) -> str:
     lines.append(f"FAIL: {check.reason}" if not check.ok else
                  f"OK: the task can be attempted ({check.feasible_both} grasps feasible at both ends)")
     return "\n".join(lines)
-
-
-def render_check(scene: Scene, check: SceneCheck, width: int = 640, height: int = 480) -> np.ndarray:
-    """The start and the goal side by side, every grasp drawn at its pose coloured by its outcome there."""
-    from mjcplan.files.render import filmstrip, render_grasps
-
-    size = float(np.max(scene.object.mesh.extents))
-    frames = []
-    for index, pose in enumerate((scene.start_pose, scene.goal_pose)):
-        qpos = scene.start_qpos.copy()
-        qpos[scene.object.qpos_adr : scene.object.qpos_adr + 7] = pose
-        checks = [(grasp, outcome[index].status) for grasp, *outcome in check.outcomes]
-        # From beyond the object, looking back towards the robot (which then hides nothing), 30 deg to one side.
-        away = pose[:2] - np.array([np.clip(pose[0], *scene.robot.base_range), 0.0])
-        azimuth = np.degrees(np.arctan2(-away[1], -away[0])) + 30.0 if np.linalg.norm(away) > 1e-6 else 60.0
-        frames.append(render_grasps(scene, checks, pose, qpos, pose[:3], width=width, height=height,
-                                    distance=max(1.2, 1.6 * size), azimuth=azimuth, elevation=-40))
-    return filmstrip(frames)

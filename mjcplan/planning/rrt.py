@@ -38,18 +38,16 @@ start's or goal's rejection when one of them is invalid.
 """
 
 from __future__ import annotations
-
 import time
 from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any, Callable, Protocol
-
 import numpy as np
-
 from mjcplan.errors import ParameterError
 from mjcplan.outcomes import RejectionKind, RRTStatus
 from mjcplan.poses import rotation_angle
 from mjcplan.planning.space import PoseSpace
+from mjcplan.planning.tree import SearchTree
 
 
 @dataclass(frozen=True)
@@ -176,48 +174,6 @@ def _edge_valid(a, b, validity, space: PoseSpace, rejections, end_info=None, mot
     return list(zip(poses, infos))
 
 
-class _Tree:
-    """Nodes (poses), parents, and for each node the checked (pose, info) list of the edge into it."""
-
-    def __init__(self, root: np.ndarray, info, forward: bool = True):
-        self.forward = forward  # False: its edges are executed from child to parent (a goal tree)
-        self.nodes = np.zeros((256, 7))
-        self.nodes[0] = root
-        self.parents = [-1]
-        self.edges = [[(root.copy(), info)]]
-        self.count = 1
-
-    def add(self, pose: np.ndarray, parent: int, edge: list) -> int:
-        if self.count == len(self.nodes):
-            self.nodes = np.vstack([self.nodes, np.zeros_like(self.nodes)])
-        self.nodes[self.count] = pose
-        self.parents.append(parent)
-        self.edges.append(edge)
-        self.count += 1
-        return self.count - 1
-
-    def chain(self, node: int) -> list[int]:
-        """Node indices root -> node."""
-        out = []
-        while node >= 0:
-            out.append(node)
-            node = self.parents[node]
-        return out[::-1]
-
-    def segments_from_root(self, node: int) -> list[list]:
-        return [self.edges[i] for i in self.chain(node)]
-
-    def segments_to_root(self, node: int) -> list[list]:
-        """The checked poses from ``node`` back to the root, edge by edge (each edge reversed)."""
-        chain = self.chain(node)[::-1]  # node ... root
-        segments = []
-        for child, parent in zip(chain[:-1], chain[1:]):
-            edge = self.edges[child]
-            parent_entry = self.edges[parent][-1]
-            segments.append(list(reversed(edge[:-1])) + [parent_entry])
-        return segments
-
-
 class RRT:
     """See the module docstring."""
 
@@ -232,7 +188,7 @@ class RRT:
         self.limits = limits
         self.progress = progress
 
-    def _extend(self, tree: _Tree, target: np.ndarray, rng, rejections, steps: int, clock=None):
+    def _extend(self, tree: SearchTree, target: np.ndarray, rng, rejections, steps: int, clock=None):
         """Grow ``tree`` towards ``target`` by up to ``steps`` steps; return the last node added (or -1)
         and whether it reached ``target`` (within the goal tolerance, with a valid last edge). A connect
         (many steps, each an edge of kinetic force checks: 0.2 s on the unload) stops at ``clock``'s
@@ -270,7 +226,7 @@ class RRT:
         return bool(np.linalg.norm(pose[:3] - target[:3]) < s.goal_translation_tolerance
                     and rotation_angle(pose, target) < s.goal_rotation_tolerance)
 
-    def _extend_full(self, tree: _Tree, target: np.ndarray, goal: np.ndarray, rng, rejections, clock=None):
+    def _extend_full(self, tree: SearchTree, target: np.ndarray, goal: np.ndarray, rng, rejections, clock=None):
         """Grow ``tree`` from its node nearest ``target`` towards it step by step until ``target`` is a node
         or a step (its pose or its edge) is invalid; after each new node within the goal tolerance, try the
         edge to ``goal``. Return the last node added (or -1) and whether ``goal`` is now a node. Stops at
@@ -307,7 +263,7 @@ class RRT:
         return last, False
 
     def _search(self, start, start_info, goal, rng, clock, rejections):
-        tree = _Tree(start, start_info)
+        tree = SearchTree(start, start_info)
         full = self.settings.extend == "full"
         iteration = 0
         for iteration in range(1, self.limits.max_iterations + 1):
@@ -330,7 +286,7 @@ class RRT:
     def _search_connect(self, start, start_info, goal, goal_info, rng, clock, rejections):
         """RRT-Connect (Kuffner and LaValle 2000): grow one tree towards a sample, the other greedily
         towards the new node, swap."""
-        trees = [_Tree(start, start_info), _Tree(goal, goal_info, forward=False)]
+        trees = [SearchTree(start, start_info), SearchTree(goal, goal_info, forward=False)]
         iteration = 0
         for iteration in range(1, self.limits.max_iterations + 1):
             if clock.passed():

@@ -38,7 +38,7 @@ from mjcplan.scene import Scene
 # a goal sample 30 % of the time (its ``rand_rate=70``) followed greedily, straight-line steering (position)
 # + slerp (orientation); step sizes and the rest are RRTSettings' defaults (3 cm, 6 deg). Unlike WRS, a random
 # sample gets one step (``extend="step"``): WRS's full extension (``extend="full"``) was measured too and met the
-# issue's Table I criteria no better (paper_fit.md, "WRS's full extension").
+# Table I criteria of paper_fit.md no better (paper_fit.md, "WRS's full extension").
 PAPER_SAMPLER = {"margin": 0.6, "orientation": "axis", "spread": float(np.radians(70.0))}
 PAPER_RRT = {"steer": "linear", "bidirectional": False, "goal_bias": 0.3}
 

@@ -1,0 +1,61 @@
+"""The paper's comparison (Sec. VI.C, the torque plot): the same robot motion replayed with the supporting
+body and without it. With the support the object is held as the user asked (the friction grip by default);
+without it the motion is the same and the object is welded to the hand (docs/design.md §9: the weld is the
+rigid-attachment idealisation, so only the torques differ). :func:`compare_supports` runs both replays and
+its :class:`SupportComparison` gives the verdict ``mjcplan run`` prints.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from mjcplan.envs.measurements import ReplayReport
+from mjcplan.envs.replaying import replay as physics_replay
+
+
+@dataclass(frozen=True)
+class SupportComparison:
+    """The replay with everything (``supported``) and, unless nothing was removed, without ``removed``."""
+
+    supported: ReplayReport
+    unsupported: ReplayReport | None
+    removed: str | None
+
+    @property
+    def ok(self) -> bool:
+        """What the run is judged by: the supported replay's verdict."""
+        return self.supported.ok
+
+    @property
+    def reports(self) -> tuple[ReplayReport, ...]:
+        return (self.supported,) if self.unsupported is None else (self.supported, self.unsupported)
+
+    @property
+    def verdict(self) -> str:
+        """``PASS: ...`` or ``FAIL: ...``: the supported verdict, and the torques without the support."""
+        head = f"{'PASS' if self.ok else 'FAIL'}: "
+        supported = self.supported
+        if self.unsupported is None:
+            return head + f"({supported.grasp_model} grasp) {supported.verdict}; no comparison (--remove none)"
+        # "not r <= 1": a NaN peak (physics that blew up) counts as over, never as within the limits
+        over = [f"joint{j + 1} {r:.2f}x" for j, r in enumerate(self.unsupported.peak_torque_ratio) if not r <= 1.0]
+        return head + (f"with the {self.removed} ({supported.grasp_model} grasp) {supported.verdict}; without it (same "
+                       "motion, weld grasp) " + ("over the torque limits: " + ", ".join(over) if over else "torques within limits"))
+
+    def to_dict(self) -> dict:
+        return {"verdict": self.verdict, "removed": self.removed, "replays": [r.to_dict() for r in self.reports]}
+
+
+def compare_supports(scene, plan, removed: str | None = "table", *, grasp: str = "friction", grip_force: float | None = None,
+                     torque_limits: str = "reported", logs=(None, None), metadata: dict | None = None,
+                     replay: Callable[..., ReplayReport] = physics_replay) -> SupportComparison:
+    """Replay ``plan`` with everything, then (``removed`` not None) without the body ``removed`` with the
+    weld grasp; ``logs``: the two MCAP paths (or None). ``replay``: the replay function to call, with
+    :func:`~mjcplan.envs.replaying.replay`'s keywords (the CLI passes one that shows a progress bar)."""
+    common = {"torque_limits": torque_limits, "metadata": metadata}
+    supported = replay(scene, plan, remove=(), log_path=logs[0], grasp=grasp, grip_force=grip_force, **common)
+    unsupported = None
+    if removed is not None:
+        unsupported = replay(scene, plan, remove=(removed,), log_path=logs[1], grasp="weld", **common)
+    return SupportComparison(supported, unsupported, removed)
