@@ -4,7 +4,7 @@
 
 Each setting is a sampler configuration (``UniformSampler.around``'s margin, orientation mode and spread)
 and RRTSettings overrides (steering is straight-line in every one: the paper's is a plain RRT; ``full_*`` extend
-every sample all the way, as the authors' WRS does: ``extend="full"`` in :mod:`mjcplan.rrt`). A trial is
+every sample all the way, as the authors' WRS does: ``extend="full"`` in :mod:`mjcplan.planning.rrt`). A trial is
 Table I's (``benchmarks.thickness_table``: the best grasp's object-motion RRT, the paper's static force QP
 and limits), with the setting in place of :data:`~mjcplan.planning.samplers.PAPER_SAMPLER` / ``PAPER_RRT``, and the
 rejection counts of the RRT by kind (what the diagnosis reads). Rows go to ``results/paper_fit.jsonl``.

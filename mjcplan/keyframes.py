@@ -4,15 +4,11 @@ joints within their ranges (to a rounding tolerance), and a warning where the go
 
 from __future__ import annotations
 import logging
-from typing import TYPE_CHECKING
 from pathlib import Path
 import mujoco
 import numpy as np
 from mjcplan.errors import SceneError
 from mjcplan.bodies import mujoco_warnings
-
-if TYPE_CHECKING:
-    from mjcplan.scene import RobotInfo
 
 logger = logging.getLogger("mjcplan.scene")  # the scene loader's warnings, under its name
 
@@ -82,10 +78,10 @@ def check_keyframes(model: mujoco.MjModel, path: Path, warnings=()) -> dict[str,
 _WARNED_GOAL_ROBOT: set = set()
 
 
-def warn_goal_robot(model: mujoco.MjModel, robot: RobotInfo, keys: dict, path: Path) -> None:
-    """The robot part of keyframe 'goal' is not used (the robot's goal configuration comes from IK at the
-    goal pose of the object): say so, once per scene file, when it differs from 'start''s."""
-    adr = np.concatenate([[robot.base_qpos_adr], robot.compliance_qpos_adr, robot.arm_qpos_adr, robot.finger_qpos_adr])
+def warn_goal_robot(model: mujoco.MjModel, adr: np.ndarray, keys: dict, path: Path) -> None:
+    """The robot part of keyframe 'goal' (its qpos addresses ``adr``) is not used (the robot's goal
+    configuration comes from IK at the goal pose of the object): say so, once per scene file, when it
+    differs from 'start''s."""
     differs = np.flatnonzero(np.abs(keys["goal"][adr] - keys["start"][adr]) > RANGE_TOLERANCE)
     if differs.size and path not in _WARNED_GOAL_ROBOT:
         _WARNED_GOAL_ROBOT.add(path)

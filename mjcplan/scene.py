@@ -311,7 +311,8 @@ def load_scene(path) -> Scene:
     if robot.body_ids & {obj.body_id}:
         raise SceneError(f"{path}: body 'object' is inside the robot's tree: make it a child of <worldbody>")
     keys = check_keyframes(model, path, warnings)
-    warn_goal_robot(model, robot, keys, path)
+    robot_adr = np.concatenate([[robot.base_qpos_adr], robot.compliance_qpos_adr, robot.arm_qpos_adr, robot.finger_qpos_adr])
+    warn_goal_robot(model, robot_adr, keys, path)
     poses = {
         name: as_pose(qpos[obj.qpos_adr : obj.qpos_adr + 7], name=f"{path.name}: keyframe '{name}' object pose")
         for name, qpos in keys.items()

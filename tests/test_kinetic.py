@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import mjcplan
-from mjcplan.planning.constraints import SINGLE_SUPPORT_MARGIN, SLIP_PER_STEP, ObjectMotionValidity, slip_directions
+from mjcplan.planning.constraints import SINGLE_SUPPORT_MARGIN, ObjectMotionValidity
+from mjcplan.contact.contacts import SLIP_PER_STEP, slip_directions
 from mjcplan.contact.contacts import ContactSet
 from mjcplan.contact.crust import classify
 from mjcplan.planning.executed import SUPPORT_GAP, executed_hand_forces, touching

@@ -64,8 +64,8 @@ def test_plan_by_name_logs_with_v_and_is_silent_with_q(tmp_path):
     assert verbose.returncode == 0, verbose.stderr
     assert (tmp_path / "p.npz").is_file()
     log = verbose.stderr
-    assert "mjcplan.grasps: cabinet_upright: candidate 1 is grasp #" in log and "feasible at start and goal" in log
-    assert "mjcplan.pipeline: grasp 1 (#" in log and "object motion (" in log and " of 100 s)" in log
+    assert "mjcplan.grasping.ranking: cabinet_upright: candidate 1 is grasp #" in log and "feasible at start and goal" in log
+    assert "mjcplan.planning.pipeline: grasp 1 (#" in log and "object motion (" in log and " of 100 s)" in log
     assert "grasp filtering" not in log  # per-grasp lines are -vv
     quiet = cli("-q", "plan", "cabinet_upright", "--out", "q.npz", "--json", cwd=tmp_path)
     assert quiet.returncode == 0 and quiet.stderr == ""

@@ -18,7 +18,8 @@ import pytest
 
 import mjcplan
 from conftest import SCENE_NAMES
-from mjcplan.planning.constraints import SINGLE_SUPPORT_MARGIN, slip_directions
+from mjcplan.planning.constraints import SINGLE_SUPPORT_MARGIN
+from mjcplan.contact.contacts import slip_directions
 from mjcplan.contact.crust import CONTACT, classify
 from mjcplan.planning.executed import touching
 from mjcplan.poses import rotation, transform_points

@@ -1,30 +1,13 @@
 """The replay's report, without physics: which clauses fail and how the verdict says it (a real replay is
 tests/test_replay.py's). Thresholds come from the module, so the tests follow them."""
 
-import dataclasses
 
 import numpy as np
 import pytest
 
 from mjcplan.envs import measurements as replaying
-from mjcplan.envs.measurements import ReplayReport, variant_name
-
-LIMITS = np.array([50, 50, 30, 30, 30, 20, 20.0])
-
-
-def report(**changes) -> ReplayReport:
-    peak = LIMITS * 0.6
-    base = ReplayReport(
-        scene_name="toy", variant="with everything", torque_limits_mode="reported", grasp_model="friction", grip_force=30.0,
-        peak_torque=peak, torque_limits=LIMITS, peak_torque_ratio=peak / LIMITS, peak_hand_force=20.0,
-        peak_hand_force_predicted=19.0, payload_force=34.3, hand_force_error_rms=0.5, peak_hand_torque=0.2,
-        peak_grasp_wrench=np.zeros(6), in_hand_slip=0.001, in_hand_rotation=0.01, grasp_offset=0.004,
-        grasp_offset_rotation=0.003, hold_drift=0.0, hold_drift_rotation=0.0,
-        release_distance=0.05, max_tracking_error=0.002, goal_position_error=0.005, goal_rotation_error=0.01,
-        rest_position_error=0.006, rest_rotation_error=0.01, hand_force_after_release=0.0, compliance_peak=np.zeros(2), sim_time=4.0, wall_time=2.0,
-        log_path=None)
-    return dataclasses.replace(base, **changes)
-
+from conftest import replay_report as report
+from mjcplan.envs.measurements import variant_name
 
 def test_a_replay_within_every_clause_is_ok():
     good = report()

@@ -20,8 +20,8 @@ SIGTERM and SIGHUP end a run as Ctrl-C does (exit 128 + the signal's number), pa
 error writing a file (a full disk) is one line too.
 
 Modules: :mod:`~mjcplan.cli.parser` (the parser and :func:`main`), :mod:`~mjcplan.cli.arguments` (checks shared
-by the commands), :mod:`~mjcplan.cli.progress` (bars and the log), :mod:`~mjcplan.cli.planning` and
-:mod:`~mjcplan.cli.viewing` (the commands).
+by the commands), :mod:`~mjcplan.cli.progress` (bars and the log), :mod:`~mjcplan.cli.plan_commands` and
+:mod:`~mjcplan.cli.view_commands` (the commands).
 """
 
 from mjcplan.cli.parser import main  # noqa: F401

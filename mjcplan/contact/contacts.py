@@ -1,11 +1,15 @@
 """The contact set: plain arrays shared by the crust model (which finds contacts) and the force QP
-(which puts support forces on them). Kept apart so neither depends on the other."""
+(which puts support forces on them). Kept apart so neither depends on the other. Also which contacts slide
+when the object moves (:func:`slip_directions`: the force QP gives those kinetic friction)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
+
+SLIP_PER_STEP = 1e-3  # m: a contact point moving more than this along the surface in one step slides
 
 
 @dataclass(frozen=True)
@@ -53,3 +57,27 @@ class ContactSet:
 
     def __iter__(self):
         return (self[i] for i in range(len(self)))
+
+
+def _rotation_matrix(quat: np.ndarray) -> np.ndarray:
+    matrix = np.empty(9)
+    mujoco.mju_quat2Mat(matrix, np.ascontiguousarray(quat, dtype=float))
+    return matrix.reshape(3, 3)
+
+
+def slip_directions(pose: np.ndarray, next_pose: np.ndarray, contacts: ContactSet,
+                    threshold: float = SLIP_PER_STEP) -> np.ndarray | None:
+    """(n, 3) unit slip directions of the contacts' material points when the object moves from ``pose``
+    to ``next_pose`` (zero rows where a point moves at most ``threshold`` along the surface), or ``None``
+    when no contact slides. The motion normal to the surface is removed first."""
+    if len(contacts) == 0:
+        return None
+    relative = _rotation_matrix(next_pose[3:7]) @ _rotation_matrix(pose[3:7]).T
+    moved = (contacts.points - pose[:3]) @ relative.T + next_pose[:3]
+    slip = moved - contacts.points
+    slip -= np.sum(slip * contacts.normals, axis=1, keepdims=True) * contacts.normals
+    length = np.linalg.norm(slip, axis=1)
+    sliding = length > threshold
+    if not np.any(sliding):
+        return None
+    return np.where(sliding[:, None], slip / np.maximum(length, 1e-12)[:, None], 0.0)

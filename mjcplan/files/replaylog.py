@@ -1,5 +1,5 @@
 """MCAP logs of a replay (docs/design.md §10): JSON messages, every channel with a complete JSON schema. The
-``foxglove.*`` channels carry Foxglove's official schemas (:mod:`mjcplan.foxglove_schemas`, verbatim), so
+``foxglove.*`` channels carry Foxglove's official schemas (:mod:`mjcplan.files.foxglove_schemas`, verbatim), so
 Foxglove's panels show them without set-up.
 
 | topic | schema | content |

@@ -6,6 +6,7 @@ import numpy as np
 from mjcplan.contact.compliance import dynamic_thickness
 from mjcplan.contact.crust import classify
 from mjcplan.scene import Scene
+from mjcplan.contact.contacts import slip_directions
 from mjcplan.contact.statics import min_hand_force
 from mjcplan.grasping.types import Grasp
 
@@ -13,7 +14,6 @@ from mjcplan.grasping.types import Grasp
 def least_hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray, next_pose: np.ndarray | None = None) -> float:
     """The least hand force at ``pose``; with ``next_pose`` the contacts that slide on the way there have
     kinetic friction (what the grip must overcome when the object is pushed along its support)."""
-    from mjcplan.planning.constraints import slip_directions
 
     tcp = grasp.tcp_position(pose)
     thickness = max(dynamic_thickness(scene, tcp), 1e-3)

@@ -17,9 +17,9 @@ edge's step), ``None`` when the pose is valid.
 
 **Motion** (:meth:`ObjectMotionValidity.motion`, the RRT's edge hook): the pose checks above are the
 paper's static QP, in which a support's force may lie anywhere in its cone. Along an edge the object
-moves, and a contact whose material point slides (more than :data:`SLIP_PER_STEP` along the surface
+moves, and a contact whose material point slides (more than :data:`~mjcplan.contact.contacts.SLIP_PER_STEP` along the surface
 between two consecutive poses, in the order the robot executes them) has kinetic friction: one force
-``λ (n − μ ŝ)`` against the slip ŝ (:mod:`mjcplan.statics`). An edge is valid only if every step's
+``λ (n − μ ŝ)`` against the slip ŝ (:mod:`mjcplan.contact.statics`). An edge is valid only if every step's
 kinetic QP is feasible within the payload and the grasp: nothing falls back to the static force. Where a
 single contact carries the object alone (a corner on an edge), that step is checked with friction
 ``μ − SINGLE_SUPPORT_MARGIN``: such a balance lives on the edge of its cone and a little less friction in
@@ -35,7 +35,7 @@ import mujoco
 import numpy as np
 
 from mjcplan.contact.compliance import base_position_for_tcp, dynamic_thickness, shoulder_position, tcp_displacement
-from mjcplan.contact.contacts import ContactSet
+from mjcplan.contact.contacts import ContactSet, slip_directions
 from mjcplan.contact.crust import COLLISION, CONTACT, crust_model
 from mjcplan.errors import ParameterError
 from mjcplan.outcomes import Rejection, RejectionKind
@@ -44,32 +44,7 @@ from mjcplan.contact.statics import DEFAULT_FRICTION, LIMIT_GRASP, LIMIT_PAYLOAD
 from mjcplan.contact.grasp_wrench import GraspWrenchModel
 
 DYNAMIC = "dynamic"
-SLIP_PER_STEP = 1e-3  # m: a contact point moving more than this along the surface in one step slides
 SINGLE_SUPPORT_MARGIN = 0.1  # friction taken off where one contact carries the object alone
-
-
-def _rotation_matrix(quat: np.ndarray) -> np.ndarray:
-    matrix = np.empty(9)
-    mujoco.mju_quat2Mat(matrix, np.ascontiguousarray(quat, dtype=float))
-    return matrix.reshape(3, 3)
-
-
-def slip_directions(pose: np.ndarray, next_pose: np.ndarray, contacts: ContactSet,
-                    threshold: float = SLIP_PER_STEP) -> np.ndarray | None:
-    """(n, 3) unit slip directions of the contacts' material points when the object moves from ``pose``
-    to ``next_pose`` (zero rows where a point moves at most ``threshold`` along the surface), or ``None``
-    when no contact slides. The motion normal to the surface is removed first."""
-    if len(contacts) == 0:
-        return None
-    relative = _rotation_matrix(next_pose[3:7]) @ _rotation_matrix(pose[3:7]).T
-    moved = (contacts.points - pose[:3]) @ relative.T + next_pose[:3]
-    slip = moved - contacts.points
-    slip -= np.sum(slip * contacts.normals, axis=1, keepdims=True) * contacts.normals
-    length = np.linalg.norm(slip, axis=1)
-    sliding = length > threshold
-    if not np.any(sliding):
-        return None
-    return np.where(sliding[:, None], slip / np.maximum(length, 1e-12)[:, None], 0.0)
 
 
 @dataclass(frozen=True, eq=False)

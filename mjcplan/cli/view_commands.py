@@ -11,7 +11,7 @@ from mjcplan.atomic import check_output
 from mjcplan.errors import MjcplanError, ParameterError
 from mjcplan.tasks import builtin_scenes
 from mjcplan.cli.arguments import parent_folder, plan_and_scene, saved_scene, writable_dir
-from mjcplan.cli.planning import ROOT
+from mjcplan.cli.plan_commands import ROOT
 
 
 def cmd_inspect(args) -> int:

@@ -1,0 +1,49 @@
+"""The paper's with/without comparison as a library function: what it replays, and the verdict it gives
+(reports made up without physics; the real comparison runs in tests/cli/test_cli.py's demo)."""
+
+import numpy as np
+
+from conftest import replay_report
+from mjcplan.envs.compare import SupportComparison, compare_supports
+
+
+class Recorder:
+    """A replay function that records each call and returns a made-up report."""
+
+    def __init__(self, *reports):
+        self.reports, self.calls = list(reports), []
+
+    def __call__(self, scene, plan, **options):
+        self.calls.append(options)
+        return self.reports[len(self.calls) - 1]
+
+
+def test_it_replays_the_asked_grasp_with_the_support_and_the_weld_without_it():
+    replay = Recorder(replay_report(), replay_report(variant="without table", grasp_model="weld"))
+    result = compare_supports("scene", "plan", "table", grasp="friction", grip_force=24.0, torque_limits="enforced",
+                              logs=("with.mcap", "without.mcap"), metadata={"k": "v"}, replay=replay)
+    supported, unsupported = replay.calls
+    assert supported == {"remove": (), "log_path": "with.mcap", "grasp": "friction", "grip_force": 24.0,
+                         "torque_limits": "enforced", "metadata": {"k": "v"}}
+    assert unsupported == {"remove": ("table",), "log_path": "without.mcap", "grasp": "weld",
+                           "torque_limits": "enforced", "metadata": {"k": "v"}}
+    assert result.reports == (replay.reports[0], replay.reports[1]) and result.ok
+
+
+def test_nothing_removed_is_one_replay():
+    replay = Recorder(replay_report())
+    result = compare_supports("scene", "plan", None, replay=replay)
+    assert len(replay.calls) == 1 and result.unsupported is None and result.reports == (replay.reports[0],)
+    assert result.verdict.startswith("PASS: (friction grasp) OK: ") and result.verdict.endswith("no comparison (--remove none)")
+
+
+def test_the_verdict_is_the_supported_ones_and_names_the_joints_over_without_it():
+    over = np.r_[0.5, 0.9, 1.21, 1.24, 0.77, 1.28, np.nan]  # a NaN peak (physics that blew up) is over, never within
+    result = SupportComparison(replay_report(), replay_report(peak_torque_ratio=over, grasp_model="weld"), "table")
+    assert result.ok and result.verdict.startswith("PASS: with the table (friction grasp) OK: ")
+    assert result.verdict.endswith("without it (same motion, weld grasp) over the torque limits: "
+                                   "joint3 1.21x, joint4 1.24x, joint6 1.28x, joint7 nanx")
+    failed = SupportComparison(replay_report(in_hand_slip=0.02), replay_report(grasp_model="weld"), "table")
+    assert not failed.ok and failed.verdict.startswith("FAIL: ") and failed.verdict.endswith("torques within limits")
+    as_dict = failed.to_dict()
+    assert as_dict["removed"] == "table" and [r["ok"] for r in as_dict["replays"]] == [False, True]

@@ -1,0 +1,45 @@
+"""What the planner returns: one GraspAttempt per grasp tried (JSON and back), the plan's summary."""
+
+import json
+
+import numpy as np
+
+import mjcplan
+from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
+from mjcplan.planning.plan import GraspAttempt
+
+
+def test_an_attempt_goes_to_json_and_back_unchanged():
+    attempt = GraspAttempt(12, PlanStage.EXECUTED_FORCES, RRTStatus.SUCCESS, RejectionKind.KINETIC, "3 of 90 steps",
+                           ((RejectionKind.FORCE, 40), ("a reason without a kind", 2)), 812, 77, 1.25)
+    again = GraspAttempt.from_dict(json.loads(json.dumps(attempt.to_dict())))
+    assert again == attempt and isinstance(again.rejections[0][0], RejectionKind)
+    ended = GraspAttempt(None, PlanStage.TIME, RRTStatus.TIME_LIMIT, None, "time limit")
+    assert GraspAttempt.from_dict(ended.to_dict()) == ended
+
+
+def test_a_version_2_outcome_reads_as_an_attempt():
+    old = {"grasp": 80, "stage": "object motion", "iterations": 31, "nodes": 12, "time": 0.4, "reason": "", "status": "success"}
+    attempt = GraspAttempt.from_dict(old)
+    assert (attempt.grasp, attempt.stage, attempt.status, attempt.kind, attempt.iterations, attempt.nodes) == \
+        (80, PlanStage.OBJECT_MOTION, RRTStatus.SUCCESS, None, 31, 12)
+
+
+def test_a_plan_records_each_attempt_and_summarises_as_json(scenes):
+    plan = mjcplan.plan(scenes["cabinet_upright"], seed=0, optimise_motion=False)
+    assert plan.success and plan.attempts and plan.attempts[-1].success and plan.attempts[-1].reason == ""
+    assert all(not a.success for a in plan.attempts[:-1])
+    assert plan.attempts[-1].grasp == plan.grasp.index and plan.attempts[-1].nodes > 0
+    assert plan.stats["grasps_tried"] == len(plan.attempts) and plan.stats["iterations"] == plan.attempts[-1].iterations
+    summary = json.loads(json.dumps(plan.to_dict()))
+    assert summary["success"] and summary["grasp"]["index"] == plan.grasp.index
+    assert summary["path_steps"] == len(plan.object_path) and np.allclose(summary["grasp"]["tcp_in_object"], plan.grasp.tcp_in_object)
+    assert "failure" not in summary and "predicted_peak_torque_ratio" not in summary  # no motion optimised
+
+
+def test_a_failed_plans_attempts_are_its_failures(scenes):
+    plan = mjcplan.plan(scenes["cabinet_upright"], seed=0, limits=mjcplan.RRTLimits(max_iterations=1), max_grasps=2,
+                        optimise_motion=False)
+    assert not plan.success and plan.attempts == plan.failure.per_grasp and len(plan.attempts) == 2
+    summary = plan.to_dict()
+    assert summary["failure"]["stage"] == str(plan.failure.stage) and summary["failure"]["grasps_tried"] == 2

@@ -1,0 +1,74 @@
+"""The object-pose space: its metric, steering and edges, checked against hand-computed poses."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from mjcplan.planning.rrt import RRTSettings
+from mjcplan.planning.space import PoseSpace, rotation_weight
+from mjcplan.poses import make_pose, rotation_angle, screw_interpolate, transform_points
+
+SPACE = PoseSpace(rotation_weight=0.2, max_translation_step=0.03, max_rotation_step=np.radians(6.0),
+                  edge_translation_resolution=0.009, edge_rotation_resolution=np.radians(1.8))
+
+
+def pose(xyz, rotvec=(0, 0, 0)):
+    return make_pose(np.asarray(xyz, float), Rotation.from_rotvec(rotvec))
+
+
+def test_the_metric_is_travel_plus_weighted_turn():
+    a, b = pose([0, 0, 0]), pose([0.3, 0.4, 0], [0, 0, 0.5])
+    assert SPACE.distance(np.array([a, b]), b) == pytest.approx([0.5 + 0.2 * 0.5, 0.0], abs=1e-12)
+    path = [a, pose([0.3, 0, 0]), b]
+    assert SPACE.path_length(path) == pytest.approx(0.3 + 0.4 + 0.2 * 0.5, abs=1e-12)
+
+
+def test_a_step_is_bounded_by_both_limits_and_a_near_target_is_reached():
+    a, far = pose([0, 0, 0]), pose([1.0, 0, 0], [0, 0, 1.0])
+    fraction = min(0.03 / 1.0, np.radians(6.0) / 1.0)
+    linear = PoseSpace(rotation_weight=0.2, steering="linear").steer(a, far)
+    assert np.linalg.norm(linear[:3] - a[:3]) == pytest.approx(0.03) and rotation_angle(a, linear) <= np.radians(6.0) + 1e-9
+    # Along the screw the same fraction of the motion: the origin rides a helix, so it may move a little
+    # more than that fraction of the chord (here 0.031 m for a 0.03 m bound); the turn is bounded exactly.
+    screw = SPACE.steer(a, far)
+    assert np.allclose(screw, screw_interpolate(a, far, fraction)) and rotation_angle(a, screw) == pytest.approx(0.03)
+    near = pose([0.01, 0, 0], [0, 0, 0.02])
+    assert np.array_equal(SPACE.steer(a, near), near)
+
+
+def test_screw_steering_keeps_a_pivot_in_place_and_linear_does_not():
+    """An object turning about an edge moves on a screw: the edge's points stay where they are."""
+    pivot_local = np.array([0.5, 0.0, 0.0])  # a point on the turning axis (parallel to y through it)
+    a = pose([0, 0, 0])
+    turn = Rotation.from_rotvec([0, np.pi / 2, 0])
+    b = make_pose(pivot_local - turn.apply(pivot_local), turn)  # turned 90 deg about the axis through the pivot
+    for steering, moves in (("screw", False), ("linear", True)):
+        step = PoseSpace(rotation_weight=0.2, steering=steering).steer(a, b)
+        moved = np.linalg.norm(transform_points(step, pivot_local[None])[0] - pivot_local)
+        assert bool(moved > 1e-3) is moves, (steering, moved)
+
+
+def test_an_edge_ends_at_its_target_its_poses_within_the_resolutions():
+    a, b = pose([0, 0, 0.1]), pose([0.2, -0.1, 0.15], [0.4, 0.1, 0.7])
+    poses = np.array(SPACE.edge_poses(a, b))
+    assert np.array_equal(poses[-1], b) and not np.array_equal(poses[0], a)
+    chain = np.vstack([a, poses])
+    assert np.linalg.norm(np.diff(chain[:, :3], axis=0), axis=1).max() <= 0.009 + 1e-12
+    assert max(rotation_angle(p, q) for p, q in zip(chain[:-1], chain[1:])) <= np.radians(1.8) + 1e-9
+
+
+def test_edges_are_screws_whatever_the_steering():
+    """The edge between two nodes is the screw motion in both spaces (a linear space steers differently)."""
+    a, b = pose([0, 0, 0]), pose([0.1, 0.05, 0], [0, 0, 0.6])
+    linear = PoseSpace(rotation_weight=0.2, steering="linear").edge_poses(a, b)
+    screw = PoseSpace(rotation_weight=0.2, steering="screw").edge_poses(a, b)
+    assert np.array_equal(np.array(linear), np.array(screw))
+
+
+def test_the_space_of_rrt_settings_and_the_scenes_weight(scenes):
+    settings = RRTSettings(rotation_weight=0.42, max_translation_step=0.02, steer="linear")
+    space = PoseSpace.from_settings(settings)
+    assert (space.rotation_weight, space.max_translation_step, space.steering) == (0.42, 0.02, "linear")
+    scene = scenes["cabinet_upright"]
+    reach = np.linalg.norm(scene.object.mesh.vertices - scene.object.com, axis=1).max()
+    assert rotation_weight(scene) == pytest.approx(reach / 2)
