@@ -33,9 +33,9 @@ import numpy as np
 import mjcplan
 from mjcplan.contact.contacts import ContactSet
 from mjcplan.contact.crust import CrustModel, FclCrustModel
-from mjcplan.planning.rrt import RRTSettings
 from mjcplan.contact.grasp_wrench import GraspWrenchModel
 from mjcplan.contact.statics import solve_hand_force
+from mjcplan.planning.rrt import RRTSettings
 
 from .machine import describe
 
@@ -118,8 +118,8 @@ def qp_table(count: int) -> list[str]:
 
 
 def motion_table() -> list[str]:
-    from mjcplan.robot.motion import optimise_robot_motion
     from mjcplan.planning.pipeline import plan
+    from mjcplan.robot.motion import optimise_robot_motion
 
     rows = ["| scene | steps | with torque limit: median / p95 (ms) | without: median / p95 (ms) |", "|---|---|---|---|"]
     for name in SCENES:
@@ -230,10 +230,9 @@ def smoothing_table(seeds: int) -> tuple[list[str], list[dict]]:
     """The first candidate's RRT per task and seed, smoothed with the default patience and with all
     350 iterations (patience None): path length (the planner's metric) and smoothing time."""
     from mjcplan.planning.pipeline import plan_object_motion, scene_candidates
-    from mjcplan.planning.space import rotation_weight
     from mjcplan.planning.request import PlanningRequest
     from mjcplan.planning.rrt import RRTLimits, RRTSettings
-    from mjcplan.planning.space import PoseSpace
+    from mjcplan.planning.space import PoseSpace, rotation_weight
 
     lines = ["| task | seeds | length, patience (m) | length, 350 iterations (m) | given up | smoothing time: patience / 350 (s) | attempts: patience / 350 |",
              "|---" * 7 + "|"]

@@ -19,12 +19,11 @@ import time
 import warnings
 from pathlib import Path
 
-
 import mjcplan
 from mjcplan.contact.compliance import dynamic_thickness
 from mjcplan.contact.crust import classify
-from mjcplan.grasping.probes import probe_poses
 from mjcplan.contact.statics import min_hand_force
+from mjcplan.grasping.probes import probe_poses
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright")

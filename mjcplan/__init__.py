@@ -13,24 +13,24 @@ import os as _os
 # Offscreen rendering needs the GL backend chosen before mujoco is first imported; EGL works headless.
 _os.environ.setdefault("MUJOCO_GL", "egl")
 
-from mjcplan.errors import MjcplanError, ParameterError, PoseError, SceneError
-from mjcplan.outcomes import CrustStatus, PlanStage, Rejection, RejectionKind, RRTStatus
-from mjcplan.scene import Scene, load_scene
-from mjcplan.contact.contacts import Contact, ContactSet
+from mjcplan import envs  # mjcplan.envs.load(scene), mjcplan.envs.PlanPolicy(scene, plan): the dm_control interface
 from mjcplan.contact.compliance import dynamic_thickness
+from mjcplan.contact.contacts import Contact, ContactSet
 from mjcplan.contact.crust import CrustState, classify, expanded_mesh
 from mjcplan.contact.grasp_wrench import GraspWrenchModel
 from mjcplan.contact.statics import HandForceResult, min_hand_force
-from mjcplan.grasping.ranking import candidate_grasps
-from mjcplan.planning.rrt import RRTLimits, RRTSettings
-from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
-from mjcplan.planning.pipeline import plan
-from mjcplan.planning.request import PlanningRequest
-from mjcplan.robot.motion import RobotTrajectory
 from mjcplan.envs.measurements import ReplayReport
 from mjcplan.envs.replaying import replay
+from mjcplan.errors import MjcplanError, ParameterError, PoseError, SceneError
+from mjcplan.grasping.ranking import candidate_grasps
+from mjcplan.outcomes import CrustStatus, PlanStage, Rejection, RejectionKind, RRTStatus
 from mjcplan.planning.check import SceneCheck, check_scene
-from mjcplan import envs  # mjcplan.envs.load(scene), mjcplan.envs.PlanPolicy(scene, plan): the dm_control interface
+from mjcplan.planning.pipeline import plan
+from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
+from mjcplan.planning.request import PlanningRequest
+from mjcplan.planning.rrt import RRTLimits, RRTSettings
+from mjcplan.robot.motion import RobotTrajectory
+from mjcplan.scene import Scene, load_scene
 
 __all__ = [
     "envs",

@@ -3,11 +3,14 @@ robot's, the object's and the environment's; geom meshes and the model's fingerp
 cache's key). Everything here reads a compiled :class:`mujoco.MjModel`."""
 
 from __future__ import annotations
+
 import contextlib
 import hashlib
+
 import mujoco
 import numpy as np
 import trimesh
+
 from mjcplan.errors import SceneError
 
 OBJECT_BODY = "object"

@@ -3,12 +3,15 @@ joints within their ranges (to a rounding tolerance), and a warning where the go
 (only the object's goal pose is used)."""
 
 from __future__ import annotations
+
 import logging
 from pathlib import Path
+
 import mujoco
 import numpy as np
-from mjcplan.errors import SceneError
+
 from mjcplan.bodies import mujoco_warnings
+from mjcplan.errors import SceneError
 
 logger = logging.getLogger("mjcplan.scene")  # the scene loader's warnings, under its name
 

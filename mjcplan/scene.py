@@ -23,23 +23,36 @@ plan made for another scene, or for this scene before an edit.
 """
 
 from __future__ import annotations
+
 import functools
 import logging
 import re
 from dataclasses import dataclass
 from pathlib import Path
+
 import mujoco
 import numpy as np
 import trimesh
+
+from mjcplan.bodies import (
+    ARM_JOINTS,
+    COMPLIANCE_JOINTS,
+    FINGER_JOINTS,
+    OBJECT_BODY,
+    PAD_GEOMS,
+    body_geoms,
+    environment_geoms,
+    geom_mesh,
+    model_fingerprint,
+    mujoco_warnings,
+    robot_bodies,
+    robot_root,
+)
 from mjcplan.errors import SceneError
+from mjcplan.keyframes import check_keyframes, warn_goal_robot
 from mjcplan.poses import as_pose
 from mjcplan.tasks import scene_path
-from mjcplan.bodies import (
-    mujoco_warnings, ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS,
-    OBJECT_BODY, PAD_GEOMS, body_geoms, environment_geoms,
-    geom_mesh, model_fingerprint, robot_bodies, robot_root,
-)
-from mjcplan.keyframes import check_keyframes, warn_goal_robot
+
 ROBOT_NUMERICS = (
     "payload",
     "compliance_range_x",

@@ -2,9 +2,12 @@
 grip force, the body to remove, output folders. A bad argument is one :class:`~mjcplan.errors.ParameterError` line."""
 
 from __future__ import annotations
+
 import os
 from pathlib import Path
+
 import numpy as np
+
 from mjcplan.errors import MjcplanError, ParameterError
 from mjcplan.tasks import builtin_scenes
 
@@ -38,8 +41,9 @@ def check_planning_args(args) -> None:
 
 
 def check_grip_force(args) -> None:
-    if args.grip_force is not None and not (np.isfinite(args.grip_force) and args.grip_force > 0):
-        raise ParameterError(f"--grip-force must be a positive force in N, got {args.grip_force}")
+    from mjcplan.envs.model import check_grip_force as check
+
+    check(args.grip_force, "--grip-force")
 
 
 NO_COMPARISON = "none"  # run --remove none: no replay without a support

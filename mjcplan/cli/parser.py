@@ -2,15 +2,17 @@
 line and exit 2, signals as interrupts."""
 
 from __future__ import annotations
+
 import argparse
 import os
 import sys
+
 from mjcplan.atomic import exit_code, signals_as_interrupt
-from mjcplan.errors import MjcplanError, ParameterError
-from mjcplan.cli.progress import configure_logging
 from mjcplan.cli.arguments import add_grasp_args, add_planning_args
-from mjcplan.cli.view_commands import cmd_bench, cmd_inspect, cmd_render, cmd_render_scenes, cmd_view
 from mjcplan.cli.plan_commands import DEFAULT_SCENE, cmd_check, cmd_plan, cmd_replay, cmd_run, cmd_scenes
+from mjcplan.cli.progress import configure_logging
+from mjcplan.cli.view_commands import cmd_bench, cmd_inspect, cmd_render, cmd_render_scenes, cmd_view
+from mjcplan.errors import MjcplanError, ParameterError
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,18 +1,26 @@
 """Commands that plan and replay: ``scenes``, ``check``, ``plan``, ``run`` (and ``demo``), ``replay``."""
 
 from __future__ import annotations
+
 import functools
 import json
 import logging
 from pathlib import Path
+
 from mjcplan.atomic import OutputLock, check_output
+from mjcplan.cli.arguments import (
+    check_grip_force,
+    check_planning_args,
+    check_removable,
+    comparison_body,
+    parent_folder,
+    plan_and_scene,
+    thickness_argument,
+    writable_dir,
+)
+from mjcplan.cli.progress import PlanningProgress, progress_bar
 from mjcplan.errors import MjcplanError, ParameterError
 from mjcplan.tasks import builtin_scenes, mjcf_dir
-from mjcplan.cli.progress import PlanningProgress, progress_bar
-from mjcplan.cli.arguments import (
-    check_grip_force, check_planning_args, check_removable, comparison_body,
-    parent_folder, plan_and_scene, thickness_argument, writable_dir,
-)
 
 ROOT = Path(__file__).resolve().parents[2]  # the source checkout, where there is one (benchmarks/)
 DEFAULT_SCENE = "tatami_flip"

@@ -2,6 +2,7 @@
 ``-q`` or ``--json``; the planning bar runs over the time budget and names the stage."""
 
 from __future__ import annotations
+
 import logging
 import sys
 import time

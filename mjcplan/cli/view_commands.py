@@ -2,16 +2,19 @@
 ``render`` (filmstrips and videos), ``render-scenes``, ``view`` (dm_control's viewer) and ``bench``."""
 
 from __future__ import annotations
+
 import json
 import os
 import sys
 from pathlib import Path
+
 import numpy as np
+
 from mjcplan.atomic import check_output
-from mjcplan.errors import MjcplanError, ParameterError
-from mjcplan.tasks import builtin_scenes
 from mjcplan.cli.arguments import parent_folder, plan_and_scene, saved_scene, writable_dir
 from mjcplan.cli.plan_commands import ROOT
+from mjcplan.errors import MjcplanError, ParameterError
+from mjcplan.tasks import builtin_scenes
 
 
 def cmd_inspect(args) -> int:
@@ -117,8 +120,8 @@ def cmd_render_scenes(args) -> int:
                  folder / f"{scene.name}.png")
         print(f"{folder / (scene.name + '.png')}")
         if args.grasps:
-            from mjcplan.grasping.ranking import filter_grasps
             from mjcplan.files.render import render_grasps
+            from mjcplan.grasping.ranking import filter_grasps
 
             report = filter_grasps(scene)
             checks = [(c.grasp, "feasible") for c in report.candidates]

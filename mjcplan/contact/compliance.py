@@ -22,6 +22,7 @@ import numpy as np
 
 from mjcplan.scene import Scene
 
+
 def base_position_for_tcp(scene: Scene, tcp: np.ndarray) -> float:
     """The base_x at which the TCP is straight beside the arm (see module docstring)."""
     low, high = scene.robot.base_range

@@ -33,12 +33,12 @@ import mujoco
 import numpy as np
 import trimesh
 
+from mjcplan.bodies import body_geoms, environment_geoms, geom_mesh, robot_root, without_textures
 from mjcplan.contact.contacts import ContactSet
 from mjcplan.errors import ParameterError
 from mjcplan.outcomes import CrustStatus
 from mjcplan.poses import UNIT_QUAT_TOLERANCE, as_pose, rotation
 from mjcplan.scene import Scene
-from mjcplan.bodies import body_geoms, environment_geoms, geom_mesh, robot_root, without_textures
 
 FREE, CONTACT, COLLISION = CrustStatus.FREE, CrustStatus.CONTACT, CrustStatus.COLLISION
 # Penetration shallower than this still counts as touching: poses resting exactly on a surface (the

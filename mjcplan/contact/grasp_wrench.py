@@ -41,12 +41,16 @@ tasks slipped or dropped the object.)
 """
 
 from __future__ import annotations
+
 import functools
 import math
 from dataclasses import dataclass
+
 import numpy as np
+
 from mjcplan.errors import ParameterError
 from mjcplan.scene import Scene
+
 DEFAULT_FACETS = 8
 PAD_VARIABLES = 3  # per corner: the normal force N and the shear (s_x, s_z)
 

@@ -3,11 +3,14 @@ proximal-point retry, the proxqp fallback, and any other backend through qpsolve
 is stated in :mod:`mjcplan.contact.statics`."""
 
 from __future__ import annotations
+
 import functools
+
 import daqp
 import numpy as np
 import qpsolvers
 import scipy.sparse
+
 from mjcplan.contact.grasp_wrench import PAD_VARIABLES
 
 REGULARISER = 1e-9

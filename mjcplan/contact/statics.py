@@ -51,17 +51,21 @@ garbage on infeasible problems.
 """
 
 from __future__ import annotations
+
 import functools
 import math
 from dataclasses import dataclass
+
 import numpy as np
 import qpsolvers
+
 from mjcplan.contact.contacts import ContactSet
+from mjcplan.contact.grasp_wrench import DEFAULT_FACETS, PAD_VARIABLES, GraspWrenchModel, grasp_rows
+from mjcplan.contact.qp import qp_hessian, qp_linear_and_bounds, solve_qp
 from mjcplan.errors import ParameterError
 from mjcplan.poses import as_pose, compose, rotation, transform_points
 from mjcplan.scene import GRAVITY, Scene
-from mjcplan.contact.grasp_wrench import DEFAULT_FACETS, GraspWrenchModel, PAD_VARIABLES, grasp_rows
-from mjcplan.contact.qp import qp_hessian, qp_linear_and_bounds, solve_qp
+
 RESIDUAL_TOLERANCE = 1e-6
 DEFAULT_FRICTION = 0.5  # the lab's value in a related heavy-plate paper (docs/design.md §5)
 NO_EQUILIBRIUM = "no equilibrium: the contacts and a point force at the hand cannot balance the weight"

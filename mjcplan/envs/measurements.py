@@ -3,16 +3,19 @@ slip in the hand, where the object ended after hold and after rest (:class:`Repl
 step by step from any controller's run (:class:`Measurements`)."""
 
 from __future__ import annotations
+
 import math
 from dataclasses import dataclass, field
+
 import mujoco
 import numpy as np
+
+from mjcplan.bodies import COMPLIANCE_JOINTS
 from mjcplan.envs.model import JOINT_NAMES
 from mjcplan.envs.policy import PlanPolicy
 from mjcplan.errors import ParameterError
 from mjcplan.files.replaylog import ReplaySample
 from mjcplan.poses import rotation_angle
-from mjcplan.bodies import COMPLIANCE_JOINTS
 from mjcplan.scene import GRAVITY, Scene
 
 # The verdict's clauses (docs/design.md §9): where the object must be, how far it may move in the hand,

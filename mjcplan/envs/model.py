@@ -2,11 +2,13 @@
 limits enforced or reported, the friction grip or a weld), with the sensors the environment observes."""
 
 from __future__ import annotations
+
 import mujoco
 import numpy as np
-from mjcplan.errors import ParameterError
-from mjcplan.poses import compose, inverse
+
 from mjcplan.bodies import ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS
+from mjcplan.errors import ParameterError, check_number
+from mjcplan.poses import compose, inverse
 from mjcplan.scene import Scene
 
 TORQUE_MODES = ("enforced", "reported")
@@ -18,6 +20,12 @@ NOSLIP_ITERATIONS = 20  # see build_physics_model
 OBSERVATION_SHAPES = {"time": (1,), "joint_positions": (12,), "joint_velocities": (12,), "joint_torques": (7,),
                       "ft_wrench": (6,), "tcp_pose": (7,), "object_pose": (7,), "tcp_in_object": (7,),
                       "contact_forces": (2, 3), "contact_points": (2,)}
+
+
+def check_grip_force(value, name: str = "grip_force") -> float | None:
+    """``None`` (the gripper actuator's force range in the MJCF) or a positive, finite force per pad in N;
+    the one check the replay, the environment and the CLI share."""
+    return None if value is None else check_number(value, name, minimum=0, inclusive=False, what="a positive force in N")
 
 
 def build_physics_model(scene: Scene, remove=(), torque_limits: str = "enforced", grasp: str = "friction",

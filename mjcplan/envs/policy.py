@@ -3,16 +3,25 @@ trajectory, the planned hand wrench as feed-forward, the gripper's phases (close
 rest). The one controller the replay and the dm_control environment share."""
 
 from __future__ import annotations
+
 import mujoco
 import numpy as np
-from mjcplan.errors import ParameterError
-from mjcplan.scene import Scene
+
 from mjcplan.envs.model import ARM, GRASP_MODELS, JOINT_NAMES, as_slice
 from mjcplan.envs.schedule import (
-    FINGER_CLEARANCE, ReplayTiming, back_off_configuration, back_off_distance,
-    back_off_duration, hermite, knot_velocities, smoothstep,
+    FINGER_CLEARANCE,
+    ReplayTiming,
+    back_off_configuration,
+    back_off_distance,
+    back_off_duration,
+    hermite,
+    knot_velocities,
+    smoothstep,
     time_parameterise,
 )
+from mjcplan.errors import ParameterError
+from mjcplan.scene import Scene
+
 # s over which the move's speed ramps up from rest and back down to it (see PlanPolicy.path_time): started
 # at full speed, the reference velocity's step put K_d q̇ into one physics step (the flip's J3 jumped by
 # 0.44 of its limit at the move's first step).

@@ -39,16 +39,20 @@ counts from there (it once counted from the planned grasp, and the lean used 4 o
 """
 
 from __future__ import annotations
+
 import time
+
 import mujoco
 import numpy as np
+
+from mjcplan.envs.measurements import Measurements, ReplayReport, variant_name
+from mjcplan.envs.model import check_grip_force
 from mjcplan.envs.policy import PlanPolicy
 from mjcplan.envs.schedule import ReplayTiming
 from mjcplan.envs.task import load
 from mjcplan.errors import ParameterError
 from mjcplan.files.replaylog import ReplayLogger, json_list
 from mjcplan.scene import Scene
-from mjcplan.envs.measurements import Measurements, ReplayReport, variant_name
 
 
 def _metadata(scene: Scene, plan, trajectory, remove, torque_limits, grasp, grip_force, path_steps, extra) -> dict:
@@ -93,8 +97,7 @@ def _check_replay_arguments(scene, plan, remove, trajectory, log_rate, grip_forc
         if not np.all(np.isfinite(np.asarray(values, dtype=float))):
             raise ParameterError(f"the plan's {name} contains NaN or infinite values: it cannot be replayed; plan again")
     check_number(log_rate, "log_rate", minimum=0, inclusive=False, what="a positive number of samples per second")
-    if grip_force is not None:
-        check_number(grip_force, "grip_force", minimum=0, inclusive=False, what="a positive force in N")
+    check_grip_force(grip_force)
     return remove, trajectory
 
 

@@ -2,12 +2,16 @@
 speed limits), the spline that interpolates it, the phase durations, and the back-off after release."""
 
 from __future__ import annotations
+
 from dataclasses import dataclass
+
 import mujoco
 import numpy as np
+
 from mjcplan.errors import ParameterError
 from mjcplan.poses import compose, rotation_angle
 from mjcplan.scene import Scene
+
 OBJECT_SPEED = 0.05  # m/s
 OBJECT_TURN = 0.2  # rad/s
 JOINT_SPEED = 0.3  # rad/s

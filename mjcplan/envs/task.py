@@ -55,18 +55,29 @@ dm_control's MuJoCo wrapper (and with it a rendering backend) is imported when a
 """
 
 from __future__ import annotations
+
 import functools
 import logging
 import math
+
 import mujoco
 import numpy as np
 from dm_control.rl import control
 from dm_env import specs
+
+from mjcplan.bodies import ARM_JOINTS
+from mjcplan.envs.model import (
+    ACTION_NAMES,
+    JOINT_NAMES,
+    OBSERVATION_SHAPES,
+    build_physics_model,
+    check_grip_force,
+    set_weld,
+)
 from mjcplan.errors import ParameterError
 from mjcplan.poses import quat_angle
-from mjcplan.bodies import ARM_JOINTS
 from mjcplan.scene import Scene, load_scene
-from mjcplan.envs.model import ACTION_NAMES, JOINT_NAMES, OBSERVATION_SHAPES, set_weld, build_physics_model
+
 HINGE_SETTLE_ITERATIONS = 4
 DROP_HEIGHT = 0.1  # m below the lower of the object's start and goal heights: dropped
 SLIP_ROTATION_LENGTH = 0.1  # m/rad: 3 deg of in-hand turn weigh as 5 mm of travel (the verdict's 5 mm / 3 deg)
@@ -281,8 +292,7 @@ def load(scene, remove=(), grasp: str = "friction", time_limit: float | None = N
         scene = load_scene(scene)
     if time_limit is not None and not (time_limit > 0):
         raise ParameterError(f"time_limit must be a positive duration in s or None, got {time_limit!r}")
-    if grip_force is not None and not (np.isfinite(grip_force) and grip_force > 0):
-        raise ParameterError(f"grip_force must be a positive force in N, got {grip_force!r}")
+    check_grip_force(grip_force)
     model = build_physics_model(scene, tuple(remove), torque_limits, grasp, grip_force)
     physics = _physics_class().from_model(wrapper.MjModel(model))
     task = ManipulationTask(scene, model, grasp, initial_qpos, drop_terminates)

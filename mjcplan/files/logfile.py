@@ -2,15 +2,19 @@
 schema'd channels, and its reader; the small converters to Foxglove's message shapes."""
 
 from __future__ import annotations
+
 import json
 import math
 import os
 import sys
 from pathlib import Path
+
 from mcap.reader import make_reader
 from mcap.writer import IndexType, Writer
+
 from mjcplan.errors import MjcplanError, OutputError
 from mjcplan.files.schemas import SCHEMAS, TOPICS
+
 # No attachment index: the writer would record an empty attachment-index group in the summary offsets.
 INDEX_TYPES = IndexType.CHUNK | IndexType.MESSAGE | IndexType.METADATA
 

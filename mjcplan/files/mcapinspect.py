@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from mjcplan.atomic import atomic_write
-from mjcplan.files.logfile import read_log
 from mjcplan.bodies import ARM_JOINTS
+from mjcplan.files.logfile import read_log
 
 
 def summarise(path) -> dict:

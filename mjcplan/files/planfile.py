@@ -29,8 +29,8 @@ import numpy as np
 from mjcplan.atomic import atomic_write
 from mjcplan.errors import PlanFileError
 from mjcplan.grasping.types import Grasp
-from mjcplan.robot.motion import RobotTrajectory
 from mjcplan.planning.plan import GraspAttempt, ManipulationPlan
+from mjcplan.robot.motion import RobotTrajectory
 
 FORMAT = "mjcplan-plan"
 VERSION = 3  # 3: the grasp attempts as GraspAttempt.to_dict() rows ("attempts"); 2 had "grasp_outcomes"

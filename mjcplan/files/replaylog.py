@@ -32,16 +32,18 @@ an exception removes the partial file.
 """
 
 from __future__ import annotations
+
 import json
 from dataclasses import dataclass
 from pathlib import Path
+
 import mujoco
 import numpy as np
-from mjcplan.poses import rotation_angle
+
 from mjcplan.bodies import OBJECT_BODY, body_geoms, environment_geoms, robot_bodies
 from mjcplan.files.logfile import LogWriter, pose_dict, quat_wxyz, stamp, vec3
-from mjcplan.files.scene_entities import FORCE_SCALE, HAND_COLOUR, SUPPORT_COLOUR, force_arrow, entity, geom_primitives
-
+from mjcplan.files.scene_entities import FORCE_SCALE, HAND_COLOUR, SUPPORT_COLOUR, entity, force_arrow, geom_primitives
+from mjcplan.poses import rotation_angle
 
 # --- The replay's channels --------------------------------------------------------------------------------------
 

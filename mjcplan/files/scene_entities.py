@@ -2,11 +2,13 @@
 meshes as triangle lists) and force arrows, for the log's ``/scene`` channel."""
 
 from __future__ import annotations
+
 import math
+
 import mujoco
 import numpy as np
-from mjcplan.files.logfile import colour, pose_dict, vec3
 
+from mjcplan.files.logfile import colour, pose_dict, vec3
 
 # --- The 3D scene: MuJoCo geoms as Foxglove primitives ------------------------------------------------------
 

@@ -3,6 +3,7 @@ typed, required, no other keys; units in the descriptions), Foxglove's own schem
 and the topic of each channel (docs/design.md §10)."""
 
 from __future__ import annotations
+
 from mjcplan.files.foxglove_schemas import FOXGLOVE_SCHEMAS
 
 PHASES = ("close", "move", "hold", "release", "rest")

@@ -14,21 +14,25 @@ deterministic for a seed and cached on disk:
    closest to ``target_depth``."""
 
 from __future__ import annotations
+
 import hashlib
 import logging
 import os
 from pathlib import Path
+
 import mujoco
 import numpy as np
 import trimesh
+
 from mjcplan.errors import MjcplanError, ParameterError
-from mjcplan.robot.kinematics import ArmModel
-from mjcplan.poses import compose, make_pose
-from mjcplan.scene import Scene
-from mjcplan.grasping.types import Grasp, GraspSet, check_deadline
-from mjcplan.grasping.rays import first_hits, first_hits_near_first
-from mjcplan.grasping.overlap import GripperObjectTest
 from mjcplan.grasping.feasibility import WIDTH_CLEARANCE
+from mjcplan.grasping.overlap import GripperObjectTest
+from mjcplan.grasping.rays import first_hits, first_hits_near_first
+from mjcplan.grasping.types import Grasp, GraspSet, check_deadline
+from mjcplan.poses import compose, make_pose
+from mjcplan.robot.kinematics import ArmModel
+from mjcplan.scene import Scene
+
 # Annotation costs about 0.12 ms and 25 kB per object face (measured: 16k faces 2.4 s, 99k faces 12.5 s and
 # 2.1 GB); meshes above this are refused with a one-line message that says how to decimate them.
 MAX_ANNOTATION_FACES = 20000

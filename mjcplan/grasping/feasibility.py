@@ -5,15 +5,26 @@ x, hinges at 0, joints in range) does not reach the TCP to 1 mm and 0.5°; ``col
 the IK solution penetrates the environment or the object (fingers and palm excepted)."""
 
 from __future__ import annotations
+
 import numpy as np
+
 from mjcplan.contact.compliance import base_position_for_tcp, shoulder_position
+from mjcplan.grasping.types import (
+    COLLIDED,
+    FEASIBLE,
+    GRIPPER_COLLISION,
+    IK_FAILED,
+    INFEASIBLE_WIDTH,
+    OUT_OF_REACH,
+    ROBOT_COLLISION,
+    TOO_WIDE,
+    UNREACHABLE,
+    Grasp,
+    PoseCheck,
+)
 from mjcplan.robot.kinematics import ArmModel
 from mjcplan.scene import Scene
-from mjcplan.grasping.types import (
-    COLLIDED, FEASIBLE, GRIPPER_COLLISION, Grasp,
-    IK_FAILED, INFEASIBLE_WIDTH, OUT_OF_REACH, PoseCheck,
-    ROBOT_COLLISION, TOO_WIDE, UNREACHABLE,
-)
+
 WIDTH_CLEARANCE = 0.002  # m left between the open fingers and the material
 IK_POSITION_TOLERANCE = 1e-3
 IK_ROTATION_TOLERANCE = np.radians(0.5)

@@ -2,9 +2,11 @@
 annotated grasp's gripper boxes against the object's box geoms at once), and FCL for any other geom type."""
 
 from __future__ import annotations
+
 import fcl
 import mujoco
 import numpy as np
+
 from mjcplan.contact.crust import FclCrustModel
 from mjcplan.poses import rotation
 from mjcplan.scene import Scene

@@ -2,19 +2,20 @@
 *lever* term of the grasp score (:mod:`mjcplan.grasping.ranking`)."""
 
 from __future__ import annotations
+
 import numpy as np
+
 from mjcplan.contact.compliance import dynamic_thickness
-from mjcplan.contact.crust import classify
-from mjcplan.scene import Scene
 from mjcplan.contact.contacts import slip_directions
+from mjcplan.contact.crust import classify
 from mjcplan.contact.statics import min_hand_force
 from mjcplan.grasping.types import Grasp
+from mjcplan.scene import Scene
 
 
 def least_hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray, next_pose: np.ndarray | None = None) -> float:
     """The least hand force at ``pose``; with ``next_pose`` the contacts that slide on the way there have
     kinetic friction (what the grip must overcome when the object is pushed along its support)."""
-
     tcp = grasp.tcp_position(pose)
     thickness = max(dynamic_thickness(scene, tcp), 1e-3)
     state = classify(scene, pose, thickness)

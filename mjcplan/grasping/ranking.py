@@ -35,15 +35,19 @@ zero for every grasp and does not rank them. Two terms rank them instead:
 """
 
 from __future__ import annotations
+
 import heapq
 import logging
+
 import numpy as np
-from mjcplan.robot.kinematics import ArmModel
-from mjcplan.scene import Scene
-from mjcplan.grasping.types import FEASIBLE, Grasp, GraspCandidate, GraspReport, PoseCheck, check_deadline
+
 from mjcplan.grasping.annotation import annotate_grasps
 from mjcplan.grasping.feasibility import ik_check, precheck_grasps, reach_possible
 from mjcplan.grasping.probes import least_hand_force, probe_motions
+from mjcplan.grasping.types import FEASIBLE, Grasp, GraspCandidate, GraspReport, PoseCheck, check_deadline
+from mjcplan.robot.kinematics import ArmModel
+from mjcplan.scene import Scene
+
 logger = logging.getLogger(__name__)
 
 

@@ -5,10 +5,11 @@ Python loop. Small meshes test every (ray, face) pair at once; large ones let tr
 candidate faces. Work is chunked so the planner's deadline is checked between chunks."""
 
 from __future__ import annotations
+
 import numpy as np
 import trimesh
-from mjcplan.grasping.types import check_deadline
 
+from mjcplan.grasping.types import check_deadline
 
 RAY_CHUNK = 4000  # rays per query: about 0.2 s each, so the deadline is checked that often
 # Up to this many faces every (ray, face) pair is tested at once (numpy, 12-faced box: about 60x faster

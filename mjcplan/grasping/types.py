@@ -2,10 +2,13 @@
 (feasible at start and goal, with its score) and the filter's report; the rejection causes."""
 
 from __future__ import annotations
+
 import time
 from dataclasses import dataclass, field
+
 import mujoco
 import numpy as np
+
 from mjcplan.poses import compose, rotation
 
 FEASIBLE, COLLIDED, UNREACHABLE, INFEASIBLE_WIDTH = "feasible", "collided", "unreachable", "infeasible width"

@@ -29,12 +29,12 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjcplan.contact.crust import COLLISION, CONTACT, COMPILED_MARGIN, check_thickness, classify, planning_spec
-from mjcplan.grasping.types import FEASIBLE, GRIPPER_COLLISION, IK_FAILED, OUT_OF_REACH, ROBOT_COLLISION, TOO_WIDE
-from mjcplan.grasping.feasibility import WIDTH_CLEARANCE, check_grasp
+from mjcplan.contact.crust import COLLISION, COMPILED_MARGIN, CONTACT, check_thickness, classify, planning_spec
 from mjcplan.grasping.annotation import annotate_grasps
-from mjcplan.robot.kinematics import ArmModel
+from mjcplan.grasping.feasibility import WIDTH_CLEARANCE, check_grasp
+from mjcplan.grasping.types import FEASIBLE, GRIPPER_COLLISION, IK_FAILED, OUT_OF_REACH, ROBOT_COLLISION, TOO_WIDE
 from mjcplan.poses import rotation_angle
+from mjcplan.robot.kinematics import ArmModel
 from mjcplan.scene import Scene
 
 SETTLE_TIME = 0.5  # s of physics with the object alone

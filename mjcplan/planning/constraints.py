@@ -37,11 +37,11 @@ import numpy as np
 from mjcplan.contact.compliance import base_position_for_tcp, dynamic_thickness, shoulder_position, tcp_displacement
 from mjcplan.contact.contacts import ContactSet, slip_directions
 from mjcplan.contact.crust import COLLISION, CONTACT, crust_model
+from mjcplan.contact.grasp_wrench import GraspWrenchModel
+from mjcplan.contact.statics import DEFAULT_FRICTION, LIMIT_GRASP, LIMIT_PAYLOAD, solve_hand_force
 from mjcplan.errors import ParameterError
 from mjcplan.outcomes import Rejection, RejectionKind
 from mjcplan.scene import Scene
-from mjcplan.contact.statics import DEFAULT_FRICTION, LIMIT_GRASP, LIMIT_PAYLOAD, solve_hand_force
-from mjcplan.contact.grasp_wrench import GraspWrenchModel
 
 DYNAMIC = "dynamic"
 SINGLE_SUPPORT_MARGIN = 0.1  # friction taken off where one contact carries the object alone

@@ -3,12 +3,14 @@
 recomputed with kinetic friction where the object slides (:func:`executed_hand_forces`)."""
 
 from __future__ import annotations
-from dataclasses import dataclass
-import numpy as np
-from mjcplan.planning.constraints import ObjectMotionValidity
-from mjcplan.contact.contacts import ContactSet
-from mjcplan.scene import Scene
 
+from dataclasses import dataclass
+
+import numpy as np
+
+from mjcplan.contact.contacts import ContactSet
+from mjcplan.planning.constraints import ObjectMotionValidity
+from mjcplan.scene import Scene
 
 SETTLE_GAP = 5e-4  # m: how far above its support a settled pose is left
 

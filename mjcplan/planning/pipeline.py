@@ -35,25 +35,28 @@ keeps no grasp's path, forces or trajectory.
 """
 
 from __future__ import annotations
+
 import enum
 import logging
 import time
 import weakref
 from collections import Counter
 from dataclasses import dataclass, field, replace
+
 import numpy as np
+
 from mjcplan.contact.compliance import dynamic_thickness
-from mjcplan.planning.constraints import DYNAMIC, ObjectMotionValidity
 from mjcplan.errors import ParameterError
-from mjcplan.grasping.types import GraspCandidate, GraspFilteringTimeout
 from mjcplan.grasping.ranking import LazyCandidates
+from mjcplan.grasping.types import GraspCandidate, GraspFilteringTimeout
 from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
-from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings
+from mjcplan.planning.constraints import DYNAMIC, ObjectMotionValidity
+from mjcplan.planning.executed import executed_hand_forces, settle_path
+from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
 from mjcplan.planning.request import PlanningRequest
+from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings
 from mjcplan.planning.samplers import SAMPLERS
 from mjcplan.scene import Scene
-from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
-from mjcplan.planning.executed import executed_hand_forces, settle_path
 
 logger = logging.getLogger(__name__)
 

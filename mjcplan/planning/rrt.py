@@ -38,16 +38,19 @@ start's or goal's rejection when one of them is invalid.
 """
 
 from __future__ import annotations
+
 import time
 from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any, Callable, Protocol
+
 import numpy as np
+
 from mjcplan.errors import ParameterError
 from mjcplan.outcomes import RejectionKind, RRTStatus
-from mjcplan.poses import rotation_angle
 from mjcplan.planning.space import PoseSpace
 from mjcplan.planning.tree import SearchTree
+from mjcplan.poses import rotation_angle
 
 
 @dataclass(frozen=True)

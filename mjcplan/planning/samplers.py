@@ -24,11 +24,11 @@ from typing import Callable
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mjcplan.planning.constraints import CrustConstraint, tcp_position
 from mjcplan.contact.crust import COMPILED_MARGIN, PENETRATION_TOLERANCE
-from mjcplan.poses import make_pose, rotation
+from mjcplan.planning.constraints import CrustConstraint, tcp_position
 from mjcplan.planning.rrt import RRTSettings
 from mjcplan.planning.space import rotation_weight
+from mjcplan.poses import make_pose, rotation
 from mjcplan.scene import Scene
 
 # The paper's planner, one configuration for every task (chosen in benchmarks/results/paper_fit.md).

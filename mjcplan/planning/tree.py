@@ -2,6 +2,7 @@
 parent and the checked poses of the edge that reached it, and the path back to the root."""
 
 from __future__ import annotations
+
 import numpy as np
 
 

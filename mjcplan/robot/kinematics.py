@@ -25,12 +25,18 @@ import mujoco
 import numpy as np
 import qpsolvers
 
-from mjcplan.robot.limits import JointTorqueLimit
-from mjcplan.poses import compose, inverse, quat_angle, to_se3
 from mjcplan.bodies import (
-    ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS, OBJECT_BODY,
-    body_geoms, environment_geoms, robot_bodies, without_textures,
+    ARM_JOINTS,
+    COMPLIANCE_JOINTS,
+    FINGER_JOINTS,
+    OBJECT_BODY,
+    body_geoms,
+    environment_geoms,
+    robot_bodies,
+    without_textures,
 )
+from mjcplan.poses import compose, inverse, quat_angle, to_se3
+from mjcplan.robot.limits import JointTorqueLimit
 from mjcplan.scene import Scene
 
 GRIPPER_BODIES = ("gripper_base", "left_finger", "right_finger")
