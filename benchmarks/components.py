@@ -267,12 +267,14 @@ def smoothing_table(seeds: int) -> tuple[list[str], list[dict]]:
     return lines, rows
 
 
-def main(argv=None) -> int:
+SECTIONS = ("crust", "qp", "motion", "plan", "smoothing")
+
+
+def _arguments(argv):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "components.md"))
     parser.add_argument("--quick", action="store_true", help="fewer samples (a smoke run)")
-    sections = ("crust", "qp", "motion", "plan", "smoothing")
-    parser.add_argument("--only", nargs="*", choices=sections, default=sections, help="time only these sections")
+    parser.add_argument("--only", nargs="*", choices=SECTIONS, default=SECTIONS, help="time only these sections")
     parser.add_argument("--rounds", type=int, default=3, help="new processes per task for the plan timings (best kept)")
     parser.add_argument("--before", type=Path, default=None,
                         help="another checkout whose code the plan timings are repeated with (a before/after table)")
@@ -281,82 +283,69 @@ def main(argv=None) -> int:
         parser.error(f"--rounds must be >= 1, got {args.rounds}")
     if args.before is not None and not (args.before / "mjcplan" / "__init__.py").is_file():
         parser.error(f"--before {args.before}: not a checkout (no mjcplan/__init__.py in it)")
+    return args
+
+
+def _section(title: str, goal: list[str], rows: list[str]) -> list[str]:
+    return [f"## {title}", "", *goal, "", *rows, ""]
+
+
+def _micro_sections(args, count: int) -> list[str]:
+    """The per-call timings: crust, force QP, robot-motion step."""
+    lines = []
+    if "crust" in args.only:
+        lines += _section("Crust classification and contact extraction, per pose (t = 1.5 cm)",
+                          ["Goal: MuJoCo path ≤ 30 µs median for the box objects."], crust_table(count))
+    if "qp" in args.only:
+        lines += _section("Force QP, per solve (daqp called directly, the others through qpsolvers)",
+                          ["Goal: ≤ 100 µs median with daqp for up to 8 contacts (point force); with the grasp limit (64 more",
+                           "constraints, 24 more variables) well under 300 µs for 4 contacts."], qp_table(count // 3))
+    if "motion" in args.only:
+        lines += _section("Robot motion, per path step (mink differential IK until 5 mm / 2 deg)",
+                          ["Goal: ≤ 1 ms median per step with the torque limit."], motion_table())
+    return lines
+
+
+def _plan_sections(args, count: int, report: dict) -> list[str]:
+    """The whole-plan timings and the smoothing comparison (both also go to the JSON report)."""
+    lines = []
+    if "plan" in args.only:
+        table, report["tasks"] = plan_table(count, 1 if args.quick else args.rounds, args.before)
+        lines += _section("Whole plans: cold (a new process, empty grasp cache) and warm (a second plan of the loaded scene)",
+                          ["Dynamic thickness, project sampler, seed 0; best of the rounds by cold time. Goals: cold <= 3x its",
+                           "own RRT time, warm <= 1.5x; classify() within 1.3x of the planner's internal call."], table)
+    if "smoothing" in args.only:
+        table, report["smoothing"] = smoothing_table(2 if args.quick else 4)
+        lines += _section(f"Smoothing: stopping after {RRTSettings().smoothing_patience} attempts in a row without a shortcut, against all 350",
+                          ["The first candidate grasp's RRT per task, seeds 0.., the same search; the path length in the planner's",
+                           "metric (|dp| + rotation weight x angle, summed over the path)."], table)
+        report["smoothing_patience"] = RRTSettings().smoothing_patience
+    return lines
+
+
+def _write(path: Path, text: str) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def main(argv=None) -> int:
+    args = _arguments(argv)
     count = 300 if args.quick else 3000
     import warnings
 
     warnings.filterwarnings("ignore")
-    command = "python -m benchmarks.components" + ("" if len(args.only) == len(sections) else " --only " + " ".join(args.only))
+    command = "python -m benchmarks.components" + ("" if len(args.only) == len(SECTIONS) else " --only " + " ".join(args.only))
     command += "" if args.before is None else f" --before {args.before}"
-    lines = [
-        "# Component timings",
-        "",
-        f"Machine: {describe()}.",
-        f"Command: `{command}` ({count} samples per row, best of 3 rounds; medians and 95th percentiles of single calls).",
-        "",
-    ]
-    if "crust" in args.only:
-        lines += [
-            "## Crust classification and contact extraction, per pose (t = 1.5 cm)",
-            "",
-            "Goal: MuJoCo path ≤ 30 µs median for the box objects.",
-            "",
-            *crust_table(count),
-            "",
-        ]
-    if "qp" in args.only:
-        lines += [
-            "## Force QP, per solve (daqp called directly, the others through qpsolvers)",
-            "",
-            "Goal: ≤ 100 µs median with daqp for up to 8 contacts (point force); with the grasp limit (64 more",
-            "constraints, 24 more variables) well under 300 µs for 4 contacts.",
-            "",
-            *qp_table(count // 3),
-            "",
-        ]
-    if "motion" in args.only:
-        lines += [
-            "## Robot motion, per path step (mink differential IK until 5 mm / 2 deg)",
-            "",
-            "Goal: ≤ 1 ms median per step with the torque limit.",
-            "",
-            *motion_table(),
-            "",
-        ]
+    lines = ["# Component timings", "", f"Machine: {describe()}.",
+             f"Command: `{command}` ({count} samples per row, best of 3 rounds; medians and 95th percentiles of single calls).", ""]
     report = {"machine": describe(), "command": command}
-    if "plan" in args.only:
-        table, report["tasks"] = plan_table(count, 1 if args.quick else args.rounds, args.before)
-        lines += [
-            "## Whole plans: cold (a new process, empty grasp cache) and warm (a second plan of the loaded scene)",
-            "",
-            "Dynamic thickness, project sampler, seed 0; best of the rounds by cold time. Goals: cold <= 3x its",
-            "own RRT time, warm <= 1.5x; classify() within 1.3x of the planner's internal call.",
-            "",
-            *table,
-            "",
-        ]
-    if "smoothing" in args.only:
-        table, report["smoothing"] = smoothing_table(2 if args.quick else 4)
-        lines += [
-            f"## Smoothing: stopping after {RRTSettings().smoothing_patience} attempts in a row without a shortcut, against all 350",
-            "",
-            "The first candidate grasp's RRT per task, seeds 0.., the same search; the path length in the planner's",
-            "metric (|dp| + rotation weight x angle, summed over the path).",
-            "",
-            *table,
-            "",
-        ]
-        report["smoothing_patience"] = RRTSettings().smoothing_patience
+    lines += _micro_sections(args, count) + _plan_sections(args, count, report)
     if "plan" in args.only or "smoothing" in args.only:
-        json_out = Path(args.out).with_suffix(".json")
-        tmp = json_out.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(report, indent=1))
-        tmp.replace(json_out)
+        _write(Path(args.out).with_suffix(".json"), json.dumps(report, indent=1))
     text = "\n".join(lines)
     print(text)
-    out = Path(args.out)
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(text)
-    tmp.replace(out)
+    _write(Path(args.out), text)
     return 0
 
 
