@@ -1,4 +1,6 @@
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -26,7 +28,7 @@ def scenes():
 
 
 # The task the replay, log and environment tests run on: it plans in about a second and holds with the
-# friction grasp (tests/test_tasks_physics.py tracks the others).
+# friction grasp (tests/envs/test_tasks_physics.py tracks the others).
 SUPPORTED_TASK = "cabinet_upright"
 
 
@@ -70,3 +72,132 @@ def replay_report(**changes):
         rest_position_error=0.006, rest_rotation_error=0.01, hand_force_after_release=0.0, compliance_peak=np.zeros(2), sim_time=4.0, wall_time=2.0,
         log_path=None)
     return dataclasses.replace(base, **changes)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Helpers shared by several test files (each file imports what it uses from here).
+
+TEST_SCENES = ROOT / "tests" / "scenes"  # small scenes of the tests' own (data, not a test folder)
+BOARD = TEST_SCENES / "board_on_floor.xml"
+CASE_NO_WALL = TEST_SCENES / "case_no_wall.xml"
+
+
+def board_variant(tmp_path, goal_robot="0 0 0 1.5708", goal_z="0.01"):
+    """board_on_floor.xml with absolute includes, the goal keyframe's robot start and object height changed."""
+    text = BOARD.read_text().replace('"../../mjcf/', f'"{ROOT}/mjcf/')
+    changed = text.replace('<key name="goal" qpos="0 0 0 1.5708', f'<key name="goal" qpos="{goal_robot}')
+    changed = changed.replace("0.3 0.6 0.01 1 0 0 0", f"0.3 0.6 {goal_z} 1 0 0 0")
+    path = tmp_path / f"board_{len(list(tmp_path.iterdir()))}.xml"
+    path.write_text(changed)
+    return path
+
+
+# --- scene files written by a test (tests/test_scene.py, tests/test_keyframes.py) ---------------------------
+
+ROBOT_XML = ROOT / "mjcf" / "mobile_xarm7.xml"
+GOOD_OBJECT = '<body name="object" pos="2 0 0.5"><freejoint/><geom type="box" size="0.1 0.1 0.1" mass="1"/></body>'
+
+
+def write_scene(tmp_path, body_xml, keys=True, name="bad.xml"):
+    """A scene of the robot, a floor and ``body_xml``, with start and goal keyframes unless ``keys`` is false."""
+    keyframes = """
+  <keyframe>
+    <key name="start" qpos="0 0 0 0 0 0 0 0 0 0 0 0  0 0 0.5 1 0 0 0"/>
+    <key name="goal" qpos="0 0 0 0 0 0 0 0 0 0 0 0  0.1 0 0.5 1 0 0 0"/>
+  </keyframe>""" if keys else ""
+    text = f"""<mujoco>
+  <include file="{ROBOT_XML}"/>
+  <worldbody>
+    <geom name="floor" type="plane" size="0 0 0.05"/>
+    {body_xml}
+  </worldbody>{keys and keyframes or ''}
+</mujoco>"""
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def one_line_scene_error(path, match):
+    """load_scene(path) raises a SceneError matching ``match``, in one short line; returns the message."""
+    import mjcplan
+
+    with pytest.raises(mjcplan.SceneError, match=match) as info:
+        mjcplan.load_scene(path)
+    message = str(info.value)
+    assert "\n" not in message and len(message) < 300
+    return message
+
+
+# --- planning ----------------------------------------------------------------------------------------------
+
+# (scene, thickness) pairs with no plan once the RRT's edges carry kinetic friction, planned
+# here with the paper's static QP, which these tests are about (tests/planning/test_kinetic.py checks the kinetic
+# planner). The re-laid cabinet_lower_table plans kinetically with the dynamic thickness (1.80-1.97 cm along
+# its path); in a fixed 3 cm crust no grasp of 12 had a settled path in 60 s (the RRT's poses float in the
+# crust, and after settling 36 of 51 steps have no balance with only the touching supports).
+# (tests/planning/test_planning.py and tests/robot/test_motion.py)
+STATIC_ONLY = {("cabinet_lower_table", 0.03)}
+
+
+# --- the force QP (tests/contact/test_statics.py, test_grasp_wrench.py, test_qp.py) ------------------------
+
+
+def assert_balanced(result, tol=1e-6):
+    assert result.feasible, result.reason
+    assert result.force_residual < tol and result.moment_residual < tol
+
+
+def plank_pivot(theta, length=1.0):
+    """A zero-thickness plank of ``length`` pivoting on its edge x = 0 (two contacts y = ±0.2), raised by theta."""
+    import numpy as np
+
+    from mjcplan.contact.contacts import ContactSet
+
+    direction = np.array([np.cos(theta), 0.0, np.sin(theta)])
+    contacts = ContactSet.from_points([[0, -0.2, 0], [0, 0.2, 0]], [[0, 0, 1], [0, 0, 1]])
+    return contacts, 0.5 * length * direction, length * direction
+
+
+# --- the CLI as a subprocess (tests/cli/) ------------------------------------------------------------------
+
+CLI = [sys.executable, "-m", "mjcplan.cli"]
+
+
+def run_cli(*args, cwd=None):
+    # this checkout's package, whatever the working folder (a relative PYTHONPATH would not follow a cwd)
+    env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
+    return subprocess.run(CLI + list(args), capture_output=True, text=True, cwd=cwd or ROOT, env=env, timeout=600)
+
+
+def assert_one_line_error(result, *expect_missing):
+    assert result.returncode != 0
+    assert "Traceback" not in result.stderr
+    lines = [l for l in result.stderr.splitlines() if l.strip()]
+    assert len(lines) == 1 and lines[0].startswith("mjcplan: error:"), result.stderr
+    for path in expect_missing:
+        assert not os.path.exists(path)
+
+
+@pytest.fixture(scope="session")
+def demo(tmp_path_factory):
+    """``mjcplan demo`` run once: (its CompletedProcess, its output folder)."""
+    out = tmp_path_factory.mktemp("demo")
+    result = run_cli("demo", "--out", str(out))
+    return result, out
+
+
+# --- a real replay's MCAP log (tests/files/) ---------------------------------------------------------------
+
+ROBOT_FRAMES = ("base", *(f"link{i}" for i in range(1, 8)), "gripper_base", "left_finger", "right_finger")
+
+
+@pytest.fixture(scope="session")
+def task_log(supported_plan, tmp_path_factory):
+    """The supported task replayed with its log: (scene, report, metadata, messages, schemas)."""
+    from mjcplan.envs.replaying import replay
+    from mjcplan.files.logfile import read_log
+
+    scene, plan = supported_plan
+    report = replay(scene, plan, torque_limits="reported", log_path=tmp_path_factory.mktemp("logs") / "task.mcap")
+    metadata, messages, schemas = read_log(report.log_path)
+    return scene, report, metadata, messages, schemas

@@ -72,15 +72,6 @@ def test_plan_by_name_logs_with_v_and_is_silent_with_q(tmp_path):
     assert json.loads(quiet.stdout)["success"] is True
 
 
-def test_a_plan_from_another_machine_finds_its_builtin_scene(tmp_path):
-    from mjcplan.cli.arguments import saved_scene
-
-    gone = tmp_path / "elsewhere" / "tatami_flip.xml"  # the absolute path a plan file or log recorded there
-    assert saved_scene(str(gone), "tatami_flip").path == tasks.scene_path("tatami_flip")
-    with pytest.raises(mjcplan.SceneError, match="not found"):
-        saved_scene(str(tmp_path / "mine.xml"), "mine")
-
-
 def test_library_logs_the_grasp_loop(caplog):
     scene = mjcplan.load_scene("cabinet_upright")  # a fresh scene: its grasp filtering runs and logs
     with caplog.at_level(logging.DEBUG, logger="mjcplan"):

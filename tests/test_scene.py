@@ -1,4 +1,5 @@
-"""The robot model against the fact sheet, the four task scenes, and the loader's errors."""
+"""The robot model against the fact sheet, the four task scenes, and the loader's errors (the keyframes'
+are tests/test_keyframes.py's)."""
 
 import mujoco
 import numpy as np
@@ -6,9 +7,8 @@ import pytest
 
 import mjcplan
 from mjcplan.bodies import ARM_JOINTS
-from conftest import ROOT, SCENE_NAMES
-
-ROBOT_XML = ROOT / "mjcf" / "mobile_xarm7.xml"
+from conftest import GOOD_OBJECT, ROBOT_XML, SCENE_NAMES
+from conftest import one_line_scene_error as _one_line_error, write_scene as _write
 
 # xarm7_facts.md §2.1 (URDF set xarm7_type7_HT_BR2): link masses, kg.
 FACT_LINK_MASSES = {
@@ -137,35 +137,6 @@ def test_robot_start_configuration_is_collision_free(scenes, name):
 # ---------------------------------------------------------------- bad input
 
 
-def _write(tmp_path, body_xml, keys=True, name="bad.xml"):
-    keyframes = """
-  <keyframe>
-    <key name="start" qpos="0 0 0 0 0 0 0 0 0 0 0 0  0 0 0.5 1 0 0 0"/>
-    <key name="goal" qpos="0 0 0 0 0 0 0 0 0 0 0 0  0.1 0 0.5 1 0 0 0"/>
-  </keyframe>""" if keys else ""
-    text = f"""<mujoco>
-  <include file="{ROBOT_XML}"/>
-  <worldbody>
-    <geom name="floor" type="plane" size="0 0 0.05"/>
-    {body_xml}
-  </worldbody>{keys and keyframes or ''}
-</mujoco>"""
-    path = tmp_path / name
-    path.write_text(text)
-    return path
-
-
-GOOD_OBJECT = '<body name="object" pos="2 0 0.5"><freejoint/><geom type="box" size="0.1 0.1 0.1" mass="1"/></body>'
-
-
-def _one_line_error(path, match):
-    with pytest.raises(mjcplan.SceneError, match=match) as info:
-        mjcplan.load_scene(path)
-    message = str(info.value)
-    assert "\n" not in message and len(message) < 300
-    return message
-
-
 def test_good_minimal_scene_loads(tmp_path):
     scene = mjcplan.load_scene(_write(tmp_path, GOOD_OBJECT))
     assert scene.object.mass == pytest.approx(1.0)
@@ -190,10 +161,6 @@ def test_no_object_body(tmp_path):
 def test_object_without_free_joint(tmp_path):
     body = '<body name="object" pos="0 0 1"><geom type="box" size="0.1 0.1 0.1" mass="1"/></body>'
     _one_line_error(_write(tmp_path, body, keys=False), "free joint")
-
-
-def test_missing_keyframe(tmp_path):
-    _one_line_error(_write(tmp_path, GOOD_OBJECT, keys=False), "no keyframe 'start'")
 
 
 @pytest.mark.parametrize("mass", ["0", "-1"])

@@ -41,7 +41,7 @@ def build_physics_model(scene: Scene, remove=(), torque_limits: str = "enforced"
       friction (0.6, priority 1, condim 3: up to four corner points per pad face). Contacts use elliptic
       friction cones (the planner's inscribed pyramids lie inside them) and MuJoCo's noslip solver
       (``NOSLIP_ITERATIONS``): MuJoCo's soft contacts otherwise let a static grasp creep under a steady
-      tangential load (measured on the 1 kg bar of tests/test_grasp_physics.py held 5 s in the air: 4.4 mm
+      tangential load (measured on the 1 kg bar of tests/envs/test_grasp_physics.py held 5 s in the air: 4.4 mm
       of creep without it, 0.13 mm with 5 iterations, 0.04 mm / 0.14 deg with 20);
     - ``"weld"``: the rigid-attachment idealisation: a weld ``grasp`` between the gripper and the object
       transmits any force and torque, and the gripper does not collide with the object. The paper's

@@ -28,7 +28,7 @@ import numpy as np
 
 from mjcplan.atomic import atomic_write
 from mjcplan.errors import PlanFileError
-from mjcplan.grasping.types import Grasp
+from mjcplan.grasping.grasps import Grasp
 from mjcplan.planning.plan import GraspAttempt, ManipulationPlan
 from mjcplan.robot.motion import RobotTrajectory
 

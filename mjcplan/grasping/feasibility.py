@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from mjcplan.contact.compliance import base_position_for_tcp, shoulder_position
-from mjcplan.grasping.types import (
+from mjcplan.grasping.grasps import (
     COLLIDED,
     FEASIBLE,
     GRIPPER_COLLISION,

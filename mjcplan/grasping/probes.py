@@ -9,7 +9,7 @@ from mjcplan.contact.compliance import dynamic_thickness
 from mjcplan.contact.contacts import slip_directions
 from mjcplan.contact.crust import classify
 from mjcplan.contact.statics import min_hand_force
-from mjcplan.grasping.types import Grasp
+from mjcplan.grasping.grasps import Grasp
 from mjcplan.scene import Scene
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from mjcplan.grasping.types import check_deadline
+from mjcplan.grasping.grasps import check_deadline
 
 RAY_CHUNK = 4000  # rays per query: about 0.2 s each, so the deadline is checked that often
 # Up to this many faces every (ray, face) pair is tested at once (numpy, 12-faced box: about 60x faster

@@ -10,7 +10,7 @@
   ``SETTLE_TIME`` of physics: how far it moves and turns. More than ``REST_MOTION`` / ``REST_ROTATION`` means
   it is not at rest where the scene puts it (it would be held, or it slides or tips);
 - **grasps**: every annotated grasp (:func:`mjcplan.grasping.annotation.annotate_grasps`) checked at both poses by
-  :func:`mjcplan.grasping.feasibility.check_grasp`, the rejections counted by cause (:data:`~mjcplan.grasping.types.REJECTION_CAUSES`)
+  :func:`mjcplan.grasping.feasibility.check_grasp`, the rejections counted by cause (:data:`~mjcplan.grasping.grasps.REJECTION_CAUSES`)
   and by what was hit; the nearest misses (rejected grasps with the smallest ``PoseCheck.miss``: how deep the
   gripper cut, how far beyond the reach, how far the IK stopped short); one sentence of advice per dominant
   cause.
@@ -32,7 +32,7 @@ import numpy as np
 from mjcplan.contact.crust import COLLISION, COMPILED_MARGIN, CONTACT, check_thickness, classify, planning_spec
 from mjcplan.grasping.annotation import annotate_grasps
 from mjcplan.grasping.feasibility import WIDTH_CLEARANCE, check_grasp
-from mjcplan.grasping.types import FEASIBLE, GRIPPER_COLLISION, IK_FAILED, OUT_OF_REACH, ROBOT_COLLISION, TOO_WIDE
+from mjcplan.grasping.grasps import FEASIBLE, GRIPPER_COLLISION, IK_FAILED, OUT_OF_REACH, ROBOT_COLLISION, TOO_WIDE
 from mjcplan.poses import rotation_angle
 from mjcplan.robot.kinematics import ArmModel
 from mjcplan.scene import Scene

@@ -27,7 +27,7 @@ order. The loop stops early only for what no grasp changes: the start or goal po
 environment, or has nothing within the largest crust any grasp's TCP could give it
 (:func:`grasp_independent`); a rejection for reach or force moves on to the next grasp.
 
-A plan carries its grasp's :class:`~mjcplan.grasping.types.GraspCandidate` (``plan.candidate``), on request
+A plan carries its grasp's :class:`~mjcplan.grasping.grasps.GraspCandidate` (``plan.candidate``), on request
 (``baseline=True``) the sequential-IK trajectory without the torque limit (``plan.baseline_trajectory``,
 the paper's comparison), and when it fails a :class:`PlanFailure`: the stage it stopped at, the grasps
 tried, the rejections by kind over all of them, and one :class:`GraspAttempt` per grasp. A failed plan
@@ -48,7 +48,7 @@ import numpy as np
 from mjcplan.contact.compliance import dynamic_thickness
 from mjcplan.errors import ParameterError
 from mjcplan.grasping.ranking import LazyCandidates
-from mjcplan.grasping.types import GraspCandidate, GraspFilteringTimeout
+from mjcplan.grasping.grasps import GraspCandidate, GraspFilteringTimeout
 from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
 from mjcplan.planning.constraints import DYNAMIC, ObjectMotionValidity
 from mjcplan.planning.executed import executed_hand_forces, settle_path
@@ -75,7 +75,7 @@ _GRASPS: "weakref.WeakKeyDictionary[Scene, LazyCandidates]" = weakref.WeakKeyDic
 def scene_candidates(scene: Scene, deadline: float | None = None) -> LazyCandidates:
     """The scene's grasp candidates, best first, checked lazily and kept per loaded scene (a ``Scene``
     built with other poses is another key); ``[k]``, ``[:n]`` and iteration check as far as they need.
-    An annotation cut short by ``deadline`` raises :class:`~mjcplan.grasping.types.GraspFilteringTimeout` and is
+    An annotation cut short by ``deadline`` raises :class:`~mjcplan.grasping.grasps.GraspFilteringTimeout` and is
     not kept; a ranking cut short goes on where it stopped at the next call."""
     lazy = _GRASPS.get(scene)
     if lazy is None:

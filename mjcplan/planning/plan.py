@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mjcplan.grasping.types import Grasp, GraspCandidate
+from mjcplan.grasping.grasps import Grasp, GraspCandidate
 from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
 from mjcplan.robot.motion import RobotTrajectory
 

@@ -62,7 +62,7 @@ class RobotTrajectory:
 def optimise_robot_motion(scene: Scene, candidate, path: np.ndarray, hand_forces: np.ndarray,
                           hand_torques: np.ndarray | None = None, torque_limit: bool = True,
                           max_iterations: int = 30, collision_avoidance: bool = True) -> RobotTrajectory:
-    """See the module docstring. ``candidate`` is a :class:`~mjcplan.grasping.types.GraspCandidate`."""
+    """See the module docstring. ``candidate`` is a :class:`~mjcplan.grasping.grasps.GraspCandidate`."""
     problem = _checkout(scene)
     try:
         return _optimise(scene, problem, candidate, path, hand_forces, hand_torques, torque_limit, max_iterations,

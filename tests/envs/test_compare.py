@@ -1,5 +1,5 @@
 """The paper's with/without comparison as a library function: what it replays, and the verdict it gives
-(reports made up without physics; the real comparison runs in tests/cli/test_cli.py's demo)."""
+(reports made up without physics; the real comparison runs in tests/cli/test_plan_commands.py's demo)."""
 
 import numpy as np
 

@@ -1,4 +1,5 @@
-"""What the planner returns: one GraspAttempt per grasp tried (JSON and back), the plan's summary."""
+"""What the planner returns: one GraspAttempt per grasp tried (JSON and back), the plan's summary, the
+failure's one-line summary."""
 
 import json
 
@@ -6,7 +7,7 @@ import numpy as np
 
 import mjcplan
 from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
-from mjcplan.planning.plan import GraspAttempt
+from mjcplan.planning.plan import GraspAttempt, PlanFailure
 
 
 def test_an_attempt_goes_to_json_and_back_unchanged():
@@ -43,3 +44,15 @@ def test_a_failed_plans_attempts_are_its_failures(scenes):
     assert not plan.success and plan.attempts == plan.failure.per_grasp and len(plan.attempts) == 2
     summary = plan.to_dict()
     assert summary["failure"]["stage"] == str(plan.failure.stage) and summary["failure"]["grasps_tried"] == 2
+
+
+def test_the_failure_summary_says_a_later_stage_failed_not_its_rrts_success():
+    """A grasp whose RRT succeeded and whose robot motion (or executed forces) then failed reads "failed",
+    never "robot motion: success"."""
+    attempts = (GraspAttempt(3, PlanStage.ROBOT_MOTION, RRTStatus.SUCCESS, None, "TCP 5.2 mm off the hand pose"),
+                GraspAttempt(7, PlanStage.EXECUTED_FORCES, RRTStatus.SUCCESS, RejectionKind.KINETIC, "1 of 190 steps"),
+                GraspAttempt(9, PlanStage.OBJECT_MOTION, RRTStatus.ITERATION_LIMIT, None, "no path"))
+    summary = PlanFailure(PlanStage.ROBOT_MOTION, 3, {}, attempts).summary()
+    assert summary.startswith("3 grasp(s) tried (")
+    assert "robot motion: failed x1" in summary and "executed forces: kinetic friction x1" in summary
+    assert "object motion: iteration limit x1" in summary and "success" not in summary

@@ -1,4 +1,5 @@
-"""What plan() is asked, checked once: the request's checks, its seed, and the sampler registry."""
+"""What plan() is asked, checked once: the request's checks, the thickness modes, its seed, and the sampler
+registry."""
 
 import dataclasses
 
@@ -8,7 +9,7 @@ import pytest
 import mjcplan
 from mjcplan.errors import ParameterError
 from mjcplan.planning import samplers
-from mjcplan.planning.request import PlanningRequest
+from mjcplan.planning.request import PlanningRequest, check_thickness_mode
 from mjcplan.planning.rrt import RRTLimits, RRTSettings
 
 
@@ -80,3 +81,12 @@ def test_explicit_settings_replace_the_samplers_own(scenes):
     default = mjcplan.plan(scene, seed=0, optimise_motion=False, max_grasps=1)
     assert plan.success and default.success
     assert plan.attempts[-1].nodes > 2 * default.attempts[-1].nodes  # steps a third as long: more nodes
+
+
+def test_thickness_modes():
+    assert check_thickness_mode("dynamic") == "dynamic"
+    assert check_thickness_mode(0.015) == 0.015 and check_thickness_mode(np.float32(0.005)) == pytest.approx(0.005)
+    for bad, words in ((0, "> 0 m"), (-0.01, "> 0 m"), (float("nan"), "> 0 m"), (1.5, "is it in cm"),
+                       ("thick", "'dynamic' or a number"), ("0.005", "'dynamic' or a number"), (None, "'dynamic' or a number")):
+        with pytest.raises(ParameterError, match=words):
+            check_thickness_mode(bad)

@@ -1,12 +1,20 @@
-"""The object-pose space: its metric, steering and edges, checked against hand-computed poses."""
+"""The object-pose space: its metric, steering and edges, checked against hand-computed poses; the rotation
+weight a scene gives it."""
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+import mjcplan
 from mjcplan.planning.rrt import RRTSettings
 from mjcplan.planning.space import PoseSpace, rotation_weight
 from mjcplan.poses import make_pose, rotation_angle, screw_interpolate, transform_points
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return mjcplan.load_scene("cabinet_upright")
+
 
 SPACE = PoseSpace(rotation_weight=0.2, max_translation_step=0.03, max_rotation_step=np.radians(6.0),
                   edge_translation_resolution=0.009, edge_rotation_resolution=np.radians(1.8))
@@ -72,3 +80,9 @@ def test_the_space_of_rrt_settings_and_the_scenes_weight(scenes):
     scene = scenes["cabinet_upright"]
     reach = np.linalg.norm(scene.object.mesh.vertices - scene.object.com, axis=1).max()
     assert rotation_weight(scene) == pytest.approx(reach / 2)
+
+
+def test_the_rotation_weight_is_half_the_objects_reach_from_its_centre_of_mass(scene):
+    radius = np.linalg.norm(scene.object.mesh.vertices - scene.object.com, axis=1).max()
+    assert rotation_weight(scene) == pytest.approx(radius / 2)
+    assert 0.1 < rotation_weight(scene) < 1.0  # m per rad: of the cabinet's size

@@ -1,6 +1,6 @@
 <!-- Test scene: a 2 cm board (60 x 40 x 2 cm, 2 kg) lying flat on the floor beside the robot, to be slid
   30 cm along x. No grasp can be attempted: the only features the 84 mm gripper can pinch are the board's
-  2 cm edges, and a finger under an edge would be in the floor (tests/test_check.py: `mjcplan check` must
+  2 cm edges, and a finger under an edge would be in the floor (tests/planning/test_check.py: `mjcplan check` must
   say so and name the floor). -->
 <mujoco model="board_on_floor">
   <include file="../../mjcf/mobile_xarm7.xml"/>

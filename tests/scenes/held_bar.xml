@@ -1,5 +1,5 @@
 <!-- Test scene: a 1 kg bar (40 x 3 x 3 cm) on a pedestal beside the robot, for the grasp tests of
-  tests/test_grasp_physics.py: the hand lifts it 3 cm off the pedestal and holds it in the air, so only
+  tests/envs/test_grasp_physics.py: the hand lifts it 3 cm off the pedestal and holds it in the air, so only
   the fingers carry it. -->
 <mujoco model="held_bar">
   <include file="../../mjcf/mobile_xarm7.xml"/>

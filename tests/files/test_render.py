@@ -37,7 +37,7 @@ def test_a_filmstrip_tiles_frames_and_a_png_is_written_whole(tmp_path):
 
 
 def test_grasp_sticks_are_drawn_in_their_status_colour(scene):
-    from mjcplan.grasping.types import Grasp
+    from mjcplan.grasping.grasps import Grasp
 
     # A stick in free air, 0.6 m above the object's origin, pointing down (approach = the TCP's z).
     grasp = Grasp(np.array([0.0, 0.0, 0.6, 1.0, 0.0, 0.0, 0.0]), 0.02, 0.01, 0)

@@ -9,7 +9,7 @@ import pytest
 
 import mjcplan
 from conftest import ROOT
-from mjcplan.grasping.types import Grasp, GraspCandidate
+from mjcplan.grasping.grasps import Grasp, GraspCandidate
 from mjcplan.grasping.feasibility import check_grasp
 from mjcplan.robot.motion import optimise_robot_motion
 from mjcplan.planning.plan import ManipulationPlan

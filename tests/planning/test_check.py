@@ -1,8 +1,7 @@
-"""`mjcplan check`: whether a task can be attempted, and why not, before any planning; run's comparison body
-and log names; the ignored robot part of the goal keyframe."""
+"""`mjcplan check`: whether a task can be attempted, and why not, before any planning (run's comparison body
+is tests/cli/test_arguments.py's, the goal keyframe's ignored robot part tests/test_keyframes.py's)."""
 
 import json
-import logging
 import os
 import subprocess
 import sys
@@ -11,13 +10,12 @@ import numpy as np
 import pytest
 
 import mjcplan
-from conftest import ROOT, SCENE_NAMES
+from conftest import BOARD, CASE_NO_WALL, ROOT, SCENE_NAMES, board_variant as _board
 from mjcplan.planning.check import REST_MOTION, check_scene
 from mjcplan.cli.parser import main
-from mjcplan.grasping.types import FEASIBLE, GRIPPER_COLLISION, REJECTION_CAUSES, TOO_WIDE
+from mjcplan.grasping.grasps import FEASIBLE, GRIPPER_COLLISION, REJECTION_CAUSES, TOO_WIDE
 from mjcplan.grasping.feasibility import check_grasp
 
-BOARD = ROOT / "tests" / "scenes" / "board_on_floor.xml"
 CLI = [sys.executable, "-m", "mjcplan.cli"]
 
 
@@ -104,16 +102,6 @@ def test_board_on_the_floor_in_json():
     assert data["ok"] is False and "floor" in data["reason"] and data["nearest_misses"][0]["geoms"] == ["floor"]
 
 
-def _board(tmp_path, goal_robot="0 0 0 1.5708", goal_z="0.01"):
-    """board_on_floor.xml with absolute includes, the goal keyframe's robot start and object height changed."""
-    text = BOARD.read_text().replace('"../../mjcf/', f'"{ROOT}/mjcf/')
-    changed = text.replace('<key name="goal" qpos="0 0 0 1.5708', f'<key name="goal" qpos="{goal_robot}')
-    changed = changed.replace("0.3 0.6 0.01 1 0 0 0", f"0.3 0.6 {goal_z} 1 0 0 0")
-    path = tmp_path / f"board_{len(list(tmp_path.iterdir()))}.xml"
-    path.write_text(changed)
-    return path
-
-
 def test_a_floating_goal_is_refused_with_the_distance(tmp_path):
     """The board's goal 3 cm above the floor: floating, and it falls when let go."""
     check = check_scene(mjcplan.load_scene(_board(tmp_path, goal_z="0.04")))
@@ -133,36 +121,6 @@ def test_check_bad_input_is_one_line(tmp_path):
         assert result.returncode == 2 and "Traceback" not in result.stderr
         assert result.stderr.strip().startswith("mjcplan: error:") and len(result.stderr.strip().splitlines()) == 1
     assert not list(tmp_path.iterdir())
-
-
-def test_run_without_a_table_refuses_before_planning(tmp_path, capsys):
-    """A scene without a body named table: run must be told what the comparison removes."""
-    out = tmp_path / "out"
-    assert main(["run", str(BOARD), "--out", str(out), "-q"]) == 2
-    err = capsys.readouterr().err
-    assert "no body named 'table'" in err and "--remove NAME" in err and "--remove none" in err
-    assert not out.exists()
-
-
-def test_run_without_comparison_writes_one_log_named_for_the_scene(tmp_path, capsys):
-    out = tmp_path / "out"
-    code = main(["run", "cabinet_upright", "--out", str(out), "--remove", "none", "--json", "-q"])
-    summary = json.loads(capsys.readouterr().out)
-    assert code == (0 if summary["verdict"].startswith("PASS") else 1)
-    assert sorted(p.name for p in out.iterdir()) == ["cabinet_upright.mcap", "cabinet_upright.plan.npz"]
-    assert len(summary["replays"]) == 1 and summary["verdict"].endswith("no comparison (--remove none)")
-
-
-def test_the_robot_part_of_the_goal_keyframe_is_warned_as_ignored(tmp_path, caplog):
-    same, moved = _board(tmp_path), _board(tmp_path, goal_robot="0.2 0 0 1.2")
-    with caplog.at_level(logging.WARNING, logger="mjcplan"):
-        mjcplan.load_scene(same)
-        assert not caplog.records
-        for _ in range(2):
-            scene = mjcplan.load_scene(moved)
-    warnings = [r.getMessage() for r in caplog.records]
-    assert len(warnings) == 1 and "the robot part of keyframe 'goal' (base_x, joint1) is ignored" in warnings[0]
-    assert np.allclose(scene.start_qpos[scene.robot.arm_qpos_adr][0], 1.5708)
 
 
 def test_a_board_beyond_the_reach_is_told_how_far(tmp_path):
@@ -185,9 +143,6 @@ def test_a_board_beyond_the_reach_is_told_how_far(tmp_path):
     assert check.advice[0].startswith("alone at the goal the object moves")
     assert check.advice[1].startswith("the grasps at the start and at the goal lie beyond the arm's reach (the nearest")
     assert "within 0.944 m of the shoulder" in check.advice[1]
-
-
-CASE_NO_WALL = ROOT / "tests" / "scenes" / "case_no_wall.xml"
 
 
 def test_a_goal_the_object_cannot_rest_at_is_refused():

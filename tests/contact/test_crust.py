@@ -1,11 +1,10 @@
-"""Crust contact model and dynamic thickness on the real scenes."""
+"""Crust contact model on the real scenes (the dynamic thickness is tests/contact/test_compliance.py's)."""
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 import mjcplan
-from mjcplan.contact import compliance
 from mjcplan.contact.crust import COLLISION, CONTACT, FREE, CrustModel, FclCrustModel, classify, expanded_mesh
 from mjcplan.poses import make_pose, rotation
 from conftest import SCENE_NAMES
@@ -148,61 +147,3 @@ def test_bad_pose_is_a_clear_error(scenes, pose, message):
 def test_bad_thickness_is_a_clear_error(scenes, thickness):
     with pytest.raises(mjcplan.ParameterError, match="thickness"):
         classify(scenes["tatami_flip"], scenes["tatami_flip"].start_pose, thickness)
-
-
-# ---------------------------------------------------------------- thickness from compliance
-
-
-def test_paper_vertical_pose_reproduces_15_and_25_mm(scenes):
-    scene = scenes["tatami_flip"]
-    # The paper's levers ([paper Sec. VI.A]): 15 mm at 0.5 deg needs 1.719 m, 25 mm at 0.859 deg 1.667 m.
-    about_x = compliance.tcp_displacement(scene, np.array([0.0, 0.0, 1.719]), base_x=0.0)
-    about_y = compliance.tcp_displacement(scene, np.array([0.0, 0.0, 1.667]), base_x=0.0)
-    assert abs(about_x[1]) == pytest.approx(0.015, abs=1e-4)  # the x hinge moves the TCP along y
-    assert abs(about_y[0]) == pytest.approx(0.025, abs=1e-4)  # the y hinge moves it along x
-
-
-def test_our_robots_vertical_pose_thickness(scenes):
-    """The arm straight up on this model (mounted at 0.6 m): the TCP ~1.7 m above the hinges, so the hinges at
-    their ranges move it by the paper's measured 15 mm (about x) and 25 mm (about y), to within 10 %."""
-    import mujoco
-
-    scene = scenes["tatami_flip"]
-    model = scene.model
-    data = mujoco.MjData(model)
-    data.qpos[:] = model.qpos0
-    # Upper arm up (J2 = 0), forearm up (J4 = pi - small offset angle), wrist straight.
-    data.qpos[scene.robot.arm_qpos_adr] = [0, 0, 0, np.pi - 0.2, 0, 0.2 + np.pi / 2 - np.pi / 2, 0]
-    mujoco.mj_kinematics(model, data)
-    tcp = data.site_xpos[scene.robot.tcp_site].copy()
-    assert tcp[2] > 1.6
-    displacement = compliance.tcp_displacement(scene, tcp, base_x=0.0)
-    assert abs(displacement[1]) == pytest.approx(0.015, rel=0.1) and abs(displacement[0]) == pytest.approx(0.025, rel=0.1)
-
-
-@pytest.mark.parametrize("name", SCENE_NAMES)
-def test_thickness_along_start_goal_line(scenes, name, record_property):
-    """Report the dynamic thickness at a hand point on the object's near edge along start -> goal."""
-    from mjcplan.poses import interpolate, inverse, transform_points
-
-    scene = scenes[name]
-    vertices = transform_points(scene.start_pose, scene.object.mesh.vertices)
-    near = vertices[np.argmin(vertices[:, 1])]  # the object point nearest the robot's side
-    local = transform_points(inverse(scene.start_pose), near[None, :])[0]
-    values = []
-    for fraction in np.linspace(0, 1, 11):
-        pose = interpolate(scene.start_pose, scene.goal_pose, fraction)
-        values.append(compliance.dynamic_thickness(scene, transform_points(pose, local[None, :])[0]))
-    record_property("thickness_mm", [round(v * 1000, 2) for v in values])
-    print(name, "thickness along start-goal (mm):", [round(v * 1000, 1) for v in values])
-    assert all(0.005 < v < 0.04 for v in values), values
-
-
-def test_thickness_zero_out_of_reach(scenes):
-    scene = scenes["tatami_flip"]
-    far = np.array([0.0, 2.5, 0.8])
-    assert not compliance.in_reach(scene, far)
-    assert compliance.dynamic_thickness(scene, far) == 0.0
-    near = np.array([0.3, 0.5, 0.9])
-    assert compliance.in_reach(scene, near)
-    assert 0.005 < compliance.dynamic_thickness(scene, near) < 0.035

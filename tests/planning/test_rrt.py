@@ -1,6 +1,7 @@
 """The object-motion RRT on a toy world with no physics: poses on the plane z = 0, turning about z only,
 inside the unit square, with a wall at x in [0.45, 0.55] that has one gap at y in [0.4, 0.6]. The start
-and goal sit low on either side, so the straight line between them hits the wall."""
+and goal sit low on either side, so the straight line between them hits the wall. On a 1-D line, the
+order each checked edge is shown to the motion hook in."""
 
 import time
 
@@ -207,3 +208,42 @@ def test_full_extension_is_single_tree_only():
         RRTSettings(extend="full")
     with pytest.raises(ParameterError, match="'step' or 'full'"):
         RRTSettings(extend="half", bidirectional=False)
+
+
+class _Line:
+    """A 1-D toy: poses move along x; the motion hook records the order it is shown each edge in."""
+
+    def __init__(self):
+        self.orders = []
+
+    def sample(self, rng):
+        pose = np.array([rng.uniform(0, 1), 0, 0, 1, 0, 0, 0.0])
+        return pose
+
+    def refine(self, pose, rng):
+        return pose
+
+    def validity(self, pose):
+        return True, "", float(pose[0])
+
+    def motion(self, poses, infos):
+        self.orders.append([p[0] for p in poses])
+        assert [p[0] for p in poses] == list(infos)  # infos travel with their poses
+        return True, ""
+
+
+def test_rrt_shows_each_edge_in_execution_order():
+    toy = _Line()
+    settings = RRTSettings(max_translation_step=0.2, goal_translation_tolerance=0.25, rotation_weight=0.1)
+    rrt = RRT(toy, toy.validity, settings, RRTLimits(max_iterations=200, smoothing_iterations=0), motion=toy.motion)
+    start, goal = np.array([0, 0, 0, 1, 0, 0, 0.0]), np.array([1, 0, 0, 1, 0, 0, 0.0])
+    result = rrt.plan(start, goal, seed=0)
+    assert result.success and toy.orders
+    # The path runs start -> goal; each checked edge, shown in execution order, is a stretch of it
+    # walked in the same sense.
+    xs = result.path[:, 0]
+    assert np.all(np.diff(xs) > 0)
+    for order in toy.orders:
+        assert np.all(np.diff(order) != 0)
+    final = [o for o in toy.orders if set(np.round(o, 9)) <= set(np.round(np.r_[0.0, xs], 9)) and len(o) > 1]
+    assert final and all(np.all(np.diff(o) > 0) for o in final)

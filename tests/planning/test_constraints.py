@@ -1,10 +1,12 @@
-"""The RRT's validity check: the force constraint holds the object through the grasp's pads."""
+"""The RRT's validity check: the force constraint holds the object through the grasp's pads, and a
+support that carries the object alone is checked with the single-support margin."""
 
 import numpy as np
 import pytest
 
 import mjcplan
-from mjcplan.planning.constraints import ForceConstraint, ObjectMotionValidity, tcp_position, tcp_rotation
+from mjcplan.contact.contacts import ContactSet
+from mjcplan.planning.constraints import SINGLE_SUPPORT_MARGIN, ForceConstraint, ObjectMotionValidity, tcp_position, tcp_rotation
 from mjcplan.contact.crust import classify
 from mjcplan.poses import compose, rotation
 from mjcplan.contact.statics import GRASP_LIMIT, min_hand_force
@@ -51,3 +53,16 @@ def test_validity_without_a_width_is_the_point_force(lifted):
     assert gripped.force.grasp.width == grasp.width
     ok, reason, _ = gripped(pose)
     assert ok or "force" not in reason or GRASP_LIMIT in reason or "payload" in reason
+
+
+def test_one_support_alone_is_checked_with_less_friction(scenes):
+    scene = scenes["cabinet_upright"]
+    candidate = mjcplan.candidate_grasps(scene)[0]
+    grasp = candidate.grasp
+    validity = ObjectMotionValidity(scene, grasp.tcp_in_object, 0.01, grasp_width=grasp.width, grasp_depth=grasp.depth)
+    ok, _, info = validity(scene.start_pose)
+    assert ok
+    single = ContactSet(info.contacts.points[:1], info.contacts.normals[:1], info.contacts.distances[:1], info.contacts.geoms[:1])
+    result, _, sliding = validity.force.step(scene.start_pose, scene.start_pose, single, info.tcp)
+    assert result is not None and not sliding  # checked although nothing slides
+    assert SINGLE_SUPPORT_MARGIN == pytest.approx(0.1)

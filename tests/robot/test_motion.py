@@ -9,8 +9,7 @@ import mjcplan
 from mjcplan.robot.limits import JointTorqueLimit
 from mjcplan.robot.motion import POSITION_TOLERANCE, ROTATION_TOLERANCE
 from mjcplan.planning.rrt import RRTLimits
-from conftest import SCENE_NAMES
-from test_planning import STATIC_ONLY
+from conftest import SCENE_NAMES, STATIC_ONLY
 
 
 def _pendulum():

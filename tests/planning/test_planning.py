@@ -12,15 +12,9 @@ from mjcplan.planning.pipeline import scene_candidates
 from mjcplan.poses import rotation_angle
 from mjcplan.planning.rrt import RRTLimits
 from mjcplan.contact.statics import min_hand_force
-from conftest import SCENE_NAMES, goal_moved
+from conftest import SCENE_NAMES, STATIC_ONLY, goal_moved
 
 LIMITS = RRTLimits(max_time=60.0)
-# (scene, thickness) pairs with no plan once the RRT's edges carry kinetic friction, planned
-# here with the paper's static QP, which these tests are about (tests/test_kinetic.py checks the kinetic
-# planner). The re-laid cabinet_lower_table plans kinetically with the dynamic thickness (1.80-1.97 cm along
-# its path); in a fixed 3 cm crust no grasp of 12 had a settled path in 60 s (the RRT's poses float in the
-# crust, and after settling 36 of 51 steps have no balance with only the touching supports).
-STATIC_ONLY = {("cabinet_lower_table", 0.03)}
 
 
 @pytest.fixture(scope="session")

@@ -1,11 +1,12 @@
-"""The contact set shared by the crust and the force QP: construction, defaults, indexing."""
+"""The contact set shared by the crust and the force QP: construction, defaults, indexing; the slip
+directions of its points between two poses."""
 
 import dataclasses
 
 import numpy as np
 import pytest
 
-from mjcplan.contact.contacts import Contact, ContactSet
+from mjcplan.contact.contacts import SLIP_PER_STEP, Contact, ContactSet, slip_directions
 
 
 def test_from_points_normalises_normals_and_fills_defaults():
@@ -33,3 +34,15 @@ def test_iteration_indexing_and_empty():
     assert ContactSet.empty().points.shape == (0, 3)
     with pytest.raises(dataclasses.FrozenInstanceError):
         contacts.points = np.zeros((0, 3))
+
+
+def test_slip_directions_of_a_translation_and_of_a_point_that_does_not_move():
+    pose = np.array([0.0, 0.0, 0.5, 1.0, 0.0, 0.0, 0.0])
+    moved = pose.copy()
+    moved[0] += 0.005
+    moved[2] += 0.003  # the normal part of the motion is not slip
+    contacts = ContactSet.from_points([[0.1, 0.2, 0.485], [-0.1, 0.2, 0.485]], [[0, 0, 1], [0, 0, 1]])
+    np.testing.assert_allclose(slip_directions(pose, moved, contacts), [[1, 0, 0], [1, 0, 0]], atol=1e-12)
+    small = pose.copy()
+    small[0] += 0.5 * SLIP_PER_STEP
+    assert slip_directions(pose, small, contacts) is None

@@ -10,8 +10,8 @@ Classes (the issue's list): ``concurrency``, ``signals``, ``jsonl``, ``remove``,
 (malformed plan files). Signal and concurrency cases run real subprocesses; the rest call
 ``mjcplan.cli.main`` or the API in this process.
 
-    python tests/test_robustness.py            # the whole catalogue, a table and the counts
-    python tests/test_robustness.py -k signal  # the cases whose id contains "signal"
+    python tests/cli/test_robustness.py            # the whole catalogue, a table and the counts
+    python tests/cli/test_robustness.py -k signal  # the cases whose id contains "signal"
 
 The runner uses only interfaces that existed before #19 (the CLI, ``load_plan``, ``LogWriter``,
 ``thickness_table.run``), so it also counts the catalogue on an older checkout (PYTHONPATH=that tree).

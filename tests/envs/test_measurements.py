@@ -1,5 +1,5 @@
 """The replay's report, without physics: which clauses fail and how the verdict says it (a real replay is
-tests/test_replay.py's). Thresholds come from the module, so the tests follow them."""
+tests/envs/test_replaying.py's). Thresholds come from the module, so the tests follow them."""
 
 
 import numpy as np

@@ -1,6 +1,6 @@
 """Plan files through the API, on a plan made up in memory (no planning): every array and scalar comes
 back as saved, a newer version is refused, a NaN and a foreign scene are one-line errors. The CLI's view
-of malformed files (missing arrays, wrong shapes, bad headers) is tests/test_robustness.py's."""
+of malformed files (missing arrays, wrong shapes, bad headers) is tests/cli/test_robustness.py's."""
 
 import dataclasses
 import json
@@ -10,7 +10,7 @@ import pytest
 
 import mjcplan
 from mjcplan.errors import PlanFileError
-from mjcplan.grasping.types import Grasp
+from mjcplan.grasping.grasps import Grasp
 from mjcplan.robot.motion import RobotTrajectory
 from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
 from mjcplan.planning.plan import GraspAttempt, ManipulationPlan

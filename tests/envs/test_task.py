@@ -1,11 +1,11 @@
-"""mjcplan.envs: the tasks as dm_control environments, the plan as a policy."""
+"""mjcplan.envs: the tasks as dm_control environments (action and observation specs, determinism, reward,
+termination, the weld), the plan as a policy run in them by a plain dm_env loop (the policy's own arithmetic
+is tests/envs/test_policy.py's)."""
 
-import os
 import subprocess
 import sys
 
 import dm_env
-import mujoco
 import numpy as np
 import pytest
 
@@ -223,35 +223,6 @@ def test_a_zero_torque_policy_drops_the_object_and_ends_with_discount_zero(plann
     assert timestep.discount == 1.0 and timestep.observation["object_pose"][2] < 0.3  # on the floor, far below the 0.755 m table
 
 
-def test_the_policy_is_its_schedule_s_feedforward_plus_pd(planned, policy):
-    """The policy's per-step arithmetic (its Hermite and smoothstep tables) against ``reference(t)``, in every phase;
-    its feed-forward (its own model of the robot) against the environment's physics."""
-    scene, _ = planned
-    env = envs.load(scene, initial_qpos=policy.initial_qpos)
-    first = env.reset()
-    obs = first.observation
-    data = env.physics.data.ptr
-    q, v = obs["joint_positions"][envs.ARM], obs["joint_velocities"][envs.ARM]
-    times = policy.times
-    instants = [0.1, times[0] + 0.3 * (times[1] - times[0]), 0.5 * (times[0] + policy.move_end), policy.move_end + 0.5,
-                policy.hold_end + 0.1, policy.open_end + 0.4, policy.release_end + 0.5]
-    assert [policy.phase(t) for t in instants] == ["close", "move", "move", "hold", "release", "release", "rest"]
-    jacp, jacr = np.zeros((3, env.physics.model.ptr.nv)), np.zeros((3, env.physics.model.ptr.nv))
-    mujoco.mj_jacSite(env.physics.model.ptr, data, jacp, jacr, scene.robot.tcp_site)
-    arm_v = scene.robot.arm_dof_adr
-    for t in instants:
-        policy.reset()  # the feed-forward is recomputed on the first step
-        action = policy(first._replace(step_type=dm_env.StepType.MID, observation=dict(obs, time=np.array([t]))))
-        q_ref, v_ref, wrench = policy.reference(t)
-        feedforward = data.qfrc_bias[arm_v] + jacp[:, arm_v].T @ wrench[:3] + jacr[:, arm_v].T @ wrench[3:]
-        np.testing.assert_allclose(policy.feedforward, feedforward, atol=1e-9)
-        arm = scene.robot.arm_qpos_adr
-        expected = feedforward + envs.KP * (q_ref[arm] - q) + envs.KD * (v_ref[arm] - v)
-        np.testing.assert_allclose(action[1:8], expected, rtol=1e-12, atol=1e-9, err_msg=policy.phase(t))
-        assert action[0] == pytest.approx(q_ref[scene.robot.base_qpos_adr], abs=1e-12)
-        assert action[8] == (policy.open_width if t >= policy.hold_end else 0.0)
-
-
 def test_the_weld_holds_while_the_hand_is_told_to_close(planned):
     scene, plan = planned
     policy = envs.PlanPolicy(scene, plan, grasp="weld")
@@ -283,35 +254,3 @@ def test_import_mjcplan_does_not_load_dm_controls_mujoco_wrapper():
     code = "import sys, mjcplan; print('dm_control.mujoco' in sys.modules)"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert result.returncode == 0 and result.stdout.strip() == "False", result.stderr
-
-
-def test_view_without_a_display_says_so_in_one_line():
-    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    result = subprocess.run([sys.executable, "-m", "mjcplan.cli", "view", str(SCENES / "tatami_flip.xml")],
-                            capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
-    assert result.returncode == 2
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("mjcplan: error:") and "no display" in lines[0], result.stderr
-    assert "Traceback" not in result.stderr and result.stdout == ""
-
-
-def test_the_reference_velocity_is_continuous_and_starts_and_ends_at_rest(policy):
-    """A step in q̇_ref is K_d Δq̇ of torque in one physics step (the flip's J2 went 0.91 -> 1.01 of its limit
-    at a path pose with a piecewise-linear reference; crate_push's J4 1.59x at the back-off's start): the
-    reference passes through every pose with a continuous velocity, from rest at the move's start to rest at
-    the end of the back-off."""
-    eps = 1e-7
-    start, end = policy.times[0], policy.move_end
-    np.testing.assert_allclose(policy.reference(start + eps)[1], 0.0, atol=1e-5)
-    np.testing.assert_allclose(policy.reference(end - eps)[1], 0.0, atol=1e-5)
-    for k in range(1, len(policy.times) - 1, 7):  # path poses: both sides of each agree
-        tau = policy.times[k]
-        t = start + (tau - start) + 0.5 * policy.ramp if tau - start > policy.ramp else None
-        if t is None or t >= end - policy.ramp:
-            continue
-        before, after = policy.reference(t - eps), policy.reference(t + eps)
-        np.testing.assert_allclose(before[1], after[1], atol=1e-4)
-        np.testing.assert_allclose(after[0], policy.qpos[k], atol=1e-5)
-    back = policy.open_end
-    np.testing.assert_allclose(policy.reference(back + eps)[1], 0.0, atol=1e-5)
-    np.testing.assert_allclose(policy.reference(policy.release_end - eps)[1], 0.0, atol=1e-5)

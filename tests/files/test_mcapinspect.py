@@ -1,5 +1,5 @@
 """Reading logs back, on a small log written here with known peaks (a real replay's log is
-tests/test_mcaplog.py's): the peaks against the limits, the verdict, the CSV and the plot."""
+tests/files/test_replaylog.py's): the peaks against the limits, the verdict, the CSV and the plot."""
 
 import csv
 

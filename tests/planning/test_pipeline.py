@@ -1,41 +1,25 @@
-"""plan()'s arguments and small pieces (plans themselves are tests/test_planning.py's): thickness modes,
-refused arguments before any work, the metric weight; and its seams: the chosen candidate and the baseline
-on the plan, the structured failure, the loop's typed stop (only for what no grasp changes), and the lazy
-grasp checks in the full filter's order."""
+"""plan()'s arguments and small pieces (plans themselves are tests/planning/test_planning.py's): refused
+arguments before any work, the board no finger gets under; and its seams: the chosen candidate and the
+baseline on the plan, the structured failure, the loop's typed stop (only for what no grasp changes)."""
 
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
-import trimesh
 
 import mjcplan
-from conftest import goal_moved
-from mjcplan.grasping import rays as ray_queries, types as grasps_types
+from conftest import BOARD, goal_moved
 from mjcplan.contact.compliance import dynamic_thickness
 from mjcplan.errors import ParameterError
-from mjcplan.grasping.ranking import LazyCandidates, filter_grasps
 from mjcplan.outcomes import PlanStage, Rejection, RejectionKind, RRTStatus
-from mjcplan.planning.plan import GraspAttempt, PlanFailure
-from mjcplan.planning.request import check_thickness_mode
+from mjcplan.planning.plan import PlanFailure
 from mjcplan.planning.pipeline import grasp_independent, scene_candidates
-from mjcplan.planning.space import rotation_weight
 from mjcplan.planning.rrt import RRTLimits
 
 
 @pytest.fixture(scope="module")
 def scene():
     return mjcplan.load_scene("cabinet_upright")
-
-
-def test_thickness_modes():
-    assert check_thickness_mode("dynamic") == "dynamic"
-    assert check_thickness_mode(0.015) == 0.015 and check_thickness_mode(np.float32(0.005)) == pytest.approx(0.005)
-    for bad, words in ((0, "> 0 m"), (-0.01, "> 0 m"), (float("nan"), "> 0 m"), (1.5, "is it in cm"),
-                       ("thick", "'dynamic' or a number"), ("0.005", "'dynamic' or a number"), (None, "'dynamic' or a number")):
-        with pytest.raises(ParameterError, match=words):
-            check_thickness_mode(bad)
 
 
 @pytest.mark.parametrize("kwargs, words", [
@@ -60,16 +44,10 @@ def test_no_candidate_grasp_is_a_failed_plan_with_its_reason(scene):
 
 def test_a_board_no_finger_gets_under_fails_naming_the_floor():
     """The structured breakdown reaches the reason: the rejections by cause and geom."""
-    board = mjcplan.load_scene(str(Path(__file__).parent / "scenes" / "board_on_floor.xml"))
+    board = mjcplan.load_scene(str(BOARD))
     result = mjcplan.plan(board, limits=mjcplan.RRTLimits(max_time=60))
     assert not result.success and result.failure.stage == mjcplan.PlanStage.GRASPS
     assert "gripper collision with floor at start" in result.reason
-
-
-def test_the_rotation_weight_is_half_the_objects_reach_from_its_centre_of_mass(scene):
-    radius = np.linalg.norm(scene.object.mesh.vertices - scene.object.com, axis=1).max()
-    assert rotation_weight(scene) == pytest.approx(radius / 2)
-    assert 0.1 < rotation_weight(scene) < 1.0  # m per rad: of the cabinet's size
 
 
 LIMITS = RRTLimits(max_time=60.0)
@@ -165,92 +143,3 @@ def test_a_failed_plan_keeps_no_grasp_fields(scenes):
     assert not any(k.startswith(("executed_", "motion_")) for k in plan.stats)
     assert plan.failure.causes and all(isinstance(k, RejectionKind) for k in plan.failure.causes)
     assert plan.attempts[0].stage == PlanStage.EXECUTED_FORCES and plan.attempts == plan.failure.per_grasp
-
-
-def test_lazy_candidates_come_in_the_full_filters_order(scenes):
-    scene = scenes["cabinet_upright"]
-    full = filter_grasps(scene)
-    lazy = LazyCandidates(scene)
-    first = lazy[:3]
-    assert [c.grasp.index for c in first] == [c.grasp.index for c in full.candidates[:3]]
-    assert [c.score for c in first] == [c.score for c in full.candidates[:3]]
-    assert lazy._bounds  # the first three left grasps unchecked
-    assert [c.grasp.index for c in lazy] == [c.grasp.index for c in full.candidates]
-    with pytest.raises(IndexError):
-        lazy[len(full.candidates)]
-    assert sorted(g.index for g, _, _ in lazy.rejected) == sorted(g.index for g, _, _ in full.rejected)
-
-
-@pytest.mark.parametrize("name", ["cabinet_upright", "tatami_flip"])
-def test_the_lazy_filter_hands_out_the_brute_force_order(scenes, name):
-    """Every grasp checked in full, without the lazy filter's bounds, stages or batching, and scored by
-    the formula of LazyCandidates' docstring: the candidates come out in that order with those scores."""
-    from mjcplan.grasping.types import FEASIBLE
-    from mjcplan.grasping.probes import least_hand_force, probe_motions
-    from mjcplan.grasping.feasibility import check_grasp, reach_possible
-    from mjcplan.robot.kinematics import ArmModel
-
-    scene = scenes[name]
-    grasps = LazyCandidates(scene).grasps
-    arm, probes, payload = ArmModel(scene), probe_motions(scene), scene.robot.max_hand_force
-    design = np.array([0.0, 0.0, min(payload, scene.object.weight / 2)])
-    expected = []
-    for grasp in grasps:
-        start, goal = check_grasp(scene, grasp, scene.start_pose, arm), None
-        if start.status == FEASIBLE:
-            goal = check_grasp(scene, grasp, scene.goal_pose, arm)
-        if goal is None or goal.status != FEASIBLE:
-            continue
-        reach = sum(10.0 for probe, _ in probes if not reach_possible(scene, grasp.tcp_position(probe)))
-        lever = max(min(least_hand_force(scene, grasp, probe, ahead) / payload, 10.0) for probe, ahead in probes) + reach
-        posture = max(np.max(np.abs(arm.joint_torques(check.q, design)) / scene.robot.torque_limits) for check in (start, goal))
-        forces = least_hand_force(scene, grasp, scene.start_pose), least_hand_force(scene, grasp, scene.goal_pose)
-        expected.append((posture + lever + (10.0 if not np.isfinite(max(forces)) else 0.0), grasp.index))
-    got = [(c.score, c.grasp.index) for c in filter_grasps(scene).candidates]
-    assert len(got) > 10
-    assert [i for _, i in got] == [i for _, i in sorted(expected)]
-    np.testing.assert_allclose([s for s, _ in got], [s for s, _ in sorted(expected)], rtol=1e-12)
-
-
-def test_lazy_checks_respect_the_deadline(scenes):
-    lazy = LazyCandidates(scenes["cabinet_lower_table"])  # every grasp's lever is 10: all need IK
-    with pytest.raises(grasps_types.GraspFilteringTimeout, match="time limit"):
-        lazy.get(0, deadline=time.perf_counter() + 0.05)
-    assert lazy.get(0).grasp.index == filter_grasps(scenes["cabinet_lower_table"]).candidates[0].grasp.index
-
-
-@pytest.mark.parametrize("name", ["tatami_flip", "cabinet_upright", "cabinet_lower_table"])
-def test_rays_against_all_faces_are_trimeshs_first_hits(scenes, name):
-    """The annotation's ray query without the r-tree: the same hits and faces, also where faces tie (the
-    cabinet's panels meet; there the pick follows trimesh's r-tree order without asking trimesh)."""
-    mesh = scenes[name].object.mesh
-    points, faces = trimesh.sample.sample_surface(mesh, 3000, seed=3)
-    normals = mesh.face_normals[faces]
-    origins = points - normals * 1e-6
-    expected = mesh.ray.intersects_location(origins, -normals, multiple_hits=False)
-    got = ray_queries.first_hits_all_faces(mesh, origins, -normals)
-    a, b = np.argsort(expected[1]), np.argsort(got[1])
-    np.testing.assert_array_equal(expected[1][a], got[1][b])
-    np.testing.assert_array_equal(expected[0][a], got[0][b])
-    np.testing.assert_array_equal(expected[2][a], got[2][b])
-    if name.startswith("cabinet"):  # the tie-break is what this asks: the panels' rays tie
-        from trimesh.ray.ray_triangle import ray_triangle_id
-
-        _, rays, locations = ray_triangle_id(mesh.triangles, origins, -normals, tree=mesh.triangles_tree,
-                                             triangles_normal=mesh.face_normals)
-        first = {}
-        for ray, distance in zip(rays, np.linalg.norm(locations - origins[rays], axis=1)):
-            first.setdefault(ray, []).append(distance)
-        assert sum(sorted(d)[:2].count(min(d)) == 2 for d in first.values()) > 50  # rays with two first hits
-
-
-def test_the_failure_summary_says_a_later_stage_failed_not_its_rrts_success():
-    """A grasp whose RRT succeeded and whose robot motion (or executed forces) then failed reads "failed",
-    never "robot motion: success"."""
-    attempts = (GraspAttempt(3, PlanStage.ROBOT_MOTION, RRTStatus.SUCCESS, None, "TCP 5.2 mm off the hand pose"),
-                GraspAttempt(7, PlanStage.EXECUTED_FORCES, RRTStatus.SUCCESS, RejectionKind.KINETIC, "1 of 190 steps"),
-                GraspAttempt(9, PlanStage.OBJECT_MOTION, RRTStatus.ITERATION_LIMIT, None, "no path"))
-    summary = PlanFailure(PlanStage.ROBOT_MOTION, 3, {}, attempts).summary()
-    assert summary.startswith("3 grasp(s) tried (")
-    assert "robot motion: failed x1" in summary and "executed forces: kinetic friction x1" in summary
-    assert "object motion: iteration limit x1" in summary and "success" not in summary

@@ -1,0 +1,99 @@
+"""The replay's physics model, an MjSpec edit of the scene: supports removed, the arm's torque limits kept
+or lifted, the friction grip (its force, noslip, elliptic cones) or an inactive weld, and the sensors the
+observations are read from; the weld's relative pose; the shared argument checks."""
+
+import mujoco
+import numpy as np
+import pytest
+
+import mjcplan
+from mjcplan.bodies import ARM_JOINTS
+from mjcplan.envs.model import (
+    NOSLIP_ITERATIONS,
+    OBSERVATION_SHAPES,
+    as_slice,
+    build_physics_model,
+    check_grip_force,
+    set_weld,
+)
+from mjcplan.poses import compose, inverse
+
+LIMITS = [50, 50, 30, 30, 30, 20, 20]
+
+
+@pytest.fixture(scope="module")
+def scene(scenes):
+    return scenes["cabinet_upright"]
+
+
+def test_the_default_model_enforces_the_limits_and_grips_by_friction(scene):
+    model = build_physics_model(scene)
+    for joint, limit in zip(ARM_JOINTS, LIMITS):
+        assert model.actuator_forcelimited[model.actuator(joint).id]
+        np.testing.assert_array_equal(model.actuator(joint).forcerange, [-limit, limit])
+    np.testing.assert_array_equal(model.actuator("gripper").forcerange, [-30.0, 30.0])  # the MJCF's grip force
+    assert model.opt.noslip_iterations == NOSLIP_ITERATIONS and model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, "grasp") < 0
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "table") >= 0
+    soft = build_physics_model(scene, grip_force=12.0)
+    np.testing.assert_array_equal(soft.actuator("gripper").forcerange, [-12.0, 12.0])
+
+
+def test_reported_limits_a_weld_and_a_support_removed(scene):
+    model = build_physics_model(scene, remove=("table",), torque_limits="reported", grasp="weld")
+    for joint in ARM_JOINTS:  # the motors apply whatever is asked
+        actuator = model.actuator(joint).id
+        assert not model.actuator_forcelimited[actuator] and not model.actuator_ctrllimited[actuator]
+    assert model.actuator_forcelimited[model.actuator("gripper").id]
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "table") < 0
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object") >= 0
+    assert model.nbody == scene.model.nbody - 1
+    weld = model.equality("grasp")
+    assert model.eq_type[weld.id] == mujoco.mjtEq.mjEQ_WELD and not model.eq_active0[weld.id]  # attached later
+    assert model.body(model.eq_obj2id[weld.id]).name == "object"
+    assert model.nexclude == 3  # gripper base and fingers do not collide with the object they are welded to
+    assert model.opt.noslip_iterations == 0
+
+
+def test_the_observation_sensors_fill_the_observations(scene):
+    """Every observation but the flange F/T (the robot's own hand_force and hand_torque) is an obs_ sensor."""
+    model = build_physics_model(scene)
+    names = [model.sensor(i).name for i in range(model.nsensor)]
+    assert names[:2] == ["hand_force", "hand_torque"]
+    size = sum(int(model.sensor(n).dim[0]) for n in names if n.startswith("obs_"))
+    # the two contact sensors give (points found, net force (3,)) each: contact_points and contact_forces
+    assert size + 6 == sum(int(np.prod(shape)) for shape in OBSERVATION_SHAPES.values()) == 67
+    assert [int(model.sensor(n).dim[0]) for n in ("obs_hand_contact", "obs_object_contact")] == [4, 4]
+
+
+@pytest.mark.parametrize("changes, words", [
+    ({"torque_limits": "sometimes"}, "torque_limits must be one of enforced, reported"),
+    ({"grasp": "glue"}, "grasp must be one of friction, weld"),
+    ({"remove": ("sofa",)}, "cannot remove 'sofa'"),
+    ({"remove": ("object",)}, "cannot remove 'object'"),
+], ids=["torque-limits", "grasp", "remove-sofa", "remove-object"])
+def test_bad_arguments_are_one_error(scene, changes, words):
+    with pytest.raises(mjcplan.ParameterError, match=words):
+        build_physics_model(scene, **changes)
+
+
+def test_set_weld_holds_the_object_where_it_lies_in_the_hand(scene):
+    model = build_physics_model(scene, grasp="weld")
+    data = mujoco.MjData(model)
+    data.qpos[:] = scene.start_qpos
+    mujoco.mj_kinematics(model, data)
+    weld = model.equality("grasp").id
+    set_weld(model, data, weld)
+    gripper, obj = model.body("gripper_base").id, model.body("object").id
+    expected = compose(inverse(np.r_[data.xpos[gripper], data.xquat[gripper]]), np.r_[data.xpos[obj], data.xquat[obj]])
+    np.testing.assert_allclose(model.eq_data[weld, 3:10], expected, atol=1e-12)
+    np.testing.assert_array_equal(model.eq_data[weld, [0, 1, 2, 10]], [0, 0, 0, 1])
+
+
+def test_as_slice_and_the_grip_force_check():
+    assert as_slice([3, 4, 5]) == slice(3, 6)
+    np.testing.assert_array_equal(as_slice([3, 5, 6]), [3, 5, 6])
+    assert check_grip_force(None) is None and check_grip_force(12) == 12.0
+    for bad in (0, -5, float("nan"), float("inf")):
+        with pytest.raises(mjcplan.ParameterError, match="grip_force"):
+            check_grip_force(bad)

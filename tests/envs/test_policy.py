@@ -1,0 +1,113 @@
+"""The plan as a controller: its per-step action is its schedule's reference through feed-forward plus PD,
+the reference velocity is continuous, the phases follow the timing, the gripper squeezes (friction) or
+closes to the width (weld) and opens after the hold; a plan it cannot replay is refused."""
+
+import dataclasses
+
+import dm_env
+import mujoco
+import numpy as np
+import pytest
+
+import mjcplan
+from mjcplan import envs
+from mjcplan.envs.policy import MOVE_RAMP
+from mjcplan.envs.schedule import FINGER_CLEARANCE, ReplayTiming
+
+
+@pytest.fixture(scope="module")
+def planned(supported_plan):
+    return supported_plan
+
+
+@pytest.fixture(scope="module")
+def policy(planned):
+    return envs.PlanPolicy(*planned)
+
+
+def test_the_policy_is_its_schedule_s_feedforward_plus_pd(planned, policy):
+    """The policy's per-step arithmetic (its Hermite and smoothstep tables) against ``reference(t)``, in every phase;
+    its feed-forward (its own model of the robot) against the environment's physics."""
+    scene, _ = planned
+    env = envs.load(scene, initial_qpos=policy.initial_qpos)
+    first = env.reset()
+    obs = first.observation
+    data = env.physics.data.ptr
+    q, v = obs["joint_positions"][envs.ARM], obs["joint_velocities"][envs.ARM]
+    times = policy.times
+    instants = [0.1, times[0] + 0.3 * (times[1] - times[0]), 0.5 * (times[0] + policy.move_end), policy.move_end + 0.5,
+                policy.hold_end + 0.1, policy.open_end + 0.4, policy.release_end + 0.5]
+    assert [policy.phase(t) for t in instants] == ["close", "move", "move", "hold", "release", "release", "rest"]
+    jacp, jacr = np.zeros((3, env.physics.model.ptr.nv)), np.zeros((3, env.physics.model.ptr.nv))
+    mujoco.mj_jacSite(env.physics.model.ptr, data, jacp, jacr, scene.robot.tcp_site)
+    arm_v = scene.robot.arm_dof_adr
+    for t in instants:
+        policy.reset()  # the feed-forward is recomputed on the first step
+        action = policy(first._replace(step_type=dm_env.StepType.MID, observation=dict(obs, time=np.array([t]))))
+        q_ref, v_ref, wrench = policy.reference(t)
+        feedforward = data.qfrc_bias[arm_v] + jacp[:, arm_v].T @ wrench[:3] + jacr[:, arm_v].T @ wrench[3:]
+        np.testing.assert_allclose(policy.feedforward, feedforward, atol=1e-9)
+        arm = scene.robot.arm_qpos_adr
+        expected = feedforward + envs.KP * (q_ref[arm] - q) + envs.KD * (v_ref[arm] - v)
+        np.testing.assert_allclose(action[1:8], expected, rtol=1e-12, atol=1e-9, err_msg=policy.phase(t))
+        assert action[0] == pytest.approx(q_ref[scene.robot.base_qpos_adr], abs=1e-12)
+        assert action[8] == (policy.open_width if t >= policy.hold_end else 0.0)
+
+
+def test_the_reference_velocity_is_continuous_and_starts_and_ends_at_rest(policy):
+    """A step in q̇_ref is K_d Δq̇ of torque in one physics step (the flip's J2 went 0.91 -> 1.01 of its limit
+    at a path pose with a piecewise-linear reference; crate_push's J4 1.59x at the back-off's start): the
+    reference passes through every pose with a continuous velocity, from rest at the move's start to rest at
+    the end of the back-off."""
+    eps = 1e-7
+    start, end = policy.times[0], policy.move_end
+    np.testing.assert_allclose(policy.reference(start + eps)[1], 0.0, atol=1e-5)
+    np.testing.assert_allclose(policy.reference(end - eps)[1], 0.0, atol=1e-5)
+    for k in range(1, len(policy.times) - 1, 7):  # path poses: both sides of each agree
+        tau = policy.times[k]
+        t = start + (tau - start) + 0.5 * policy.ramp if tau - start > policy.ramp else None
+        if t is None or t >= end - policy.ramp:
+            continue
+        before, after = policy.reference(t - eps), policy.reference(t + eps)
+        np.testing.assert_allclose(before[1], after[1], atol=1e-4)
+        np.testing.assert_allclose(after[0], policy.qpos[k], atol=1e-5)
+    back = policy.open_end
+    np.testing.assert_allclose(policy.reference(back + eps)[1], 0.0, atol=1e-5)
+    np.testing.assert_allclose(policy.reference(policy.release_end - eps)[1], 0.0, atol=1e-5)
+
+
+
+def test_the_phases_follow_the_timing(planned):
+    scene, plan = planned
+    timing = ReplayTiming(close=0.2, hold=0.4, open=0.1, back_off_time=0.5, rest=0.3)
+    policy = envs.PlanPolicy(scene, plan, timing=timing)
+    assert policy.times[0] == pytest.approx(0.2)  # the move starts once the hand has closed
+    assert policy.ramp == pytest.approx(min(MOVE_RAMP, policy.times[-1] - policy.times[0]))
+    assert policy.move_end == pytest.approx(policy.times[-1] + policy.ramp)
+    assert policy.hold_end - policy.move_end == pytest.approx(0.4)
+    assert policy.open_end - policy.hold_end == pytest.approx(0.1)
+    assert policy.release_end - policy.open_end >= 0.5  # the shortest back-off, longer for a far one
+    assert policy.end_time - policy.release_end == pytest.approx(0.3)
+    assert [policy.phase(t) for t in (0.1, policy.move_end - 1e-6, policy.hold_end - 1e-6, policy.open_end, policy.end_time)] \
+        == ["close", "move", "hold", "release", "rest"]
+
+
+def test_the_gripper_squeezes_or_closes_to_the_width_and_opens_after_the_hold(planned):
+    scene, plan = planned
+    width = plan.grasp.width
+    for grasp, closed in (("friction", 0.0), ("weld", width)):  # friction: 0 squeezes at the grip force
+        policy = envs.PlanPolicy(scene, plan, grasp=grasp)
+        assert policy.open_width == pytest.approx(min(width + 4 * FINGER_CLEARANCE, scene.robot.gripper_max_opening))
+        assert [policy.gripper_command(t) for t in (0.0, policy.move_end, policy.hold_end, policy.end_time)] == \
+            [closed, closed, policy.open_width, policy.open_width]
+    np.testing.assert_allclose(policy.initial_qpos[scene.robot.finger_qpos_adr], width / 2 + FINGER_CLEARANCE)
+    np.testing.assert_array_equal(np.delete(policy.initial_qpos, scene.robot.finger_qpos_adr),
+                                  np.delete(plan.robot_trajectory.qpos[0], scene.robot.finger_qpos_adr))
+
+
+def test_a_plan_without_a_trajectory_or_an_unknown_grasp_is_refused(planned):
+    scene, plan = planned
+    with pytest.raises(mjcplan.ParameterError, match="no robot trajectory to replay"):
+        envs.PlanPolicy(scene, dataclasses.replace(plan, robot_trajectory=None))
+    with pytest.raises(mjcplan.ParameterError, match="grasp must be one of friction, weld"):
+        envs.PlanPolicy(scene, plan, grasp="glue")
