@@ -135,7 +135,7 @@ class ManipulationTask(control.Task):
     """Move the scene's object to its goal pose; see the module docstring for the spec."""
 
     def __init__(self, scene: Scene, model: mujoco.MjModel, grasp: str, initial_qpos=None, drop_terminates: bool = True):
-        self.scene, self.grasp = scene, grasp
+        self.scene, self.grasp_model = scene, grasp  # "friction" | "weld", as PlanPolicy.grasp_model
         self.initial_qpos = scene.start_qpos.copy() if initial_qpos is None else np.array(initial_qpos, dtype=float)
         if self.initial_qpos.shape != (model.nq,):
             raise ParameterError(f"initial_qpos must have the scene's {model.nq} qpos entries, got shape {self.initial_qpos.shape}")

@@ -1,25 +1,7 @@
-"""Grasp candidates (paper Sec. IV.B, Fig. 5b): annotate antipodal grasps on the object, keep those the
-robot can reach without collision at both the start and the goal pose, best first.
-
-**Annotation** (object frame, deterministic for a seed, cached on disk):
-
-1. sample points on the object mesh; from each point p with outward normal n cast a ray along −n; the
-   first hit q is the opposite surface. (p, q) is antipodal when q's normal is within ``cone`` of −n;
-   its width |q − p| must fit the gripper (0-84 mm less 2 mm clearance), otherwise it is counted as
-   ``infeasible width`` (a tatami's 82 cm and 164 cm spans, a cabinet's 29 cm depth);
-2. the grasp closes along y = (q − p)/|q − p| about the centre c = (p + q)/2; approach directions z are
-   taken around y every ``approach_step``; the TCP frame is (x = y × z, y, z) at c;
-3. the pads must sit on material: the material's edge must lie behind the TCP (along −z) between
-   ``min_depth`` and ``max_depth`` (beyond which the palm would hit the face); the gripper's own geometry
-   (palm, fingers, fully open) must not intersect the object (FCL);
-4. grasps are binned by centre (``spacing``) and approach, keeping in each bin the one whose depth is
-   closest to ``target_depth``.
-
-**Filtering** at an object pose, cheapest test first (fingers at the grasp width plus 2 mm): ``collided``
-when the gripper alone, put at the TCP, cuts the environment; ``unreachable`` when the TCP is beyond the
-arm's reach from any base position on the slide; ``unreachable`` when IK (mink, base along x, hinges at 0, joints in range) does not reach
-the TCP to 1 mm and 0.5°; ``collided`` when the robot at the IK solution penetrates the environment or
-the object (fingers and palm excepted).
+"""Grasp candidates (paper Sec. IV.B, Fig. 5b): the annotated grasps (:mod:`~mjcplan.grasping.annotation`)
+that the robot can reach without collision at both the start and the goal pose
+(:mod:`~mjcplan.grasping.feasibility`), best first, checked lazily: the cheap tests and the score's lower
+bound for all, IK at start and goal only for the grasps the planner reaches.
 
 **Score** (lower first). Start and goal usually rest on the environment, so their least hand force is
 zero for every grasp and does not rank them. Two terms rank them instead:
