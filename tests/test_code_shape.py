@@ -174,7 +174,8 @@ def test_the_repository_cites_nothing_outside_itself():
         paths = [p for d in ("mjcplan", "mjcf", "benchmarks", "tests", "docs") for p in (ROOT / d).rglob("*") if p.is_file()]
     else:
         paths = [ROOT / line for line in tracked.stdout.splitlines()]
-    pattern = re.compile(r"\bGUIDE\b|\bissue #\d+|\bissue \d+\b", re.IGNORECASE)
-    hits = [f"{p.relative_to(ROOT)}:{n}" for p in paths if p.suffix in (".py", ".md", ".xml", ".txt") and p.name != Path(__file__).name
+    guide = "GUI" + "DE"  # spelled in two so that this line is not a citation itself
+    pattern = re.compile(rf"\b{guide}\b|(?i:\bissue #?\d+\b)")
+    hits = [f"{p.relative_to(ROOT)}:{n}" for p in paths if p.suffix in (".py", ".md", ".xml", ".txt")
             for n, line in enumerate(p.read_text(errors="replace").splitlines(), 1) if pattern.search(line)]
     assert not hits, "cites a guide or an issue outside the repository: " + ", ".join(hits[:10])
