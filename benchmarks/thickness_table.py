@@ -684,7 +684,7 @@ def main(argv=None) -> int:
 
 
 def _main(argv) -> int:
-    from mjcplan.atomic import check_output
+    from mjcplan.atomic import check_output, probe_writable
     from mjcplan.errors import ParameterError
 
     parser = _Parser(prog="mjcplan bench thickness", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -721,10 +721,7 @@ def _main(argv) -> int:
     outputs = [check_output(out / f"{name}{suffix}") for suffix in (".jsonl", ".md", ".png")]
     parse_executor(args.executor)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / f".write-test.{os.getpid()}"
-        probe.write_text("")
-        probe.unlink()
+        probe_writable(out)
     except OSError as err:
         raise ParameterError(f"cannot write to {out}: {err.strerror}: pass --out with a writable folder") from None
     from .machine import describe

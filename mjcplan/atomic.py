@@ -97,6 +97,17 @@ def _unlink(path: Path) -> None:
         path.unlink()
 
 
+def probe_writable(folder) -> Path:
+    """Make ``folder`` (and its parents) and write and remove a file in it: an ``OSError`` now, before any
+    work, instead of after it. The caller says in its own words what to do."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    probe = folder / f".mjcplan-{os.getpid()}.probe"
+    probe.write_text("")
+    probe.unlink()
+    return folder
+
+
 def check_output(target, what: str = "output") -> Path:
     """``target`` as a Path, if it can become a file: not a directory, not below a file. Creates nothing."""
     target = Path(target)

@@ -3,11 +3,11 @@ grip force, the body to remove, output folders. A bad argument is one :class:`~m
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
+from mjcplan.atomic import probe_writable
 from mjcplan.errors import MjcplanError, ParameterError
 from mjcplan.tasks import builtin_scenes
 
@@ -77,10 +77,7 @@ def parent_folder(path: Path) -> Path:
 
 def writable_dir(folder: Path) -> Path:
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        probe = folder / f".mjcplan-{os.getpid()}.probe"
-        probe.write_text("")
-        probe.unlink()
+        probe_writable(folder)
     except OSError as err:
         raise MjcplanError(f"cannot write to '{folder}': {err.strerror or err}: choose a writable output folder") from None
     return folder

@@ -9,5 +9,5 @@ collision at both start and goal, best first (paper Sec. IV.B, Fig. 5b).
 - :mod:`~mjcplan.grasping.ranking`: the score and the lazy best-first ranking (:func:`candidate_grasps`).
 """
 
-from mjcplan.grasping.ranking import LazyCandidates, candidate_grasps, filter_grasps  # noqa: F401
 from mjcplan.grasping.grasps import Grasp, GraspCandidate, GraspReport, PoseCheck  # noqa: F401
+from mjcplan.grasping.ranking import LazyCandidates, candidate_grasps, filter_grasps  # noqa: F401

@@ -26,9 +26,9 @@ import trimesh
 
 from mjcplan.errors import MjcplanError, ParameterError
 from mjcplan.grasping.feasibility import WIDTH_CLEARANCE
+from mjcplan.grasping.grasps import Grasp, GraspSet, check_deadline
 from mjcplan.grasping.overlap import GripperObjectTest
 from mjcplan.grasping.rays import first_hits, first_hits_near_first
-from mjcplan.grasping.grasps import Grasp, GraspSet, check_deadline
 from mjcplan.poses import compose, make_pose
 from mjcplan.robot.kinematics import ArmModel
 from mjcplan.scene import Scene

@@ -25,8 +25,8 @@ import numpy as np
 
 from mjcplan.grasping.annotation import annotate_grasps
 from mjcplan.grasping.feasibility import ik_check, precheck_grasps, reach_possible
-from mjcplan.grasping.probes import least_hand_force, probe_motions
 from mjcplan.grasping.grasps import FEASIBLE, Grasp, GraspCandidate, GraspReport, PoseCheck, check_deadline
+from mjcplan.grasping.probes import least_hand_force, probe_motions
 from mjcplan.robot.kinematics import ArmModel
 from mjcplan.scene import Scene
 

@@ -47,8 +47,8 @@ import numpy as np
 
 from mjcplan.contact.compliance import dynamic_thickness
 from mjcplan.errors import ParameterError
-from mjcplan.grasping.ranking import LazyCandidates
 from mjcplan.grasping.grasps import GraspCandidate, GraspFilteringTimeout
+from mjcplan.grasping.ranking import LazyCandidates
 from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
 from mjcplan.planning.constraints import DYNAMIC, ObjectMotionValidity
 from mjcplan.planning.executed import executed_hand_forces, settle_path
@@ -157,10 +157,6 @@ def _next_candidate(candidates, number: int, deadline: float, loop: _Loop):
         loop.time_grasps += time.perf_counter() - t
 
 
-def _record(loop: _Loop, attempt: GraspAttempt) -> None:
-    loop.attempts.append(attempt)
-
-
 def _attempt(scene: Scene, candidate: GraspCandidate, number: int, request: PlanningRequest, loop: _Loop, progress,
              result: ManipulationPlan, all_grasps: list) -> _Next:
     """One grasp through the stages; fills ``result`` on success. Returns what the loop does next."""
@@ -175,7 +171,7 @@ def _attempt(scene: Scene, candidate: GraspCandidate, number: int, request: Plan
                            tuple(rrt.rejections.most_common()), rrt.iterations, rrt.nodes, rrt.time_search + rrt.time_smoothing)
     if not rrt.success:
         _log_stage(number, candidate, "object motion", loop.t0, limits, f"failed: {rrt.reason}")
-        _record(loop, replace(attempt, kind=getattr(rrt.cause, "kind", None)))
+        loop.attempts.append(replace(attempt, kind=getattr(rrt.cause, "kind", None)))
         pose = scene.start_pose if rrt.status == RRTStatus.START_INVALID else scene.goal_pose
         invalid_end = rrt.status in (RRTStatus.START_INVALID, RRTStatus.GOAL_INVALID)
         return _Next.STOP if invalid_end and grasp_independent(scene, rrt.cause, request.thickness, all_grasps, pose) else _Next.GRASP
@@ -192,7 +188,7 @@ def _attempt(scene: Scene, candidate: GraspCandidate, number: int, request: Plan
         reason = (f"{len(executed.infeasible)} of {len(path)} settled steps have no force balance with kinetic friction "
                   f"and the touching supports (first, step {executed.infeasible[0]}: {executed.reasons[0]})")
         _log_stage(number, candidate, "object motion", loop.t0, limits, f"failed: {reason}")
-        _record(loop, replace(attempt, stage=PlanStage.EXECUTED_FORCES, kind=RejectionKind.KINETIC, reason=reason))
+        loop.attempts.append(replace(attempt, stage=PlanStage.EXECUTED_FORCES, kind=RejectionKind.KINETIC, reason=reason))
         return _Next.GRASP
     trajectory = baseline_trajectory = None
     if request.optimise_motion:
@@ -204,7 +200,7 @@ def _attempt(scene: Scene, candidate: GraspCandidate, number: int, request: Plan
         loop.time_motion += time.perf_counter() - t_motion
         if not trajectory.success:
             _log_stage(number, candidate, "robot motion", loop.t0, limits, f"failed: {trajectory.reason}")
-            _record(loop, replace(attempt, stage=PlanStage.ROBOT_MOTION, reason=trajectory.reason))
+            loop.attempts.append(replace(attempt, stage=PlanStage.ROBOT_MOTION, reason=trajectory.reason))
             return _Next.GRASP
         if request.baseline:
             t_baseline = time.perf_counter()
@@ -219,7 +215,7 @@ def _attempt(scene: Scene, candidate: GraspCandidate, number: int, request: Plan
     result.robot_trajectory, result.baseline_trajectory = trajectory, baseline_trajectory
     result.stats.update(iterations=rrt.iterations, nodes=rrt.nodes, time_search=rrt.time_search,
                         time_smoothing=rrt.time_smoothing, smoothing_attempts=rrt.smoothing_attempts, grasp_rank=number)
-    _record(loop, replace(attempt, reason="", success=True))
+    loop.attempts.append(replace(attempt, reason="", success=True))
     result.success = True
     return _Next.DONE
 
@@ -252,12 +248,12 @@ def plan_request(scene: Scene, request: PlanningRequest, grasps: list | None = N
     number = 0
     while request.max_grasps is None or number < request.max_grasps:
         if time.perf_counter() >= deadline:
-            _record(loop, GraspAttempt(None, PlanStage.TIME, RRTStatus.TIME_LIMIT, None, "time limit"))
+            loop.attempts.append(GraspAttempt(None, PlanStage.TIME, RRTStatus.TIME_LIMIT, None, "time limit"))
             break
         try:
             candidate = _next_candidate(candidates, number, deadline, loop)
         except GraspFilteringTimeout as timeout:
-            _record(loop, GraspAttempt(None, PlanStage.GRASPS, RRTStatus.TIME_LIMIT, None, str(timeout)))
+            loop.attempts.append(GraspAttempt(None, PlanStage.GRASPS, RRTStatus.TIME_LIMIT, None, str(timeout)))
             break
         if candidate is None:
             break

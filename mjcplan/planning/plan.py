@@ -47,7 +47,7 @@ class GraspAttempt:
     def from_dict(cls, data: dict) -> "GraspAttempt":
         """The inverse of :meth:`to_dict`; also reads a version-2 plan file's per-grasp outcome."""
         def enum(kind, value):
-            return None if value in (None, "None") else kind(value)
+            return None if value is None else kind(value)
 
         return cls(data.get("grasp"), PlanStage(data["stage"]), enum(RRTStatus, data.get("status")),
                    enum(RejectionKind, data.get("kind")), data.get("reason", ""),
