@@ -11,6 +11,7 @@ from mjcplan.atomic import exit_code, signals_as_interrupt
 from mjcplan.cli.arguments import add_grasp_args, add_planning_args
 from mjcplan.cli.plan_commands import DEFAULT_SCENE, cmd_check, cmd_plan, cmd_replay, cmd_run, cmd_scenes
 from mjcplan.cli.progress import configure_logging
+from mjcplan.cli.verify_commands import add_uncertainty_args, add_verify_parser, cmd_verify
 from mjcplan.cli.view_commands import cmd_bench, cmd_inspect, cmd_render, cmd_render_scenes, cmd_view
 from mjcplan.errors import MjcplanError, ParameterError
 
@@ -73,6 +74,10 @@ def build_parser() -> argparse.ArgumentParser:
     add_grasp_args(replay)
     replay.add_argument("--log", default=None, help="MCAP log to write")
     replay.add_argument("--json", action="store_true")
+    replay.add_argument("--perturb-seed", type=int, default=None, metavar="K",
+                        help="replay trial K of 'mjcplan verify' (its drawn world and execution; torque limits enforced)")
+    replay.add_argument("--seed", type=int, default=0, help="with --perturb-seed: the verification's --seed")
+    add_uncertainty_args(replay)
     inspect = sub.add_parser("inspect", parents=[common], help="summarise MCAP logs, plot, export CSV")
     inspect.add_argument("logs", nargs="+")
     inspect.add_argument("--plot", default=None, help="PNG of hand force and joint torques (Fig. 8 style)")
@@ -88,6 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--out", default=None, help="PNG of start and goal with the grasps coloured by outcome")
     check.add_argument("--thickness", type=float, default=None, help="crust thickness for 'in contact', m (default 0.005)")
     check.add_argument("--json", action="store_true", help="machine-readable output on stdout")
+    add_verify_parser(sub, common, SCENE_HELP)
     listing = sub.add_parser("scenes", parents=[common], help="the built-in tasks, by name, with their files")
     listing.add_argument("--json", action="store_true")
     scenes = sub.add_parser("render-scenes", parents=[common], help="start/goal pictures of every built-in scene")
@@ -114,7 +120,8 @@ def _dispatch(argv) -> int:
         args.scene = DEFAULT_SCENE
         return cmd_run(args)
     return {"run": cmd_run, "plan": cmd_plan, "replay": cmd_replay, "inspect": cmd_inspect, "render": cmd_render,
-            "render-scenes": cmd_render_scenes, "scenes": cmd_scenes, "view": cmd_view, "check": cmd_check}[args.command](args)
+            "render-scenes": cmd_render_scenes, "scenes": cmd_scenes, "view": cmd_view, "check": cmd_check,
+            "verify": cmd_verify}[args.command](args)
 
 
 def main(argv=None) -> int:

@@ -208,6 +208,11 @@ def cmd_replay(args) -> int:
     trajectory = result.baseline_trajectory if args.trajectory == "sequential" else result.robot_trajectory
     if trajectory is None:
         raise MjcplanError(f"the plan file has no {args.trajectory} trajectory")
+    if args.perturb_seed is not None:
+        from mjcplan.cli.verify_commands import replay_trial
+
+        with OutputLock([log] if log is not None else []):
+            return replay_trial(args, result, scene, log)
     if log is not None:
         writable_dir(parent_folder(log))
     with OutputLock([log] if log is not None else []):

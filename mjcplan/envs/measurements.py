@@ -70,6 +70,7 @@ class ReplayReport:
     wall_time: float
     log_path: str | None
     message_counts: dict = field(default_factory=dict)
+    execution: dict = field(default_factory=dict)  # a perturbed replay's start (mjcplan.envs.execution), else {}
 
     @property
     def within_limits(self) -> bool:

@@ -29,7 +29,7 @@ def check_grip_force(value, name: str = "grip_force") -> float | None:
 
 
 def build_physics_model(scene: Scene, remove=(), torque_limits: str = "enforced", grasp: str = "friction",
-                        grip_force: float | None = None) -> mujoco.MjModel:
+                        grip_force: float | None = None, perturbation=None) -> mujoco.MjModel:
     """The replay's (and the environment's) model: an :class:`mujoco.MjSpec` edit of the scene.
 
     The compliance hinges are live (their stiffness and damping are in the MJCF); the object is a free body;
@@ -51,6 +51,7 @@ def build_physics_model(scene: Scene, remove=(), torque_limits: str = "enforced"
     ``torque_limits="enforced"`` keeps the arm motors' force ranges (they saturate, as the real robot's
     would); ``"reported"`` removes them to show the torque the motion needs. The sensors behind the
     environment's observations are added (``obs_*``); the robot's own ``hand_force``/``hand_torque`` stay.
+    ``perturbation`` (a :class:`~mjcplan.envs.uncertainty.Perturbation`) then changes the compiled model as it says.
     """
     if torque_limits not in TORQUE_MODES:
         raise ParameterError(f"torque_limits must be one of {', '.join(TORQUE_MODES)}, got {torque_limits!r}")
@@ -80,7 +81,10 @@ def build_physics_model(scene: Scene, remove=(), torque_limits: str = "enforced"
         weld.solref = [0.01, 1.0]
         weld.active = False  # attached by the environment when the hand closes
     _add_observation_sensors(spec)
-    return spec.compile()
+    model = spec.compile()
+    if perturbation is not None:
+        perturbation.apply(model)
+    return model
 
 
 def _add_observation_sensors(spec: mujoco.MjSpec) -> None:
@@ -104,6 +108,18 @@ def _add_observation_sensors(spec: mujoco.MjSpec) -> None:
                     reftype=obj.mjOBJ_BODY, refname="object", intprm=[found_and_force, netforce, 1])
     spec.add_sensor(name="obs_object_contact", type=sensor.mjSENS_CONTACT, objtype=obj.mjOBJ_BODY, objname="object",
                     intprm=[found_and_force, netforce, 1])
+
+
+HINGE_SETTLE_ITERATIONS = 4
+
+
+def lean_base(model: mujoco.MjModel, data: mujoco.MjData, hinge_q, hinge_v) -> None:
+    """The compliance hinges of ``data`` bent as far as the robot's own weight bends them: the fixed point of
+    k θ = -bias(θ), which converges in a few iterations (the robot stood there before: upright, it would sag)."""
+    stiffness = model.jnt_stiffness[[model.dof_jntid[d] for d in hinge_v]]
+    for _ in range(HINGE_SETTLE_ITERATIONS):
+        mujoco.mj_forward(model, data)
+        data.qpos[hinge_q] = -data.qfrc_bias[hinge_v] / stiffness
 
 
 def set_weld(model: mujoco.MjModel, data: mujoco.MjData, eq: int) -> None:

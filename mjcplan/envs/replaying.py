@@ -41,10 +41,12 @@ counts from there (it once counted from the planned grasp, and the lean used 4 o
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import mujoco
 import numpy as np
 
+from mjcplan.envs.execution import perturbed_start
 from mjcplan.envs.measurements import Measurements, ReplayReport, variant_name
 from mjcplan.envs.model import check_grip_force
 from mjcplan.envs.policy import PlanPolicy
@@ -104,16 +106,27 @@ def _check_replay_arguments(scene, plan, remove, trajectory, log_rate, grip_forc
 def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", grasp: str = "friction",
            grip_force: float | None = None, log_path=None, trajectory=None, log_rate: float = 25.0,
            timing: ReplayTiming = ReplayTiming(), progress=None, metadata=None,
-           fail_after_steps: int | None = None) -> ReplayReport:
+           fail_after_steps: int | None = None, perturbation=None, retarget: bool = True) -> ReplayReport:
     """Replay ``plan`` (its ``robot_trajectory``, or ``trajectory``) in physics; see the module docstring.
+
+    ``perturbation`` (:class:`~mjcplan.envs.uncertainty.Perturbation`) replays it in a world with that model
+    error, the object displaced and settled; ``retarget`` then re-targets the plan to the object's observed
+    pose before the grasp (:mod:`mjcplan.envs.execution`); the report's ``execution`` says what was done.
 
     ``fail_after_steps`` raises after that many physics steps (for testing interrupted logs)."""
     remove, trajectory = _check_replay_arguments(scene, plan, remove, trajectory, log_rate, grip_force)
     policy = PlanPolicy(scene, plan, grasp=grasp, trajectory=trajectory, timing=timing)
     env = load(scene, remove, grasp, torque_limits=torque_limits, grip_force=grip_force,
-               initial_qpos=policy.initial_qpos, drop_terminates=False)
+               initial_qpos=policy.initial_qpos, drop_terminates=False, perturbation=perturbation)
     physics = env.physics
     model, data = physics.model.ptr, physics.data.ptr
+    start = None
+    if perturbation is not None:
+        start = perturbed_start(scene, model, replace(plan, robot_trajectory=trajectory), policy.initial_qpos,
+                                perturbation, retarget)
+        plan, trajectory = start.plan, start.plan.robot_trajectory
+        policy = PlanPolicy(scene, plan, grasp=grasp, trajectory=trajectory, timing=timing)
+        env.task.initial_qpos = start.initial_qpos
     force = float(model.actuator_forcerange[model.actuator("gripper").id, 1]) if grasp == "friction" else float("nan")
     measure = Measurements(scene, model, plan)
     writer = None
@@ -140,6 +153,8 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", grasp
                     physics.forward()  # the log reads the contacts and their forces from the state reached
                     writer.log(data, sample)
         report = measure.report(timestep.observation, remove, torque_limits, grasp, force, time.perf_counter() - wall0)
+        if start is not None:
+            report.execution = start.to_dict(scene)
         if writer is not None:
             report.log_path = str(writer.close(_summary(report)))
             report.message_counts = dict(writer.counts)

@@ -72,13 +72,13 @@ from mjcplan.envs.model import (
     OBSERVATION_SHAPES,
     build_physics_model,
     check_grip_force,
+    lean_base,
     set_weld,
 )
 from mjcplan.errors import ParameterError
 from mjcplan.poses import quat_angle
 from mjcplan.scene import Scene, load_scene
 
-HINGE_SETTLE_ITERATIONS = 4
 DROP_HEIGHT = 0.1  # m below the lower of the object's start and goal heights: dropped
 SLIP_ROTATION_LENGTH = 0.1  # m/rad: 3 deg of in-hand turn weigh as 5 mm of travel (the verdict's 5 mm / 3 deg)
 SLIP_SCALE = 0.005  # m of in-hand slip that cost what the whole progress earns
@@ -146,7 +146,6 @@ class ManipulationTask(control.Task):
         robot = scene.robot
         self.inverse_limits = 1.0 / robot.torque_limits
         self.hinge_q, self.hinge_v = robot.compliance_qpos_adr, robot.compliance_dof_adr
-        self.hinge_stiffness = model.jnt_stiffness[[model.dof_jntid[d] for d in self.hinge_v]]
         self._goal_position, self._goal_quat = scene.goal_pose[:3].tolist(), scene.goal_pose[3:].copy()
         self.radius = float(np.max(np.linalg.norm(scene.object.mesh.vertices, axis=1)))
         self.drop_z = min(scene.start_pose[2], scene.goal_pose[2]) - DROP_HEIGHT
@@ -207,9 +206,7 @@ class ManipulationTask(control.Task):
         self._sensordata, self._ctrl = data.sensordata, data.ctrl  # live views, read every step
         data.qpos[:] = self.initial_qpos
         data.qvel[:] = 0.0
-        for _ in range(HINGE_SETTLE_ITERATIONS):  # fixed point of k θ = -bias(θ): converges in a few steps
-            mujoco.mj_forward(model, data)
-            data.qpos[self.hinge_q] = -data.qfrc_bias[self.hinge_v] / self.hinge_stiffness
+        lean_base(model, data, self.hinge_q, self.hinge_v)
         if self.weld is not None:
             data.eq_active[self.weld] = 0
         mujoco.mj_forward(model, data)
@@ -279,13 +276,15 @@ class ManipulationTask(control.Task):
 
 
 def load(scene, remove=(), grasp: str = "friction", time_limit: float | None = None, *, torque_limits: str = "enforced",
-         grip_force: float | None = None, initial_qpos=None, drop_terminates: bool = True) -> control.Environment:
+         grip_force: float | None = None, initial_qpos=None, drop_terminates: bool = True,
+         perturbation=None) -> control.Environment:
     """The task of ``scene`` (a :class:`Scene` or a scene file) as a ``dm_control.rl.control.Environment``.
 
     ``remove``, ``grasp``, ``torque_limits``, ``grip_force``: as :func:`build_physics_model`. ``time_limit`` in s
     (``None``: none). ``initial_qpos``: where episodes start (the scene's qpos layout; default its ``start``
     keyframe; ``PlanPolicy.initial_qpos`` is where a plan's replay starts). ``drop_terminates``: whether a
-    dropped object ends the episode. Actions, observations, reward, termination: the module docstring."""
+    dropped object ends the episode. ``perturbation``: model error applied to the model
+    (:class:`~mjcplan.envs.uncertainty.Perturbation`). Actions, observations, reward, termination: the module docstring."""
     from dm_control.mujoco import wrapper
 
     if not isinstance(scene, Scene):
@@ -293,7 +292,7 @@ def load(scene, remove=(), grasp: str = "friction", time_limit: float | None = N
     if time_limit is not None and not (time_limit > 0):
         raise ParameterError(f"time_limit must be a positive duration in s or None, got {time_limit!r}")
     check_grip_force(grip_force)
-    model = build_physics_model(scene, tuple(remove), torque_limits, grasp, grip_force)
+    model = build_physics_model(scene, tuple(remove), torque_limits, grasp, grip_force, perturbation)
     physics = _physics_class().from_model(wrapper.MjModel(model))
     task = ManipulationTask(scene, model, grasp, initial_qpos, drop_terminates)
     return control.Environment(physics, task, time_limit=float("inf") if time_limit is None else float(time_limit))
