@@ -5,11 +5,15 @@ settled on its support (the robot out of its way), and, for the tolerant executi
 plan re-targeted to the object's pose as observed once before the grasp (the true pose plus the perception
 error):
 
-- **the path**: at step i the object's centre of mass is shifted by ``s_i d`` and the object turned by
-  ``s_i`` of the rotation ``R`` about it, where ``d``, ``R`` take the planned start to the observed one and
-  ``s_i`` falls from 1 at the start to 0 at the goal in proportion to the path's geometric length (the
-  largest displacement of the object's hull points, step by step): the hand takes hold where the object is
-  and brings it to the planned goal, correcting the offset along the whole motion rather than at once;
+- **the path**: the whole path turned by the rotation R that takes the planned start to the observed one
+  (about the start's centre of mass: the object moves against its supports as planned, and never twists
+  a loaded edge), and shifted by a translation that blends from the observed offset at the start to the one
+  that puts the centre of mass at the planned goal's at the end, in proportion to the path's geometric length
+  (``s_i`` falls from 1 to 0 with the largest displacement of the object's hull points, step by step). The
+  hand takes hold where the object is; the object slides the offset back along the whole motion rather
+  than at once, and ends at the goal's position, turned by R (the observed yaw error, within the goal's
+  tolerance). Turning the path only gradually twisted the cabinet's standing edge on the table, and the
+  pads' torsion let the cabinet turn 4-5 deg in the hand;
 - **the robot motion**: the paper's eq. 3 (:func:`~mjcplan.robot.motion.optimise_robot_motion`) solved again
   for the re-targeted hand poses with the planned hand wrench, from the planned start configuration;
 - **the hand**: starts at the re-targeted pre-grasp (the free approach is not part of a replay).
@@ -22,6 +26,7 @@ as wide as the gripper opens.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import weakref
 from dataclasses import dataclass
 
@@ -29,9 +34,9 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mjcplan.bodies import OBJECT_BODY
+from mjcplan.bodies import OBJECT_BODY, body_geoms, robot_bodies
 from mjcplan.envs.model import lean_base
-from mjcplan.envs.schedule import FINGER_CLEARANCE
+from mjcplan.envs.schedule import FINGER_CLEARANCE, back_off_configuration
 from mjcplan.envs.uncertainty import PAD_GEOMS, Perturbation
 from mjcplan.grasping.grasps import GraspCandidate, PoseCheck
 from mjcplan.poses import make_pose, rotation
@@ -41,6 +46,13 @@ from mjcplan.scene import Scene
 SETTLE_TIME = 1.5  # s at most that a displaced object is left to come to rest before the episode
 SETTLE_MIN_TIME = 0.1  # s at least
 SETTLE_SPEED = 2e-3  # m/s (and 10x that in rad/s): at rest
+GOAL_RESIDUAL = 0.01  # m of the goal's offset a re-targeted path keeps rather than slide it back (half the goal tolerance)
+GOAL_CONTACT_THICKNESS = 0.005  # m: what touches the goal pose
+PLANE_COSINE = 0.996  # contact normals within 5 deg of each other: one plane
+CUT_TOLERANCE = 0.001  # m a re-targeted grasp may cut the environment (the base's lean) before the task is planned again
+REPLAN_TIME = 20.0  # s the planner has for a plan from the observed pose
+# m short of the grasp along its approach axis where the hand may start (PlanPolicy.approach_from), longest first
+APPROACH_DISTANCES = (0.01, 0.005, 0.0)
 _ARMS: "weakref.WeakKeyDictionary[Scene, ArmModel]" = weakref.WeakKeyDictionary()  # one IK model per loaded scene
 
 
@@ -98,12 +110,45 @@ def path_fractions(scene: Scene, path: np.ndarray) -> np.ndarray:
     return fractions
 
 
-def retarget_path(scene: Scene, path: np.ndarray, observed: np.ndarray) -> np.ndarray:
-    """The path re-targeted to an object observed at ``observed`` (see the module docstring)."""
-    shift = com_position(scene, observed) - com_position(scene, path[0])
-    turn = (rotation(observed) * rotation(path[0]).inv()).as_rotvec()
-    return np.stack([move_about_com(scene, pose, s * shift, Rotation.from_rotvec(s * turn))
-                     for pose, s in zip(path, path_fractions(scene, path))])
+def goal_on_one_plane(scene: Scene) -> bool:
+    """Whether every contact of the goal pose (at ``GOAL_CONTACT_THICKNESS``) has the same normal: the goal
+    rests on one plane and holds anywhere along it. A goal that also leans on a second support (a wall, a
+    table's edge) holds only where it was planned."""
+    from mjcplan.contact.crust import classify
+
+    normals = classify(scene, scene.goal_pose, GOAL_CONTACT_THICKNESS).contacts.normals
+    return len(normals) == 0 or bool(np.min(np.abs(normals @ normals.T)) > PLANE_COSINE)
+
+
+def retarget_path(scene: Scene, path: np.ndarray, observed: np.ndarray, rigid: bool | None = None) -> np.ndarray:
+    """The path re-targeted to an object observed at ``observed`` (see the module docstring). R takes the
+    planned start's orientation to the observed one, d its centre of mass c_0 to the observed one, and s_i
+    falls from 1 to 0 along the path (:func:`path_fractions`).
+
+    ``rigid`` (default: :func:`goal_on_one_plane`): every pose turned by R about c_0 and shifted by d, a
+    rigid motion, so the object moves against its supports as planned, less, from step to step, the part
+    of the goal's offset e beyond ``GOAL_RESIDUAL``: t_i = d - (1 - s_i)(e - r), r = e min(1, GOAL_RESIDUAL/|e|).
+    Otherwise the goal must be met as planned: at step i the pose turned by s_i R about its own centre of
+    mass, which is shifted by s_i d."""
+    rigid = goal_on_one_plane(scene) if rigid is None else rigid
+    c0 = com_position(scene, path[0])
+    turn = rotation(observed) * rotation(path[0]).inv()
+    shift = com_position(scene, observed) - c0
+    fractions = path_fractions(scene, path)
+    if not rigid:
+        rotvec = turn.as_rotvec()
+        return np.stack([move_about_com(scene, pose, s * shift, Rotation.from_rotvec(s * rotvec))
+                         for pose, s in zip(path, fractions)])
+    end = com_position(scene, path[-1])
+    error = c0 + turn.apply(end - c0) + shift - end
+    size = float(np.linalg.norm(error))
+    excess = error * (1.0 - min(1.0, GOAL_RESIDUAL / size)) if size > 0 else np.zeros(3)
+    poses = []
+    for pose, s in zip(path, fractions):
+        com = com_position(scene, pose)
+        target = c0 + turn.apply(com - c0) + shift - (1.0 - s) * excess
+        poses.append(move_about_com(scene, pose, target - com, turn))
+    return np.stack(poses)
 
 
 def retarget_plan(scene: Scene, plan, observed: np.ndarray):
@@ -127,29 +172,93 @@ def retarget_plan(scene: Scene, plan, observed: np.ndarray):
 
 
 def settle(model: mujoco.MjModel, qpos: np.ndarray, scene: Scene) -> np.ndarray:
-    """``qpos`` with the object as it comes to rest from where it is, the robot held still where the episode
-    starts it (the base leaning under its own weight): where the hand's palm or a pad touches the displaced
-    object, the object is pushed clear here, before the episode, not by an impulse in its first step."""
+    """``qpos`` with the object as it comes to rest from where it is by itself (the robot held and out of
+    its way: it lay there before the robot came)."""
+    robot = body_geoms(model, robot_bodies(model))
+    saved = model.geom_contype[robot].copy(), model.geom_conaffinity[robot].copy()
+    model.geom_contype[robot] = model.geom_conaffinity[robot] = 0
     data = mujoco.MjData(model)
     data.qpos[:] = qpos
-    robot = scene.robot
-    lean_base(model, data, robot.compliance_qpos_adr, robot.compliance_dof_adr)
-    held = data.qpos.copy()
     adr, dof = scene.object.qpos_adr, scene.object.dof_adr
     keep = np.ones(model.nq, dtype=bool)
     keep[adr : adr + 7] = False
     still = np.ones(model.nv, dtype=bool)
     still[dof : dof + 6] = False
-    for step in range(int(SETTLE_TIME / model.opt.timestep)):
-        mujoco.mj_step(model, data)
-        data.qpos[keep], data.qvel[still] = held[keep], 0.0
-        speed, spin = np.linalg.norm(data.qvel[dof : dof + 3]), np.linalg.norm(data.qvel[dof + 3 : dof + 6])
-        if step * model.opt.timestep >= SETTLE_MIN_TIME and speed < SETTLE_SPEED and spin < 10 * SETTLE_SPEED:
-            break
+    try:
+        for step in range(int(SETTLE_TIME / model.opt.timestep)):
+            mujoco.mj_step(model, data)
+            data.qpos[keep], data.qvel[still] = qpos[keep], 0.0
+            speed, spin = np.linalg.norm(data.qvel[dof : dof + 3]), np.linalg.norm(data.qvel[dof + 3 : dof + 6])
+            if step * model.opt.timestep >= SETTLE_MIN_TIME and speed < SETTLE_SPEED and spin < 10 * SETTLE_SPEED:
+                break
+    finally:
+        model.geom_contype[robot], model.geom_conaffinity[robot] = saved
     settled = qpos.copy()
     settled[adr : adr + 7] = data.qpos[adr : adr + 7]
     settled[adr + 3 : adr + 7] /= np.linalg.norm(settled[adr + 3 : adr + 7])
     return settled
+
+
+def robot_penetrates(model: mujoco.MjModel, qpos: np.ndarray, scene: Scene, with_object: bool = True,
+                     depth: float = 0.0) -> bool:
+    """Whether any robot geom cuts the environment (or the object, ``with_object``) deeper than ``depth`` at
+    ``qpos``, the base leaning as an episode starts it."""
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    lean_base(model, data, scene.robot.compliance_qpos_adr, scene.robot.compliance_dof_adr)
+    mujoco.mj_forward(model, data)
+    robot, body = robot_bodies(model), model.body(OBJECT_BODY).id
+    for contact in data.contact[: data.ncon]:
+        bodies = (model.geom_bodyid[contact.geom1], model.geom_bodyid[contact.geom2])
+        ours = (bodies[0] in robot) + (bodies[1] in robot)
+        if ours == 1 and contact.dist < -depth and (with_object or body not in bodies):
+            return True
+    return False
+
+
+def replan(scene: Scene, plan, observed: np.ndarray):
+    """(a plan from ``observed`` to the goal, "") or (None, why not): the planner run again, with its own
+    grasp filtering, on the scene with the object's start where it was seen."""
+    from mjcplan.planning.pipeline import plan as make_plan
+    from mjcplan.planning.rrt import RRTLimits
+
+    adr = scene.object.qpos_adr
+    start_qpos = scene.start_qpos.copy()
+    start_qpos[adr : adr + 7] = observed
+    moved = dataclasses.replace(scene, start_pose=np.array(observed, dtype=float), start_qpos=start_qpos)
+    quiet = logging.getLogger("mjcplan")
+    level = quiet.level
+    quiet.setLevel(logging.WARNING)  # a trial's own planning is not the user's: its grasp loop stays out of their log
+    try:
+        result = make_plan(moved, thickness=plan.thickness_mode, sampler=plan.sampler, seed=plan.seed,
+                           limits=RRTLimits(max_time=REPLAN_TIME))
+    finally:
+        quiet.setLevel(level)
+    if not result.success:
+        return None, f"re-planning from the observed pose failed ({result.reason})"
+    return result, ""
+
+
+def _robot_mask(model: mujoco.MjModel, scene: Scene) -> np.ndarray:
+    """qpos entries of the robot's arm and base (not the object, not the fingers)."""
+    robot = np.ones(model.nq, dtype=bool)
+    robot[scene.object.qpos_adr : scene.object.qpos_adr + 7] = False
+    robot[scene.robot.finger_qpos_adr] = False
+    return robot
+
+
+def approach_start(model: mujoco.MjModel, scene: Scene, qpos: np.ndarray, first: np.ndarray, grasp) -> np.ndarray:
+    """``qpos`` with the robot ``APPROACH_DISTANCES`` short of the trajectory's first configuration ``first``
+    along the grasp's approach axis, the first of them where nothing of the robot cuts the environment or
+    the object (the grasp itself when none is: the lower finger of a grasp under an edge may have no room
+    to back off)."""
+    robot = _robot_mask(model, scene)
+    for distance in APPROACH_DISTANCES:
+        candidate = qpos.copy()
+        candidate[robot] = (back_off_configuration(scene, first, grasp, distance) if distance > 0 else first)[robot]
+        if not robot_penetrates(model, candidate, scene):
+            return candidate
+    return candidate
 
 
 def clear_fingers(model: mujoco.MjModel, qpos: np.ndarray, scene: Scene) -> tuple[np.ndarray, bool]:
@@ -174,22 +283,22 @@ def perturbed_start(scene: Scene, model: mujoco.MjModel, plan, initial_qpos: np.
     plan's nominal first state (``PlanPolicy.initial_qpos``)."""
     adr = scene.object.qpos_adr
     qpos = np.array(initial_qpos, dtype=float)
-    true = displace(scene, scene.start_pose, perturbation.dx, perturbation.dy, perturbation.dyaw)
-    qpos[adr : adr + 7] = true
+    qpos[adr : adr + 7] = displace(scene, scene.start_pose, perturbation.dx, perturbation.dy, perturbation.dyaw)
+    qpos = settle(model, qpos, scene)
+    settled = qpos[adr : adr + 7].copy()
     observed, note, followed = None, "", plan
     if retarget:
-        observed = displace(scene, true, perturbation.perceived_dx, perturbation.perceived_dy, perturbation.perceived_dyaw)
+        observed = displace(scene, settled, perturbation.perceived_dx, perturbation.perceived_dy, perturbation.perceived_dyaw)
         retargeted, note = retarget_plan(scene, plan, observed)
         if retargeted is not None:
-            followed = retargeted
-            robot = np.ones(model.nq, dtype=bool)
-            robot[adr : adr + 7] = False
-            robot[scene.robot.finger_qpos_adr] = False
-            qpos[robot] = retargeted.robot_trajectory.qpos[0][robot]
-    fingers = scene.robot.finger_qpos_adr
-    planned = qpos[fingers].copy()
-    qpos[fingers] = scene.robot.gripper_max_opening / 2.0
-    qpos = settle(model, qpos, scene)
-    qpos[fingers] = planned
+            start = qpos.copy()
+            start[_robot_mask(model, scene)] = retargeted.robot_trajectory.qpos[0][_robot_mask(model, scene)]
+            if robot_penetrates(model, start, scene, with_object=False, depth=CUT_TOLERANCE):
+                retargeted, note = None, "the re-targeted grasp cuts the environment"
+        if retargeted is None:
+            retargeted, why = replan(scene, plan, observed)
+            note = f"{note}; re-planned" if retargeted is not None else f"{note}; {why}: the plan as made"
+        followed = retargeted if retargeted is not None else plan
+    qpos = approach_start(model, scene, qpos, np.array(followed.robot_trajectory.qpos[0], dtype=float), followed.grasp)
     qpos, opened = clear_fingers(model, qpos, scene)
-    return PerturbedStart(followed, qpos, qpos[adr : adr + 7].copy(), observed, followed is not plan, note, opened)
+    return PerturbedStart(followed, qpos, settled, observed, followed is not plan, note, opened)

@@ -33,6 +33,9 @@ MOVE_RAMP = 0.3
 KP = np.array([1200.0, 1200.0, 900.0, 900.0, 600.0, 300.0, 300.0])  # N m/rad
 KD = np.array([66.0, 66.0, 44.0, 44.0, 27.0, 16.0, 16.0])  # N m s/rad
 FEEDFORWARD_EVERY = 4  # physics steps (8 ms) between updates of the feed-forward torque
+# s of ``close`` over which a hand started short of the grasp (``approach_from``) moves in to it, the fingers
+# open; they close in the rest of ``close``.
+APPROACH_TIME = 0.25
 
 
 class PlanPolicy:
@@ -41,10 +44,14 @@ class PlanPolicy:
     Also the plan's schedule: ``phase(t)``, ``reference(t)``, ``path_index(t)`` and the phase boundaries
     (``move_end``, ``hold_end``, ``open_end``, ``release_end``, ``end_time``), which the replay's measurements
     use. ``initial_qpos`` is where its episode starts: the trajectory's first configuration, the pads
-    ``FINGER_CLEARANCE`` off the object. Stateful (the feed-forward is refreshed every few steps); a
-    ``FIRST`` time step resets it."""
+    ``FINGER_CLEARANCE`` off the object. ``approach_from`` (a scene qpos) starts the hand short of the grasp
+    instead: over the first ``APPROACH_TIME`` of ``close`` it moves in to the trajectory's first configuration
+    (a smoothstep), the fingers held at the opening ``approach_from`` gives them, and then they close; the
+    episode should start there (``initial_qpos`` is then ``approach_from``). Stateful (the
+    feed-forward is refreshed every few steps); a ``FIRST`` time step resets it."""
 
-    def __init__(self, scene: Scene, plan, grasp: str = "friction", trajectory=None, timing: ReplayTiming = ReplayTiming()):
+    def __init__(self, scene: Scene, plan, grasp: str = "friction", trajectory=None, timing: ReplayTiming = ReplayTiming(),
+                 approach_from=None):
         trajectory = trajectory or plan.robot_trajectory
         if trajectory is None or len(trajectory.qpos) == 0 or plan.grasp is None:
             raise ParameterError("the plan has no robot trajectory to replay: plan with optimise_motion=True and check plan.success")
@@ -77,6 +84,14 @@ class PlanPolicy:
         self.hold_command = 0.0 if grasp == "friction" else self.grasp.width  # friction: 0 squeezes at the force limit
         initial = self.qpos[0].copy()
         initial[robot.finger_qpos_adr] = self.grasp.width / 2.0 + FINGER_CLEARANCE
+        self.approach = None
+        if approach_from is not None:
+            approach = np.array(approach_from, dtype=float)
+            if approach.shape != initial.shape:
+                raise ParameterError(f"approach_from must be a scene qpos of {initial.shape[0]} numbers, got shape {approach.shape}")
+            initial = approach
+            self.approach = (approach[robot.arm_qpos_adr], float(approach[robot.base_qpos_adr]),
+                             float(np.sum(approach[robot.finger_qpos_adr])))
         self.initial_qpos = initial
         # The controller's own model of the robot (the scene as written: the same links and masses), for the
         # bias forces and the TCP Jacobian at the observed joint state.
@@ -224,6 +239,8 @@ class PlanPolicy:
                 wrench = self._wrench_at(k, alpha)
         elif t < self._times[0]:
             reference, base = self._close, self._base[0]
+            if self.approach is not None and t < APPROACH_TIME:
+                reference, base = self._approach_reference(t)
         elif t < self.open_end:
             reference, base, wrench = self._hold, self._base[-1], self.wrenches[-1]
         elif t < self.release_end:
@@ -240,7 +257,17 @@ class PlanPolicy:
         action[0] = base
         action[1:8] = reference + self.feedforward - KP * positions[ARM] - KD * velocities[ARM]
         action[8] = self.open_width if t >= self.hold_end else self.hold_command
+        if self.approach is not None and t < APPROACH_TIME:
+            action[8] = self.approach[2]
         return action
+
+    def _approach_reference(self, t: float):
+        """K_p q_ref + K_d q̇_ref and the base's target while the hand moves in from ``approach_from``."""
+        arm_from, base_from, _ = self.approach
+        arm_to = self.qpos[0, self.arm_q]
+        s, rate = smoothstep(t / APPROACH_TIME)
+        reference = KP * (arm_from + s * (arm_to - arm_from)) + KD * (arm_to - arm_from) * (rate / APPROACH_TIME)
+        return reference, base_from + s * (self._base[0] - base_from)
 
     def _update_feedforward(self, positions, velocities, wrench) -> None:
         model, data = self.model, self.data

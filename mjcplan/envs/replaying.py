@@ -125,7 +125,7 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", grasp
         start = perturbed_start(scene, model, replace(plan, robot_trajectory=trajectory), policy.initial_qpos,
                                 perturbation, retarget)
         plan, trajectory = start.plan, start.plan.robot_trajectory
-        policy = PlanPolicy(scene, plan, grasp=grasp, trajectory=trajectory, timing=timing)
+        policy = PlanPolicy(scene, plan, grasp=grasp, trajectory=trajectory, timing=timing, approach_from=start.initial_qpos)
         env.task.initial_qpos = start.initial_qpos
     force = float(model.actuator_forcerange[model.actuator("gripper").id, 1]) if grasp == "friction" else float("nan")
     measure = Measurements(scene, model, plan)

@@ -1,0 +1,135 @@
+"""Plans under model error: every built-in task's seed-0 plan verified by Monte Carlo (docs/design.md §12).
+
+    python -m benchmarks.robustness [--trials 50] [--jobs 2] [--tasks tatami_flip ...] [--no-factors]
+
+Per task: the plan (dynamic thickness, project sampler, seed 0) replayed ``--trials`` times under the
+standard uncertainty set (:class:`mjcplan.Uncertainty`, trial seed 0), executed two ways: **as made** (the
+plan followed as it was made, whatever the object did) and **re-targeted** (the object's pose observed once
+before the grasp, with perception error, and the plan re-targeted to it: :mod:`mjcplan.envs.execution`);
+then each factor alone at each end of its range (re-targeted, one replay each). Success is the trial's
+outcome (:data:`mjcplan.envs.montecarlo.TRIAL_CLAUSES`). Trials are kept in ``logs/robustness/`` as they
+finish (a rerun resumes); the results are ``robustness.md`` and ``robustness.jsonl`` (one row per trial and
+per single-factor replay) beside ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import mjcplan
+from mjcplan.envs.montecarlo import trial_failures, verify, wilson_interval
+from mjcplan.envs.replaying import replay
+from mjcplan.envs.uncertainty import SCALE_FACTORS, Perturbation, Uncertainty
+from mjcplan.tasks import builtin_scenes
+
+from .machine import describe
+
+ROOT = Path(__file__).resolve().parents[1]
+EXECUTIONS = (("as made", False), ("re-targeted", True))
+
+
+def extremes(uncertainty: Uncertainty) -> list[tuple[str, Perturbation]]:
+    """Each factor alone at each end of its range: (label, perturbation)."""
+    cases = []
+    for name in SCALE_FACTORS:
+        for value in getattr(uncertainty, name):
+            cases.append((f"{name} x{value:g}", Perturbation(**{name: value})))
+    for name, half, unit, scale in (("dx", uncertainty.position, "mm", 1000), ("dy", uncertainty.position, "mm", 1000),
+                                    ("dyaw", uncertainty.yaw, "deg", math.degrees(1.0))):
+        for sign in (-1, 1):
+            cases.append((f"{name} {sign * half * scale:+g} {unit}", Perturbation(**{name: sign * half})))
+    return cases
+
+
+def task_rows(task: str, trials: int, jobs: int, cache: Path, factors: bool) -> tuple[list[dict], dict]:
+    scene = mjcplan.load_scene(task)
+    plan = mjcplan.plan(scene, seed=0)
+    if not plan.success:
+        return [], {"task": task, "error": f"planning failed: {plan.reason}"}
+    uncertainty, rows, summary = Uncertainty(), [], {"task": task}
+    for label, retarget in EXECUTIONS:
+        t0 = time.perf_counter()
+        jsonl = cache / f"{task}_{'retargeted' if retarget else 'as_made'}.jsonl"
+        result = verify(scene, plan, uncertainty, trials=trials, seed=0, retarget=retarget, jobs=jobs, jsonl=jsonl,
+                        progress=lambda done, total: print(f"\r{task} {label}: {done}/{total}", end="", file=sys.stderr))
+        print(file=sys.stderr)
+        rows += [{"task": task, "execution": label, **row} for row in result.rows]
+        summary[label] = {"successes": result.successes, "trials": len(result.rows), "interval": result.interval,
+                          "failures": result.clause_counts(), "time": time.perf_counter() - t0}
+    if factors:
+        summary["extremes"] = []
+        for label, perturbation in extremes(uncertainty):
+            report = replay(scene, plan, perturbation=perturbation, retarget=True, torque_limits="enforced")
+            failures = trial_failures(report)
+            rows.append({"task": task, "execution": "re-targeted", "factor": label, "ok": not failures,
+                         "failures": list(failures), "perturbation": perturbation.to_dict()})
+            summary["extremes"].append((label, failures))
+    return rows, summary
+
+
+def _cell(s: dict) -> str:
+    low, high = s["interval"]
+    fails = ", ".join(f"{c} {n}" for c, n in s["failures"].items()) or "-"
+    return f"{s['successes']}/{s['trials']} ({100 * s['successes'] / s['trials']:.0f} %, {100 * low:.0f}-{100 * high:.0f}) | {fails}"
+
+
+def markdown(summaries: list[dict], trials: int, seconds: float) -> str:
+    lines = ["# Plans under model error (Monte Carlo verification)", "",
+             f"`python -m benchmarks.robustness --trials {trials}`: each built-in task's seed-0 plan, {trials} trials "
+             "(trial seed 0) under the standard uncertainty set (friction of pads, supports and object x[0.8, 1.2], "
+             "object mass and inertia x[0.9, 1.1], grip force x[0.8, 1.2], base stiffness x[0.8, 1.2], the object's "
+             "start +-1 cm in x and y and +-2 deg in yaw about its centre of mass, settled; perception +-2 mm / +-0.5 deg). "
+             "Success: torques within the enforced limits, hand force within the payload, no slip beyond 5 mm / 3 deg, "
+             "the object at the goal after release and rest. Rates with their 95 % Wilson interval.", "",
+             "| task | as made | failing clauses | re-targeted | failing clauses | time (s) |", "|---|---|---|---|---|---|"]
+    total = {label: [0, 0] for label, _ in EXECUTIONS}
+    for s in summaries:
+        if "error" in s:
+            lines.append(f"| {s['task']} | {s['error']} | | | | |")
+            continue
+        for label, _ in EXECUTIONS:
+            total[label][0] += s[label]["successes"]
+            total[label][1] += s[label]["trials"]
+        seconds_task = sum(s[label]["time"] for label, _ in EXECUTIONS)
+        lines.append(f"| {s['task']} | {_cell(s['as made'])} | {_cell(s['re-targeted'])} | {seconds_task:.0f} |")
+    lines.append("| **all** | " + " | ".join(f"**{k}/{n} ({100 * k / max(n, 1):.0f} %)** | " for k, n in total.values()) + " |")
+    extremes_rows = [s for s in summaries if s.get("extremes")]
+    if extremes_rows:
+        labels = [label for label, _ in extremes_rows[0]["extremes"]]
+        lines += ["", "Each factor alone at each end of its range (re-targeted execution; a cell names the failing clauses):", "",
+                  "| factor | " + " | ".join(s["task"] for s in extremes_rows) + " |", "|---|" + "---|" * len(extremes_rows)]
+        for i, label in enumerate(labels):
+            lines.append(f"| {label} | " + " | ".join(", ".join(s["extremes"][i][1]) or "ok" for s in extremes_rows) + " |")
+    lines += ["", f"Total time {seconds / 60:.1f} min. Machine: {describe()}."]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=50)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--tasks", nargs="+", default=list(builtin_scenes()))
+    parser.add_argument("--no-factors", action="store_true", help="leave out the single-factor extremes")
+    parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "robustness.md"))
+    args = parser.parse_args(argv)
+    cache = ROOT / "logs" / "robustness"
+    cache.mkdir(parents=True, exist_ok=True)
+    t0, rows, summaries = time.perf_counter(), [], []
+    for task in args.tasks:
+        task_rows_, summary = task_rows(task, args.trials, args.jobs, cache, not args.no_factors)
+        rows += task_rows_
+        summaries.append(summary)
+    out = Path(args.out)
+    out.write_text(markdown(summaries, args.trials, time.perf_counter() - t0))
+    out.with_suffix(".jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    print(out.read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
