@@ -46,7 +46,7 @@ from mjcplan.scene import Scene
 SETTLE_TIME = 1.5  # s at most that a displaced object is left to come to rest before the episode
 SETTLE_MIN_TIME = 0.1  # s at least
 SETTLE_SPEED = 2e-3  # m/s (and 10x that in rad/s): at rest
-GOAL_RESIDUAL = 0.01  # m of the goal's offset a re-targeted path keeps rather than slide it back (half the goal tolerance)
+GOAL_RESIDUAL = 0.006  # m of the goal's offset a re-targeted path keeps rather than slide back (under a third of the goal tolerance: perception error and the settling after release take the rest)
 GOAL_CONTACT_THICKNESS = 0.005  # m: what touches the goal pose
 PLANE_COSINE = 0.996  # contact normals within 5 deg of each other: one plane
 CUT_TOLERANCE = 0.001  # m a re-targeted grasp may cut the environment (the base's lean) before the task is planned again
