@@ -195,6 +195,7 @@ def _run(args, scene, removed, plan_path, with_log, without_log) -> int:
             print(f"replay {r.variant:<18} {r.grasp_model:<8} peak |tau|/limit " + " ".join(f"{x:.2f}" for x in r.peak_torque_ratio)
                   + f"  hand {r.peak_hand_force:.1f} N  in-hand slip {r.in_hand_slip * 1000:.1f} mm"
                   + f"  ({r.realtime_factor:.0f}x real time)  log {r.log_path}")
+        print(f"the replays use the nominal model; under model error: mjcplan verify {plan_path}")
         print(summary["verdict"])
     return 0 if supported else 1
 

@@ -39,12 +39,25 @@ class SupportComparison:
         if self.unsupported is None:
             return head + f"({supported.grasp_model} grasp) {supported.verdict}; no comparison (--remove none)"
         # "not r <= 1": a NaN peak (physics that blew up) counts as over, never as within the limits
-        over = [f"joint{j + 1} {r:.2f}x" for j, r in enumerate(self.unsupported.peak_torque_ratio) if not r <= 1.0]
+        unsupported = self.unsupported
+        over = [f"joint{j + 1} {r:.2f}x" for j, r in enumerate(unsupported.peak_torque_ratio) if not r <= 1.0]
+        torques = "over the torque limits: " + ", ".join(over) if over else "torques within limits"
         return head + (f"with the {self.removed} ({supported.grasp_model} grasp) {supported.verdict}; without it (same "
-                       "motion, weld grasp) " + ("over the torque limits: " + ", ".join(over) if over else "torques within limits"))
+                       f"motion, weld grasp) {torques}; its own verdict {_headline(unsupported)}")
 
     def to_dict(self) -> dict:
         return {"verdict": self.verdict, "removed": self.removed, "replays": [r.to_dict() for r in self.reports]}
+
+
+def _headline(report: ReplayReport) -> str:
+    """``OK`` or ``FAIL`` with what failed, in a few words (the torques are said before it)."""
+    if report.ok:
+        return "OK"
+    words = {"torque": "torques", "grasp": "took hold off the planned grasp", "slip": "slipped in the hand",
+             "payload": f"hand {report.peak_hand_force:.1f} N over the payload's {report.payload_force:.1f} N",
+             "hold": f"{report.goal_position_error * 100:.1f} cm / {report.goal_rotation_error * 57.29578:.0f} deg off the goal",
+             "rest": "not at rest at the goal after release"}
+    return "FAIL: " + ", ".join(words[c] for c in report.failures)
 
 
 def compare_supports(scene, plan, removed: str | None = "table", *, grasp: str = "friction", grip_force: float | None = None,

@@ -42,8 +42,18 @@ def test_the_verdict_is_the_supported_ones_and_names_the_joints_over_without_it(
     result = SupportComparison(replay_report(), replay_report(peak_torque_ratio=over, grasp_model="weld"), "table")
     assert result.ok and result.verdict.startswith("PASS: with the table (friction grasp) OK: ")
     assert result.verdict.endswith("without it (same motion, weld grasp) over the torque limits: "
-                                   "joint3 1.21x, joint4 1.24x, joint6 1.28x, joint7 nanx")
+                                   "joint3 1.21x, joint4 1.24x, joint6 1.28x, joint7 nanx; its own verdict FAIL: torques")
     failed = SupportComparison(replay_report(in_hand_slip=0.02), replay_report(grasp_model="weld"), "table")
-    assert not failed.ok and failed.verdict.startswith("FAIL: ") and failed.verdict.endswith("torques within limits")
+    assert not failed.ok and failed.verdict.startswith("FAIL: ")
+    assert failed.verdict.endswith("torques within limits; its own verdict OK")
     as_dict = failed.to_dict()
     assert as_dict["removed"] == "table" and [r["ok"] for r in as_dict["replays"]] == [False, True]
+
+
+def test_the_comparison_states_its_own_verdict_when_its_torques_are_within_limits():
+    # measured on a user's task: "torques within limits" without it, where that log's own verdict was FAIL
+    weld = replay_report(grasp_model="weld", peak_hand_force=41.8, goal_position_error=0.276, rest_position_error=0.276)
+    result = SupportComparison(replay_report(), weld, "table")
+    assert result.ok and result.verdict.endswith("torques within limits; its own verdict FAIL: hand 41.8 N over the "
+                                                 f"payload's {weld.payload_force:.1f} N, 27.6 cm / 1 deg off the goal, "
+                                                 "not at rest at the goal after release")
