@@ -94,8 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
     scenes.add_argument("--out", default="scene_images", help="folder (default ./scene_images; the checkout's "
                         "pictures: --out mjcf/images)")
     scenes.add_argument("--grasps", action="store_true", help="also the annotated grasps at the start pose (Fig. 5b colours)")
-    bench = sub.add_parser("bench", parents=[common], help="benchmarks: thickness (Table I, --executor local|dask[://ADDRESS]|ray[://ADDRESS]) or components")
-    bench.add_argument("which", choices=["thickness", "components"])
+    bench = sub.add_parser("bench", parents=[common], help="benchmarks: thickness (Table I, --executor local|dask[://ADDRESS]|ray[://ADDRESS]), "
+                           "components, or planners (ours against OMPL's; needs mjcplan[ompl])")
+    bench.add_argument("which", choices=["thickness", "components", "planners"])
     view = sub.add_parser("view", help="dm_control's viewer on a scene (planned first) or a plan file, the plan driving")
     view.add_argument("source", help="scene .xml or plan .npz")
     add_grasp_args(view)

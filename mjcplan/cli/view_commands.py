@@ -139,7 +139,7 @@ def cmd_bench(args, rest) -> int:
     if not (ROOT / "benchmarks" / "thickness_table.py").is_file():
         raise MjcplanError("mjcplan bench needs the source checkout (its benchmarks/ folder; cluster workers need only "
                            "the package): run it from a clone installed with pip install -e .")
-    module = "thickness_table" if args.which == "thickness" else "components"
+    module = {"thickness": "thickness_table", "components": "components", "planners": "planner_table"}[args.which]
     return _checkout_benchmarks(module).main(rest)
 
 

@@ -14,7 +14,10 @@ static force where the kinetic QP fails, counted in ``plan.stats["executed_infea
 only supports within :data:`SUPPORT_GAP` (2 mm) carry load.
 
 ``plan(scene, thickness="dynamic" | metres, sampler="project" | "uniform", seed=0)`` returns a
-:class:`ManipulationPlan`. Limits (the paper's by default) bound each RRT's iterations and the whole
+:class:`ManipulationPlan`. ``planner="ompl:NAME"`` plans the object motion with that OMPL geometric planner
+on the same checks instead of our RRT (:mod:`~mjcplan.planning.ompl_planner`; ``sampler="project"`` gives it
+our projection, ``"uniform"`` leaves it OMPL's samplers; ``smoothing="ours" | "ompl"``), everything else
+as with ours; the plan's ``stats`` then name the planner and the smoothing. Limits (the paper's by default) bound each RRT's iterations and the whole
 call's time: grasp filtering (annotation included), every grasp's RRT and motion share ``limits.max_time``.
 It is checked inside grasp filtering and inside each RRT (every iteration, every step of a connect);
 a grasp whose RRT finished before it still gets the stages after (settling, the executed force check,
@@ -52,6 +55,7 @@ from mjcplan.grasping.ranking import LazyCandidates
 from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
 from mjcplan.planning.constraints import DYNAMIC, ObjectMotionValidity
 from mjcplan.planning.executed import executed_hand_forces, settle_path
+from mjcplan.planning.ompl_problem import OWN_PLANNER
 from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
 from mjcplan.planning.request import PlanningRequest
 from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings
@@ -101,8 +105,15 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, request: Plannin
                                     grasp_depth=candidate.grasp.depth)
     chooser, default_settings = SAMPLERS[request.sampler](scene, request.thickness, grasp_pose)
     motion = validity.motion if request.friction == "kinetic" else None
-    rrt = RRT(chooser, validity, request.settings or default_settings, request.limits, progress, motion=motion)
-    result = rrt.plan(scene.start_pose, scene.goal_pose, seed=rng, deadline=deadline)
+    if request.planner == OWN_PLANNER:
+        rrt = RRT(chooser, validity, request.settings or default_settings, request.limits, progress, motion=motion)
+        result = rrt.plan(scene.start_pose, scene.goal_pose, seed=rng, deadline=deadline)
+    else:
+        from mjcplan.planning.ompl_planner import solve_with_ompl  # imports OMPL: only when asked for
+
+        result = solve_with_ompl(request.planner, validity, motion, chooser, request.settings or default_settings,
+                                 request.limits, scene.start_pose, scene.goal_pose, rng, deadline,
+                                 project=request.sampler == "project", smoothing=request.smoothing)
     if result.success:
         result.path, result.infos = settle_path(scene, result.path, result.infos, validity)
     return result, validity
@@ -215,6 +226,8 @@ def _attempt(scene: Scene, candidate: GraspCandidate, number: int, request: Plan
     result.robot_trajectory, result.baseline_trajectory = trajectory, baseline_trajectory
     result.stats.update(iterations=rrt.iterations, nodes=rrt.nodes, time_search=rrt.time_search,
                         time_smoothing=rrt.time_smoothing, smoothing_attempts=rrt.smoothing_attempts, grasp_rank=number)
+    if request.planner != OWN_PLANNER:
+        result.stats.update(planner=request.planner, smoothing=request.smoothing)
     loop.attempts.append(replace(attempt, reason="", success=True))
     result.success = True
     return _Next.DONE
@@ -223,14 +236,17 @@ def _attempt(scene: Scene, candidate: GraspCandidate, number: int, request: Plan
 def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int = 0,
          limits: RRTLimits = RRTLimits(), settings: RRTSettings | None = None, grasps: list | None = None,
          optimise_motion: bool = True, max_grasps: int | None = None, progress=None,
-         friction: str = "kinetic", baseline: bool = False) -> ManipulationPlan:
+         friction: str = "kinetic", baseline: bool = False, planner: str = OWN_PLANNER,
+         smoothing: str = "ours") -> ManipulationPlan:
     """Plan the object motion and the robot motion for ``scene``; see the module docstring and
     :class:`~mjcplan.planning.request.PlanningRequest` for the choices. ``grasps``: candidates to walk
-    instead of the scene's; ``progress``: called with (iteration, nodes) by each RRT."""
+    instead of the scene's; ``progress``: called with (iteration, nodes) by each RRT (ours: OMPL's planners
+    report nothing while they plan)."""
     if not isinstance(scene, Scene):
         raise ParameterError(f"plan() takes a Scene, not {type(scene).__name__} {scene!r}: load it with "
                              "mjcplan.load_scene(name_or_path) first")
-    request = PlanningRequest(thickness, sampler, friction, limits, settings, seed, max_grasps, optimise_motion, baseline)
+    request = PlanningRequest(thickness, sampler, friction, limits, settings, seed, max_grasps, optimise_motion, baseline,
+                              planner, smoothing)
     return plan_request(scene, request, grasps, progress)
 
 

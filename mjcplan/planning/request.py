@@ -1,6 +1,7 @@
 """What :func:`mjcplan.plan` is asked to do, checked once: a frozen :class:`PlanningRequest` (crust
-thickness, sampler, friction model, limits, RRT settings, seed, how many grasps, which stages). Every
-stage below reads its choices from the request and checks none of them again.
+thickness, sampler, friction model, limits, RRT settings, seed, how many grasps, which stages, the
+object-motion planner and its smoothing). Every stage below reads its choices from the request and checks
+none of them again.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import numpy as np
 from mjcplan.contact.crust import COMPILED_MARGIN
 from mjcplan.errors import ParameterError, check_int
 from mjcplan.planning.constraints import DYNAMIC
+from mjcplan.planning.ompl_problem import OWN_PLANNER, check_planner, check_smoothing
 from mjcplan.planning.rrt import RRTLimits, RRTSettings
 from mjcplan.planning.samplers import SAMPLERS
 
@@ -55,6 +57,9 @@ class PlanningRequest:
     max_grasps: int | None = None  # None: every candidate
     optimise_motion: bool = True
     baseline: bool = False  # also the sequential-IK trajectory without the torque limit
+    # "rrt" (ours) or "ompl:NAME", any OMPL geometric planner on the crust problem (planning/ompl_problem.py)
+    planner: str = OWN_PLANNER
+    smoothing: str = "ours"  # our shortcut smoothing, or "ompl" (OMPL's PathSimplifier, OMPL planners only)
 
     def __post_init__(self):
         seed = self.seed
@@ -72,6 +77,7 @@ class PlanningRequest:
             raise ParameterError(f"unknown friction model {self.friction!r}: use one of {', '.join(FRICTION_MODELS)}")
         if self.settings is not None and not isinstance(self.settings, RRTSettings):
             raise ParameterError(f"settings must be an RRTSettings or None, not {self.settings!r}")
+        check_smoothing(self.smoothing, check_planner(self.planner))
 
     @property
     def thickness_mode(self) -> str:

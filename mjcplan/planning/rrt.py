@@ -24,6 +24,7 @@ sampler and a validity checker).
   its edge checked as above, so the branch keeps every check up to its first invalid step); after every
   new node within the goal tolerance of the goal, the edge to the goal is tried and, if valid, closes the
   path. ``extend="step"`` (the default) gives a random sample one step;
+- with ``try_direct`` the edge from start to goal is tried first and, when valid, is the path (no tree);
 - shortcut smoothing: up to ``smoothing_iterations`` random pairs on the path are joined by a direct edge
   when that edge is valid (the same checks); it stops early after ``smoothing_patience`` attempts in a row
   that shortened nothing (``None``: all ``smoothing_iterations``, the paper's). A path of n waypoints has
@@ -88,6 +89,9 @@ class RRTSettings:
     # tries the goal edge (see the module docstring).
     extend: str = "step"
     smoothing_patience: int | None = 30  # shortcut attempts in a row without a gain before smoothing stops
+    # Try the edge start -> goal before any tree grows (a roadmap planner such as OMPL's PRM does, joining
+    # start and goal to their neighbours); off by default, which keeps the default plans as they were.
+    try_direct: bool = False
 
     def __post_init__(self):
         if self.extend not in ("step", "full"):
@@ -327,7 +331,13 @@ class RRT:
                                  status, reason)
         start_info, goal_info = infos["start"], infos["goal"]
 
-        if s.bidirectional:
+        direct = None
+        if s.try_direct:  # draws no random number: where the edge fails, the search is the one without it
+            direct = _edge_valid(start, goal, self.validity, self.space, rejections, end_info=goal_info,
+                                 motion=self.motion, a_info=start_info)
+        if direct is not None:
+            found, segments, iteration, count = True, [[(start.copy(), start_info)], direct], 0, 2
+        elif s.bidirectional:
             found, segments, iteration, count = self._search_connect(start, start_info, goal, goal_info, rng, clock, rejections)
         else:
             found, segments, iteration, count = self._search(start, start_info, goal, rng, clock, rejections)
@@ -347,6 +357,12 @@ class RRT:
                 infos.append(info)
         return RRTResult(True, "", np.array(path), infos, iteration, count, time_search, time_smoothing, rejections,
                          smoothing_attempts=attempts)
+
+    def smooth(self, segments: list, rng: np.random.Generator, seconds: float) -> tuple[list, int]:
+        """Shortcut smoothing (see the module docstring) of a path found elsewhere (an OMPL planner's), given
+        as segments the way :meth:`plan` builds them, within ``seconds``; returns the segments and the
+        attempts made."""
+        return self._smooth(segments, rng, _Deadline(seconds))
 
     def _smooth(self, segments: list, rng, clock) -> tuple[list, int]:
         """Shortcut smoothing (see the module docstring); returns the segments and the attempts made.
