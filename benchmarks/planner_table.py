@@ -6,7 +6,8 @@
     mjcplan bench planners ...        (the same)
 
 A planner configuration is ``rrt`` (ours: our RRT-Connect with our projection), ``rrt+direct`` (ours trying
-the edge from start to goal first, ``RRTSettings(try_direct=True)``), ``ompl:NAME`` (the OMPL
+the edge from start to goal first, ``RRTSettings(try_direct=True)``), ``rrt+linear`` (ours steering as
+OMPL's SE(3) interpolates, straight line and slerp: ``steer="linear"``), ``ompl:NAME`` (the OMPL
 geometric planner NAME with OMPL's own samplers) or ``ompl:NAME+project`` (with our projection,
 ``mjcplan.planning.ompl_problem``). Each trial is the object-motion stage of ``mjcplan.plan`` for the
 scene's best grasp candidate, as Table I's (``max_grasps=1``, no robot motion): the planner's search, the
@@ -44,15 +45,16 @@ ROOT = Path(__file__).resolve().parents[1]
 TASKS = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright")
 THICKNESSES = ("0.005", "0.015", "dynamic")
 OMPL_PLANNERS = ("RRTConnect", "RRT", "KPIECE1", "BKPIECE1", "PRM", "BITstar")
-PLANNERS = ("rrt", "rrt+direct") + tuple(f"ompl:{name}{suffix}" for name in OMPL_PLANNERS for suffix in ("", "+project"))
+# Ours and its variants: the RRTSettings each changes from the projection sampler's own (samplers.projection_sampler)
+OURS = {"rrt": {}, "rrt+direct": {"try_direct": True}, "rrt+linear": {"steer": "linear"}}
+PLANNERS = tuple(OURS) + tuple(f"ompl:{name}{suffix}" for name in OMPL_PLANNERS for suffix in ("", "+project"))
 PROJECT = "+project"
-DIRECT = "rrt+direct"  # ours with RRTSettings(try_direct=True): the edge start -> goal first, as PRM does
 NAME = "planners"
 
 
 def parse_config(config: str) -> tuple[str, str]:
     """``(planner, sampler)`` for a configuration name (see the module docstring); checked by ``plan``."""
-    if config in ("rrt", DIRECT):
+    if config in OURS:
         return "rrt", "project"
     if config.endswith(PROJECT):
         return config[: -len(PROJECT)], "project"
@@ -71,7 +73,9 @@ def run_trial(task: str, thickness: str, config: str, seed: int, time_limit: flo
     scene = shared_scene(task)
     scene_candidates(scene)[:1]  # grasp ranking and the first grasp's IK: once per process, not timed
     planner, sampler = parse_config(config)
-    settings = mjcplan.RRTSettings(rotation_weight=rotation_weight(scene), try_direct=True) if config == DIRECT else None
+    settings = None
+    if OURS.get(config):
+        settings = mjcplan.RRTSettings(**{"rotation_weight": rotation_weight(scene), "steer": "screw", **OURS[config]})
     start = time.perf_counter()
     plan = mjcplan.plan(scene, thickness=thickness if thickness == "dynamic" else float(thickness), sampler=sampler,
                         seed=seed, limits=mjcplan.RRTLimits(10000, 350, time_limit), settings=settings,
@@ -209,18 +213,21 @@ def _problems(selection: dict) -> list[tuple]:
 
 
 def _verdicts(rows: list[dict], selection: dict) -> list[str]:
-    """Per task, friction and thickness: ours against the best OMPL configuration (see :func:`_score`)."""
+    """Per task, friction and thickness: each of our configurations against the best OMPL configuration
+    (see :func:`_score`)."""
     out = ["Ours against the best OMPL configuration of the same run (success, then median time):", ""]
+    ours = [c for c in selection["planners"] if c in OURS]
     for task, friction, t in _problems(selection):
-        ours = _select(rows, task, t, "rrt", friction)
-        others = [(c, _select(rows, task, t, c, friction)) for c in selection["planners"] if parse_config(c)[0] != "rrt"]
+        others = [(c, _select(rows, task, t, c, friction)) for c in selection["planners"] if c not in OURS]
         others = [(c, rs) for c, rs in others if rs]
-        if not ours or not others:
+        mine = [(c, _select(rows, task, t, c, friction)) for c in ours]
+        mine = [(c, rs) for c, rs in mine if rs]
+        if not mine or not others:
             continue
         best, best_rows = min(others, key=lambda item: _score(item[1]))
-        ahead = _score(ours) < _score(best_rows)
-        out.append(f"- {task}, {friction}, {_thickness_label(t)}: ours {_cell(ours)}, best OMPL {best} "
-                   f"{_cell(best_rows)}: " + ("ours ahead" if ahead else "**OMPL ahead or level**"))
+        verdicts = [f"{c} {_cell(rs)} " + ("ahead" if _score(rs) < _score(best_rows) else "**behind or level**")
+                    for c, rs in mine]
+        out.append(f"- {task}, {friction}, {_thickness_label(t)}: best OMPL {best} {_cell(best_rows)}; " + "; ".join(verdicts))
     return out
 
 
@@ -256,7 +263,7 @@ def write_logs(rows: list[dict], selection: dict, folder: Path, started: str, ma
             total += sum(r["time"] for r in chosen)
             if chosen:
                 planner, sampler = parse_config(config)
-                name = ("mjcplan_RRTConnect" + ("_direct" if config == DIRECT else "") if planner == "rrt"
+                name = ("mjcplan_RRTConnect" + config[3:].replace("+", "_") if planner == "rrt"
                         else f"geometric_{planner[5:]}" + ("_project" if sampler == "project" else ""))
                 planners[name] = ({"sampler": sampler, "smoothing": chosen[0]["smoothing"], "friction": friction},
                                   [_log_run(r) for r in chosen])

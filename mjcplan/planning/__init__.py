@@ -5,6 +5,8 @@
 - :mod:`~mjcplan.planning.constraints`: the node and edge checks: reach, crust, force QP, kinetic friction;
 - :mod:`~mjcplan.planning.samplers`: the paper's uniform sampler and our crust projection, by name;
 - :mod:`~mjcplan.planning.rrt`, :mod:`~mjcplan.planning.tree`: RRT-Connect and shortcutting, free of physics;
+- :mod:`~mjcplan.planning.ompl_problem`, :mod:`~mjcplan.planning.ompl_planner`: the same problem for OMPL's
+  planners (``plan(planner="ompl:NAME")``, the ``[ompl]`` extra; docs/design.md §12);
 - :mod:`~mjcplan.planning.executed`: the path settled onto its supports, the forces as executed;
 - :mod:`~mjcplan.planning.pipeline`: grasp after grasp until the object and robot motions succeed;
 - :mod:`~mjcplan.planning.plan`: what it returns (:class:`ManipulationPlan`, :class:`GraspAttempt`, :class:`PlanFailure`);

@@ -37,6 +37,7 @@ from mjcplan.planning.ompl_problem import (
     CrustProblem,
     check_planner,
     check_smoothing,
+    import_ompl,
     ompl_setup,
     planner_range,
     state_pose,
@@ -83,8 +84,6 @@ def solve_with_ompl(planner: str, validity, motion, sampler, settings: RRTSettin
     if failed is not None:
         return failed
     ompl_seed = int(rng.integers(1, 2**31 - 1))
-    from mjcplan.planning.ompl_problem import import_ompl
-
     base, geometric, util = import_ompl()
     with _ompl_messages(util, util.LogLevel.LOG_NONE):  # a reseed after the first says it "will not be deterministic"
         util.RNG.setSeed(ompl_seed)  # it is: the seeds of every RNG made after it follow from it

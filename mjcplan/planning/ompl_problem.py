@@ -44,12 +44,13 @@ from collections import Counter
 from types import SimpleNamespace
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from mjcplan.errors import ParameterError
 from mjcplan.outcomes import RejectionKind
 from mjcplan.planning.rrt import _coarse_to_fine  # the RRT's order of edge checks: a bad edge fails in its middle
 from mjcplan.planning.space import PoseSpace
-from mjcplan.poses import rotation_angle
+from mjcplan.poses import make_pose, rotation, rotation_angle
 
 OMPL_PREFIX = "ompl:"
 OWN_PLANNER = "rrt"
@@ -180,10 +181,6 @@ class CrustProblem:
 
     def _near(self, near: np.ndarray, distance: float) -> np.ndarray:
         """A pose at most ``distance`` from ``near``: half of it in translation, half in rotation."""
-        from scipy.spatial.transform import Rotation
-
-        from mjcplan.poses import make_pose, rotation
-
         offset = self.rng.normal(size=3)
         offset *= 0.5 * distance * self.rng.random() ** (1 / 3) / max(np.linalg.norm(offset), 1e-12)
         axis = self.rng.normal(size=3)

@@ -109,6 +109,30 @@ def test_smoothing_shortens_the_path():
     assert length(smooth) < 1.6
 
 
+def test_try_direct_takes_a_valid_direct_edge_and_leaves_the_search_as_it_was_where_it_fails():
+    direct = RRTSettings(**{**SETTINGS.__dict__, "try_direct": True})
+    same_side = make_pose([0.3, 0.8, 0.0], Rotation.from_rotvec([0, 0, 1.0]))  # START -> here misses the wall
+    result = plan(settings=direct, goal=same_side)[0]
+    assert result.success and result.iterations == 0 and result.nodes == 2
+    np.testing.assert_array_equal(result.path[-1], same_side)
+    assert all(free(pose)[0] for pose in result.path)
+    with_try, without = plan(seed=3, settings=direct)[0], plan(seed=3)[0]  # through the wall: the edge fails
+    np.testing.assert_array_equal(with_try.path, without.path)  # no random number drawn by the try
+    assert with_try.iterations == without.iterations and with_try.rejections["wall"] == without.rejections["wall"] + 1
+
+
+def test_smooth_shortcuts_a_path_found_elsewhere():
+    checker = Checker()
+    rrt = RRT(PlaneSampler(), checker, SETTINGS, FAST)
+    a, b, c = (make_pose([x, y, 0.0], Rotation.identity()) for x, y in ((0.1, 0.1), (0.3, 0.35), (0.4, 0.1)))
+    segments = [[(a, checker(a)[2])]]
+    for p, q in ((a, b), (b, c)):
+        segments.append([(pose, checker(pose)[2]) for pose in rrt.space.edge_poses(p, q)])
+    smoothed, attempts = rrt.smooth(segments, np.random.default_rng(0), 5.0)
+    assert attempts >= 1 and len(smoothed) == 2  # the corner b cut: a straight to c
+    np.testing.assert_array_equal(smoothed[-1][-1][0], c)
+
+
 @pytest.mark.parametrize("which", ["start", "goal"])
 def test_a_start_or_goal_inside_the_wall_fails_cleanly(which):
     inside = make_pose([0.5, 0.1, 0.0], Rotation.identity())
