@@ -327,7 +327,7 @@ def main(argv=None) -> int:
 def _main(argv) -> int:
     from mjcplan.atomic import atomic_write, check_output, probe_writable
     from mjcplan.errors import ParameterError
-    from mjcplan.planning.ompl_problem import check_planner, check_smoothing
+    from mjcplan.planning.ompl_problem import check_planner, check_projection, check_smoothing
 
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = _Parser(prog="mjcplan bench planners", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -346,8 +346,9 @@ def _main(argv) -> int:
     if not (np.isfinite(args.time_limit) and args.time_limit > 0):
         raise ParameterError(f"--time-limit must be a finite number of seconds > 0, got {args.time_limit}")
     for config in args.planners:
-        planner = parse_config(config)[0]
+        planner, sampler = parse_config(config)
         check_smoothing(args.smoothing if planner != "rrt" else "ours", check_planner(planner))
+        check_projection(planner, sampler)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ParameterError(f"--out '{out}' is a file: pass --out with a folder")

@@ -10,14 +10,16 @@ motion, replay) runs unchanged.
   OMPL's own messages are kept to warnings and errors while it plans.
 - The planner is OMPL's by name with its defaults, but for its ``range`` where it has one
   (:func:`~mjcplan.planning.ompl_problem.planner_range`); it stops at the first exact solution or at the time
-  left (``limits.max_time`` and the plan's deadline). ``limits.max_iterations`` counts our RRT's iterations,
+  left (``limits.max_time`` and the plan's deadline). One that runs on past it (AORRTC's own simplification
+  makes at least one full pass whatever the time) is stopped 1 s later from our callbacks, keeping what it
+  found. ``limits.max_iterations`` counts our RRT's iterations,
   which OMPL's planners do not have: OMPL's are bounded by time. ``iterations`` reports the motions OMPL
   asked about, ``nodes`` its planner data's states.
 - The path: OMPL's states joined by our checked edges (:meth:`CrustProblem.segments`), then smoothed within
   the time left by ``"ours"``, our shortcut smoothing (:meth:`RRT.smooth <mjcplan.planning.rrt.RRT.smooth>`,
   ``limits.smoothing_iterations``, the settings' patience) or ``"ompl"``, OMPL's ``PathSimplifier.simplify``
-  (reduce vertices, shortcuts, B-spline smoothing, better goals), whose result is checked again edge by
-  edge in execution order: its partial shortcuts keep pieces of edges along OMPL's interpolation, not ours,
+  (reduce vertices, shortcuts, B-spline smoothing, better goals; within the time left, our projection off:
+  it only checks), whose result is checked again edge by edge in execution order: its partial shortcuts keep pieces of edges along OMPL's interpolation, not ours,
   so where that check fails the path before simplification is kept, with a warning. ``smoothing_attempts``
   counts our shortcut attempts (0 with OMPL's simplifier, which does not report its own).
 """
@@ -35,6 +37,7 @@ from mjcplan.outcomes import RRTStatus
 from mjcplan.planning.ompl_problem import (
     OMPL_PREFIX,
     CrustProblem,
+    PastDeadline,
     check_planner,
     check_smoothing,
     import_ompl,
@@ -45,6 +48,7 @@ from mjcplan.planning.ompl_problem import (
 from mjcplan.planning.rrt import RRT, RRTLimits, RRTResult, RRTSettings
 
 EMPTY = np.zeros((0, 7))
+OVERRUN_GRACE = 1.0  # s past the time limit after which a planner that does not stop is stopped
 logger = logging.getLogger(__name__)
 
 
@@ -94,7 +98,7 @@ def solve_with_ompl(planner: str, validity, motion, sampler, settings: RRTSettin
             algorithm.setRange(planner_range(settings))
         algorithm.setProblemDefinition(setup.pdef)
         algorithm.setup()
-        status = algorithm.solve(base.timedPlannerTerminationCondition(max(0.0, end - time.perf_counter())))
+        status = _solve(algorithm, problem, base, end)
         data = base.PlannerData(setup.si)
         algorithm.getPlannerData(data)
         nodes = int(data.numVertices())
@@ -103,7 +107,7 @@ def solve_with_ompl(planner: str, validity, motion, sampler, settings: RRTSettin
         segments = problem.segments([state_pose(s) for s in path.getStates()]) if solved else None
         time_search = time.perf_counter() - t0
         if segments is None:
-            return _no_path(problem, planner, status.asString(), solved, nodes, time_search, end)
+            return _no_path(problem, planner, status, solved, nodes, time_search, end)
         t1 = time.perf_counter()
         segments, attempts = _smooth(smoothing, segments, path, setup, problem, limits, rng, end)
         time_smoothing = time.perf_counter() - t1
@@ -111,6 +115,19 @@ def solve_with_ompl(planner: str, validity, motion, sampler, settings: RRTSettin
     infos = [info for segment in segments for _, info in segment]
     return RRTResult(True, "", np.array(poses), infos, problem.motion_checks, nodes, time_search, time_smoothing,
                      Counter(problem.rejections), smoothing_attempts=attempts)
+
+
+def _solve(algorithm, problem: CrustProblem, base, end: float) -> str:
+    """Run the planner until ``end`` (OMPL's timed termination condition); one that runs on more than
+    :data:`OVERRUN_GRACE` past it is stopped from our callbacks (:class:`PastDeadline`), keeping any solution
+    it found. Returns OMPL's status as text."""
+    problem.hard_deadline = end + OVERRUN_GRACE
+    try:
+        return algorithm.solve(base.timedPlannerTerminationCondition(max(0.0, end - time.perf_counter()))).asString()
+    except PastDeadline:
+        return f"Stopped {OVERRUN_GRACE:g} s past the time limit"
+    finally:
+        problem.hard_deadline = None
 
 
 def _no_path(problem: CrustProblem, planner: str, status: str, solved: bool, nodes: int, time_search: float,
@@ -133,7 +150,14 @@ def _smooth(smoothing: str, segments: list, path, setup, problem: CrustProblem, 
         ours = RRT(problem.sampler, problem.validity, problem.settings, limits, motion=problem.motion)
         return ours.smooth(segments, rng, max(0.0, end - time.perf_counter()))
     simplifier = setup.geometric.PathSimplifier(setup.si, setup.goal)
-    simplifier.simplify(path, setup.base.timedPlannerTerminationCondition(max(0.0, end - time.perf_counter())))
+    project, problem.project = problem.project, False  # the simplifier's states are checked, not moved
+    problem.hard_deadline = end + OVERRUN_GRACE
+    try:  # not at least once: a full pass of every method can take longer than the time left
+        simplifier.simplify(path, setup.base.timedPlannerTerminationCondition(max(0.0, end - time.perf_counter())), False)
+    except PastDeadline:
+        return segments, 0
+    finally:
+        problem.project, problem.hard_deadline = project, None
     simplified = problem.segments([state_pose(s) for s in path.getStates()])
     if simplified is None:
         logger.warning("OMPL's simplified path has an edge our check rejects in execution order: the path before "

@@ -30,7 +30,9 @@ interfaces, so that any OMPL geometric planner can plan the object motion.
   PRMstar, BKPIECE1), and applied in place to each state the checker or the validator is asked about
   before it is checked, as our RRT refines a steered pose. That is how the planners that steer towards
   uniform samples (RRT, RRTConnect, KPIECE1, ...) use it: the bindings do not let Python replace their state
-  sampler. A state in the crust is left as it is. Without ``project`` the planners use OMPL's own samplers;
+  sampler. A state in the crust is left as it is. Without ``project`` the planners use OMPL's own samplers,
+  and the planners that store a state before they check it (LBKPIECE1) take only those
+  (:func:`check_projection`);
 - the goal is a :class:`ompl.base.GoalSampleableRegion` that samples the goal pose, with
   :meth:`~CrustProblem.goal_distance` and a threshold of 1e-9;
 - an optimisation objective of path length whose threshold is infinite: the asymptotically optimal planners
@@ -40,6 +42,7 @@ interfaces, so that any OMPL geometric planner can plan the object motion.
 from __future__ import annotations
 
 import functools
+import time
 from collections import Counter
 from types import SimpleNamespace
 
@@ -57,6 +60,12 @@ OWN_PLANNER = "rrt"
 SMOOTHING = ("ours", "ompl")  # our shortcut smoothing, or OMPL's PathSimplifier
 GOAL_THRESHOLD = 1e-9  # OMPL's goal threshold: goal_distance is 0 where our RRT would close the path
 INSTALL_HINT = "pip install 'mjcplan[ompl]' (or pip install ompl)"
+
+
+class PastDeadline(Exception):
+    """Raised from OMPL's callbacks once the planner runs past :attr:`CrustProblem.hard_deadline`: a planner
+    that does not stop at its termination condition (AORRTC simplifies each solution inside its solve with
+    at least one full pass of OMPL's PathSimplifier, whatever the time left) is stopped so."""
 
 
 def import_ompl():
@@ -100,6 +109,19 @@ def check_smoothing(smoothing, planner: str) -> str:
     return smoothing
 
 
+# Planners that store a state (in a grid cell, a roadmap) before they check it: our projection would move it
+# under them (LBKPIECE1 crashes), so they run with OMPL's samplers only.
+LAZY_PLANNERS = ("LBKPIECE1",)
+
+
+def check_projection(planner: str, sampler: str) -> None:
+    """A one-line :class:`ParameterError` for our projection with a planner that checks lazily."""
+    name = planner[len(OMPL_PREFIX):] if planner.startswith(OMPL_PREFIX) else ""
+    if sampler == "project" and (name in LAZY_PLANNERS or name.startswith("Lazy")):
+        raise ParameterError(f"{planner} checks its states lazily, after storing them, so our projection cannot move "
+                             "them: use it with sampler='uniform' (OMPL's samplers)")
+
+
 def planner_range(settings) -> float:
     """An OMPL planner's step (its ``range``, in the metric): the longest step that keeps within both of our
     step bounds whatever its direction, ``min(max_translation_step, w · max_rotation_step)``."""
@@ -123,6 +145,7 @@ class CrustProblem:
         self.project = project
         self.rejections: Counter = Counter()
         self.motion_checks = 0  # motions OMPL asked about (the closest to an RRT's iterations)
+        self.hard_deadline: float | None = None  # time.perf_counter() past which OMPL's callbacks raise PastDeadline
         self._poses: dict[bytes, tuple] = {}
         self._edges: dict[bytes, list | None] = {}
 
@@ -222,13 +245,20 @@ class CrustProblem:
 
     # --- what OMPL's callbacks call (the states are OMPL's SE(3) states) -----------------------------------
 
+    def check_clock(self) -> None:
+        """Raise :class:`PastDeadline` past :attr:`hard_deadline`."""
+        if self.hard_deadline is not None and time.perf_counter() > self.hard_deadline:
+            raise PastDeadline
+
     def state_valid(self, state) -> bool:
         """OMPL's validity checker: the state projected in place (with ``project``), then our node check."""
+        self.check_clock()
         pose = self.refine_state(state)
         return pose is not None and bool(self.pose_valid(pose)[0])
 
     def motion_valid(self, state_a, state_b) -> bool:
         """OMPL's motion validator: ``state_b`` projected in place, then our edge ``state_a`` -> ``state_b``."""
+        self.check_clock()
         self.motion_checks += 1
         b = self.refine_state(state_b)
         return b is not None and self.edge(state_pose(state_a), b) is not None
@@ -274,9 +304,11 @@ def _classes() -> SimpleNamespace:
             self.setName("crust projection")
 
         def sample(self, state):
+            self.problem.check_clock()
             return self._write(state, self.problem.sample_valid(attempts=self.getNrAttempts()))
 
         def sampleNear(self, state, near, distance):  # noqa: N802 (OMPL's name)
+            self.problem.check_clock()
             pose = self.problem.sample_valid(state_pose(near), distance, attempts=self.getNrAttempts())
             return self._write(state, pose)
 
@@ -300,6 +332,7 @@ def _classes() -> SimpleNamespace:
             return 1
 
         def distanceGoal(self, state):  # noqa: N802 (OMPL's name)
+            self.problem.check_clock()
             return self.problem.goal_distance(state_pose(state))
 
     return SimpleNamespace(base=base, geometric=geometric, util=util, MotionValidator=MotionValidator,

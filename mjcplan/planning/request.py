@@ -13,7 +13,7 @@ import numpy as np
 from mjcplan.contact.crust import COMPILED_MARGIN
 from mjcplan.errors import ParameterError, check_int
 from mjcplan.planning.constraints import DYNAMIC
-from mjcplan.planning.ompl_problem import OWN_PLANNER, check_planner, check_smoothing
+from mjcplan.planning.ompl_problem import OWN_PLANNER, check_planner, check_projection, check_smoothing
 from mjcplan.planning.rrt import RRTLimits, RRTSettings
 from mjcplan.planning.samplers import SAMPLERS
 
@@ -78,6 +78,7 @@ class PlanningRequest:
         if self.settings is not None and not isinstance(self.settings, RRTSettings):
             raise ParameterError(f"settings must be an RRTSettings or None, not {self.settings!r}")
         check_smoothing(self.smoothing, check_planner(self.planner))
+        check_projection(self.planner, self.sampler)
 
     @property
     def thickness_mode(self) -> str:

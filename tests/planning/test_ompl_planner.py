@@ -59,6 +59,31 @@ def test_an_invalid_goal_is_reported_as_our_rrt_reports_it(scene):
     assert len(theirs.attempts) == len(ours.attempts)  # no grasp changes it: the loop stops as with ours
 
 
+def test_a_planner_past_its_time_limit_is_stopped_from_our_callbacks(scene):
+    """A planner that ignores its termination condition (AORRTC's own simplification makes a full pass of
+    OMPL's simplifier whatever the time left: on the cabinet minutes past a 5 s limit) is stopped from the
+    first callback after the grace; here the time limit has passed before the planner starts."""
+    pytest.importorskip("ompl")
+    from mjcplan.planning.ompl_planner import OVERRUN_GRACE, _solve
+    from mjcplan.planning.ompl_problem import CrustProblem, ompl_setup
+    from mjcplan.planning.pipeline import scene_candidates
+    from mjcplan.planning.samplers import SAMPLERS
+
+    grasp = scene_candidates(scene)[0].grasp
+    validity = mjcplan.planning.constraints.ObjectMotionValidity(scene, grasp.tcp_in_object, "dynamic", grasp_width=grasp.width,
+                                                                  grasp_depth=grasp.depth)
+    sampler, settings = SAMPLERS["project"](scene, "dynamic", grasp.tcp_in_object)
+    problem = CrustProblem(validity, validity.motion, sampler, settings, scene.goal_pose, np.random.default_rng(0))
+    setup = ompl_setup(problem, scene.start_pose)
+    algorithm = setup.geometric.RRTConnect(setup.si)
+    algorithm.setProblemDefinition(setup.pdef)
+    algorithm.setup()
+    t0 = time.perf_counter()
+    assert _solve(algorithm, problem, setup.base, time.perf_counter() - 2 * OVERRUN_GRACE).startswith("Stopped")
+    assert time.perf_counter() - t0 < 0.5 and problem.hard_deadline is None
+    assert not setup.pdef.hasExactSolution()
+
+
 def test_an_unknown_planner_or_a_missing_ompl_is_one_line_before_any_work(scene, monkeypatch):
     for planner, words in (("astar", "unknown planner 'astar'"), ("ompl:Dijkstra", "Dijkstra|OMPL's Python bindings")):
         t0 = time.perf_counter()
@@ -67,6 +92,8 @@ def test_an_unknown_planner_or_a_missing_ompl_is_one_line_before_any_work(scene,
         assert "\n" not in str(err.value) and time.perf_counter() - t0 < 0.5
     with pytest.raises(ParameterError, match="needs an OMPL planner"):
         mjcplan.plan(scene, smoothing="ompl")
+    with pytest.raises(ParameterError, match="lazily"):
+        mjcplan.plan(scene, planner="ompl:LBKPIECE1")  # it stores states before it checks them: no projection
     monkeypatch.setitem(sys.modules, "ompl", None)
     with pytest.raises(ParameterError, match=r"pip install 'mjcplan\[ompl\]'"):
         mjcplan.plan(scene, planner="ompl:RRTConnect")

@@ -6,6 +6,7 @@ moves an off-crust state onto the crust in place, and the valid-state sampler's 
 Planner and smoothing names are checked in one line, also where OMPL does not import."""
 
 import sys
+import time
 from collections import Counter
 
 import numpy as np
@@ -15,7 +16,14 @@ from scipy.spatial.transform import Rotation
 from mjcplan.contact.crust import CONTACT, classify
 from mjcplan.errors import ParameterError
 from mjcplan.planning.constraints import ObjectMotionValidity
-from mjcplan.planning.ompl_problem import CrustProblem, check_planner, check_smoothing, planner_range
+from mjcplan.planning.ompl_problem import (
+    CrustProblem,
+    PastDeadline,
+    check_planner,
+    check_projection,
+    check_smoothing,
+    planner_range,
+)
 from mjcplan.planning.pipeline import scene_candidates
 from mjcplan.planning.rrt import RRTSettings, _edge_valid
 from mjcplan.planning.samplers import SAMPLERS
@@ -118,10 +126,24 @@ def test_planner_and_smoothing_names_are_checked_in_one_line(monkeypatch):
         check_smoothing("spline", "rrt")
     with pytest.raises(ParameterError, match="needs an OMPL planner"):
         check_smoothing("ompl", "rrt")
+    with pytest.raises(ParameterError, match="lazily.*sampler='uniform'"):
+        check_projection("ompl:LBKPIECE1", "project")
+    check_projection("ompl:LBKPIECE1", "uniform")
+    check_projection("ompl:KPIECE1", "project")
     monkeypatch.setitem(sys.modules, "ompl", None)  # as if OMPL were not installed
     with pytest.raises(ParameterError, match=r"OMPL's Python bindings.*pip install 'mjcplan\[ompl\]'") as err:
         check_planner("ompl:RRTConnect")
     assert "\n" not in str(err.value)
+
+
+def test_past_the_hard_deadline_the_callbacks_stop_the_planner(parts):
+    crust = problem(parts)
+    crust.check_clock()  # no deadline: nothing
+    crust.hard_deadline = time.perf_counter() - 1.0
+    with pytest.raises(PastDeadline):
+        crust.check_clock()
+    with pytest.raises(PastDeadline):
+        crust.motion_valid(None, None)  # before it reads a state
 
 
 def test_the_planner_step_keeps_within_both_of_our_step_bounds():
