@@ -5,9 +5,14 @@ Every case does one hostile thing and returns ``(outcome, detail)``, the outcome
 or mixed up), ``files left`` (a partial or stale output after an error), ``hang`` (an ignored limit,
 processes left running) or ``wrong result`` (a silent wrong answer). The tests require ``clean``.
 
-Classes (the issue's list): ``concurrency``, ``signals``, ``jsonl``, ``remove``, ``deadline``,
-``silent``, ``cli`` (CLI tracebacks), ``api`` (raw Python errors through the API), ``planfile``
-(malformed plan files). Signal and concurrency cases run real subprocesses; the rest call
+Classes: ``concurrency``, ``signals``, ``jsonl``, ``remove``, ``deadline``, ``silent``, ``cli`` (CLI
+tracebacks), ``api`` (raw Python errors through the API, inputs of the wrong shape, type or finiteness),
+``planfile`` (malformed plan files); ``overwrite`` (an output that is one of the command's inputs, by
+name, link or hard link), ``cache`` (grasp-cache entries that are damaged, and odd ``MJCPLAN_CACHE``
+values), ``scene`` (scenes the loader must read as MuJoCo compiled them: unnamed geoms, other moving
+bodies, degrees, zero quaternions, NaN, an object in millimetres), ``logs`` (logs and plans that are not
+ours or are degenerate), ``bench`` (an executor lost mid-run), ``limits`` (output names the file system
+refuses, found before any work). Signal and concurrency cases run real subprocesses; the rest call
 ``mjcplan.cli.main`` or the API in this process.
 
     python tests/cli/test_robustness.py            # the whole catalogue, a table and the counts
@@ -1500,6 +1505,1159 @@ def _():
 @case("api", "load_scene of a missing file")
 def _():
     return api_error(lambda: mjcplan.load_scene(workdir() / "nope.xml"))
+
+
+# ---------------------------------------------------------------------------------------------- outputs onto inputs
+
+
+def _input_kept(path: Path, before: bytes, run: Run, folder: Path, allowed=()) -> tuple[str, str]:
+    """The command must refuse an output that is one of its inputs: one error line, the input unchanged."""
+    if not path.exists() or path.read_bytes() != before:
+        return "data lost", f"the input {path.name} was replaced; {run!r}"
+    return one_line_error(run, folder, allowed=allowed)
+
+
+def _plan_copy(folder: Path, name="p.npz") -> tuple[Path, bytes]:
+    path = folder / name
+    shutil.copyfile(plan_file(), path)
+    return path, path.read_bytes()
+
+
+def _log_copy(folder: Path, name="x.mcap") -> tuple[Path, bytes]:
+    path = folder / name
+    shutil.copyfile(log_file(), path)
+    return path, path.read_bytes()
+
+
+@case("overwrite", "replay --log naming its plan file")
+def _():
+    folder = workdir()
+    plan, before = _plan_copy(folder)
+    return _input_kept(plan, before, cli("replay", plan, "--log", plan), folder, allowed=("p.npz",))
+
+
+@case("overwrite", "replay --log the plan file spelt another way")
+def _():
+    folder = workdir()
+    plan, before = _plan_copy(folder)
+    (folder / "sub").mkdir()
+    return _input_kept(plan, before, cli("replay", plan, "--log", folder / "sub" / ".." / "p.npz"), folder,
+                       allowed=("p.npz", "sub"))
+
+
+@case("overwrite", "replay --log a symbolic link to its plan file")
+def _():
+    folder = workdir()
+    plan, before = _plan_copy(folder)
+    (folder / "x.mcap").symlink_to(plan)
+    run = cli("replay", plan, "--log", folder / "x.mcap")
+    if not (folder / "x.mcap").is_symlink():
+        return "data lost", f"the link to the plan file was replaced by the log; {run!r}"
+    return _input_kept(plan, before, run, folder, allowed=("p.npz", "x.mcap"))
+
+
+@case("overwrite", "replay --log a hard link to its plan file")
+def _():
+    folder = workdir()
+    plan, before = _plan_copy(folder)
+    os.link(plan, folder / "x.mcap")
+    run = cli("replay", plan, "--log", folder / "x.mcap")
+    if (folder / "x.mcap").stat().st_ino != plan.stat().st_ino:
+        return "wrong result", f"the hard link to the plan file was replaced by the log; {run!r}"
+    return _input_kept(plan, before, run, folder, allowed=("p.npz", "x.mcap"))
+
+
+@case("overwrite", "replay --log naming the plan's scene file")
+def _():
+    folder = workdir()
+    scene = write_scene(folder, SCENE)
+    before = scene.read_bytes()
+
+    def header(meta):
+        meta["scene_path"] = str(scene)
+        return meta
+
+    plan = rewrite_plan(folder, header=header)
+    return _input_kept(scene, before, cli("replay", plan, "--log", scene), folder, allowed=(plan.name, scene.name))
+
+
+@case("overwrite", "inspect --csv naming the log")
+def _():
+    folder = workdir()
+    log, before = _log_copy(folder)
+    return _input_kept(log, before, cli("inspect", log, "--csv", log), folder, allowed=("x.mcap",))
+
+
+@case("overwrite", "inspect --plot naming the second log")
+def _():
+    folder = workdir()
+    first, _ = _log_copy(folder, "a.mcap")
+    second, before = _log_copy(folder, "b.mcap")
+    return _input_kept(second, before, cli("inspect", first, second, "--plot", second), folder,
+                       allowed=("a.mcap", "b.mcap"))
+
+
+@case("overwrite", "inspect --csv a symbolic link to the log")
+def _():
+    folder = workdir()
+    log, before = _log_copy(folder)
+    (folder / "s.csv").symlink_to(log)
+    return _input_kept(log, before, cli("inspect", log, "--csv", folder / "s.csv"), folder, allowed=("x.mcap", "s.csv"))
+
+
+@case("overwrite", "inspect --plot and --csv naming one file")
+def _():
+    folder = workdir()
+    run = cli("inspect", log_file(), "--plot", folder / "out", "--csv", folder / "out")
+    return one_line_error(run, folder)
+
+
+@case("overwrite", "plan --out naming the scene")
+def _():
+    folder = workdir()
+    scene = write_scene(folder, "s")
+    before = scene.read_bytes()
+    return _input_kept(scene, before, cli("plan", scene, "--out", scene, "-q"), folder, allowed=("s.xml",))
+
+
+@case("overwrite", "plan --out a hard link to the scene")
+def _():
+    folder = workdir()
+    scene = write_scene(folder, "s")
+    before = scene.read_bytes()
+    os.link(scene, folder / "p.npz")
+    run = cli("plan", scene, "--out", folder / "p.npz", "-q")
+    if (folder / "p.npz").stat().st_ino != scene.stat().st_ino:
+        return "wrong result", f"the hard link to the scene was replaced by the plan; {run!r}"
+    return _input_kept(scene, before, run, folder, allowed=("s.xml", "p.npz"))
+
+
+@case("overwrite", "plan --out naming a file the scene includes")
+def _():
+    folder = workdir()
+    part = folder / "cabinet.xml"
+    shutil.copyfile(MJCF / "common" / "cabinet.xml", part)
+    before = part.read_bytes()
+    obj = f'<frame pos="-0.2 0.565 0.96" quat="0.70710678 0 -0.70710678 0"><include file="{part}"/></frame>'
+    scene = write_scene(folder, "s", obj=obj)
+    return _input_kept(part, before, cli("plan", scene, "--out", part, "-q"), folder, allowed=("s.xml", "cabinet.xml"))
+
+
+@case("overwrite", "plan --out a built-in scene's own file")
+def _():
+    target = MJCF / "scenes" / f"{SCENE}.xml"
+    before = target.read_bytes()
+    try:
+        run = cli("plan", SCENE, "--out", target, "-q")
+    finally:
+        if target.read_bytes() != before:
+            target.write_bytes(before)
+            return "data lost", "the built-in scene was replaced by the plan (restored)"
+    return one_line_error(run)
+
+
+@case("overwrite", "render --out a symbolic link to the plan file")
+def _():
+    folder = workdir()
+    plan, before = _plan_copy(folder)
+    (folder / "f.png").symlink_to(plan)
+    return _input_kept(plan, before, cli("render", plan, "--out", folder / "f.png"), folder, allowed=("p.npz", "f.png"))
+
+
+@case("overwrite", "check --out a symbolic link to the scene")
+def _():
+    folder = workdir()
+    scene = write_scene(folder, "s")
+    before = scene.read_bytes()
+    (folder / "c.png").symlink_to(scene)
+    return _input_kept(scene, before, cli("check", scene, "--out", folder / "c.png"), folder, allowed=("s.xml", "c.png"))
+
+
+@case("overwrite", "run --out where the plan file's name is a link to the scene")
+def _():
+    folder = workdir()
+    scene = write_scene(folder, "s")
+    before = scene.read_bytes()
+    (folder / "out").mkdir()
+    (folder / "out" / "s.plan.npz").symlink_to(scene)
+    run = cli("run", scene, "--out", folder / "out", "-q")
+    return _input_kept(scene, before, run, folder, allowed=("s.xml", "out", "out/s.plan.npz"))
+
+
+# ---------------------------------------------------------------------------------------------- caches
+
+
+@contextlib.contextmanager
+def cache_at(value):
+    """``MJCPLAN_CACHE`` set to ``value`` (None: unset) within the block."""
+    old = os.environ.get("MJCPLAN_CACHE")
+    if value is None:
+        os.environ.pop("MJCPLAN_CACHE", None)
+    else:
+        os.environ["MJCPLAN_CACHE"] = str(value)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("MJCPLAN_CACHE", None)
+        else:
+            os.environ["MJCPLAN_CACHE"] = old
+
+
+def _cache_files(folder: Path) -> list[Path]:
+    return sorted(folder.glob("grasps-*.npz"))
+
+
+def _cache_entry_ok(path: Path, reference: dict) -> bool:
+    """Whether ``path`` now holds the same grasps as ``reference`` (arrays by name)."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return all(np.array_equal(data[k], v) for k, v in reference.items())
+    except Exception:  # noqa: BLE001 - anything unreadable is not healed
+        return False
+
+
+def _poisoned_cache(poison) -> tuple[str, str]:
+    """Annotate the scene into a fresh cache, ``poison(path)`` the entry, then plan twice: both runs must
+    plan (no traceback), and the entry must be whole again afterwards."""
+    from mjcplan.grasping.annotation import annotate_grasps
+
+    folder = workdir()
+    cache = folder / "cache"
+    with cache_at(cache):
+        annotate_grasps(shared_scene(SCENE))
+        entries = _cache_files(cache)
+        if len(entries) != 1:
+            return "wrong result", f"expected one cache entry, found {entries}"
+        with np.load(entries[0], allow_pickle=False) as data:
+            reference = {k: data[k] for k in data.files}
+        poison(entries[0])
+        runs = [cli("plan", SCENE, "--out", folder / f"p{k}.npz") for k in range(2)]
+    for run in runs:
+        if run.exc is not None or "Traceback" in run.err or run.code != 0:
+            return "traceback", f"{repr(run)}"
+    if not _cache_entry_ok(entries[0], reference):
+        return "wrong result", "the cache entry was not rebuilt"
+    left = [n for n in listing(cache) if n != entries[0].name]
+    if left:
+        return "files left", str(left)
+    warned = [line for line in runs[0].err.splitlines() if "cache" in line]
+    return "clean", (warned[0] if warned else "rebuilt")[:160]
+
+
+def _rewrite_entry(**changes):
+    def poison(path: Path):
+        with np.load(path, allow_pickle=False) as data:
+            contents = {k: data[k] for k in data.files}
+        for key, value in changes.items():
+            if value is None:
+                contents.pop(key, None)
+            else:
+                contents[key] = value(contents[key]) if callable(value) else value
+        with open(path, "wb") as f:
+            np.savez(f, **contents)
+
+    return poison
+
+
+@case("cache", "an empty grasp cache entry")
+def _():
+    return _poisoned_cache(lambda path: path.write_bytes(b""))
+
+
+@case("cache", "a grasp cache entry cut short")
+def _():
+    return _poisoned_cache(lambda path: path.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 2]))
+
+
+@case("cache", "a grasp cache entry of text")
+def _():
+    return _poisoned_cache(lambda path: path.write_text("not a cache"))
+
+
+@case("cache", "a grasp cache entry holding NaN")
+def _():
+    def nan(poses):
+        poses = poses.copy()
+        poses[0, 0] = np.nan
+        return poses
+
+    return _poisoned_cache(_rewrite_entry(poses=nan))
+
+
+@case("cache", "a grasp cache entry with poses of six numbers")
+def _():
+    return _poisoned_cache(_rewrite_entry(poses=lambda p: p[:, :6]))
+
+
+@case("cache", "a grasp cache entry whose quaternions are not unit")
+def _():
+    return _poisoned_cache(_rewrite_entry(poses=lambda p: np.concatenate([p[:, :3], 2 * p[:, 3:]], axis=1)))
+
+
+@case("cache", "a grasp cache entry with fewer widths than poses")
+def _():
+    return _poisoned_cache(_rewrite_entry(widths=lambda w: w[:-1]))
+
+
+@case("cache", "a grasp cache entry without its count of wide pairs")
+def _():
+    return _poisoned_cache(_rewrite_entry(infeasible_width=None))
+
+
+@case("cache", "a grasp cache entry of another version")
+def _():
+    return _poisoned_cache(_rewrite_entry(version=np.array(99)))
+
+
+@case("cache", "a grasp cache entry holding a pickled object")
+def _():
+    def pickled(path: Path):
+        np.save(path.with_suffix(".npy"), np.array([{"a": 1}], dtype=object), allow_pickle=True)
+        path.with_suffix(".npy").replace(path)
+
+    return _poisoned_cache(pickled)
+
+
+@case("cache", "MJCPLAN_CACHE set to an empty string")
+def _():
+    folder = workdir()
+    home, cwd = folder / "home", folder / "cwd"
+    home.mkdir()
+    cwd.mkdir()
+    old_home, old_cwd = os.environ.get("HOME"), os.getcwd()
+    os.environ["HOME"] = str(home)
+    os.chdir(cwd)
+    try:
+        with cache_at(""):
+            run = cli("plan", SCENE, "--out", folder / "p.npz", "-q")
+    finally:
+        os.chdir(old_cwd)
+        if old_home is not None:
+            os.environ["HOME"] = old_home
+    if run.exc is not None or run.code != 0:
+        return "traceback", repr(run)
+    if listing(cwd):
+        return "files left", f"written into the working folder: {listing(cwd)}"
+    if not _cache_files(home / ".cache" / "mjcplan"):
+        return "wrong result", f"the default cache ~/.cache/mjcplan was not used: {listing(home)}"
+    return "clean", "the default location"
+
+
+@case("cache", "MJCPLAN_CACHE naming a file")
+def _():
+    folder = workdir()
+    (folder / "cachefile").write_text("mine")
+    with cache_at(folder / "cachefile"):
+        run = cli("plan", SCENE, "--out", folder / "p.npz", "-q")
+    if (folder / "cachefile").read_text() != "mine":
+        return "data lost", "the file was replaced"
+    if run.code == 0 and run.exc is None and (folder / "p.npz").is_file():
+        return "clean", "planned without the cache"
+    return one_line_error(run, folder, allowed=("cachefile",))
+
+
+@case("cache", "MJCPLAN_CACHE with a ~")
+def _():
+    folder = workdir()
+    cwd = folder / "cwd"
+    cwd.mkdir()
+    old_home, old_cwd = os.environ.get("HOME"), os.getcwd()
+    os.environ["HOME"] = str(folder)
+    os.chdir(cwd)
+    try:
+        with cache_at("~/mjcplan-cache"):
+            run = cli("plan", SCENE, "--out", folder / "p.npz", "-q")
+    finally:
+        os.chdir(old_cwd)
+        if old_home is not None:
+            os.environ["HOME"] = old_home
+    if run.exc is not None or run.code != 0:
+        return "traceback", repr(run)
+    if listing(cwd):
+        return "files left", f"written into the working folder: {listing(cwd)}"
+    return ("clean", "expanded") if _cache_files(folder / "mjcplan-cache") else ("wrong result", str(listing(folder)))
+
+
+# ---------------------------------------------------------------------------------------------- scenes as MuJoCo reads them
+
+CABINET = (f'<frame pos="-0.2 0.565 0.96" quat="0.70710678 0 -0.70710678 0">'
+           f'<include file="{MJCF}/common/cabinet.xml"/></frame>')
+
+
+def _scene_with(folder: Path, name: str, extra="", compiler_first="", compiler_after="", **variant) -> Path:
+    """:func:`scene_xml` with ``extra`` in the worldbody after the cabinet and a ``<compiler>`` before or
+    after the robot's include."""
+    text = scene_xml(obj=CABINET + extra, **variant)
+    text = text.replace('<mujoco model="variant">', f'<mujoco model="variant">{compiler_first}', 1)
+    robot = f'<include file="{MJCF}/mobile_xarm7.xml"/>'
+    text = text.replace(robot, robot + compiler_after, 1)
+    path = folder / f"{name}.xml"
+    path.write_text(text)
+    return path
+
+
+def _loads(path: Path, check) -> tuple[str, str]:
+    """The scene must load and ``check(scene)`` return (ok, detail)."""
+    try:
+        scene = mjcplan.load_scene(path)
+        ok, detail = check(scene)
+    except MjcplanError as err:
+        return "wrong result", f"refused: {err}"
+    except Exception as err:  # noqa: BLE001
+        return "traceback", f"{type(err).__name__}: {err}"[:300]
+    return ("clean" if ok else "wrong result"), detail
+
+
+@case("scene", "an environment geom without a name")
+def _():
+    path = _scene_with(workdir(), "unnamed", extra='<geom type="box" size="0.1 0.1 0.1" pos="1.0 1.0 0.1"/>')
+
+    def check(scene):
+        box = int(scene.environment_geom_ids[np.argmax(scene.model.geom_pos[scene.environment_geom_ids, 0] == 1.0)])
+        on_it = mjcplan.classify(scene, [1.0, 1.0, 0.2 + 0.145 + 0.002, 1, 0, 0, 0], 0.01)
+        at_start = mjcplan.classify(scene, scene.start_pose, 0.01)
+        ok = on_it.status == "contact" and box in on_it.contacts.geoms and at_start.status == "contact"
+        return ok, f"resting on the unnamed box: {on_it.status}, geoms {sorted(set(on_it.contacts.geoms.tolist()))}"
+
+    return _loads(path, check)
+
+
+@case("scene", "a table whose geoms have no names")
+def _():
+    import re
+
+    folder = workdir()
+    table = folder / "table.xml"
+    table.write_text(re.sub(r'name="table_[a-z0-9]+" ', "", (MJCF / "common" / "work_table.xml").read_text()))
+    text = scene_xml().replace(f"{MJCF}/common/work_table.xml", str(table))
+    (folder / "s.xml").write_text(text)
+    run = cli("plan", folder / "s.xml", "--out", folder / "p.npz", "-q")
+    if run.code == 0 and run.exc is None and (folder / "p.npz").is_file():
+        return "clean", "planned"
+    return ("traceback", repr(run)) if run.exc is not None or "Traceback" in run.err else ("wrong result", repr(run))
+
+
+@case("scene", "an environment body without a name")
+def _():
+    path = _scene_with(workdir(), "anonymous", extra='<body pos="1 1 0"><geom type="box" size="0.1 0.1 0.1"/></body>')
+
+    def check(scene):
+        geom = int(scene.environment_geom_ids[-1])
+        body = scene.body_of_geom(geom)
+        ok = body != "world" and all(spec_body_exists(scene, name) for name in scene.removable_bodies)
+        return ok, f"its geom's body reads as {body!r}; removable {scene.removable_bodies}"
+
+    return _loads(path, check)
+
+
+def spec_body_exists(scene, name: str) -> bool:
+    import mujoco
+
+    return mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_BODY, name) >= 0
+
+
+OTHER_POSE = "0.5 0.6 0.875 1 0 0 0"  # a 10 cm cube resting on the table (top at z = 0.755)
+OTHER_BODY = '<body name="other" pos="0.5 0.6 0.875"><freejoint/><geom type="box" size="0.1 0.1 0.1" mass="1"/></body>'
+
+
+@case("scene", "a second free body resting on the table")
+def _():
+    path = _scene_with(workdir(), "two", extra=OTHER_BODY, start=f"{ROBOT_START} {OBJECT_START} {OTHER_POSE}",
+                       goal=f"{ROBOT_START} {OBJECT_GOAL} {OTHER_POSE}")
+
+    def lifted():  # the cabinet 20 cm above the table touches nothing
+        scene = mjcplan.load_scene(path)
+        return mjcplan.classify(scene, scene.start_pose + np.array([0, 0, 0.2, 0, 0, 0, 0]), 0.01).status
+
+    return api_error(lifted, expect_in_message="one free body")
+
+
+@case("scene", "a second free body through the CLI")
+def _():
+    folder = workdir()
+    path = _scene_with(folder, "two", extra=OTHER_BODY, start=f"{ROBOT_START} {OBJECT_START} {OTHER_POSE}",
+                       goal=f"{ROBOT_START} {OBJECT_GOAL} {OTHER_POSE}")
+    return one_line_error(cli("check", path), folder, allowed=("two.xml",))
+
+
+@case("scene", "an environment body on a hinge")
+def _():
+    door = '<body name="door" pos="1 1 0.5"><joint name="hinge" type="hinge" axis="0 0 1"/><geom type="box" size="0.3 0.01 0.5" mass="2"/></body>'
+    path = _scene_with(workdir(), "door", extra=door, start=f"{ROBOT_START} {OBJECT_START} 0",
+                       goal=f"{ROBOT_START} {OBJECT_GOAL} 0")
+    return api_error(lambda: mjcplan.load_scene(path), expect_in_message="one free body")
+
+
+@case("scene", "a mocap body in the environment")
+def _():
+    block = '<body name="block" mocap="true" pos="0.5 0.6 0.875"><geom type="box" size="0.1 0.1 0.1"/></body>'
+    path = _scene_with(workdir(), "mocap", extra=block)
+
+    def check(scene):  # either refused, or the block on the table is not the object's contact
+        state = mjcplan.classify(scene, scene.start_pose + np.array([0, 0, 0.2, 0, 0, 0, 0]), 0.01)
+        return state.status == "free", f"the cabinet 20 cm above the table: {state.status}"
+
+    try:
+        refusal = _refused(path)
+    except Exception as err:  # noqa: BLE001
+        return "traceback", f"{type(err).__name__}: {err}"
+    return ("clean", refusal) if refusal else _loads(path, check)
+
+
+def _refused(path: Path) -> str:
+    try:
+        mjcplan.load_scene(path)
+    except MjcplanError as err:
+        return str(err)
+    return ""
+
+
+DEGREE = '<compiler angle="degree"/>'
+POST = '<body name="post" pos="1 1 0.3" euler="0 0 30"><geom type="box" size="0.05 0.05 0.3"/></body>'
+
+
+@case("scene", "<compiler angle='degree'> ahead of the includes")
+def _():
+    path = _scene_with(workdir(), "degree", extra=POST, compiler_first=DEGREE)
+    return api_error(lambda: mjcplan.load_scene(path), expect_in_message="angles must be radians")
+
+
+@case("scene", "<compiler angle='degree'> after the includes")
+def _():
+    path = _scene_with(workdir(), "degree", extra=POST, compiler_after=DEGREE)
+    return api_error(lambda: mjcplan.load_scene(path), expect_in_message="angles must be radians")
+
+
+@case("scene", "<compiler angle='degree'> in an included file")
+def _():
+    folder = workdir()
+    (folder / "part.xml").write_text(f"<mujoco>{DEGREE}<worldbody>{POST}</worldbody></mujoco>")
+    path = _scene_with(folder, "degree", compiler_after=f'<include file="{folder / "part.xml"}"/>')
+    return api_error(lambda: mjcplan.load_scene(path), expect_in_message="angles must be radians")
+
+
+@case("scene", "<compiler angle='radian'> in the scene too")
+def _():
+    path = _scene_with(workdir(), "radian", extra=POST, compiler_first='<compiler angle="radian"/>')
+    return _loads(path, lambda s: (np.allclose(s.model.body("post").quat, [np.cos(15), 0, 0, np.sin(15)]) or
+                                   np.allclose(s.model.body("post").quat, [-np.cos(15), 0, 0, -np.sin(15)]),
+                                   f"euler 0 0 30 read as {s.model.body('post').quat.round(3)} (30 rad)"))
+
+
+@case("scene", "a goal quaternion of zeros")
+def _():
+    path = write_scene(workdir(), "zero", goal=f"{ROBOT_START} 0.15 0.565 0.9 0 0 0 0")
+    return api_error(lambda: mjcplan.load_scene(path).goal_pose, expect_in_message="quaternion")
+
+
+@case("scene", "a start quaternion of zeros through the CLI")
+def _():
+    folder = workdir()
+    path = write_scene(folder, "zero", start=f"{ROBOT_START} -0.2 0.565 0.96 0 0 0 0")
+    return one_line_error(cli("plan", path, "--out", folder / "p.npz"), folder, allowed=("zero.xml",))
+
+
+@case("scene", "a goal quaternion of almost zeros")
+def _():
+    path = write_scene(workdir(), "tiny", goal=f"{ROBOT_START} 0.15 0.565 0.9 1e-30 0 0 0")
+    return api_error(lambda: mjcplan.load_scene(path).goal_pose, expect_in_message="quaternion")
+
+
+def _nonfinite_scene(extra: str) -> tuple[str, str]:
+    """A scene with a non-finite number: one error line from ``mjcplan plan``, run in its own folder, and no
+    MUJOCO_LOG.TXT left there."""
+    folder = workdir()
+    _scene_with(folder, "nan", extra=extra)
+    run = subprocess_cli("plan", "nan.xml", "--out", "p.npz", "-q", cwd=folder)
+    return one_line_error(run, folder, allowed=("nan.xml",))
+
+
+@case("scene", "NaN in a geom's position")
+def _():
+    return _nonfinite_scene('<geom name="post" type="box" size="0.1 0.1 0.1" pos="1.0 nan 0.1"/>')
+
+
+@case("scene", "NaN in a body's quaternion")
+def _():
+    return _nonfinite_scene('<body name="post" pos="1 1 0.2" quat="nan 0 0 1"><geom type="box" size="0.1 0.1 0.1"/></body>')
+
+
+@case("scene", "NaN in a body's euler angles")
+def _():
+    return _nonfinite_scene('<body name="post" pos="1 1 0.2" euler="0 nan 0"><geom type="box" size="0.1 0.1 0.1"/></body>')
+
+
+@case("scene", "NaN in a geom's friction")
+def _():
+    return _nonfinite_scene('<geom name="post" type="box" size="0.1 0.1 0.1" pos="1 1 0.1" friction="nan 0.1 0.1"/>')
+
+
+@case("scene", "NaN in the object's geom position (API)")
+def _():
+    obj = ('<body name="object" pos="0 0.6 0.9"><freejoint/><geom type="box" size="0.1 0.1 0.1" pos="0 nan 0" mass="2"/>'
+           '</body>')
+    path = write_scene(workdir(), "nanobj", obj=obj, start=f"{ROBOT_START} 0 0.6 0.9 1 0 0 0",
+                       goal=f"{ROBOT_START} 0.2 0.6 0.9 1 0 0 0")
+    return api_error(lambda: mjcplan.classify(mjcplan.load_scene(path), [0, 0.6, 0.9, 1, 0, 0, 0]).status)
+
+
+def _limit_memory(limit: int):
+    def apply():
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    return apply
+
+
+def _ball_in_mm(folder: Path) -> Path:
+    import trimesh
+
+    trimesh.creation.uv_sphere(radius=120.0, count=[24, 24]).export(folder / "ball.stl")  # a 24 cm ball, in mm
+    obj = '<body name="object" pos="0 0.6 0.9"><freejoint/><geom type="mesh" mesh="ball" mass="2"/></body>'
+    return write_scene(folder, "ball", start=f"{ROBOT_START} 0 0.6 0.9 1 0 0 0", goal=f"{ROBOT_START} 0.2 0.6 0.9 1 0 0 0",
+                       obj=obj, assets=f'<mesh name="ball" file="{folder / "ball.stl"}"/>')
+
+
+@case("scene", "an object mesh in millimetres")
+def _():
+    folder = workdir()
+    path = _ball_in_mm(folder)
+    with cache_at(folder / "cache"):  # (annotated afresh, not read from a cache)
+        run = subprocess_cli("plan", path, "--out", folder / "p.npz", "-q", timeout=60, preexec_fn=_limit_memory(6 << 30))
+    outcome = one_line_error(run, folder, allowed=("ball.stl", "ball.xml", "cache"))
+    if outcome[0] == "clean" and "scale" not in outcome[1]:
+        return "wrong result", f"the message does not say the scale is wrong: {outcome[1]}"
+    return outcome
+
+
+@case("scene", "an object mesh in millimetres (API)")
+def _():
+    path = _ball_in_mm(workdir())
+    return api_error(lambda: mjcplan.load_scene(path), expect_in_message="scale")
+
+
+@case("scene", "an object box 10 m long")
+def _():
+    obj = '<body name="object" pos="0 0.6 0.9"><freejoint/><geom type="box" size="5 0.1 0.1" mass="2"/></body>'
+    path = write_scene(workdir(), "long", obj=obj, start=f"{ROBOT_START} 0 0.6 0.9 1 0 0 0",
+                       goal=f"{ROBOT_START} 0.2 0.6 0.9 1 0 0 0")
+    return api_error(lambda: mjcplan.load_scene(path), expect_in_message="reach")
+
+
+# ---------------------------------------------------------------------------------------------- logs and plans from elsewhere
+
+
+def _foreign_mcap(folder: Path, topics=("/chatter",), metadata=None, messages=3, data=b'{"text": "hello"}') -> Path:
+    """An MCAP file another program wrote: JSON messages on its own topics, its own metadata."""
+    from mcap.writer import Writer
+
+    path = folder / "other.mcap"
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start(profile="", library="another program")
+        schema = writer.register_schema(name="Other", encoding="jsonschema", data=b'{"type": "object"}')
+        for topic in topics:
+            channel = writer.register_channel(topic=topic, message_encoding="json", schema_id=schema)
+            for k in range(messages):
+                writer.add_message(channel, log_time=k * 10**8, publish_time=k * 10**8, data=data)
+        for name, values in (metadata or {}).items():
+            writer.add_metadata(name, values)
+        writer.finish()
+    return path
+
+
+def _saying(outcome: tuple[str, str], text: str) -> tuple[str, str]:
+    """A clean refusal must also say ``text`` (what is missing), not something misleading."""
+    if outcome[0] == "clean" and text not in outcome[1]:
+        return "wrong result", f"misleading message (no {text!r}): {outcome[1]}"
+    return outcome
+
+
+def _foreign(*options, **log) -> tuple[str, str]:
+    folder = workdir()
+    path = _foreign_mcap(folder, **log)
+    outputs = [str(folder / o) if o.endswith((".png", ".csv")) else o for o in options]
+    return _saying(one_line_error(cli("inspect", path, *outputs), folder, allowed=("other.mcap",)), "mjcplan")
+
+
+@case("logs", "inspect an MCAP another program wrote")
+def _():
+    return _foreign()
+
+
+@case("logs", "inspect --plot an MCAP another program wrote")
+def _():
+    return _foreign("--plot", "x.png")
+
+
+@case("logs", "inspect --csv an MCAP another program wrote")
+def _():
+    return _foreign("--csv", "x.csv")
+
+
+@case("logs", "inspect --json an MCAP another program wrote")
+def _():
+    return _foreign("--json")
+
+
+@case("logs", "inspect an MCAP with our topics but messages of another shape")
+def _():
+    return _foreign("--plot", "x.png", topics=("/joint_torques", "/hand_wrench", "/object_pose"))
+
+
+@case("logs", "inspect an MCAP with our metadata and no messages")
+def _():
+    return _foreign(topics=(), metadata={"mjcplan": {"scene": "cabinet_upright"}})
+
+
+@case("logs", "inspect an MCAP whose messages are not JSON")
+def _():
+    return _foreign(topics=("/joint_torques",), data=b"\x00\x01binary")
+
+
+@case("logs", "render an MCAP another program wrote")
+def _():
+    folder = workdir()
+    path = _foreign_mcap(folder)
+    return _saying(one_line_error(cli("render", path, "--out", folder / "f.png"), folder, allowed=("other.mcap",)), "mjcplan")
+
+
+def _log_without(folder: Path, topics: tuple) -> Path:
+    """A copy of :func:`log_file` without the messages of ``topics`` (metadata and schemas kept)."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    path = folder / "cut.mcap"
+    with open(log_file(), "rb") as source, open(path, "wb") as f:
+        reader = make_reader(source)
+        writer = Writer(f)
+        writer.start(profile="", library="mjcplan")
+        channels = {}
+        for schema, channel, message in reader.iter_messages():
+            if channel.topic in topics:
+                continue
+            if channel.topic not in channels:
+                schema_id = writer.register_schema(name=schema.name, encoding=schema.encoding, data=schema.data)
+                channels[channel.topic] = writer.register_channel(topic=channel.topic, message_encoding="json", schema_id=schema_id)
+            writer.add_message(channels[channel.topic], log_time=message.log_time, publish_time=message.publish_time,
+                               data=message.data)
+        source.seek(0)
+        for record in make_reader(source).iter_metadata():
+            writer.add_metadata(record.name, dict(record.metadata))
+        writer.finish()
+    return path
+
+
+@case("logs", "inspect --plot a log without hand wrenches")
+def _():
+    folder = workdir()
+    path = _log_without(folder, ("/hand_wrench",))
+    return one_line_error(cli("inspect", path, "--plot", folder / "x.png"), folder, allowed=("cut.mcap",))
+
+
+@case("logs", "inspect --csv a log without samples")
+def _():
+    folder = workdir()
+    path = _log_without(folder, ("/joint_torques", "/hand_wrench", "/object_pose", "/joint_states", "/tf", "/scene", "/contacts"))
+    return one_line_error(cli("inspect", path, "--csv", folder / "x.csv"), folder, allowed=("cut.mcap",))
+
+
+@case("logs", "render a log without samples")
+def _():
+    folder = workdir()
+    path = _log_without(folder, ("/joint_states", "/object_pose"))
+    return one_line_error(cli("render", path, "--out", folder / "f.png"), folder, allowed=("cut.mcap",))
+
+
+def _short_plan(folder: Path, steps: int) -> Path:
+    keep = lambda a: a[:steps]  # noqa: E731
+    per_step = ["plan_object_path", "plan_hand_forces", "plan_hand_torques", "plan_static_hand_forces", "plan_thicknesses",
+                "plan_contact_counts"]
+    with np.load(plan_file(), allow_pickle=False) as data:
+        per_step += [k for k in data.files if k.startswith(("trajectory_", "baseline_")) and data[k].ndim >= 1
+                     and len(data[k]) == len(data["plan_object_path"])]
+    return rewrite_plan(folder, arrays={k: keep for k in per_step})
+
+
+@case("logs", "render a plan of zero steps")
+def _():
+    folder = workdir()
+    path = _short_plan(folder, 0)
+    return one_line_error(cli("render", path, "--out", folder / "f.png"), folder, allowed=("edited.plan.npz",))
+
+
+@case("logs", "replay a plan of zero steps")
+def _():
+    folder = workdir()
+    path = _short_plan(folder, 0)
+    return one_line_error(cli("replay", path, "--log", folder / "x.mcap"), folder, allowed=("edited.plan.npz",))
+
+
+@case("logs", "render a plan of one step")
+def _():
+    folder = workdir()
+    path = _short_plan(folder, 1)
+    run = cli("render", path, "--out", folder / "f.png", "--frames", "2")
+    if run.code == 0 and run.exc is None and (folder / "f.png").is_file():
+        return "clean", run.out.strip()
+    return one_line_error(run, folder, allowed=("edited.plan.npz",))
+
+
+# ---------------------------------------------------------------------------------------------- API inputs
+
+
+def _contacts():
+    scene = shared_scene(SCENE)
+    return scene, mjcplan.classify(scene, scene.start_pose, 0.01).contacts
+
+
+@case("api", "min_hand_force: a hand point of two numbers")
+def _():
+    scene, contacts = _contacts()
+    return api_error(lambda: mjcplan.min_hand_force(scene, scene.start_pose, contacts, np.zeros(2)), "hand_point")
+
+
+@case("api", "min_hand_force: a hand point of NaN")
+def _():
+    scene, contacts = _contacts()
+    return api_error(lambda: mjcplan.min_hand_force(scene, scene.start_pose, contacts, [0.0, np.nan, 1.0]), "hand_point")
+
+
+@case("api", "min_hand_force: a complex hand point")
+def _():
+    scene, contacts = _contacts()
+    return api_error(lambda: mjcplan.min_hand_force(scene, scene.start_pose, contacts, [0.0, 0.5j, 1.0]), "hand_point")
+
+
+@case("api", "min_hand_force: contacts=None")
+def _():
+    scene, _ = _contacts()
+    return api_error(lambda: mjcplan.min_hand_force(scene, scene.start_pose, None, scene.start_pose[:3]), "contacts")
+
+
+@case("api", "min_hand_force: contacts as a list of points")
+def _():
+    scene, _ = _contacts()
+    return api_error(lambda: mjcplan.min_hand_force(scene, scene.start_pose, [[0, 0, 0.75]], scene.start_pose[:3]), "contacts")
+
+
+@case("api", "min_hand_force: mu '0.5'")
+def _():
+    scene, contacts = _contacts()
+    return api_error(lambda: mjcplan.min_hand_force(scene, scene.start_pose, contacts, scene.start_pose[:3], mu="0.5"))
+
+
+@case("api", "min_hand_force: facets 4.5")
+def _():
+    scene, contacts = _contacts()
+    return api_error(lambda: mjcplan.min_hand_force(scene, scene.start_pose, contacts, scene.start_pose[:3], facets=4.5))
+
+
+@case("api", "min_hand_force: sliding directions of the wrong shape")
+def _():
+    scene, contacts = _contacts()
+    return api_error(lambda: mjcplan.min_hand_force(scene, scene.start_pose, contacts, scene.start_pose[:3],
+                                                    sliding_directions=np.zeros((len(contacts) + 1, 2))))
+
+
+@case("api", "min_hand_force: grasp_width nan")
+def _():
+    scene, contacts = _contacts()
+    return api_error(lambda: mjcplan.min_hand_force(scene, scene.start_pose, contacts, grasp_in_object=[0, 0, 0, 1, 0, 0, 0],
+                                                    grasp_width=float("nan")))
+
+
+@case("api", "min_hand_force: a scene name instead of a Scene")
+def _():
+    _, contacts = _contacts()
+    return api_error(lambda: mjcplan.min_hand_force(SCENE, _pose(), contacts, _pose()[:3]))
+
+
+@case("api", "classify: a complex pose")
+def _():
+    pose = _pose().astype(complex)
+    pose[0] += 0.3j
+    return api_error(lambda: mjcplan.classify(shared_scene(SCENE), pose))
+
+
+@case("api", "classify: a complex pose with no imaginary part")
+def _():
+    return api_error(lambda: mjcplan.classify(shared_scene(SCENE), _pose().astype(complex)))
+
+
+@case("api", "classify: a pose of booleans")
+def _():
+    return api_error(lambda: mjcplan.classify(shared_scene(SCENE), [True, False, True, True, False, False, False]))
+
+
+@case("api", "classify: a scene name instead of a Scene")
+def _():
+    return api_error(lambda: mjcplan.classify(SCENE, _pose()))
+
+
+@case("api", "classify: a complex thickness")
+def _():
+    return api_error(lambda: mjcplan.classify(shared_scene(SCENE), _pose(), 0.01 + 0.01j))
+
+
+@case("api", "expanded_mesh: a complex pose")
+def _():
+    pose = _pose().astype(complex)
+    pose[2] += 1j
+    return api_error(lambda: mjcplan.expanded_mesh(shared_scene(SCENE), 0.01, pose))
+
+
+@case("api", "dynamic_thickness: a TCP of two numbers")
+def _():
+    return api_error(lambda: mjcplan.dynamic_thickness(shared_scene(SCENE), [0.3, 0.5]))
+
+
+@case("api", "dynamic_thickness: a NaN TCP")
+def _():
+    return api_error(lambda: mjcplan.dynamic_thickness(shared_scene(SCENE), [0.3, np.nan, 1.0]))
+
+
+@case("api", "dynamic_thickness: a complex TCP")
+def _():
+    return api_error(lambda: mjcplan.dynamic_thickness(shared_scene(SCENE), [0.3, 0.5j, 1.0]))
+
+
+@case("api", "ContactSet.from_points: points of two numbers")
+def _():
+    return api_error(lambda: mjcplan.ContactSet.from_points([[0, 0], [1, 1], [2, 2]], [[0, 0, 1]] * 3))
+
+
+@case("api", "ContactSet.from_points: a zero normal")
+def _():
+    return api_error(lambda: mjcplan.ContactSet.from_points([[0, 0, 0]], [[0, 0, 0]]))
+
+
+@case("api", "ContactSet.from_points: more normals than points")
+def _():
+    return api_error(lambda: mjcplan.ContactSet.from_points([[0, 0, 0]], [[0, 0, 1], [0, 0, 1]]))
+
+
+@case("api", "GraspWrenchModel.from_scene: width nan")
+def _():
+    return api_error(lambda: mjcplan.GraspWrenchModel.from_scene(shared_scene(SCENE), float("nan")))
+
+
+@case("api", "check_scene: thickness nan")
+def _():
+    return api_error(lambda: mjcplan.check_scene(shared_scene(SCENE), thickness=float("nan")))
+
+
+@case("api", "check_scene: a scene name instead of a Scene")
+def _():
+    return api_error(lambda: mjcplan.check_scene(SCENE))
+
+
+@case("api", "candidate_grasps: a scene name instead of a Scene")
+def _():
+    return api_error(lambda: mjcplan.candidate_grasps(SCENE))
+
+
+@case("api", "plan: a complex thickness")
+def _():
+    return api_error(lambda: mjcplan.plan(shared_scene(SCENE), thickness=0.01 + 0j, optimise_motion=False))
+
+
+@case("api", "RRTSettings: a NaN translation step")
+def _():
+    return api_error(lambda: mjcplan.RRTSettings(max_translation_step=float("nan")), "max_translation_step")
+
+
+@case("api", "RRTSettings: a negative rotation step")
+def _():
+    return api_error(lambda: mjcplan.RRTSettings(max_rotation_step=-0.1), "max_rotation_step")
+
+
+@case("api", "RRTSettings: goal_bias 2")
+def _():
+    return api_error(lambda: mjcplan.RRTSettings(goal_bias=2.0), "goal_bias")
+
+
+@case("api", "RRTSettings: connect 0")
+def _():
+    return api_error(lambda: mjcplan.RRTSettings(connect=0), "connect")
+
+
+# ---------------------------------------------------------------------------------------------- a lost executor
+
+
+class _LostAfter:
+    """An executor that hands out ``count`` rows, then loses its cluster as dask does (the pending futures
+    cancelled)."""
+
+    def __init__(self, count: int, error: BaseException):
+        self.count, self.error = count, error
+
+    def rows(self, todo):
+        for k, spec in enumerate(todo):
+            if k == self.count:
+                raise self.error
+            yield _fake_row(spec)
+
+    def close(self):
+        pass
+
+
+def _lost(error: BaseException, kept: int = 2, trials: int = 5) -> tuple[str, str]:
+    jsonl = workdir() / "t.jsonl"
+    try:
+        thickness_table.run(bench_specs(trials), jsonl, executor=_LostAfter(kept, error), progress=False)
+    except thickness_table.ExecutorError as err:
+        message = str(err)
+    except Exception as err:  # noqa: BLE001
+        return "traceback", f"{type(err).__name__}: {err}"[:300]
+    else:
+        return "wrong result", "the run ended as if complete"
+    rows = thickness_table.load_rows(jsonl)
+    if sorted(r["seed"] for r in rows) != list(range(kept)):
+        return "data lost", f"rows kept: {[r['seed'] for r in rows]}, expected {list(range(kept))}"
+    if "\n" in message or "resume" not in message or str(kept) not in message:
+        return "wrong result", f"the message does not say what is kept and how to resume: {message!r}"
+    return "clean", message
+
+
+@case("bench", "the executor's futures cancelled (a lost dask scheduler)")
+def _():
+    from concurrent.futures import CancelledError
+
+    return _lost(CancelledError("trial_row-1 cancelled for reason: scheduler-connection-lost."))
+
+
+@case("bench", "the executor's connection closed")
+def _():
+    return _lost(ConnectionResetError(104, "Connection reset by peer"))
+
+
+@case("bench", "the executor lost before any row")
+def _():
+    from concurrent.futures import CancelledError
+
+    return _lost(CancelledError("lost"), kept=0)
+
+
+@case("bench", "a local pool whose workers all died")
+def _():
+    from concurrent.futures.process import BrokenProcessPool
+
+    return _lost(BrokenProcessPool("A process in the process pool was terminated abruptly"))
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@case("bench", "a dask scheduler killed mid-run")
+def _():
+    pytest.importorskip("distributed")
+    out = workdir()
+    port = _free_port()
+    python = [sys.executable, "-m"]
+    scheduler = subprocess.Popen(python + ["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                           "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env())
+    worker = subprocess.Popen(python + ["distributed.cli.dask_worker", f"tcp://127.0.0.1:{port}", "--nthreads", "1",
+                                        "--nworkers", "1", "--no-dashboard"], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, env=env())
+    jsonl = out / "thickness_table.jsonl"
+    bench = None
+    try:
+        bench = spawn("bench", "thickness", "--executor", f"dask://127.0.0.1:{port}", "--tasks", "cabinet_upright",
+                      "--thicknesses", "0.015", "0.005", "--samplers", "project", "uniform", "--trials", "4",
+                      "--no-end-to-end", "--out", out)
+        rows_seen = lambda: len(jsonl.read_text().splitlines()) if jsonl.is_file() else 0  # noqa: E731
+        if not wait_for(lambda: rows_seen() >= 1 or bench.poll() is not None, 120):
+            return "hang", "no row after 120 s"
+        if bench.poll() is not None:
+            return "clean", f"(inconclusive: the bench ended first, exit {bench.returncode})"
+        before = rows_seen()
+        scheduler.kill()
+        run = finish(bench, 90)
+    finally:
+        for process in (scheduler, worker, bench):
+            if process is not None:
+                kill_tree(process.pid)
+                process.communicate()
+    if run.code == "timeout":
+        return "hang", "the bench still ran 90 s after its scheduler died"
+    if "Traceback" in run.err:
+        return "traceback", run.err.strip().splitlines()[-1][:300]
+    rows = thickness_table.load_rows(jsonl)
+    if len(rows) < before:
+        return "data lost", f"{before} rows before, {len(rows)} after"
+    lines = [line for line in run.err.splitlines() if line.strip()]
+    if run.code != 2 or len(lines) != 1 or "resume" not in lines[0]:
+        return "wrong result", repr(run)
+    return "clean", lines[0][:200]
+
+
+# ---------------------------------------------------------------------------------------------- limits checked first
+
+LONG_NAME = "p" * 236 + ".npz"  # 240 bytes: a valid name, but its temporary (and lock) name is over 255
+
+
+def _refused_early(run: Run, folder: Path, seconds: float, allowed=()) -> tuple[str, str]:
+    outcome = one_line_error(run, folder, allowed=allowed)
+    if outcome[0] == "clean" and run.seconds > seconds:
+        return "wrong result", f"refused only after the work ({run.seconds:.1f} s): {outcome[1]}"
+    return outcome
+
+
+@case("limits", "plan --out a name the file system refuses")
+def _():
+    folder = workdir()
+    return _refused_early(cli("plan", "cabinet_lower_table", "--out", folder / LONG_NAME, "-q"), folder, 2.0)
+
+
+@case("limits", "plan --out a name over 255 bytes")
+def _():
+    folder = workdir()
+    return _refused_early(cli("plan", "cabinet_lower_table", "--out", folder / ("p" * 300 + ".npz"), "-q"), folder, 2.0)
+
+
+@case("limits", "plan --out a folder name over 255 bytes")
+def _():
+    folder = workdir()
+    return _refused_early(cli("plan", "cabinet_lower_table", "--out", folder / ("d" * 300) / "p.npz", "-q"), folder, 2.0)
+
+
+@case("limits", "replay --log a name the file system refuses")
+def _():
+    folder = workdir()
+    return _refused_early(cli("replay", plan_file(), "--log", folder / (LONG_NAME[:-4] + ".mcap"), "-q"), folder, 2.0)
+
+
+@case("limits", "render --out a name the file system refuses")
+def _():
+    folder = workdir()
+    return _refused_early(cli("render", plan_file(), "--out", folder / (LONG_NAME[:-4] + ".png")), folder, 1.0)
+
+
+@case("limits", "inspect --csv a name the file system refuses")
+def _():
+    folder = workdir()
+    return _refused_early(cli("inspect", log_file(), "--csv", folder / (LONG_NAME[:-4] + ".csv")), folder, 1.0)
+
+
+@case("limits", "check --out a name the file system refuses")
+def _():
+    folder = workdir()
+    return _refused_early(cli("check", SCENE, "--out", folder / (LONG_NAME[:-4] + ".png")), folder, 1.0)
+
+
+@case("limits", "run --out a folder whose logs' names the file system refuses")
+def _():
+    folder = workdir()
+    scene = write_scene(folder, "s" * 230)  # a valid name; the logs' temporary names (<scene>_with_table.mcap...) are not
+    return _refused_early(cli("run", scene, "--out", folder / "out", "-q"), folder, 2.0, allowed=(scene.name,))
 
 
 # ---------------------------------------------------------------------------------------------- the tests
