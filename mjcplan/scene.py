@@ -5,11 +5,15 @@ object to move. The loader recognises, by name:
 
 - the object: body ``object`` with a free joint; its mass, centre of mass and inertia come from the MJCF,
   its geoms (boxes or meshes) are the object model, also returned as one ``trimesh.Trimesh``;
-- the environment: every geom that belongs neither to the robot nor to the object;
+- the environment: every geom that belongs neither to the robot nor to the object, by id (named or not), on
+  bodies that are fixed: another body with a joint (or a mocap body) is refused, the planner assumes one
+  free body (:mod:`mjcplan.modelcheck`, which also refuses degrees, NaN and an object larger than the
+  robot's workspace, such as a mesh in millimetres);
 - keyframes ``start`` and ``goal``: the object's start and goal poses, and the robot's initial configuration
   (from ``start``; the robot part of ``goal`` is ignored, with a warning when it differs from ``start``'s);
   each must give every qpos number (MuJoCo would pad a short one with the model's defaults, which silently
-  puts the object back at its body pose), all finite, every limited joint within its range;
+  puts the object back at its body pose), all finite, no zero quaternion (MuJoCo would make it the
+  identity), every limited joint within its range;
 - the robot: joints ``base_x``, ``compliance_x``, ``compliance_y``, ``joint1``..``joint7``, sites ``tcp`` and
   ``ft_sensor``, the arm actuators' force ranges (= joint torque limits) and ``<custom><numeric>`` parameters;
   the finger pads, box geoms ``left_pad`` and ``right_pad``: their size in the TCP frame and their sliding
@@ -49,7 +53,8 @@ from mjcplan.bodies import (
     robot_root,
 )
 from mjcplan.errors import SceneError
-from mjcplan.keyframes import check_keyframes, warn_goal_robot
+from mjcplan.keyframes import check_keyframes, log_warnings, warn_goal_robot, written_spec
+from mjcplan.modelcheck import check_angles, check_finite, check_object_scale, check_one_free_body
 from mjcplan.poses import as_pose
 from mjcplan.tasks import scene_path
 
@@ -137,8 +142,9 @@ class Scene:
         return mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, geom_id) or f"geom{geom_id}"
 
     def body_of_geom(self, geom_id: int) -> str:
+        """The name of the body ``geom_id`` belongs to: ``world``, the body's name, or ``body<id>`` when unnamed."""
         body = int(self.model.geom_bodyid[geom_id])
-        return mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, body) or "world"
+        return "world" if body == 0 else mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, body) or f"body{body}"
 
     @property
     def environment_body_names(self) -> tuple[str, ...]:
@@ -147,8 +153,9 @@ class Scene:
 
     @property
     def removable_bodies(self) -> tuple[str, ...]:
-        """The environment bodies a replay may remove (``remove=``): every one but ``world``."""
-        return tuple(name for name in self.environment_body_names if name != "world")
+        """The environment bodies a replay may remove (``remove=``): every named one but ``world``."""
+        bodies = {int(self.model.geom_bodyid[g]) for g in self.environment_geom_ids} - {0}
+        return tuple(sorted(filter(None, (mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies))))
 
     @functools.cached_property
     def fingerprint(self) -> str:
@@ -319,11 +326,17 @@ def load_scene(path) -> Scene:
         raise SceneError(f"scene '{path}' is a folder: pass an MJCF file or a built-in task name")
     path = scene_path(path)
     model, warnings = _compile(path)
+    spec = written_spec(path)
+    check_angles(spec, path)  # first: degrees read as radians break the checks below in misleading ways
     obj = _object(model, path)
     robot = _robot(model, path)
     if robot.body_ids & {obj.body_id}:
         raise SceneError(f"{path}: body 'object' is inside the robot's tree: make it a child of <worldbody>")
-    keys = check_keyframes(model, path, warnings)
+    check_one_free_body(model, path)
+    keys = check_keyframes(model, path, spec=spec)
+    check_finite(model, path)
+    check_object_scale(obj.mesh.extents, robot.tcp_reach, robot.base_range, path)
+    log_warnings(path, warnings)  # only for a scene that loads: a refused one has its own line
     robot_adr = np.concatenate([[robot.base_qpos_adr], robot.compliance_qpos_adr, robot.arm_qpos_adr, robot.finger_qpos_adr])
     warn_goal_robot(model, robot_adr, keys, path)
     poses = {

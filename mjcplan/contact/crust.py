@@ -35,7 +35,8 @@ import trimesh
 
 from mjcplan.bodies import body_geoms, environment_geoms, geom_mesh, robot_root, without_textures
 from mjcplan.contact.contacts import ContactSet
-from mjcplan.errors import ParameterError
+from mjcplan.errors import ParameterError, SceneError
+from mjcplan.modelcheck import matching_geoms
 from mjcplan.outcomes import CrustStatus
 from mjcplan.poses import UNIT_QUAT_TOLERANCE, as_pose, rotation
 from mjcplan.scene import Scene
@@ -121,11 +122,10 @@ class CrustModel:
         # Map planning-model geom ids back to the scene's (names are unique; unnamed geoms keep order).
         scene_env = list(scene.environment_geom_ids)
         planning_env = environment_geoms(self.model)  # no robot here: every geom but the object's
+        if not matching_geoms(self.model, planning_env, scene.model, scene_env):  # by id: named or not
+            raise SceneError(f"{scene.path}: its environment differs from the scene loaded: load the scene again")
         self.env_geom_to_scene = np.full(self.model.ngeom, -1, dtype=int)
         self.env_geom_to_scene[planning_env] = scene_env
-        for g in range(self.model.ngeom):
-            if self.env_geom_to_scene[g] >= 0:
-                assert self.model.geom(g).name == scene.geom_name(self.env_geom_to_scene[g])
         self.is_object_geom = np.zeros(self.model.ngeom, dtype=bool)
         self.is_object_geom[self.object_geoms] = True
         self.model.geom_gap[:] = 0.0

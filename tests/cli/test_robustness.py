@@ -1911,11 +1911,11 @@ def _loads(path: Path, check) -> tuple[str, str]:
 
 @case("scene", "an environment geom without a name")
 def _():
-    path = _scene_with(workdir(), "unnamed", extra='<geom type="box" size="0.1 0.1 0.1" pos="1.0 1.0 0.1"/>')
+    path = _scene_with(workdir(), "unnamed", extra='<geom type="box" size="0.1 0.1 0.1" pos="1.4 1.4 0.1"/>')
 
-    def check(scene):
-        box = int(scene.environment_geom_ids[np.argmax(scene.model.geom_pos[scene.environment_geom_ids, 0] == 1.0)])
-        on_it = mjcplan.classify(scene, [1.0, 1.0, 0.2 + 0.145 + 0.002, 1, 0, 0, 0], 0.01)
+    def check(scene):  # the cabinet upright on the unnamed box, 2 mm above it
+        box = int(scene.environment_geom_ids[np.argmax(scene.model.geom_pos[scene.environment_geom_ids, 0] == 1.4)])
+        on_it = mjcplan.classify(scene, [1.4, 1.4, 0.2 + 0.145 + 0.002, 1, 0, 0, 0], 0.01)
         at_start = mjcplan.classify(scene, scene.start_pose, 0.01)
         ok = on_it.status == "contact" and box in on_it.contacts.geoms and at_start.status == "contact"
         return ok, f"resting on the unnamed box: {on_it.status}, geoms {sorted(set(on_it.contacts.geoms.tolist()))}"
