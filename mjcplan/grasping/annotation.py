@@ -15,6 +15,8 @@ deterministic for a seed and cached on disk:
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import hashlib
 import logging
 import os
@@ -29,7 +31,7 @@ from mjcplan.grasping.feasibility import WIDTH_CLEARANCE
 from mjcplan.grasping.grasps import Grasp, GraspSet, check_deadline
 from mjcplan.grasping.overlap import GripperObjectTest
 from mjcplan.grasping.rays import first_hits, first_hits_near_first
-from mjcplan.poses import compose, make_pose
+from mjcplan.poses import UNIT_QUAT_TOLERANCE, compose, make_pose
 from mjcplan.robot.kinematics import ArmModel
 from mjcplan.scene import Scene
 
@@ -43,8 +45,76 @@ logger = logging.getLogger(__name__)
 # ---------------------------------------------------------------------------------------------- annotation
 
 
-def _cache_dir() -> Path:
-    return Path(os.environ.get("MJCPLAN_CACHE", Path.home() / ".cache" / "mjcplan"))
+# The cache entry's own format: poses (n, 7), widths (n,), depths (n,), infeasible_width, version. An entry
+# without a version is of version 1 (the same arrays).
+CACHE_VERSION = 1
+CACHE_ARRAYS = ("poses", "widths", "depths", "infeasible_width")
+
+
+def cache_dir() -> Path | None:
+    """The grasp cache's folder: ``$MJCPLAN_CACHE`` (``~`` expanded, made absolute), or ``~/.cache/mjcplan``
+    when it is unset or empty; None (no cache, said once) when that is a file or no home is known."""
+    return _cache_folder(os.environ.get("MJCPLAN_CACHE", "").strip(), os.environ.get("HOME"), os.getcwd())
+
+
+@functools.lru_cache(maxsize=None)
+def _cache_folder(value: str, home, cwd) -> Path | None:
+    """The folder for one value of ``$MJCPLAN_CACHE`` (and the home and working folders it may be relative
+    to), validated once."""
+    try:
+        folder = (Path(value).expanduser() if value else Path.home() / ".cache" / "mjcplan").absolute()
+    except RuntimeError as err:  # no home folder to expand ~ or find ~/.cache in
+        logger.warning("no grasp cache (%s): set MJCPLAN_CACHE to a folder to keep annotations between runs", err)
+        return None
+    for parent in (folder, *folder.parents):
+        if parent.exists():
+            if not parent.is_dir():
+                logger.warning("no grasp cache: %s is a file, not a folder: set MJCPLAN_CACHE to a folder", parent)
+                return None
+            break
+    return folder
+
+
+def _read_cache(path: Path, opening: float):
+    """(grasps, infeasible_width) of a cache entry, or None when there is none; an entry that is not whole
+    (not a zip, cut short, missing or malformed arrays, NaN, another version) is discarded with a warning
+    (and rebuilt by the caller): a cache is a speed-up, never a source of failure."""
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as stored:
+            arrays = {k: np.asarray(stored[k]) for k in CACHE_ARRAYS}
+            version = stored["version"] if "version" in stored.files else CACHE_VERSION
+        problem = _cache_problem(arrays, version, opening)
+    except Exception as err:  # noqa: BLE001 - EOFError, BadZipFile, KeyError, ValueError, OSError, ...: all "not whole"
+        problem = f"{type(err).__name__}: {err}".splitlines()[0][:120]
+    if problem is None:
+        poses, widths, depths = arrays["poses"].astype(float), arrays["widths"].astype(float), arrays["depths"].astype(float)
+        grasps = [Grasp(p, float(w), float(d), i) for i, (p, w, d) in enumerate(zip(poses, widths, depths))]
+        return grasps, int(arrays["infeasible_width"])
+    logger.warning("grasp cache entry %s discarded (%s): annotating again", path, problem)
+    with contextlib.suppress(OSError):
+        path.unlink()
+    return None
+
+
+def _cache_problem(arrays: dict, version, opening: float) -> str | None:
+    """What is wrong with a cache entry's arrays, or None."""
+    poses, widths, depths, wide = (arrays[k] for k in CACHE_ARRAYS)
+    if np.ndim(version) != 0 or not np.issubdtype(np.asarray(version).dtype, np.integer) or int(version) != CACHE_VERSION:
+        return f"version {version}, this mjcplan writes {CACHE_VERSION}"
+    if any(a.dtype.kind not in "fiu" for a in (poses, widths, depths, wide)):
+        return "arrays that are not numbers"
+    n = len(poses) if poses.ndim == 2 else -1
+    if poses.shape != (n, 7) or widths.shape != (n,) or depths.shape != (n,) or wide.shape != ():
+        return f"shapes {poses.shape}, {widths.shape}, {depths.shape}, {wide.shape}"
+    if not (np.all(np.isfinite(poses)) and np.all(np.isfinite(widths)) and np.all(np.isfinite(depths))):
+        return "NaN or infinite values"
+    if n and np.max(np.abs(np.linalg.norm(poses[:, 3:], axis=1) - 1.0)) > UNIT_QUAT_TOLERANCE:
+        return "quaternions not of unit norm"
+    if np.any(widths <= 0) or np.any(widths > opening) or np.any(depths < 0) or int(wide) < 0:
+        return "widths, depths or counts out of range"
+    return None
 
 
 def gripper_boxes(arm: ArmModel) -> list:
@@ -99,14 +169,11 @@ def annotate_grasps(
                   target_depth=target_depth, max_depth=max_depth, samples_per_m2=samples_per_m2, seed=seed,
                   opening=scene.robot.gripper_max_opening, clearance=WIDTH_CLEARANCE, version=1)
     boxes = gripper_boxes(arm or ArmModel(scene))
-    cache = _cache_dir() / f"grasps-{_annotation_key(mesh, params, boxes)}.npz"
-    if use_cache and cache.is_file():
-        try:
-            stored = np.load(cache)
-            grasps = [Grasp(p, float(w), float(d), i) for i, (p, w, d) in enumerate(zip(stored["poses"], stored["widths"], stored["depths"]))]
-            return GraspSet(grasps, int(stored["infeasible_width"]), params)
-        except (OSError, KeyError, ValueError):
-            pass  # a damaged cache file is rebuilt
+    folder = cache_dir() if use_cache else None
+    cache = folder / f"grasps-{_annotation_key(mesh, params, boxes)}.npz" if folder is not None else None
+    stored = _read_cache(cache, scene.robot.gripper_max_opening) if cache is not None else None
+    if stored is not None:
+        return GraspSet(stored[0], stored[1], params)
     faces = len(mesh.faces)
     if faces > max_faces:
         raise ParameterError(
@@ -124,7 +191,7 @@ def annotate_grasps(
     cut = GripperObjectTest(scene, boxes).cuts(tcps, rots)
     kept = [(tcp.copy(), width, depth) for tcp, width, depth, out in zip(tcps, widths.tolist(), depths.tolist(), cut) if not out]
     grasps = [Grasp(tcp, width, depth, idx) for idx, (tcp, width, depth) in enumerate(kept)]
-    if use_cache:
+    if cache is not None:
         _write_annotation(cache, grasps, infeasible_width)
     return GraspSet(grasps, infeasible_width, params)
 
@@ -161,8 +228,8 @@ def _write_annotation(cache: Path, grasps: list, infeasible_width: int) -> None:
         cache.parent.mkdir(parents=True, exist_ok=True)
         with atomic_write(cache) as tmp, open(tmp, "wb") as f:
             np.savez(f, poses=np.array([g.tcp_in_object for g in grasps]).reshape(-1, 7),
-                     widths=np.array([g.width for g in grasps]), depths=np.array([g.depth for g in grasps]),
-                     infeasible_width=infeasible_width)
+                     widths=np.array([g.width for g in grasps]).reshape(-1), depths=np.array([g.depth for g in grasps]).reshape(-1),
+                     infeasible_width=infeasible_width, version=CACHE_VERSION)
     except (OSError, MjcplanError) as err:
         logger.warning("grasp cache not written (%s): the next run annotates again", err)
 
