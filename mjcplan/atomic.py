@@ -19,8 +19,10 @@ of different tasks can share ``logs/``.
 ``KeyboardInterrupt``), as Ctrl-C does: the same cleanup runs for all three (partial files removed,
 worker pools shut down), and a second signal during that cleanup is ignored.
 
-:func:`check_output` refuses an output path that cannot be a file (a directory, a folder that is a file)
-before any work starts.
+:func:`check_output` refuses an output path that cannot be a file (a directory, a folder that is a file, a
+name longer than the file system takes once the temporary name is added) before any work starts;
+:func:`refuse_inputs` an output that is one of the command's inputs (by name, symbolic link or hard link:
+writing it would replace the input) or another output.
 """
 
 from __future__ import annotations
@@ -109,16 +111,81 @@ def probe_writable(folder) -> Path:
 
 
 def check_output(target, what: str = "output") -> Path:
-    """``target`` as a Path, if it can become a file: not a directory, not below a file. Creates nothing."""
+    """``target`` as a Path, if it can become a file: not a directory, not below a file, and names the file
+    system takes (each folder's, the file's and the longer ones of its temporary and lock files beside
+    it). Creates nothing."""
     target = Path(target)
-    if target.is_dir():
+    if os.path.isdir(target):  # (os.path's tests are False, never an OSError, for a name too long)
         raise ParameterError(f"{what} '{target}' is a directory: give a file name inside it, e.g. {target / ('out' + target.suffix)}")
+    existing = Path(".")
     for parent in target.parents:
-        if parent.exists():
-            if not parent.is_dir():
+        if os.path.exists(parent):
+            if not os.path.isdir(parent):
                 raise ParameterError(f"{what} '{target}': '{parent}' is a file, not a folder")
+            existing = parent
             break
+    _check_name_lengths(target, existing, what)
     return target
+
+
+PID_DIGITS = 7  # Linux's largest pid_max, 4194304, has 7 digits
+
+
+def _check_name_lengths(target: Path, existing: Path, what: str) -> None:
+    """Refuse a name the file system would refuse only when the output is written, after the work."""
+    try:
+        name_max = os.pathconf(existing, "PC_NAME_MAX")
+        path_max = os.pathconf(existing, "PC_PATH_MAX")
+    except (OSError, ValueError):
+        name_max, path_max = 255, 4096
+    created = target.parts[len(existing.parts) :]  # the folders to make, and the file
+    for part in created[:-1]:
+        if len(os.fsencode(part)) > name_max:
+            raise ParameterError(f"{what} '{target}': the folder name '{part[:24]}...' is {len(os.fsencode(part))} bytes, "
+                                 f"the file system takes at most {name_max}: choose a shorter one")
+    temporary = f".{target.name}.{'0' * PID_DIGITS}-{'0' * 6}{PARTIAL}{target.suffix}"  # temp_path's, at its longest
+    longest = max(len(os.fsencode(temporary)), len(os.fsencode(OutputLock.lock_path(target).name)))
+    extra = longest - len(os.fsencode(target.name))
+    if longest > name_max:
+        raise ParameterError(f"{what} '{target}': a name of {len(os.fsencode(target.name))} bytes, and writing it whole needs a "
+                             f"temporary name {extra} bytes longer beside it; the file system takes at most {name_max}: "
+                             f"choose a name of at most {name_max - extra} bytes")
+    if len(os.fsencode(str(target.absolute()))) + extra >= path_max:
+        raise ParameterError(f"{what} '{target}': the path is longer than the file system takes ({path_max} bytes): "
+                             "choose a shorter one")
+
+
+def same_file(a, b) -> bool:
+    """Whether the paths ``a`` and ``b`` name one file: the same path once symbolic links are followed, or
+    two hard links to one inode."""
+    a, b = Path(a), Path(b)
+    try:
+        if a.resolve() == b.resolve():
+            return True
+    except (OSError, RuntimeError):  # a loop of links
+        return False
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist (yet)
+        return False
+
+
+def refuse_inputs(outputs, inputs) -> None:
+    """Refuse, before any work, an output that is one of ``inputs`` (the same file by name, a symbolic link
+    to it or a hard link to it: writing it would replace the input) or that is another output.
+    ``outputs``: (path or None, what) pairs, ``what`` naming the option for the message."""
+    named = [(Path(path), what) for path, what in outputs if path is not None]
+    for path, what in named:
+        for source in inputs:
+            if same_file(path, source):
+                how = ("is" if path.absolute() == Path(source).absolute() else
+                       "is a link to" if path.resolve() == Path(source).resolve() else "is a hard link to")
+                raise ParameterError(f"{what} '{path}' {how} the input '{source}': writing it would replace that input; "
+                                     "choose another output")
+    for k, (path, what) in enumerate(named):
+        for other, other_what in named[k + 1 :]:
+            if same_file(path, other) or path.absolute() == other.absolute():
+                raise ParameterError(f"{what} and {other_what} name the same file '{path}': give each its own")
 
 
 class OutputLock:

@@ -8,8 +8,8 @@ import sys
 import pytest
 
 from mjcplan.atomic import (
-    OutputLock, atomic_write, check_output, exit_code,
-    remove_stale_temps, signals_as_interrupt, temp_path,
+    OutputLock, atomic_write, check_output, exit_code, refuse_inputs,
+    remove_stale_temps, same_file, signals_as_interrupt, temp_path,
 )
 from mjcplan.errors import Interrupted, OutputBusy, ParameterError
 
@@ -80,3 +80,34 @@ def test_sigterm_raises_interrupted_once_and_the_handler_comes_back():
     assert err.value.signum == signal.SIGTERM and exit_code(err.value) == 128 + signal.SIGTERM
     assert signal.getsignal(signal.SIGTERM) is before
     assert exit_code(KeyboardInterrupt()) == 130
+
+
+def test_an_output_that_is_an_input_by_name_link_or_hard_link_is_refused(tmp_path):
+    source = tmp_path / "scene.xml"
+    source.write_text("mine")
+    (tmp_path / "sym.npz").symlink_to(source)
+    os.link(source, tmp_path / "hard.npz")
+    (tmp_path / "sub").mkdir()
+    for output, how in ((source, "is"), (tmp_path / "sub" / ".." / "scene.xml", "is a link to"),
+                        (tmp_path / "sym.npz", "is a link to"), (tmp_path / "hard.npz", "is a hard link to")):
+        assert same_file(output, source)
+        with pytest.raises(ParameterError, match=f"--out '.*' {how} the input '.*scene.xml': writing it would replace"):
+            refuse_inputs([(output, "--out")], [source])
+    refuse_inputs([(tmp_path / "new.npz", "--out"), (None, "--log")], [source])  # not yet there: fine
+    assert not same_file(tmp_path / "new.npz", tmp_path / "other.npz")
+    with pytest.raises(ParameterError, match="--plot and --csv name the same file"):
+        refuse_inputs([(tmp_path / "x", "--plot"), (tmp_path / "x", "--csv")], [])
+    assert source.read_text() == "mine"
+
+
+def test_check_output_refuses_names_the_file_system_would_refuse_after_the_work(tmp_path):
+    name_max = os.pathconf(tmp_path, "PC_NAME_MAX")
+    extra = len(f".x.npz.{'0' * 7}-000000.partial.npz") - len("x.npz")  # the temporary name's, at its longest
+    check_output(tmp_path / ("p" * (name_max - extra - 4) + ".npz"))
+    with pytest.raises(ParameterError, match=f"temporary name {extra} bytes longer.*at most {name_max - extra} bytes"):
+        check_output(tmp_path / ("p" * (name_max - extra - 3) + ".npz"))
+    with pytest.raises(ParameterError, match="the folder name 'dddd"):
+        check_output(tmp_path / ("d" * (name_max + 1)) / "p.npz")
+    with pytest.raises(ParameterError, match="temporary name"):
+        check_output(tmp_path / ("p" * (name_max + 1)))
+    assert list(tmp_path.iterdir()) == []

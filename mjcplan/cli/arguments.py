@@ -1,5 +1,6 @@
 """Argument checks shared by the commands, done before any work starts: thickness, planning limits,
-grip force, the body to remove, output folders. A bad argument is one :class:`~mjcplan.errors.ParameterError` line."""
+grip force, the body to remove, every output (:func:`check_outputs`: never one of the command's inputs)
+and its folder. A bad argument is one :class:`~mjcplan.errors.ParameterError` line."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjcplan.atomic import probe_writable
+from mjcplan.atomic import check_output, probe_writable, refuse_inputs
 from mjcplan.errors import MjcplanError, ParameterError
 from mjcplan.tasks import builtin_scenes
 
@@ -69,6 +70,24 @@ def check_removable(scene, names) -> None:
         if name not in scene.removable_bodies:
             raise ParameterError(f"--remove {name}: not an environment body of {scene.name}; its environment bodies "
                                  f"are {', '.join(scene.removable_bodies) or 'none'}")
+
+
+def check_outputs(outputs, inputs=()) -> list:
+    """Every output of a command, checked before any work, in this one place: each can be a file
+    (:func:`~mjcplan.atomic.check_output`: not a folder, not below a file, names the file system takes) and
+    none is one of the command's ``inputs`` (by name, symbolic link or hard link) or another output
+    (:func:`~mjcplan.atomic.refuse_inputs`). ``outputs``: (path or None, option) pairs; returns the paths
+    (None kept)."""
+    paths = [None if path is None else check_output(Path(path), what) for path, what in outputs]
+    refuse_inputs(list(zip(paths, (what for _, what in outputs))), list(inputs))
+    return paths
+
+
+def scene_inputs(scene) -> list:
+    """The files of a loaded scene a command reads: the scene file, its includes and its assets."""
+    from mjcplan.scenefiles import scene_files
+
+    return scene_files(scene.path)
 
 
 def parent_folder(path: Path) -> Path:

@@ -7,14 +7,16 @@ import json
 import logging
 from pathlib import Path
 
-from mjcplan.atomic import OutputLock, check_output
+from mjcplan.atomic import OutputLock
 from mjcplan.cli.arguments import (
     check_grip_force,
+    check_outputs,
     check_planning_args,
     check_removable,
     comparison_body,
     parent_folder,
     plan_and_scene,
+    scene_inputs,
     thickness_argument,
     writable_dir,
 )
@@ -62,10 +64,11 @@ def cmd_check(args) -> int:
     from mjcplan.scene import load_scene
 
     thickness = check_thickness_mode(DEFAULT_THICKNESS if args.thickness is None else args.thickness)
-    out = check_output(Path(args.out), "--out") if args.out else None
+    out = Path(args.out) if args.out else None
     if out is not None and out.suffix.lower() != ".png":
         raise ParameterError(f"--out must end in .png, got {out.name}")
     scene = load_scene(args.scene)
+    (out,) = check_outputs([(out, "--out")], scene_inputs(scene))
     if out is not None:
         writable_dir(parent_folder(out))
     with OutputLock([out] if out is not None else []):
@@ -87,10 +90,10 @@ def cmd_plan(args) -> int:
     from mjcplan.scene import load_scene
 
     check_planning_args(args)
-    out = check_output(Path(args.out), "--out") if args.out is not None else None
     scene = load_scene(args.scene)
-    if out is None:  # logs/<scene>.plan.npz, as `run` names it: plans of two scenes never overwrite each other
-        out = check_output(Path("logs") / f"{scene.name}.plan.npz", "--out")
+    # default logs/<scene>.plan.npz, as `run` names it: plans of two scenes never overwrite each other
+    out = Path(args.out) if args.out is not None else Path("logs") / f"{scene.name}.plan.npz"
+    (out,) = check_outputs([(out, "--out")], scene_inputs(scene))
     writable_dir(parent_folder(out))
     with OutputLock([out]):
         result = _plan(args, scene)
@@ -158,8 +161,7 @@ def cmd_run(args) -> int:
     outputs = [folder / f"{scene.name}.plan.npz"]
     outputs += ([folder / f"{scene.name}_with_{removed}.mcap", folder / f"{scene.name}_without_{removed}.mcap"]
                 if removed else [folder / f"{scene.name}.mcap", None])
-    for output in filter(None, outputs):
-        check_output(output)
+    check_outputs([(output, "--out") for output in outputs], scene_inputs(scene))
     writable_dir(folder)
     with OutputLock(filter(None, outputs)):
         return _run(args, scene, removed, *outputs)
@@ -201,8 +203,8 @@ def _run(args, scene, removed, plan_path, with_log, without_log) -> int:
 
 def cmd_replay(args) -> int:
     check_grip_force(args)
-    log = check_output(Path(args.log), "--log") if args.log else None
     result, scene = plan_and_scene(args.plan)
+    (log,) = check_outputs([(args.log, "--log")], [args.plan, *scene_inputs(scene)])
     remove = tuple(dict.fromkeys(args.remove or ()))  # --remove table --remove table: once
     check_removable(scene, remove)
     trajectory = result.baseline_trajectory if args.trajectory == "sequential" else result.robot_trajectory

@@ -10,8 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjcplan.atomic import check_output
-from mjcplan.cli.arguments import parent_folder, plan_and_scene, saved_scene, writable_dir
+from mjcplan.cli.arguments import check_outputs, parent_folder, plan_and_scene, saved_scene, scene_inputs, writable_dir
 from mjcplan.cli.plan_commands import ROOT
 from mjcplan.errors import MjcplanError, ParameterError
 from mjcplan.tasks import builtin_scenes
@@ -22,7 +21,7 @@ def cmd_inspect(args) -> int:
 
     if args.csv and len(args.logs) != 1:
         raise ParameterError("--csv exports one log at a time")
-    outputs = [check_output(Path(output), flag) for output, flag in ((args.plot, "--plot"), (args.csv, "--csv")) if output]
+    outputs = [p for p in check_outputs([(args.plot, "--plot"), (args.csv, "--csv")], args.logs) if p is not None]
     summaries = [inspection.summarise(p) for p in args.logs]
     for output in outputs:
         writable_dir(parent_folder(output))
@@ -45,7 +44,7 @@ def cmd_render(args) -> int:
     from mjcplan.files.render import filmstrip, render_qpos, save_png
 
     source = Path(args.source)
-    out = check_output(Path(args.out), "--out")
+    (out,) = check_outputs([(args.out, "--out")], [source])  # and the source's scene's files, once loaded
     video = out.suffix.lower() == ".mp4"
     if out.suffix.lower() not in (".png", ".mp4"):
         raise ParameterError(f"--out must end in .png (filmstrip) or .mp4 (video), got {out.name}")
@@ -57,27 +56,9 @@ def cmd_render(args) -> int:
             import imageio_ffmpeg  # noqa: F401
         except ImportError:
             raise MjcplanError("an .mp4 needs the video extra: pip install -e '.[video]' (or write a .png filmstrip)") from None
+    scene, qpos_list = _render_source(source)
+    check_outputs([(out, "--out")], [source, *scene_inputs(scene)])
     writable_dir(out.parent if str(out.parent) else Path("."))
-    if source.suffix == ".mcap":
-        from mjcplan.files.logfile import read_log
-
-        metadata, messages, _ = read_log(source)
-        scene = saved_scene(metadata.get("scene_path"), metadata.get("scene"))
-        if metadata.get("scene_fingerprint", scene.fingerprint) != scene.fingerprint:
-            raise MjcplanError(f"{source} was replayed in another scene than {scene.path} (edited since?): replay the plan again")
-        qpos_list = []
-        for (_, joints), (_, pose) in zip(messages["/joint_states"], messages["/object_pose"]):
-            qpos = scene.start_qpos.copy()
-            for joint in joints["joints"]:
-                qpos[scene.model.joint(joint["name"]).qposadr[0]] = joint["position"]
-            p, o = pose["pose"]["position"], pose["pose"]["orientation"]
-            qpos[scene.object.qpos_adr : scene.object.qpos_adr + 7] = [p["x"], p["y"], p["z"], o["w"], o["x"], o["y"], o["z"]]
-            qpos_list.append(qpos)
-    else:
-        result, scene = plan_and_scene(source)
-        if result.robot_trajectory is None:
-            raise MjcplanError("the plan file has no robot trajectory to render")
-        qpos_list = list(result.robot_trajectory.qpos)
     count = len(qpos_list) if video else args.frames
     picks = np.linspace(0, len(qpos_list) - 1, count).round().astype(int)
     frames = [qpos_list[i] for i in picks]
@@ -101,12 +82,37 @@ def cmd_render(args) -> int:
     return 0
 
 
+def _render_source(source: Path) -> tuple:
+    """(scene, qpos list) of a replay log or a plan file, refused in one line when it has no steps."""
+    if source.suffix == ".mcap":
+        from mjcplan.files.logfile import read_log
+        from mjcplan.files.mcapinspect import FRAME_TOPICS, frames, require_replay_log
+
+        metadata, messages, _ = read_log(source)
+        require_replay_log(source, metadata, messages, FRAME_TOPICS)
+        scene = saved_scene(metadata.get("scene_path"), metadata.get("scene"))
+        if metadata.get("scene_fingerprint", scene.fingerprint) != scene.fingerprint:
+            raise MjcplanError(f"{source} was replayed in another scene than {scene.path} (edited since?): replay the plan again")
+        return scene, frames(source, messages, scene)
+    result, scene = plan_and_scene(source)
+    if result.robot_trajectory is None:
+        raise MjcplanError("the plan file has no robot trajectory to render")
+    if len(result.robot_trajectory.qpos) == 0:
+        raise MjcplanError(f"{source} has a trajectory of no steps: nothing to render (plan again with 'mjcplan plan')")
+    return scene, list(result.robot_trajectory.qpos)
+
+
 def cmd_render_scenes(args) -> int:
     from mjcplan.files.render import filmstrip, render_qpos, save_png
     from mjcplan.scene import load_scene
+    from mjcplan.scenefiles import scene_files
+    from mjcplan.tasks import scene_path
 
+    names = builtin_scenes()
+    pictures = [(Path(args.out) / f"{prefix}{name}.png", "--out") for name in names for prefix in ("", "grasps_")]
+    check_outputs(pictures, [f for name in names for f in scene_files(scene_path(name))])
     folder = writable_dir(Path(args.out))  # never into the checkout unless asked: --out mjcf/images
-    for name in builtin_scenes():
+    for name in names:
         scene = load_scene(name)
         qs = []
         for pose in (scene.start_pose, scene.goal_pose):

@@ -161,7 +161,12 @@ def read_log(path):
             messages: dict = {}
             schemas = {}
             for schema, channel, message in reader.iter_messages():
-                messages.setdefault(channel.topic, []).append((message.log_time / 1e9, json.loads(message.data)))
+                try:
+                    data = json.loads(message.data)
+                except ValueError:  # not JSON (nor UTF-8): another program's encoding
+                    raise MjcplanError(f"'{path}' is not an mjcplan log: its {channel.topic} messages are not JSON "
+                                       f"({channel.message_encoding or 'no'} encoding)") from None
+                messages.setdefault(channel.topic, []).append((message.log_time / 1e9, data))
                 schemas[channel.topic] = schema.name if schema else ""
     except MjcplanError:
         raise

@@ -1,8 +1,11 @@
 """Read MCAP logs back: summaries, peaks against limits, the paper's Fig. 8 plot, CSV export (each
-output written whole or not at all, :func:`mjcplan.atomic.atomic_write`)."""
+output written whole or not at all, :func:`mjcplan.atomic.atomic_write`), the configurations a filmstrip
+shows. A log that is not an mjcplan replay log (another program's MCAP), has no samples, or whose
+messages lack what mjcplan writes is one :class:`~mjcplan.errors.MjcplanError` line saying what is missing."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 from pathlib import Path
 
@@ -10,12 +13,45 @@ import numpy as np
 
 from mjcplan.atomic import atomic_write
 from mjcplan.bodies import ARM_JOINTS
+from mjcplan.errors import MjcplanError
 from mjcplan.files.logfile import read_log
+
+SUMMARY_TOPICS = ("/joint_torques", "/hand_wrench", "/object_pose")  # what a summary, a plot and a CSV read
+FRAME_TOPICS = ("/joint_states", "/object_pose")  # what a filmstrip of a log reads
+
+
+def require_replay_log(path, metadata: dict, messages: dict, topics=SUMMARY_TOPICS) -> None:
+    """Refuse, in one line saying what is missing, a log that is not an mjcplan replay log (another program's
+    MCAP) or has no samples on ``topics``."""
+    missing = [topic for topic in topics if not messages.get(topic)]
+    if "scene" not in metadata and len(missing) == len(topics):
+        found = ", ".join(sorted(messages)[:4]) or "none"
+        raise MjcplanError(f"'{path}' is not an mjcplan replay log: it has no 'mjcplan' metadata and no {', '.join(topics)} "
+                           f"messages (its topics: {found}): inspect the logs 'mjcplan replay --log' writes")
+    if missing:
+        raise MjcplanError(f"'{path}' has no {', '.join(missing)} samples, which an mjcplan replay log has: write the log "
+                           "again with 'mjcplan replay --log'")
+
+
+@contextlib.contextmanager
+def _messages_of(path):
+    """Messages that lack what mjcplan writes (a field, a number) are one line, not a KeyError."""
+    try:
+        yield
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as err:
+        what = f"no field {err}" if isinstance(err, KeyError) else f"{type(err).__name__}: {err}".splitlines()[0][:80]
+        raise MjcplanError(f"'{path}' is not an mjcplan replay log: its messages have {what}") from None
 
 
 def summarise(path) -> dict:
     """Channels, counts, duration, metadata, per-joint peak torque vs limit, peak hand force, verdict."""
     metadata, messages, schemas = read_log(path)
+    require_replay_log(path, metadata, messages)
+    with _messages_of(path):
+        return _summary(path, metadata, messages, schemas)
+
+
+def _summary(path, metadata: dict, messages: dict, schemas: dict) -> dict:
     times = [t for series in messages.values() for t, _ in series]
     torques = np.array([m["torque"] for _, m in messages.get("/joint_torques", [])]).reshape(-1, 7)
     limits = np.array(messages["/joint_torques"][0][1]["limit"]) if "/joint_torques" in messages else np.full(7, np.nan)
@@ -75,7 +111,13 @@ def format_summary(summary: dict) -> str:
 
 
 def _series(path):
-    _, messages, _ = read_log(path)
+    metadata, messages, _ = read_log(path)
+    require_replay_log(path, metadata, messages)
+    with _messages_of(path):
+        return _arrays(messages)
+
+
+def _arrays(messages: dict):
     t = np.array([t for t, _ in messages["/joint_torques"]])
     torques = np.array([m["torque"] for _, m in messages["/joint_torques"]])
     limits = np.array(messages["/joint_torques"][0][1]["limit"])
@@ -84,7 +126,24 @@ def _series(path):
     payload = messages["/hand_wrench"][0][1]["payload_force"]
     error = np.array([m["position_error"] for _, m in messages["/object_pose"]])
     phases = [m.get("phase", "") for _, m in messages["/object_pose"]]
+    if torques.shape != (len(t), 7) or hand.shape != (len(t), 3) or len(predicted) != len(t) or len(error) != len(t):
+        raise ValueError(f"series of different lengths ({len(t)} torques, {len(hand)} hand forces, {len(error)} poses)")
     return t, torques, limits, hand, predicted, payload, error, phases
+
+
+def frames(path, messages: dict, scene) -> list:
+    """The scene's qpos at every logged sample of a replay log (its joints and the object's pose)."""
+    require_replay_log(path, {"scene": ""}, messages, FRAME_TOPICS)
+    with _messages_of(path):
+        qpos_list = []
+        for (_, joints), (_, pose) in zip(messages["/joint_states"], messages["/object_pose"]):
+            qpos = scene.start_qpos.copy()
+            for joint in joints["joints"]:
+                qpos[scene.model.joint(joint["name"]).qposadr[0]] = joint["position"]
+            p, o = pose["pose"]["position"], pose["pose"]["orientation"]
+            qpos[scene.object.qpos_adr : scene.object.qpos_adr + 7] = [p["x"], p["y"], p["z"], o["w"], o["x"], o["y"], o["z"]]
+            qpos_list.append(qpos)
+    return qpos_list
 
 
 def plot(paths, out) -> Path:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from mjcplan.errors import ParameterError
 from mjcplan.planning.check import SceneCheck
 from mjcplan.scene import Scene
 
@@ -20,7 +21,10 @@ def _camera(lookat, distance=3.2, azimuth=-60.0, elevation=-22.0):
 
 
 def render_qpos(model: mujoco.MjModel, qpos_list, lookat, width=640, height=480, **camera) -> list[np.ndarray]:
-    """Render one RGB frame per configuration in ``qpos_list`` (each of length ``model.nq``)."""
+    """Render one RGB frame per configuration in ``qpos_list`` (each of length ``model.nq``, finite)."""
+    for qpos in qpos_list:
+        if np.shape(qpos) != (model.nq,) or not np.all(np.isfinite(qpos)):
+            raise ParameterError(f"a configuration to render must be {model.nq} finite numbers, got shape {np.shape(qpos)}")
     data = mujoco.MjData(model)
     frames = []
     with mujoco.Renderer(model, height=height, width=width) as renderer:
@@ -34,6 +38,8 @@ def render_qpos(model: mujoco.MjModel, qpos_list, lookat, width=640, height=480,
 
 def filmstrip(frames: list[np.ndarray], columns: int | None = None) -> np.ndarray:
     """Tile frames left to right (and top to bottom when ``columns`` is given)."""
+    if not len(frames):
+        raise ParameterError("a filmstrip needs at least one frame")
     columns = columns or len(frames)
     rows = -(-len(frames) // columns)
     h, w, _ = frames[0].shape

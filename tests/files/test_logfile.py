@@ -29,6 +29,8 @@ def test_nonfinite_numbers_are_sanitised_and_counted(tmp_path):
     writer.write("/hand_wrench", 0.0, {"hand_force_norm": float("nan"), "predicted_force_norm": 2.0,
                                        "sensor_force": [np.inf, -np.inf, 1.0]})
     assert writer.nonfinite["/hand_wrench"] == 3
+    writer.write("/joint_torques", 0.0, {"torque": [0.0] * 7, "limit": [50.0] * 7})  # (a summary needs a sample of each)
+    writer.write("/object_pose", 0.0, {"phase": "move", "in_hand_slip": 0.0, "in_hand_rotation": 0.0})
     writer.close({"peak_hand_force": "1.0"})
     metadata, messages, _ = read_log(path)
     message = messages["/hand_wrench"][0][1]

@@ -61,3 +61,33 @@ def test_csv_has_one_row_per_sample_and_the_plot_is_a_png(tmp_path):
     assert rows[0][-1] == "phase" and [row[-1] for row in rows[1:]] == ["move"] * 8 + ["rest"] * 2
     out = plot([log, log], tmp_path / "fig8.png")
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _other_program(path, topics, data=b'{"text": "hi"}'):
+    from mcap.writer import Writer
+
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start(profile="", library="another program")
+        schema = writer.register_schema(name="Other", encoding="jsonschema", data=b"{}")
+        for topic in topics:
+            channel = writer.register_channel(topic=topic, message_encoding="json", schema_id=schema)
+            writer.add_message(channel, log_time=0, publish_time=0, data=data)
+        writer.finish()
+    return path
+
+
+def test_a_log_that_is_not_ours_or_has_no_samples_is_one_line(tmp_path):
+    from mjcplan.errors import MjcplanError
+
+    other = _other_program(tmp_path / "other.mcap", ["/chatter"])
+    for read in (summarise, lambda p: export_csv(p, tmp_path / "x.csv"), lambda p: plot([p], tmp_path / "x.png")):
+        with pytest.raises(MjcplanError, match=r"not an mjcplan replay log: it has no 'mjcplan' metadata .*\(its topics: /chatter\)"):
+            read(other)
+    with pytest.raises(MjcplanError, match="its messages have no field 'torque'"):
+        summarise(_other_program(tmp_path / "shape.mcap", ["/joint_torques", "/hand_wrench", "/object_pose"]))
+    with LogWriter(tmp_path / "empty.mcap", {"scene": "toy"}):
+        pass
+    with pytest.raises(MjcplanError, match="has no /joint_torques, /hand_wrench, /object_pose samples"):
+        summarise(tmp_path / "empty.mcap")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty.mcap", "other.mcap", "shape.mcap"]

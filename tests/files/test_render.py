@@ -51,3 +51,12 @@ def test_grasp_sticks_are_drawn_in_their_status_colour(scene):
         mean = drawn[changed].astype(float).mean(axis=0)
         dominant = int(np.argmax(GRASP_COLOURS[status][:3]))  # red for collided, green for feasible
         assert int(np.argmax(mean)) == dominant
+
+
+def test_nothing_to_render_is_one_line(scene):
+    from mjcplan.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="at least one frame"):
+        filmstrip([])
+    with pytest.raises(ParameterError, match="finite numbers"):
+        render_qpos(scene.model, [np.full(scene.model.nq, np.nan)], [0, 0, 0])
