@@ -68,3 +68,34 @@ def check_int(value, name: str, minimum: int | None = None) -> int:
     if minimum is not None and value < minimum:
         raise ParameterError(f"{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)
+
+
+def check_array(value, name: str, shape: tuple):
+    """``value`` as a float array of ``shape`` (``None`` for any length along an axis), every number real and
+    finite, else a :class:`ParameterError` naming ``name``. Complex numbers (their imaginary part would be
+    dropped), booleans and text are refused, not converted."""
+    import numpy as np
+
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == len(shape) and value.size <= 64:
+        # the common case (the library's own arrays), in plain floats: a µs, not numpy's per-call overhead
+        if all(n is None or n == m for n, m in zip(shape, value.shape)) and math.isfinite(sum(value.ravel().tolist())):
+            return value
+    described = "x".join("n" if n is None else str(n) for n in shape) or "a scalar"
+    try:
+        raw = np.asarray(value)
+        if raw.dtype.kind in "cbUSV" or (raw.dtype.kind == "O" and not all(
+                isinstance(v, numbers.Real) and not isinstance(v, bool) for v in raw.flat)):
+            raise TypeError(raw.dtype)
+        array = raw.astype(float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be {described} real numbers, got {type(value).__name__} {str(value)[:60]}") from None
+    if array.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, array.shape)):
+        raise ParameterError(f"{name} must be {described} numbers, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ParameterError(f"{name} contains NaN or infinity: {str(array.tolist())[:80]}")
+    return array
+
+
+def check_vector(value, name: str, length: int = 3):
+    """``value`` as a finite real float vector of ``length`` numbers (:func:`check_array`)."""
+    return check_array(value, name, (length,))

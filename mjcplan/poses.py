@@ -53,11 +53,16 @@ NEAR_ONE = 1.0 - 1e-4  # |p·q| above it: quat_angles uses the chord form (arcco
 
 
 def as_pose(pose, name: str = "pose") -> np.ndarray:
-    """Return ``pose`` as a float (7,) array, or raise :class:`PoseError` saying what is wrong."""
+    """Return ``pose`` as a float (7,) array, or raise :class:`PoseError` saying what is wrong (complex
+    numbers, whose imaginary part a float conversion would drop, and booleans are refused)."""
     try:
-        arr = np.asarray(pose, dtype=float)
-    except (TypeError, ValueError):  # "abc", a dict, [0, 0, "z", ...]: not numbers at all
+        raw = np.asarray(pose)
+        real = not (raw.dtype.kind in "cb" or (raw.dtype.kind == "O" and any(isinstance(v, (complex, bool)) for v in raw.flat)))
+        arr = raw.astype(float) if real else None
+    except (TypeError, ValueError):  # "abc", a dict, [0, 0, "z", ...], ragged lists: not numbers at all
         raise PoseError(f"{name} must be 7 numbers [x, y, z, qw, qx, qy, qz], got {type(pose).__name__} {str(pose)[:60]}") from None
+    if arr is None:
+        raise PoseError(f"{name} must be 7 real numbers [x, y, z, qw, qx, qy, qz], got {raw.dtype} {str(pose)[:60]}")
     if arr.shape != (7,):
         raise PoseError(f"{name} must be 7 numbers [x, y, z, qw, qx, qy, qz], got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):

@@ -52,7 +52,7 @@ from mjcplan.bodies import (
     robot_bodies,
     robot_root,
 )
-from mjcplan.errors import SceneError
+from mjcplan.errors import ParameterError, SceneError
 from mjcplan.keyframes import check_keyframes, log_warnings, warn_goal_robot, written_spec
 from mjcplan.modelcheck import check_angles, check_finite, check_object_scale, check_one_free_body
 from mjcplan.poses import as_pose
@@ -357,6 +357,14 @@ def load_scene(path) -> Scene:
         goal_pose=poses["goal"],
         start_qpos=keys["start"],
     )
+
+
+def require_scene(scene, where: str) -> Scene:
+    """``scene`` if it is a :class:`Scene`, else a one-line :class:`ParameterError` for the API function ``where``."""
+    if not isinstance(scene, Scene):
+        raise ParameterError(f"{where} takes a Scene, not {type(scene).__name__} {str(scene)[:60]!r}: load it with "
+                             "mjcplan.load_scene(name_or_path) first")
+    return scene
 
 
 @functools.lru_cache(maxsize=None)

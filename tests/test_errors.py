@@ -49,3 +49,21 @@ def test_check_int_accepts_numpy_integers():
     import numpy as np
 
     assert check_int(np.int64(5), "n", minimum=1) == 5 and type(check_int(np.int64(5), "n")) is int
+
+
+def test_check_array_takes_real_finite_numbers_of_the_shape_and_nothing_else():
+    import numpy as np
+
+    from mjcplan.errors import check_array, check_vector
+
+    fast = np.array([0.1, 0.2, 0.3])
+    assert check_vector(fast, "p") is fast  # the library's own arrays pass through
+    np.testing.assert_array_equal(check_vector([1, 2, 3], "p"), [1.0, 2.0, 3.0])
+    assert check_array([[0, 0, 1]] * 4, "n", (None, 3)).shape == (4, 3)
+    assert check_vector(np.full(3, 1e308), "p")[0] == 1e308  # a sum that overflows is not a NaN
+    for bad, message in (([1, 2], "shape"), ([0, 1j, 0], "real numbers"), ([True, False, True], "real numbers"),
+                         (["1", "2", "3"], "real numbers"), ([0, None, 0], "real numbers"), (None, "real numbers"),
+                         ([0, np.nan, 0], "NaN or infinity"), (np.array([0, -np.inf, 0]), "NaN or infinity"),
+                         (np.zeros(100), "shape"), ([[1, 2], [3]], "real numbers")):
+        with pytest.raises(ParameterError, match=message):
+            check_vector(bad, "p")

@@ -164,3 +164,10 @@ def test_no_rotation_is_a_straight_line():
 def test_as_pose_refuses_what_is_not_a_pose(bad, words):
     with pytest.raises(PoseError, match=words):
         poses.as_pose(bad)
+
+
+@pytest.mark.parametrize("pose", [np.array([0, 0, 0.5j, 1, 0, 0, 0]), np.zeros(7, dtype=complex) + [0, 0, 0, 1, 0, 0, 0],
+                                  [0, 0, 0, 1j, 0, 0, 0], [True, False, False, True, False, False, False]])
+def test_a_complex_or_boolean_pose_is_refused_not_cast(pose):
+    with pytest.raises(PoseError, match="real numbers"):
+        poses.as_pose(pose)

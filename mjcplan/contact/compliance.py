@@ -18,9 +18,14 @@ straight beside the arm, the position that centres it in the arm's workspace alo
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from mjcplan.scene import Scene
+from mjcplan.errors import check_vector
+from mjcplan.scene import Scene, require_scene
+
+_FLOAT = np.dtype(np.float64)
 
 
 def base_position_for_tcp(scene: Scene, tcp: np.ndarray) -> float:
@@ -52,7 +57,14 @@ def tcp_displacement(scene: Scene, tcp: np.ndarray, base_x: float | None = None)
 
 def dynamic_thickness(scene: Scene, tcp: np.ndarray, base_x: float | None = None) -> float:
     """Crust thickness (m) for a TCP position: |δp| in reach, 0 beyond it."""
-    tcp = np.asarray(tcp, dtype=float)
+    if not isinstance(scene, Scene):
+        require_scene(scene, "dynamic_thickness()")
+    if type(tcp) is np.ndarray and tcp.dtype is _FLOAT and tcp.shape == (3,):  # the planner's calls: a few 100 ns
+        x, y, z = tcp.tolist()
+        if not math.isfinite(x + y + z):
+            check_vector(tcp, "tcp")  # raises, naming it
+    else:
+        tcp = check_vector(tcp, "tcp")
     base_x = base_position_for_tcp(scene, tcp) if base_x is None else base_x
     if not in_reach(scene, tcp, base_x):
         return 0.0

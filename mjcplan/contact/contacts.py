@@ -9,6 +9,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from mjcplan.errors import ParameterError, check_array
+
 SLIP_PER_STEP = 1e-3  # m: a contact point moving more than this along the surface in one step slides
 
 
@@ -41,13 +43,18 @@ class ContactSet:
 
     @staticmethod
     def from_points(points, normals, distances=None, geoms=None) -> "ContactSet":
-        points = np.atleast_2d(np.asarray(points, dtype=float)).reshape(-1, 3)
-        normals = np.atleast_2d(np.asarray(normals, dtype=float)).reshape(-1, 3)
-        normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+        """From (n, 3) points and normals (a single point may be 3 numbers; normals are made unit), n
+        distances (default 0) and environment geom ids (default -1); a one-line :class:`ParameterError`
+        for shapes that disagree, NaN, complex numbers or a zero normal."""
+        points = check_array(np.atleast_2d(points) if np.ndim(points) == 1 else points, "contact points", (None, 3))
         n = len(points)
-        distances = np.zeros(n) if distances is None else np.asarray(distances, dtype=float)
-        geoms = -np.ones(n, dtype=int) if geoms is None else np.asarray(geoms, dtype=int)
-        return ContactSet(points, normals, distances, geoms)
+        normals = check_array(np.atleast_2d(normals) if np.ndim(normals) == 1 else normals, "contact normals", (n, 3))
+        length = np.linalg.norm(normals, axis=1, keepdims=True)
+        if np.any(length < 1e-12):
+            raise ParameterError("a contact normal is zero: give each contact the unit normal from the environment into the object")
+        distances = np.zeros(n) if distances is None else check_array(distances, "contact distances", (n,))
+        geoms = -np.ones(n, dtype=int) if geoms is None else check_array(geoms, "contact geoms", (n,)).astype(int)
+        return ContactSet(points, normals / length, distances, geoms)
 
     def __len__(self) -> int:
         return len(self.distances)
@@ -57,6 +64,20 @@ class ContactSet:
 
     def __iter__(self):
         return (self[i] for i in range(len(self)))
+
+
+def check_contacts(contacts, name: str = "contacts") -> ContactSet:
+    """``contacts`` if it is a whole :class:`ContactSet` (n points, normals, distances and geoms, finite),
+    else a one-line :class:`ParameterError`."""
+    if not isinstance(contacts, ContactSet):
+        raise ParameterError(f"{name} must be a ContactSet (classify(scene, pose).contacts, or ContactSet.from_points), "
+                             f"not {type(contacts).__name__} {str(contacts)[:40]}")
+    n = len(contacts.distances) if np.ndim(contacts.distances) == 1 else -1
+    check_array(contacts.points, f"{name}.points", (n, 3))
+    check_array(contacts.normals, f"{name}.normals", (n, 3))
+    if np.shape(contacts.geoms) != (n,):
+        raise ParameterError(f"{name}.geoms must be {n} geom ids, got shape {np.shape(contacts.geoms)}")
+    return contacts
 
 
 def _rotation_matrix(quat: np.ndarray) -> np.ndarray:

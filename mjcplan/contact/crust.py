@@ -39,7 +39,7 @@ from mjcplan.errors import ParameterError, SceneError
 from mjcplan.modelcheck import matching_geoms
 from mjcplan.outcomes import CrustStatus
 from mjcplan.poses import UNIT_QUAT_TOLERANCE, as_pose, rotation
-from mjcplan.scene import Scene
+from mjcplan.scene import Scene, require_scene
 
 FREE, CONTACT, COLLISION = CrustStatus.FREE, CrustStatus.CONTACT, CrustStatus.COLLISION
 # Penetration shallower than this still counts as touching: poses resting exactly on a surface (the
@@ -268,12 +268,13 @@ def crust_model(scene: Scene) -> CrustModel:
 
 def classify(scene: Scene, pose, thickness: float = 0.01) -> CrustState:
     """Classify an object pose as free, contact or collision for a crust ``thickness`` (m)."""
-    return crust_model(scene).classify(pose, thickness)
+    return crust_model(require_scene(scene, "classify()")).classify(pose, thickness)
 
 
 def expanded_mesh(scene: Scene, thickness: float, pose=None, sphere_subdivisions: int = 1) -> trimesh.Trimesh:
     """M_e as a mesh: each (convex) object geom grown by ``thickness`` (Minkowski sum with an
     icosphere), in the object frame, or in the world frame when ``pose`` is given. ``.export("me.stl")``."""
+    require_scene(scene, "expanded_mesh()")
     thickness = check_thickness(thickness)
     sphere = trimesh.creation.icosphere(subdivisions=sphere_subdivisions, radius=max(thickness, 1e-9)).vertices
     parts = []

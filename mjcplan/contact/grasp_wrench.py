@@ -48,8 +48,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjcplan.errors import ParameterError
-from mjcplan.scene import Scene
+from mjcplan.errors import ParameterError, check_int, check_number
+from mjcplan.scene import Scene, require_scene
 
 DEFAULT_FACETS = 8
 PAD_VARIABLES = 3  # per corner: the normal force N and the shear (s_x, s_z)
@@ -93,9 +93,11 @@ class GraspWrenchModel:
     @staticmethod
     def from_scene(scene: Scene, width: float, depth: float | None = None, facets: int = DEFAULT_FACETS) -> "GraspWrenchModel":
         """The scene's gripper (grip force, pad size and friction from the robot MJCF) at ``width``."""
-        robot = scene.robot
+        robot = require_scene(scene, "GraspWrenchModel.from_scene()").robot
+        width = check_number(width, "grasp width", 0.0, what="a finite number >= 0 m")
+        depth = None if depth is None else check_number(depth, "grasp depth", 0.0, what="a finite number >= 0 m")
         return _grasp_model(float(robot.gripper_grip_force), float(robot.pad_friction), tuple(robot.pad_half_size),
-                            float(width), tuple(robot.pad_centre), None if depth is None else float(depth), int(facets))
+                            width, tuple(robot.pad_centre), depth, check_int(facets, "facets", 3))
 
     @property
     def pad_z_range(self) -> tuple[float, float]:

@@ -59,12 +59,12 @@ from dataclasses import dataclass
 import numpy as np
 import qpsolvers
 
-from mjcplan.contact.contacts import ContactSet
+from mjcplan.contact.contacts import ContactSet, check_contacts
 from mjcplan.contact.grasp_wrench import DEFAULT_FACETS, PAD_VARIABLES, GraspWrenchModel, grasp_rows
 from mjcplan.contact.qp import qp_hessian, qp_linear_and_bounds, solve_qp
-from mjcplan.errors import ParameterError
+from mjcplan.errors import ParameterError, check_array, check_int, check_number, check_vector
 from mjcplan.poses import as_pose, compose, rotation, transform_points
-from mjcplan.scene import GRAVITY, Scene
+from mjcplan.scene import GRAVITY, Scene, require_scene
 
 RESIDUAL_TOLERANCE = 1e-6
 DEFAULT_FRICTION = 0.5  # the lab's value in a related heavy-plate paper (docs/design.md §5)
@@ -269,7 +269,12 @@ def min_hand_force(
     Either ``hand_point`` (world): the paper's point force there; or ``grasp_in_object`` (7,), the TCP
     pose in the object frame, with ``grasp_width`` (and optionally ``grasp_depth``, see
     :class:`GraspWrenchModel`): the scene's gripper holding the object there."""
-    pose = as_pose(pose)
+    require_scene(scene, "min_hand_force()")  # the public inputs checked, each a one-line ParameterError
+    pose, contacts = as_pose(pose), check_contacts(contacts)
+    hand_point = None if hand_point is None else check_vector(hand_point, "hand_point")
+    mu, facets = check_number(mu, "mu", 0.0), check_int(facets, "facets", 3)
+    if sliding_directions is not None:
+        sliding_directions = check_array(sliding_directions, "sliding_directions", (len(contacts), 3))
     com = transform_points(pose, scene.object.com[None, :])[0]
     grasp = tcp_rotation = None
     if grasp_in_object is not None:

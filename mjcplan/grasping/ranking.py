@@ -28,7 +28,7 @@ from mjcplan.grasping.feasibility import ik_check, precheck_grasps, reach_possib
 from mjcplan.grasping.grasps import FEASIBLE, Grasp, GraspCandidate, GraspReport, PoseCheck, check_deadline
 from mjcplan.grasping.probes import least_hand_force, probe_motions
 from mjcplan.robot.kinematics import ArmModel
-from mjcplan.scene import Scene
+from mjcplan.scene import Scene, require_scene
 
 logger = logging.getLogger(__name__)
 
@@ -275,4 +275,4 @@ def filter_grasps(scene: Scene, grasps: list | None = None, progress=None, deadl
 
 def candidate_grasps(scene: Scene) -> list:
     """Grasps feasible at both start and goal, best first (the list the planner walks)."""
-    return filter_grasps(scene).candidates
+    return filter_grasps(require_scene(scene, "candidate_grasps()")).candidates

@@ -35,7 +35,7 @@ from mjcplan.grasping.feasibility import WIDTH_CLEARANCE, check_grasp
 from mjcplan.grasping.grasps import FEASIBLE, GRIPPER_COLLISION, IK_FAILED, OUT_OF_REACH, ROBOT_COLLISION, TOO_WIDE
 from mjcplan.poses import rotation_angle
 from mjcplan.robot.kinematics import ArmModel
-from mjcplan.scene import Scene
+from mjcplan.scene import Scene, require_scene
 
 SETTLE_TIME = 0.5  # s of physics with the object alone
 REST_MOTION = 0.005  # m: moving more than this alone, the object is not at rest
@@ -149,6 +149,7 @@ def _rejection_counts(checks: list) -> tuple[int, dict, dict]:
 
 def check_scene(scene: Scene, thickness: float = DEFAULT_THICKNESS, settle_time: float = SETTLE_TIME) -> SceneCheck:
     """Check ``scene`` before planning: see the module docstring."""
+    require_scene(scene, "check_scene()")
     thickness = check_thickness(thickness)
     grasp_set = annotate_grasps(scene)
     arm = ArmModel(scene)

@@ -90,6 +90,20 @@ class RRTSettings:
     smoothing_patience: int | None = 30  # shortcut attempts in a row without a gain before smoothing stops
 
     def __post_init__(self):
+        from mjcplan.errors import check_int, check_number
+
+        check_number(self.goal_bias, "RRTSettings.goal_bias", 0.0)
+        if self.goal_bias > 1.0:
+            raise ParameterError(f"RRTSettings.goal_bias is a probability in [0, 1], got {self.goal_bias!r}")
+        check_int(self.connect, "RRTSettings.connect", minimum=1)
+        for name in ("max_translation_step", "max_rotation_step", "edge_translation_resolution", "edge_rotation_resolution"):
+            check_number(getattr(self, name), f"RRTSettings.{name}", 0.0, inclusive=False)
+        for name in ("goal_translation_tolerance", "goal_rotation_tolerance", "rotation_weight"):
+            check_number(getattr(self, name), f"RRTSettings.{name}", 0.0)
+        if self.smoothing_patience is not None:
+            check_int(self.smoothing_patience, "RRTSettings.smoothing_patience", minimum=0)
+        if self.steer not in ("screw", "linear"):
+            raise ParameterError(f"RRTSettings.steer must be 'screw' or 'linear', got {self.steer!r}")
         if self.extend not in ("step", "full"):
             raise ParameterError(f"RRTSettings.extend must be 'step' or 'full', got {self.extend!r}")
         if self.extend == "full" and self.bidirectional:

@@ -46,3 +46,23 @@ def test_slip_directions_of_a_translation_and_of_a_point_that_does_not_move():
     small = pose.copy()
     small[0] += 0.5 * SLIP_PER_STEP
     assert slip_directions(pose, small, contacts) is None
+
+
+def test_from_points_checks_shapes_and_normals_and_check_contacts_the_set():
+    from mjcplan.contact.contacts import check_contacts
+    from mjcplan.errors import ParameterError
+
+    one = ContactSet.from_points([0, 0, 0], [0, 0, 2])  # a single point as 3 numbers; normals made unit
+    assert one.points.shape == (1, 3) and one.normals.tolist() == [[0, 0, 1]] and check_contacts(one) is one
+    for points, normals, message in (([[0, 0], [1, 1], [2, 2]], [[0, 0, 1]] * 3, "contact points"),
+                                     ([[0, 0, 0]], [[0, 0, 1]] * 2, "contact normals"),
+                                     ([[0, 0, 0]], [[0, 0, 0]], "normal is zero"),
+                                     ([[0, np.nan, 0]], [[0, 0, 1]], "NaN")):
+        with pytest.raises(ParameterError, match=message):
+            ContactSet.from_points(points, normals)
+    with pytest.raises(ParameterError, match="2 numbers|shape"):
+        ContactSet.from_points([[0, 0, 0]], [[0, 0, 1]], distances=[0.0, 1.0])
+    with pytest.raises(ParameterError, match="must be a ContactSet"):
+        check_contacts([[0, 0, 0]])
+    with pytest.raises(ParameterError, match="contacts.normals"):
+        check_contacts(ContactSet(np.zeros((2, 3)), np.zeros((1, 3)), np.zeros(2), np.zeros(2, dtype=int)))

@@ -247,3 +247,13 @@ def test_rrt_shows_each_edge_in_execution_order():
         assert np.all(np.diff(order) != 0)
     final = [o for o in toy.orders if set(np.round(o, 9)) <= set(np.round(np.r_[0.0, xs], 9)) and len(o) > 1]
     assert final and all(np.all(np.diff(o) > 0) for o in final)
+
+
+@pytest.mark.parametrize("field, value", [("goal_bias", 1.5), ("goal_bias", -0.1), ("connect", 0), ("connect", 2.5),
+                                          ("max_translation_step", 0.0), ("max_rotation_step", float("nan")),
+                                          ("edge_translation_resolution", -1.0), ("rotation_weight", "0.3"),
+                                          ("goal_rotation_tolerance", float("inf")), ("smoothing_patience", -1),
+                                          ("steer", "spline")])
+def test_settings_out_of_range_are_refused_naming_the_field(field, value):
+    with pytest.raises(ParameterError, match=f"RRTSettings.{field}"):
+        RRTSettings(**{field: value})
