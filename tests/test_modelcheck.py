@@ -7,12 +7,14 @@ import pytest
 from conftest import GOOD_OBJECT, SCENES, write_scene
 
 import mjcplan
+from mjcplan.bodies import mujoco_warnings
 from mjcplan.keyframes import written_spec
 from mjcplan.modelcheck import check_angles, check_finite, check_object_scale, check_one_free_body, matching_geoms
 
 
 def _model(path):
-    return mujoco.MjModel.from_xml_path(str(path))
+    with mujoco_warnings():  # (a NaN's warning would write MUJOCO_LOG.TXT into the working folder)
+        return mujoco.MjModel.from_xml_path(str(path))
 
 
 def test_a_built_in_scene_passes_every_check():
