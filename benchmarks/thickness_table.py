@@ -16,7 +16,10 @@ returns one row, so where it runs does not change the row (times aside). ``--exe
 
 Executors made here are shut down when the run ends, by an error, Ctrl-C, SIGTERM or SIGHUP too: queued
 trials are cancelled, running ones ended (local worker processes are terminated; they also end by themselves
-when the driver dies, even by SIGKILL), and every row finished by then is kept.
+when the driver dies, even by SIGKILL), and every row finished by then is kept. An executor that is lost
+mid-run (a dask scheduler gone: its futures cancelled; a connection closed; a broken process pool; a Ray
+node lost) ends the run with one :class:`ExecutorError` line saying how many rows are kept, where, and that
+the same command resumes the rest.
 
 Workers get only the spec (task name, thickness, sampler, seed, limits) and load the scene by its built-in
 name from the installed package, once per worker process (:func:`mjcplan.scene.shared_scene`); this
@@ -48,7 +51,9 @@ results file: a second bench into the same ``--out`` is refused (:class:`mjcplan
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import logging
 import os
 import signal
 import sys
@@ -285,6 +290,9 @@ class LocalTrials:
                 process.join(timeout=5)
 
 
+QUIET_LOGGERS = ("distributed.client", "distributed.comm", "distributed.core", "distributed.utils")
+
+
 class DaskTrials:
     """A ``dask.distributed`` cluster: a ``LocalCluster`` of ``jobs`` workers, a scheduler address, or a client."""
 
@@ -308,6 +316,11 @@ class DaskTrials:
             raise ExecutorError(f"cannot reach the dask scheduler at {address}: {err}") from None
         self.client = client
         self.trial = ByValue(trial_row)
+        # A lost scheduler surfaces as cancelled futures, one line from _run_trials; the client's own tracebacks
+        # of its reconnection attempts (and of their cancelling, at close) would bury that line.
+        self._quiet = [(logging.getLogger(name), logging.getLogger(name).level) for name in QUIET_LOGGERS]
+        for logger, _ in self._quiet:
+            logger.setLevel(logging.CRITICAL)
 
     def rows(self, todo):
         futures = [self.client.submit(self.trial, asdict(s), pure=False) for s in todo]
@@ -315,13 +328,18 @@ class DaskTrials:
             for future in self.distributed.as_completed(futures):
                 yield future.result()
         finally:
-            self.client.cancel(futures)
+            with contextlib.suppress(Exception):  # (a scheduler that is gone cannot be told)
+                self.client.cancel(futures)
 
     def close(self):
-        if self.own and getattr(self, "client", None) is not None:
-            self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        try:
+            if self.own and getattr(self, "client", None) is not None:
+                self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+        finally:
+            for logger, level in getattr(self, "_quiet", ()):
+                logger.setLevel(level)
 
 
 class RayTrials:
@@ -358,7 +376,8 @@ class RayTrials:
                 yield self.ray.get(done[0])
         finally:
             for ref in pending:
-                self.ray.cancel(ref)
+                with contextlib.suppress(Exception):  # (a cluster that is gone cannot be told)
+                    self.ray.cancel(ref)
 
     def close(self):
         if self.own:
@@ -491,12 +510,14 @@ def _run_trials(todo, jsonl: Path, jobs, executor, progress) -> None:
         except ImportError:
             bar = None
     trials, own = _as_trials(executor, jobs)
-    interrupted = False
+    interrupted = lost = False
+    written = []
     try:
         with open(jsonl, "a") as out:
             def write(row):
                 out.write(json.dumps(row) + "\n")
                 out.flush()
+                written.append(_key(row))
                 if bar is not None:
                     bar.update(1)
                 elif progress:
@@ -513,11 +534,42 @@ def _run_trials(todo, jsonl: Path, jobs, executor, progress) -> None:
                 for row in getattr(trials, "finished", list)():
                     write(row)  # finished before the interrupt: kept
                 raise
+            except Exception as err:
+                if not executor_lost(err):
+                    raise
+                lost = True
+                raise ExecutorError(_lost_message(err, trials, len(written), len(todo), jsonl)) from None
     finally:
         if own:
-            (getattr(trials, "terminate", trials.close) if interrupted else trials.close)()
+            with contextlib.suppress(Exception) if lost else contextlib.nullcontext():  # a lost cluster may not close cleanly
+                (getattr(trials, "terminate", trials.close) if interrupted or lost else trials.close)()
         if bar is not None:
             bar.close()
+
+
+def executor_lost(err: BaseException) -> bool:
+    """Whether ``err``, raised while collecting rows, means the executor itself is gone (its scheduler or
+    cluster lost, its pool broken, its connection closed), not that a trial failed."""
+    from concurrent.futures import BrokenExecutor, CancelledError
+
+    if isinstance(err, (CancelledError, BrokenExecutor, ConnectionError, TimeoutError)):
+        return True
+    module = type(err).__module__ or ""
+    if module.startswith("distributed"):  # dask's CommClosedError (an OSError), its scheduler or client errors
+        return type(err).__name__ != "KilledWorker"  # a trial that kills its worker is the trial's failure
+    if module.startswith("ray"):  # RaySystemError, NodeDiedError, WorkerCrashedError, GetTimeoutError, ...
+        return type(err).__name__ not in ("RayTaskError",)
+    return isinstance(err, OSError) and not isinstance(err, (FileNotFoundError, PermissionError))
+
+
+def _lost_message(err: BaseException, trials, finished: int, total: int, jsonl: Path) -> str:
+    kind = {"DaskTrials": "dask cluster", "RayTrials": "Ray cluster", "LocalTrials": "local process pool"}.get(
+        type(trials).__name__, "executor")
+    cause = f"{type(err).__name__}: {err}".splitlines()[0][:120]
+    kept = len(load_rows(jsonl))
+    return (f"the {kind} was lost ({cause}) after {finished} of the {total} trials of this run: all {kept} finished "
+            f"rows are kept in {jsonl}; run the same command again to resume the {total - finished} left"
+            + (" (once the cluster is back, or with another --executor)" if kind != "local process pool" else ""))
 
 
 def _cell(rows):
@@ -684,7 +736,7 @@ def main(argv=None) -> int:
 
 
 def _main(argv) -> int:
-    from mjcplan.atomic import check_output, probe_writable
+    from mjcplan.atomic import check_output, probe_writable, refuse_inputs
     from mjcplan.errors import ParameterError
 
     parser = _Parser(prog="mjcplan bench thickness", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -719,6 +771,7 @@ def _main(argv) -> int:
     if out.exists() and not out.is_dir():
         raise ParameterError(f"--out '{out}' is a file: pass --out with a folder")
     outputs = [check_output(out / f"{name}{suffix}") for suffix in (".jsonl", ".md", ".png")]
+    refuse_inputs([(o, "--out") for o in outputs], [])  # (a link among them would write one over another)
     parse_executor(args.executor)
     try:
         probe_writable(out)

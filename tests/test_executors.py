@@ -108,3 +108,20 @@ def test_bench_cli_reports_an_unknown_executor_in_one_line():
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert result.stderr.strip().splitlines() == [
         "mjcplan: error: unknown executor 'dask:/x': use one of local, dask, dask://ADDRESS, ray, ray://ADDRESS"]
+
+
+def test_an_executor_lost_is_told_from_a_trial_that_failed():
+    from concurrent.futures import CancelledError
+    from concurrent.futures.process import BrokenProcessPool
+
+    lost = (CancelledError("scheduler-connection-lost"), BrokenProcessPool("terminated abruptly"),
+            ConnectionResetError(104, "reset"), TimeoutError("no answer"))
+    assert all(thickness_table.executor_lost(err) for err in lost)
+    failed = (ValueError("a bug in a trial"), KeyError("x"), FileNotFoundError(2, "gone"), ZeroDivisionError())
+    assert not any(thickness_table.executor_lost(err) for err in failed)
+    if importlib.util.find_spec("distributed"):
+        from distributed.comm.core import CommClosedError
+        from distributed.scheduler import KilledWorker
+
+        assert thickness_table.executor_lost(CommClosedError("in <TCP>: closed"))
+        assert not thickness_table.executor_lost(KilledWorker("trial_row-1", "tcp://w", []))

@@ -2548,6 +2548,43 @@ def _():
     return _lost(BrokenProcessPool("A process in the process pool was terminated abruptly"))
 
 
+@case("bench", "a local worker SIGKILLed mid-run")
+def _():
+    out = workdir()
+    jsonl = out / "thickness_table.jsonl"
+    process = spawn("bench", "thickness", "--tasks", "cabinet_upright", "--thicknesses", "0.015", "0.005", "--samplers",
+                    "project", "--trials", "10", "--jobs", "2", "--no-end-to-end", "--out", out)
+    rows_seen = lambda: len(jsonl.read_text().splitlines()) if jsonl.is_file() else 0  # noqa: E731
+    if not wait_for(lambda: rows_seen() >= 1 or process.poll() is not None, 90):
+        kill_tree(process.pid)
+        return "hang", "no rows after 90 s"
+    workers = descendants(process.pid)
+    if process.poll() is not None or len(workers) < 2:
+        kill_tree(process.pid)
+        finish(process, 5)
+        return "clean", f"(inconclusive: the bench ended or had {len(workers)} workers)"
+    before = rows_seen()
+    os.kill(workers[-1], signal.SIGKILL)
+    run = finish(process, 30)
+    still = [w for w in workers if alive(w)]
+    for w in still:
+        with contextlib.suppress(OSError):
+            os.kill(w, signal.SIGKILL)
+    if run.code == "timeout":
+        return "hang", "the bench still ran 30 s after a worker died"
+    if still:
+        return "hang", f"{len(still)} workers left running"
+    if "Traceback" in run.err:
+        return "traceback", run.err.strip().splitlines()[-1][:300]
+    rows = thickness_table.load_rows(jsonl)
+    lines = [line for line in run.err.splitlines() if line.strip()]
+    if len(rows) < before:
+        return "data lost", f"{before} rows before, {len(rows)} after"
+    if run.code != 2 or len(lines) != 1 or "resume" not in lines[0]:
+        return "wrong result", repr(run)
+    return "clean", lines[0][:200]
+
+
 def _free_port() -> int:
     import socket
 
