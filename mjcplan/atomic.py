@@ -111,12 +111,15 @@ def probe_writable(folder) -> Path:
 
 
 def check_output(target, what: str = "output") -> Path:
-    """``target`` as a Path, if it can become a file: not a directory, not below a file, and names the file
+    """``target`` as a Path, if it can become a file: not a directory, not a device or pipe (``/dev/null``,
+    ``/dev/stdout``: the rename that writes it whole would replace the device), not below a file, and names the file
     system takes (each folder's, the file's and the longer ones of its temporary and lock files beside
     it). Creates nothing."""
     target = Path(target)
     if os.path.isdir(target):  # (os.path's tests are False, never an OSError, for a name too long)
         raise ParameterError(f"{what} '{target}' is a directory: give a file name inside it, e.g. {target / ('out' + target.suffix)}")
+    if os.path.exists(target) and not os.path.isfile(target):  # a device, a FIFO, a socket: a rename would replace it
+        raise ParameterError(f"{what} '{target}' is not a regular file (a device, a pipe or a socket): give a file name")
     existing = Path(".")
     for parent in target.parents:
         if os.path.exists(parent):

@@ -49,24 +49,30 @@ class Interrupted(KeyboardInterrupt):
         self.signum = signum
 
 
+def short(value, limit: int = 60) -> str:
+    """``repr(value)`` on one line, at most ``limit`` characters: for a message about a bad argument."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def check_number(value, name: str, minimum: float | None = None, inclusive: bool = True, what: str = "") -> float:
     """``value`` as a finite float (at least ``minimum``, or above it when not ``inclusive``), else a
     :class:`ParameterError` naming ``name``."""
     described = what or ("a finite number" + (f" {'>=' if inclusive else '>'} {minimum:g}" if minimum is not None else ""))
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ParameterError(f"{name} must be {described}, got {value!r}")
+        raise ParameterError(f"{name} must be {described}, got {short(value)}")
     number = float(value)
     if not math.isfinite(number) or (minimum is not None and (number < minimum if inclusive else number <= minimum)):
-        raise ParameterError(f"{name} must be {described}, got {value!r}")
+        raise ParameterError(f"{name} must be {described}, got {short(value)}")
     return number
 
 
 def check_int(value, name: str, minimum: int | None = None) -> int:
     """``value`` as an int (not a bool, not a float with a fraction), at least ``minimum``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ParameterError(f"{name} must be an integer{f' >= {minimum}' if minimum is not None else ''}, got {value!r}")
+        raise ParameterError(f"{name} must be an integer{f' >= {minimum}' if minimum is not None else ''}, got {short(value)}")
     if minimum is not None and value < minimum:
-        raise ParameterError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        raise ParameterError(f"{name} must be an integer >= {minimum}, got {short(value)}")
     return int(value)
 
 

@@ -9,6 +9,8 @@ cannot be what its author meant, the loader refuses it with one :class:`~mjcplan
   a mocap body, would move or be moved, and its own contacts would be counted as the object's.
 - **Finite numbers.** MuJoCo compiles a NaN in a position or a quaternion with only a warning; every float
   array of the compiled model must be finite.
+- **Options the planner models.** Gravity straight down at the planner's g (its statics use that
+  constant), contacts and constraints enabled, every option finite; robot parameters positive.
 - **The object's scale.** An object larger than the robot's whole workspace (the base's slide plus twice
   the arm's reach) cannot be manipulated by it, and is most likely a mesh in millimetres: its grasp
   annotation alone would ask for gigabytes. Refused before any such work.
@@ -96,6 +98,34 @@ def check_finite(model: mujoco.MjModel, path: Path) -> None:
             row = int(np.argwhere(~np.isfinite(values))[0][0]) if values.ndim else 0
             raise SceneError(f"{path.name}: MuJoCo compiled a NaN or an infinity into {_element(model, field, row)}: "
                              "give finite numbers (positions, orientations, sizes, masses, friction)")
+
+
+def check_options(model: mujoco.MjModel, path: Path, gravity: float) -> None:
+    """Refuse ``<option>`` settings the planner does not model: a NaN in any of them, gravity other than
+    ``gravity`` m/s² straight down (within 1 %: MuJoCo's default is 9.81), contacts or constraints disabled."""
+    for field in dir(model.opt):
+        value = getattr(model.opt, field, None) if not field.startswith("_") else None
+        if isinstance(value, (float, np.ndarray)) and np.asarray(value).dtype.kind == "f" and not np.all(np.isfinite(value)):
+            raise SceneError(f"{path.name}: MuJoCo compiled a NaN or an infinity into <option> {field}: give finite numbers")
+    g = np.asarray(model.opt.gravity, dtype=float)
+    if np.linalg.norm(g[:2]) > 0.01 * gravity or not abs(-g[2] - gravity) <= 0.01 * gravity:
+        raise SceneError(f"{path.name}: <option gravity> is {' '.join(f'{v:g}' for v in g)}: the planner's statics assume "
+                         f"0 0 -{gravity:g} (straight down, m/s^2): remove the gravity setting")
+    for flag in ("mjDSBL_CONTACT", "mjDSBL_CONSTRAINT"):
+        if model.opt.disableflags & int(getattr(mujoco.mjtDisableBit, flag)):
+            name = flag.removeprefix("mjDSBL_").lower()
+            raise SceneError(f"{path.name}: <option><flag {name}=\"disable\"/> turns off what the planner and the replay "
+                             "rest on (MuJoCo's contacts): remove it")
+
+
+def check_robot_numbers(numerics: dict, path: Path) -> None:
+    """Refuse robot parameters (``<custom><numeric>``) that cannot be: a payload, a reach, a base step, an
+    opening or a grip force of zero or less, a negative compliance range."""
+    for name, value in numerics.items():
+        minimum_ok = value >= 0 if name.startswith("compliance_range") else value > 0
+        if not (np.isfinite(value) and minimum_ok):
+            raise SceneError(f"{path.name}: robot parameter '{name}' is {value:g}: it must be "
+                             f"{'>= 0' if name.startswith('compliance_range') else '> 0'} (see mjcf/mobile_xarm7.xml)")
 
 
 def check_object_scale(extents: np.ndarray, tcp_reach: float, base_range: np.ndarray, path: Path) -> None:

@@ -45,7 +45,7 @@ import numpy as np
 from mink.lie.utils import skew
 from scipy.spatial.transform import Rotation
 
-from mjcplan.errors import PoseError
+from mjcplan.errors import PoseError, short
 
 UNIT_QUAT_TOLERANCE = 1e-6
 SMALL_ANGLE = 1e-9  # rad: below it a relative rotation is none (the screw degenerates to a slide)
@@ -60,9 +60,9 @@ def as_pose(pose, name: str = "pose") -> np.ndarray:
         real = not (raw.dtype.kind in "cb" or (raw.dtype.kind == "O" and any(isinstance(v, (complex, bool)) for v in raw.flat)))
         arr = raw.astype(float) if real else None
     except (TypeError, ValueError):  # "abc", a dict, [0, 0, "z", ...], ragged lists: not numbers at all
-        raise PoseError(f"{name} must be 7 numbers [x, y, z, qw, qx, qy, qz], got {type(pose).__name__} {str(pose)[:60]}") from None
+        raise PoseError(f"{name} must be 7 numbers [x, y, z, qw, qx, qy, qz], got {type(pose).__name__} {short(pose)}") from None
     if arr is None:
-        raise PoseError(f"{name} must be 7 real numbers [x, y, z, qw, qx, qy, qz], got {raw.dtype} {str(pose)[:60]}")
+        raise PoseError(f"{name} must be 7 real numbers [x, y, z, qw, qx, qy, qz], got {raw.dtype} {short(pose)}")
     if arr.shape != (7,):
         raise PoseError(f"{name} must be 7 numbers [x, y, z, qw, qx, qy, qz], got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -52,9 +53,16 @@ from mjcplan.bodies import (
     robot_bodies,
     robot_root,
 )
-from mjcplan.errors import ParameterError, SceneError
+from mjcplan.errors import ParameterError, SceneError, short
 from mjcplan.keyframes import check_keyframes, log_warnings, warn_goal_robot, written_spec
-from mjcplan.modelcheck import check_angles, check_finite, check_object_scale, check_one_free_body
+from mjcplan.modelcheck import (
+    check_angles,
+    check_finite,
+    check_object_scale,
+    check_one_free_body,
+    check_options,
+    check_robot_numbers,
+)
 from mjcplan.poses import as_pose
 from mjcplan.tasks import scene_path
 
@@ -214,6 +222,7 @@ def _robot(model: mujoco.MjModel, path: Path) -> RobotInfo:
         if nid < 0:
             raise SceneError(f"{path}: robot parameter <numeric name='{name}'> is missing from <custom>")
         numerics[name] = float(model.numeric_data[model.numeric_adr[nid]])
+    check_robot_numbers(numerics, path)
     limits = np.zeros(7)
     for i, jid in enumerate(arm):
         act = [a for a in range(model.nu) if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and model.actuator_trnid[a, 0] == jid]
@@ -321,8 +330,10 @@ def load_scene(path) -> Scene:
     """Load and check a scene file, or a built-in task by name (``"tatami_flip"``, see :mod:`mjcplan.tasks`);
     see the module docstring for what a scene must contain."""
     if not isinstance(path, (str, Path)):
-        raise SceneError(f"a scene is a built-in task name or an MJCF file path, not {type(path).__name__} {path!r}")
-    if Path(path).is_dir():
+        raise SceneError(f"a scene is a built-in task name or an MJCF file path, not {type(path).__name__} {short(path)}")
+    if "\0" in str(path):
+        raise SceneError(f"scene {short(str(path))} has a NUL character: pass an MJCF file or a built-in task name")
+    if os.path.isdir(path):
         raise SceneError(f"scene '{path}' is a folder: pass an MJCF file or a built-in task name")
     path = scene_path(path)
     model, warnings = _compile(path)
@@ -335,6 +346,7 @@ def load_scene(path) -> Scene:
     check_one_free_body(model, path)
     keys = check_keyframes(model, path, spec=spec)
     check_finite(model, path)
+    check_options(model, path, GRAVITY)
     check_object_scale(obj.mesh.extents, robot.tcp_reach, robot.base_range, path)
     log_warnings(path, warnings)  # only for a scene that loads: a refused one has its own line
     robot_adr = np.concatenate([[robot.base_qpos_adr], robot.compliance_qpos_adr, robot.arm_qpos_adr, robot.finger_qpos_adr])

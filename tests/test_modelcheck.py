@@ -9,7 +9,15 @@ from conftest import GOOD_OBJECT, SCENES, write_scene
 import mjcplan
 from mjcplan.bodies import mujoco_warnings
 from mjcplan.keyframes import written_spec
-from mjcplan.modelcheck import check_angles, check_finite, check_object_scale, check_one_free_body, matching_geoms
+from mjcplan.modelcheck import (
+    check_angles,
+    check_finite,
+    check_object_scale,
+    check_one_free_body,
+    check_options,
+    check_robot_numbers,
+    matching_geoms,
+)
 
 
 def _model(path):
@@ -81,3 +89,23 @@ def test_geoms_match_by_id_named_or_not(tmp_path):
     assert not matching_geoms(a, ids, b, ids)  # the sphere's size differs
     assert not matching_geoms(a, ids, a, ids[::-1])
     assert not matching_geoms(a, ids, a, ids[:1])
+
+
+@pytest.mark.parametrize("option, match", [('<option gravity="0 0 -1.62"/>', "gravity> is 0 0 -1.62"),
+                                           ('<option gravity="0.5 0 -9.81"/>', "straight down"),
+                                           ('<option><flag contact="disable"/></option>', "flag contact"),
+                                           ('<option><flag constraint="disable"/></option>', "flag constraint")])
+def test_options_the_planner_does_not_model_are_refused(tmp_path, option, match):
+    path = write_scene(tmp_path, GOOD_OBJECT, keys=False)
+    path.write_text(path.read_text().replace("<worldbody>", option + "<worldbody>", 1))
+    with pytest.raises(mjcplan.SceneError, match=match):
+        check_options(_model(path), path, 9.80665)
+    check_options(_model(write_scene(tmp_path, GOOD_OBJECT, keys=False)), path, 9.80665)  # MuJoCo's 9.81: within 1 %
+
+
+def test_robot_numbers_must_be_positive(tmp_path):
+    good = {"payload": 3.5, "compliance_range_x": 0.0, "tcp_reach": 0.944}
+    check_robot_numbers(good, tmp_path / "s.xml")
+    for name, value in (("payload", 0.0), ("tcp_reach", -1.0), ("compliance_range_x", -0.01), ("payload", float("nan"))):
+        with pytest.raises(mjcplan.SceneError, match=f"'{name}'"):
+            check_robot_numbers({**good, name: value}, tmp_path / "s.xml")

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from mjcplan.errors import check_vector
+from mjcplan.errors import check_number, check_vector
 from mjcplan.scene import Scene, require_scene
 
 _FLOAT = np.dtype(np.float64)
@@ -65,6 +65,8 @@ def dynamic_thickness(scene: Scene, tcp: np.ndarray, base_x: float | None = None
             check_vector(tcp, "tcp")  # raises, naming it
     else:
         tcp = check_vector(tcp, "tcp")
+    if base_x is not None:
+        base_x = check_number(base_x, "base_x")
     base_x = base_position_for_tcp(scene, tcp) if base_x is None else base_x
     if not in_reach(scene, tcp, base_x):
         return 0.0

@@ -35,7 +35,7 @@ import trimesh
 
 from mjcplan.bodies import body_geoms, environment_geoms, geom_mesh, robot_root, without_textures
 from mjcplan.contact.contacts import ContactSet
-from mjcplan.errors import ParameterError, SceneError
+from mjcplan.errors import ParameterError, SceneError, check_int, short
 from mjcplan.modelcheck import matching_geoms
 from mjcplan.outcomes import CrustStatus
 from mjcplan.poses import UNIT_QUAT_TOLERANCE, as_pose, rotation
@@ -69,9 +69,9 @@ def check_thickness(thickness) -> float:
     try:
         value = float(thickness)
     except (TypeError, ValueError):
-        raise ParameterError(f"crust thickness must be a finite number >= 0 m, got {thickness!r}") from None
+        raise ParameterError(f"crust thickness must be a finite number >= 0 m, got {short(thickness)}") from None
     if not math.isfinite(value) or value < 0:
-        raise ParameterError(f"crust thickness must be a finite number >= 0 m, got {thickness!r}")
+        raise ParameterError(f"crust thickness must be a finite number >= 0 m, got {short(thickness)}")
     return value
 
 
@@ -276,6 +276,9 @@ def expanded_mesh(scene: Scene, thickness: float, pose=None, sphere_subdivisions
     icosphere), in the object frame, or in the world frame when ``pose`` is given. ``.export("me.stl")``."""
     require_scene(scene, "expanded_mesh()")
     thickness = check_thickness(thickness)
+    if thickness > COMPILED_MARGIN or not 0 <= check_int(sphere_subdivisions, "sphere_subdivisions", 0) <= 5:
+        raise ParameterError(f"expanded_mesh takes a thickness up to {COMPILED_MARGIN} m and 0-5 sphere subdivisions "
+                             f"(each quadruples the faces), got {thickness} m and {sphere_subdivisions}")
     sphere = trimesh.creation.icosphere(subdivisions=sphere_subdivisions, radius=max(thickness, 1e-9)).vertices
     parts = []
     for geom in scene.object.geom_ids:

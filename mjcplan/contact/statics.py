@@ -273,6 +273,8 @@ def min_hand_force(
     pose, contacts = as_pose(pose), check_contacts(contacts)
     hand_point = None if hand_point is None else check_vector(hand_point, "hand_point")
     mu, facets = check_number(mu, "mu", 0.0), check_int(facets, "facets", 3)
+    if not isinstance(solver, str):
+        raise ParameterError(f"solver must be the name of a QP solver (e.g. 'daqp'), got {type(solver).__name__}")
     if sliding_directions is not None:
         sliding_directions = check_array(sliding_directions, "sliding_directions", (len(contacts), 3))
     com = transform_points(pose, scene.object.com[None, :])[0]

@@ -67,8 +67,8 @@ def _cache_folder(value: str, home, cwd) -> Path | None:
         logger.warning("no grasp cache (%s): set MJCPLAN_CACHE to a folder to keep annotations between runs", err)
         return None
     for parent in (folder, *folder.parents):
-        if parent.exists():
-            if not parent.is_dir():
+        if os.path.exists(parent):  # (never an OSError, for a name too long either)
+            if not os.path.isdir(parent):
                 logger.warning("no grasp cache: %s is a file, not a folder: set MJCPLAN_CACHE to a folder", parent)
                 return None
             break
@@ -79,7 +79,7 @@ def _read_cache(path: Path, opening: float):
     """(grasps, infeasible_width) of a cache entry, or None when there is none; an entry that is not whole
     (not a zip, cut short, missing or malformed arrays, NaN, another version) is discarded with a warning
     (and rebuilt by the caller): a cache is a speed-up, never a source of failure."""
-    if not path.is_file():
+    if not os.path.isfile(path):  # (a FIFO is not read: np.load would wait on it for ever)
         return None
     try:
         with np.load(path, allow_pickle=False) as stored:

@@ -30,6 +30,7 @@ import mujoco
 import numpy as np
 
 from mjcplan.contact.crust import COLLISION, COMPILED_MARGIN, CONTACT, check_thickness, classify, planning_spec
+from mjcplan.errors import ParameterError, check_number
 from mjcplan.grasping.annotation import annotate_grasps
 from mjcplan.grasping.feasibility import WIDTH_CLEARANCE, check_grasp
 from mjcplan.grasping.grasps import FEASIBLE, GRIPPER_COLLISION, IK_FAILED, OUT_OF_REACH, ROBOT_COLLISION, TOO_WIDE
@@ -38,6 +39,7 @@ from mjcplan.robot.kinematics import ArmModel
 from mjcplan.scene import Scene, require_scene
 
 SETTLE_TIME = 0.5  # s of physics with the object alone
+MAX_SETTLE_TIME = 60.0  # s: check_scene's settling is bounded (a huge one would simulate for ever)
 REST_MOTION = 0.005  # m: moving more than this alone, the object is not at rest
 REST_ROTATION = np.radians(2.0)  # rad
 DEFAULT_THICKNESS = 0.005  # m
@@ -151,6 +153,8 @@ def check_scene(scene: Scene, thickness: float = DEFAULT_THICKNESS, settle_time:
     """Check ``scene`` before planning: see the module docstring."""
     require_scene(scene, "check_scene()")
     thickness = check_thickness(thickness)
+    if not check_number(settle_time, "settle_time", 0.0) <= MAX_SETTLE_TIME:
+        raise ParameterError(f"settle_time is at most {MAX_SETTLE_TIME:g} s of physics, got {settle_time!r}")
     grasp_set = annotate_grasps(scene)
     arm = ArmModel(scene)
     outcomes = tuple((g, check_grasp(scene, g, scene.start_pose, arm), check_grasp(scene, g, scene.goal_pose, arm))

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from mjcplan.contact.compliance import dynamic_thickness
-from mjcplan.errors import ParameterError
+from mjcplan.errors import ParameterError, short
 from mjcplan.grasping.grasps import GraspCandidate, GraspFilteringTimeout
 from mjcplan.grasping.ranking import LazyCandidates
 from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
@@ -228,8 +228,12 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
     :class:`~mjcplan.planning.request.PlanningRequest` for the choices. ``grasps``: candidates to walk
     instead of the scene's; ``progress``: called with (iteration, nodes) by each RRT."""
     if not isinstance(scene, Scene):
-        raise ParameterError(f"plan() takes a Scene, not {type(scene).__name__} {scene!r}: load it with "
+        raise ParameterError(f"plan() takes a Scene, not {type(scene).__name__} {short(scene)}: load it with "
                              "mjcplan.load_scene(name_or_path) first")
+    if grasps is not None and (not isinstance(grasps, (list, tuple)) or not all(isinstance(g, GraspCandidate) for g in grasps)):
+        raise ParameterError(f"grasps must be a list of GraspCandidate (mjcplan.candidate_grasps(scene)) or None, got {short(grasps)}")
+    if progress is not None and not callable(progress):
+        raise ParameterError(f"progress must be a callable (iteration, nodes) or None, got {short(progress)}")
     request = PlanningRequest(thickness, sampler, friction, limits, settings, seed, max_grasps, optimise_motion, baseline)
     return plan_request(scene, request, grasps, progress)
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mjcplan.contact.crust import COMPILED_MARGIN
-from mjcplan.errors import ParameterError, check_int
+from mjcplan.errors import ParameterError, check_int, short
 from mjcplan.planning.constraints import DYNAMIC
 from mjcplan.planning.rrt import RRTLimits, RRTSettings
 from mjcplan.planning.samplers import SAMPLERS
@@ -26,14 +26,14 @@ def check_thickness_mode(thickness) -> str | float:
     :class:`~mjcplan.errors.ParameterError`."""
     if isinstance(thickness, str):
         if thickness != DYNAMIC:
-            raise ParameterError(f"thickness must be 'dynamic' or a number of metres, got {thickness!r}")
+            raise ParameterError(f"thickness must be 'dynamic' or a number of metres, got {short(thickness)}")
         return DYNAMIC
     try:
         value = float(thickness)
     except (TypeError, ValueError):
-        raise ParameterError(f"thickness must be 'dynamic' or a number of metres, got {thickness!r}") from None
+        raise ParameterError(f"thickness must be 'dynamic' or a number of metres, got {short(thickness)}") from None
     if not np.isfinite(value) or value <= 0:
-        raise ParameterError(f"crust thickness must be > 0 m (or 'dynamic'), got {thickness!r}")
+        raise ParameterError(f"crust thickness must be > 0 m (or 'dynamic'), got {short(thickness)}")
     if value > COMPILED_MARGIN:
         raise ParameterError(f"crust thickness {value} m is above the supported {COMPILED_MARGIN} m: is it in cm?")
     return value
@@ -66,12 +66,15 @@ class PlanningRequest:
         if self.max_grasps is not None:
             check_int(self.max_grasps, "max_grasps", minimum=1)
         object.__setattr__(self, "thickness", check_thickness_mode(self.thickness))
-        if self.sampler not in SAMPLERS:
-            raise ParameterError(f"unknown sampler {self.sampler!r}: use one of {', '.join(SAMPLERS)}")
-        if self.friction not in FRICTION_MODELS:
-            raise ParameterError(f"unknown friction model {self.friction!r}: use one of {', '.join(FRICTION_MODELS)}")
+        if not isinstance(self.sampler, str) or self.sampler not in SAMPLERS:
+            raise ParameterError(f"unknown sampler {short(self.sampler)}: use one of {', '.join(SAMPLERS)}")
+        if not isinstance(self.friction, str) or self.friction not in FRICTION_MODELS:
+            raise ParameterError(f"unknown friction model {short(self.friction)}: use one of {', '.join(FRICTION_MODELS)}")
         if self.settings is not None and not isinstance(self.settings, RRTSettings):
-            raise ParameterError(f"settings must be an RRTSettings or None, not {self.settings!r}")
+            raise ParameterError(f"settings must be an RRTSettings or None, not {short(self.settings)}")
+        for name in ("optimise_motion", "baseline"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ParameterError(f"{name} must be True or False, got {short(getattr(self, name))}")
 
     @property
     def thickness_mode(self) -> str:

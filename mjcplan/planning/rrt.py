@@ -90,7 +90,7 @@ class RRTSettings:
     smoothing_patience: int | None = 30  # shortcut attempts in a row without a gain before smoothing stops
 
     def __post_init__(self):
-        from mjcplan.errors import check_int, check_number
+        from mjcplan.errors import check_int, check_number, short
 
         check_number(self.goal_bias, "RRTSettings.goal_bias", 0.0)
         if self.goal_bias > 1.0:
@@ -102,10 +102,10 @@ class RRTSettings:
             check_number(getattr(self, name), f"RRTSettings.{name}", 0.0)
         if self.smoothing_patience is not None:
             check_int(self.smoothing_patience, "RRTSettings.smoothing_patience", minimum=0)
-        if self.steer not in ("screw", "linear"):
-            raise ParameterError(f"RRTSettings.steer must be 'screw' or 'linear', got {self.steer!r}")
-        if self.extend not in ("step", "full"):
-            raise ParameterError(f"RRTSettings.extend must be 'step' or 'full', got {self.extend!r}")
+        if not isinstance(self.steer, str) or self.steer not in ("screw", "linear"):
+            raise ParameterError(f"RRTSettings.steer must be 'screw' or 'linear', got {short(self.steer)}")
+        if not isinstance(self.extend, str) or self.extend not in ("step", "full"):
+            raise ParameterError(f"RRTSettings.extend must be 'step' or 'full', got {short(self.extend)}")
         if self.extend == "full" and self.bidirectional:
             raise ParameterError("RRTSettings.extend='full' grows a single tree: set bidirectional=False")
 

@@ -32,6 +32,7 @@ import json
 import os
 import shutil
 import signal
+import stat
 import subprocess
 import sys
 import tempfile
@@ -1857,6 +1858,16 @@ def _():
     return one_line_error(run, folder, allowed=("cachefile",))
 
 
+@case("cache", "MJCPLAN_CACHE longer than a file name may be")
+def _():
+    folder = workdir()
+    with cache_at(folder / ("c" * 300)):
+        run = cli("plan", SCENE, "--out", folder / "p.npz", "-q")
+    if run.code == 0 and run.exc is None and (folder / "p.npz").is_file():
+        return "clean", "planned without the cache"
+    return one_line_error(run, folder)
+
+
 @case("cache", "MJCPLAN_CACHE with a ~")
 def _():
     folder = workdir()
@@ -2144,6 +2155,45 @@ def _():
     path = write_scene(workdir(), "long", obj=obj, start=f"{ROBOT_START} 0 0.6 0.9 1 0 0 0",
                        goal=f"{ROBOT_START} 0.2 0.6 0.9 1 0 0 0")
     return api_error(lambda: mjcplan.load_scene(path), expect_in_message="reach")
+
+
+def _option_scene(option: str) -> Path:
+    return _scene_with(workdir(), "option", compiler_after=option)
+
+
+@case("scene", "gravity of the Moon")
+def _():
+    path = _option_scene('<option gravity="0 0 -1.62"/>')
+    return api_error(lambda: mjcplan.load_scene(path), expect_in_message="gravity")
+
+
+@case("scene", "gravity sideways")
+def _():
+    path = _option_scene('<option gravity="9.81 0 0"/>')
+    return api_error(lambda: mjcplan.load_scene(path), expect_in_message="gravity")
+
+
+@case("scene", "contacts disabled")
+def _():
+    path = _option_scene('<option><flag contact="disable"/></option>')
+    return api_error(lambda: mjcplan.load_scene(path), expect_in_message="contact")
+
+
+@case("scene", "a NaN timestep through the CLI")
+def _():
+    folder = workdir()
+    _scene_with(folder, "nan", compiler_after='<option timestep="nan"/>')
+    return one_line_error(subprocess_cli("plan", "nan.xml", "--out", "p.npz", "-q", cwd=folder), folder, allowed=("nan.xml",))
+
+
+@case("scene", "a robot with a payload of zero")
+def _():
+    folder = workdir()
+    robot = folder / "robot.xml"
+    robot.write_text((MJCF / "mobile_xarm7.xml").read_text().replace('name="payload" data="3.5"', 'name="payload" data="0"'))
+    path = folder / "s.xml"
+    path.write_text(scene_xml().replace(f"{MJCF}/mobile_xarm7.xml", str(robot)))
+    return api_error(lambda: mjcplan.load_scene(path), expect_in_message="payload")
 
 
 # ---------------------------------------------------------------------------------------------- logs and plans from elsewhere
@@ -2464,6 +2514,68 @@ def _():
     return api_error(lambda: mjcplan.plan(shared_scene(SCENE), thickness=0.01 + 0j, optimise_motion=False))
 
 
+@case("api", "expanded_mesh: sphere_subdivisions 'abc'")
+def _():
+    return api_error(lambda: mjcplan.expanded_mesh(shared_scene(SCENE), 0.01, sphere_subdivisions="abc"))
+
+
+@case("api", "expanded_mesh: a thickness of 1e300")
+def _():
+    return api_error(lambda: mjcplan.expanded_mesh(shared_scene(SCENE), 1e300))
+
+
+@case("api", "check_scene: settle_time inf")
+def _():
+    return api_error(lambda: mjcplan.check_scene(shared_scene(SCENE), settle_time=float("inf")), "settle_time")
+
+
+@case("api", "plan: grasps 'abc'")
+def _():
+    return api_error(lambda: mjcplan.plan(shared_scene(SCENE), grasps="abc", optimise_motion=False), "grasps")
+
+
+@case("api", "plan: progress 5")
+def _():
+    return api_error(lambda: mjcplan.plan(shared_scene(SCENE), progress=5, optimise_motion=False), "progress")
+
+
+@case("api", "plan: sampler ['project']")
+def _():
+    return api_error(lambda: mjcplan.plan(shared_scene(SCENE), sampler=["project"], optimise_motion=False), "sampler")
+
+
+@case("api", "plan: optimise_motion an array")
+def _():
+    return api_error(lambda: mjcplan.plan(shared_scene(SCENE), optimise_motion=np.ones(3)), "optimise_motion")
+
+
+@case("api", "plan: a complex pose array as the thickness (one line)")
+def _():
+    return api_error(lambda: mjcplan.plan(shared_scene(SCENE), thickness=_pose().astype(complex), optimise_motion=False))
+
+
+@case("api", "min_hand_force: solver an array")
+def _():
+    scene, contacts = _contacts()
+    return api_error(lambda: mjcplan.min_hand_force(scene, scene.start_pose, contacts, scene.start_pose[:3],
+                                                    solver=np.zeros(3)), "solver")
+
+
+@case("api", "dynamic_thickness: base_x 'abc'")
+def _():
+    return api_error(lambda: mjcplan.dynamic_thickness(shared_scene(SCENE), [0.3, 0.5, 1.0], base_x="abc"), "base_x")
+
+
+@case("api", "RRTSettings: extend ['full']")
+def _():
+    return api_error(lambda: mjcplan.RRTSettings(extend=["full"], bidirectional=False), "extend")
+
+
+@case("api", "load_scene: a path with a NUL byte")
+def _():
+    return api_error(lambda: mjcplan.load_scene("tatami\0flip.xml"))
+
+
 @case("api", "RRTSettings: a NaN translation step")
 def _():
     return api_error(lambda: mjcplan.RRTSettings(max_translation_step=float("nan")), "max_translation_step")
@@ -2652,6 +2764,27 @@ def _refused_early(run: Run, folder: Path, seconds: float, allowed=()) -> tuple[
 def _():
     folder = workdir()
     return _refused_early(cli("plan", "cabinet_lower_table", "--out", folder / LONG_NAME, "-q"), folder, 2.0)
+
+
+@case("limits", "plan --out a named pipe")
+def _():
+    folder = workdir()
+    os.mkfifo(folder / "p.npz")
+    run = cli("plan", SCENE, "--out", folder / "p.npz", "-q")
+    if not stat.S_ISFIFO(os.lstat(folder / "p.npz").st_mode):
+        return "data lost", f"the pipe was replaced by a file; {run!r}"
+    return _refused_early(run, folder, 2.0, allowed=("p.npz",))
+
+
+@case("limits", "inspect --csv a symbolic link to a named pipe")
+def _():
+    folder = workdir()
+    os.mkfifo(folder / "pipe")
+    (folder / "s.csv").symlink_to(folder / "pipe")
+    run = cli("inspect", log_file(), "--csv", folder / "s.csv")
+    if not (folder / "s.csv").is_symlink():
+        return "data lost", f"the link (as /dev/stdout is one) was replaced by a file; {run!r}"
+    return _refused_early(run, folder, 1.0, allowed=("pipe", "s.csv"))
 
 
 @case("limits", "plan --out a name over 255 bytes")
