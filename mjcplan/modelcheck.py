@@ -3,7 +3,9 @@ cannot be what its author meant, the loader refuses it with one :class:`~mjcplan
 
 - **Angles are radians.** MuJoCo compiles the whole model with the last ``<compiler angle>`` it reads. The
   robot file sets radians; a scene that sets degrees anywhere either has its own angles read as radians
-  (``euler="0 0 30"`` becomes 30 rad) or, set after the robot's include, the robot's read as degrees.
+  (``euler="0 0 30"`` becomes 30 rad) or, set after the robot's include, the robot's read as degrees. An
+  angle of more than a full turn (an ``euler`` or ``axisangle`` as written, a hinge's range) cannot be
+  meant as radians either.
 - **One free body.** The planner moves body ``object`` and nothing else; the crust and the force QP take
   every other geom outside the robot as fixed environment. A body outside the robot that has a joint, or is
   a mocap body, would move or be moved, and its own contacts would be counted as the object's.
@@ -56,13 +58,47 @@ def check_angles(spec: mujoco.MjSpec | None, path: Path) -> None:
                      "remove it and write every angle (euler, axisangle, joint ranges) in radians")
 
 
+FULL_TURN = 2 * np.pi + 1e-3  # rad: no orientation needs more; 30 (meant as degrees) is 4.8 turns
+
+
+def check_angle_values(spec: mujoco.MjSpec | None, model: mujoco.MjModel, path: Path) -> None:
+    """Refuse an angle that cannot be meant as radians (more than a full turn): an ``euler`` or ``axisangle``
+    of a body, geom, site, frame or camera as written (the parsed spec), a hinge's range as compiled."""
+    kinds = {"bodies": "body", "geoms": "geom", "sites": "site", "frames": "frame", "cameras": "camera"}
+    for kind, label in kinds.items() if spec is not None else ():
+        for element in getattr(spec, kind):
+            alt = element.alt
+            if alt.type == mujoco.mjtOrientation.mjORIENTATION_EULER:
+                written, angles, attribute = alt.euler, np.asarray(alt.euler), "euler"
+            elif alt.type == mujoco.mjtOrientation.mjORIENTATION_AXISANGLE:
+                written, angles, attribute = alt.axisangle, np.asarray(alt.axisangle)[3:], "axisangle"
+            else:
+                continue
+            largest = float(np.max(np.abs(angles)))
+            if largest > FULL_TURN:
+                what = f"{label} '{element.name}'" if element.name else f"an unnamed {label}"
+                raise SceneError(f"{path.name}: angles must be radians: {what} has {attribute} "
+                                 f"\"{' '.join(f'{v:g}' for v in written)}\", more than a full turn: write it in "
+                                 f"radians ({largest:g} degrees = {np.radians(largest):.4g} rad)")
+    for joint in range(model.njnt):
+        hinge = model.jnt_type[joint] == mujoco.mjtJoint.mjJNT_HINGE and model.jnt_limited[joint]
+        if hinge and np.any(np.abs(model.jnt_range[joint]) > FULL_TURN):
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+            raise SceneError(f"{path.name}: angles must be radians: hinge '{name}' has the range "
+                             f"{' '.join(f'{v:g}' for v in model.jnt_range[joint])}, more than a full turn")
+
+
 def _body_name(model: mujoco.MjModel, body: int) -> str:
     return mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body) or f"#{body} (unnamed)"
 
 
 def check_one_free_body(model: mujoco.MjModel, path: Path) -> None:
     """Refuse a body outside the robot, other than ``object``, that can move: it has a joint or is mocap."""
-    fixed = set(robot_bodies(model)) | {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)}
+    obj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
+    fixed = set(robot_bodies(model)) | {obj}
+    if obj >= 0 and model.body_gravcomp[obj] != 0:
+        raise SceneError(f"{path.name}: body 'object' has gravcomp=\"{model.body_gravcomp[obj]:g}\": the planner's "
+                         "statics weigh the object in full, as the replay must: remove gravcomp")
     for joint in range(model.njnt):
         body = int(model.jnt_bodyid[joint])
         if body not in fixed:

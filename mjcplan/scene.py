@@ -56,6 +56,7 @@ from mjcplan.bodies import (
 from mjcplan.errors import ParameterError, SceneError, short
 from mjcplan.keyframes import check_keyframes, log_warnings, warn_goal_robot, written_spec
 from mjcplan.modelcheck import (
+    check_angle_values,
     check_angles,
     check_finite,
     check_object_scale,
@@ -339,6 +340,7 @@ def load_scene(path) -> Scene:
     model, warnings = _compile(path)
     spec = written_spec(path)
     check_angles(spec, path)  # first: degrees read as radians break the checks below in misleading ways
+    check_angle_values(spec, model, path)
     obj = _object(model, path)
     robot = _robot(model, path)
     if robot.body_ids & {obj.body_id}:

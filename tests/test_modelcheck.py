@@ -10,6 +10,7 @@ import mjcplan
 from mjcplan.bodies import mujoco_warnings
 from mjcplan.keyframes import written_spec
 from mjcplan.modelcheck import (
+    check_angle_values,
     check_angles,
     check_finite,
     check_object_scale,
@@ -109,3 +110,24 @@ def test_robot_numbers_must_be_positive(tmp_path):
     for name, value in (("payload", 0.0), ("tcp_reach", -1.0), ("compliance_range_x", -0.01), ("payload", float("nan"))):
         with pytest.raises(mjcplan.SceneError, match=f"'{name}'"):
             check_robot_numbers({**good, name: value}, tmp_path / "s.xml")
+
+
+@pytest.mark.parametrize("body, match", [
+    ('<body name="post" pos="1 1 0" euler="0 0 30"><geom type="box" size="0.1 0.1 0.1"/></body>', "body 'post' has euler \"0 0 30\""),
+    ('<geom name="g" type="box" size="0.1 0.1 0.1" pos="1 1 0" axisangle="0 0 1 -90"/>', "geom 'g' has axisangle"),
+    ('<frame euler="7 0 0"><geom type="box" size="0.1 0.1 0.1" pos="1 1 0"/></frame>', "an unnamed frame"),
+])
+def test_an_angle_of_more_than_a_full_turn_is_refused(tmp_path, body, match):
+    path = write_scene(tmp_path, GOOD_OBJECT + body, keys=False)
+    with pytest.raises(mjcplan.SceneError, match=f"angles must be radians: {match}"):
+        check_angle_values(written_spec(path), _model(path), path)
+    fine = write_scene(tmp_path, GOOD_OBJECT + body.replace("30", "0.5").replace("-90", "-1.5").replace("7 0", "6.28 0"),
+                       keys=False, name="fine.xml")
+    check_angle_values(written_spec(fine), _model(fine), fine)
+
+
+def test_an_object_compensated_for_gravity_is_refused(tmp_path):
+    model = _model(write_scene(tmp_path, GOOD_OBJECT.replace('<body name="object"', '<body name="object" gravcomp="1"'),
+                               keys=False))
+    with pytest.raises(mjcplan.SceneError, match="gravcomp"):
+        check_one_free_body(model, tmp_path / "bad.xml")

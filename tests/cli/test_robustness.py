@@ -2048,12 +2048,25 @@ def _():
     return api_error(lambda: mjcplan.load_scene(path), expect_in_message="angles must be radians")
 
 
-@case("scene", "<compiler angle='radian'> in the scene too")
+@case("scene", "euler='0 0 30' under radians (degrees meant)")
 def _():
     path = _scene_with(workdir(), "radian", extra=POST, compiler_first='<compiler angle="radian"/>')
-    return _loads(path, lambda s: (np.allclose(s.model.body("post").quat, [np.cos(15), 0, 0, np.sin(15)]) or
-                                   np.allclose(s.model.body("post").quat, [-np.cos(15), 0, 0, -np.sin(15)]),
-                                   f"euler 0 0 30 read as {s.model.body('post').quat.round(3)} (30 rad)"))
+    return api_error(lambda: mjcplan.load_scene(path), expect_in_message="angles must be radians")
+
+
+@case("scene", "axisangle with 90 under radians (degrees meant)")
+def _():
+    post = '<body name="post" pos="1 1 0.3" axisangle="0 0 1 90"><geom type="box" size="0.05 0.05 0.3"/></body>'
+    return api_error(lambda: mjcplan.load_scene(_scene_with(workdir(), "axis", extra=post)), "angles must be radians")
+
+
+@case("scene", "euler='0 0 0.5236' in radians loads as 30 degrees")
+def _():
+    post = POST.replace('euler="0 0 30"', 'euler="0 0 0.5236"')
+    path = _scene_with(workdir(), "radian", extra=post, compiler_first='<compiler angle="radian"/>')
+    half = 0.5236 / 2
+    return _loads(path, lambda s: (np.allclose(s.model.body("post").quat, [np.cos(half), 0, 0, np.sin(half)]),
+                                   f"read as {s.model.body('post').quat.round(4)}"))
 
 
 @case("scene", "a goal quaternion of zeros")
@@ -2184,6 +2197,15 @@ def _():
     folder = workdir()
     _scene_with(folder, "nan", compiler_after='<option timestep="nan"/>')
     return one_line_error(subprocess_cli("plan", "nan.xml", "--out", "p.npz", "-q", cwd=folder), folder, allowed=("nan.xml",))
+
+
+@case("scene", "an object that MuJoCo compensates for gravity")
+def _():
+    folder = workdir()
+    part = folder / "cabinet.xml"
+    part.write_text((MJCF / "common" / "cabinet.xml").read_text().replace('<body name="object">', '<body name="object" gravcomp="1">'))
+    path = write_scene(folder, "s", obj=CABINET.replace(f"{MJCF}/common/cabinet.xml", str(part)))
+    return api_error(lambda: mjcplan.load_scene(path), expect_in_message="gravcomp")
 
 
 @case("scene", "a robot with a payload of zero")
