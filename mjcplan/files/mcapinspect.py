@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjcplan.atomic import atomic_write
+from mjcplan.atomic import atomic_write, refuse_inputs
 from mjcplan.bodies import ARM_JOINTS
 from mjcplan.errors import MjcplanError
 from mjcplan.files.logfile import read_log
@@ -154,6 +154,7 @@ def plot(paths, out) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    refuse_inputs([(out, "the plot")], list(paths))
     groups = ((0, 1), (2, 3, 4), (5, 6))
     fig, axes = plt.subplots(4, len(paths), figsize=(5.5 * len(paths), 9), squeeze=False, sharex="col")
     for col, path in enumerate(paths):
@@ -186,6 +187,7 @@ def plot(paths, out) -> Path:
 
 
 def export_csv(path, out) -> Path:
+    refuse_inputs([(out, "the CSV")], [path])
     t, torques, limits, hand, predicted, payload, error, phases = _series(path)
     out = Path(out)
     with atomic_write(out) as tmp, open(tmp, "w", newline="") as f:

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjcplan.atomic import atomic_write
+from mjcplan.atomic import atomic_write, refuse_inputs
 from mjcplan.errors import PlanFileError
 from mjcplan.grasping.grasps import Grasp
 from mjcplan.planning.plan import GraspAttempt, ManipulationPlan
@@ -66,6 +66,9 @@ def save_plan(plan: ManipulationPlan, scene, path) -> Path:
     path = Path(path)
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
+    from mjcplan.scenefiles import scene_files
+
+    refuse_inputs([(path, "plan file")], scene_files(scene.path))  # never over the scene or a file it includes
     arrays = {f"plan_{k}": np.asarray(getattr(plan, k)) for k in _array_fields(ManipulationPlan)}
     header = {"format": FORMAT, "version": VERSION, "scene_path": str(Path(scene.path).resolve()),
               "scene_fingerprint": scene.fingerprint, "scene_name": plan.scene_name, "success": plan.success,

@@ -91,3 +91,14 @@ def test_a_log_that_is_not_ours_or_has_no_samples_is_one_line(tmp_path):
     with pytest.raises(MjcplanError, match="has no /joint_torques, /hand_wrench, /object_pose samples"):
         summarise(tmp_path / "empty.mcap")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["empty.mcap", "other.mcap", "shape.mcap"]
+
+
+def test_the_plot_and_the_csv_never_replace_their_log(tmp_path):
+    from mjcplan.errors import ParameterError
+
+    log = write_log(tmp_path / "x.mcap", torque_scale=1.0)
+    before = log.read_bytes()
+    for write in (lambda: export_csv(log, log), lambda: plot([log], log)):
+        with pytest.raises(ParameterError, match="is the input"):
+            write()
+    assert log.read_bytes() == before

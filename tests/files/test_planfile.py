@@ -119,3 +119,17 @@ def test_another_scene_is_refused(scene, tmp_path):
     with pytest.raises(PlanFileError, match="planned in another scene"):
         check_scene(plan, other)
     check_scene(plan, scene)  # its own scene passes
+
+
+def test_a_plan_is_never_saved_over_its_scene(scene, tmp_path):
+    import shutil
+
+    from mjcplan.errors import ParameterError
+
+    copy = tmp_path / "s.xml"
+    shutil.copyfile(scene.path, copy)
+    copy.write_text(copy.read_text().replace('file="../', f'file="{scene.path.parent.parent}/'))
+    plan = ManipulationPlan(False, "nothing", scene.name, "0.015", "uniform", 0)
+    with pytest.raises(ParameterError, match="plan file '.*s.xml' is the input"):
+        save_plan(plan, copy, copy)
+    assert "<mujoco" in copy.read_text()
