@@ -35,10 +35,11 @@ import trimesh
 
 from mjcplan.bodies import body_geoms, environment_geoms, geom_mesh, robot_root, without_textures
 from mjcplan.contact.contacts import ContactSet
-from mjcplan.errors import ParameterError
+from mjcplan.errors import ParameterError, SceneError, check_int, short
+from mjcplan.modelcheck import matching_geoms
 from mjcplan.outcomes import CrustStatus
 from mjcplan.poses import UNIT_QUAT_TOLERANCE, as_pose, rotation
-from mjcplan.scene import Scene
+from mjcplan.scene import Scene, require_scene
 
 FREE, CONTACT, COLLISION = CrustStatus.FREE, CrustStatus.CONTACT, CrustStatus.COLLISION
 # Penetration shallower than this still counts as touching: poses resting exactly on a surface (the
@@ -68,9 +69,9 @@ def check_thickness(thickness) -> float:
     try:
         value = float(thickness)
     except (TypeError, ValueError):
-        raise ParameterError(f"crust thickness must be a finite number >= 0 m, got {thickness!r}") from None
+        raise ParameterError(f"crust thickness must be a finite number >= 0 m, got {short(thickness)}") from None
     if not math.isfinite(value) or value < 0:
-        raise ParameterError(f"crust thickness must be a finite number >= 0 m, got {thickness!r}")
+        raise ParameterError(f"crust thickness must be a finite number >= 0 m, got {short(thickness)}")
     return value
 
 
@@ -121,11 +122,10 @@ class CrustModel:
         # Map planning-model geom ids back to the scene's (names are unique; unnamed geoms keep order).
         scene_env = list(scene.environment_geom_ids)
         planning_env = environment_geoms(self.model)  # no robot here: every geom but the object's
+        if not matching_geoms(self.model, planning_env, scene.model, scene_env):  # by id: named or not
+            raise SceneError(f"{scene.path}: its environment differs from the scene loaded: load the scene again")
         self.env_geom_to_scene = np.full(self.model.ngeom, -1, dtype=int)
         self.env_geom_to_scene[planning_env] = scene_env
-        for g in range(self.model.ngeom):
-            if self.env_geom_to_scene[g] >= 0:
-                assert self.model.geom(g).name == scene.geom_name(self.env_geom_to_scene[g])
         self.is_object_geom = np.zeros(self.model.ngeom, dtype=bool)
         self.is_object_geom[self.object_geoms] = True
         self.model.geom_gap[:] = 0.0
@@ -268,13 +268,17 @@ def crust_model(scene: Scene) -> CrustModel:
 
 def classify(scene: Scene, pose, thickness: float = 0.01) -> CrustState:
     """Classify an object pose as free, contact or collision for a crust ``thickness`` (m)."""
-    return crust_model(scene).classify(pose, thickness)
+    return crust_model(require_scene(scene, "classify()")).classify(pose, thickness)
 
 
 def expanded_mesh(scene: Scene, thickness: float, pose=None, sphere_subdivisions: int = 1) -> trimesh.Trimesh:
     """M_e as a mesh: each (convex) object geom grown by ``thickness`` (Minkowski sum with an
     icosphere), in the object frame, or in the world frame when ``pose`` is given. ``.export("me.stl")``."""
+    require_scene(scene, "expanded_mesh()")
     thickness = check_thickness(thickness)
+    if thickness > COMPILED_MARGIN or not 0 <= check_int(sphere_subdivisions, "sphere_subdivisions", 0) <= 5:
+        raise ParameterError(f"expanded_mesh takes a thickness up to {COMPILED_MARGIN} m and 0-5 sphere subdivisions "
+                             f"(each quadruples the faces), got {thickness} m and {sphere_subdivisions}")
     sphere = trimesh.creation.icosphere(subdivisions=sphere_subdivisions, radius=max(thickness, 1e-9)).vertices
     parts = []
     for geom in scene.object.geom_ids:

@@ -10,9 +10,8 @@ sampler and a validity checker).
   ``validity``: ``poses`` (with their ``infos``) in the order the path will execute them, the edge's
   start included. A tree grown from the goal executes its edges backwards, so they are passed reversed
   (a check of consecutive pairs, such as kinetic friction against the motion, needs the direction);
-- poses are compared, steered and joined by edges in the object-pose space
-  (:class:`~mjcplan.planning.space.PoseSpace`, built from these settings): an edge is valid when every pose on
-  it is;
+- poses are compared, steered and joined by edges in the object-pose space (:class:`~mjcplan.planning.space.PoseSpace`,
+  built from these settings): an edge is valid when every pose on it is;
 - by default two trees grow, from the start and from the goal (RRT-Connect, Kuffner and LaValle 2000):
   one steps towards a sample, the other greedily (``connect`` steps at most) towards the new node, and
   they swap; with ``bidirectional=False`` a single tree grows from the start and, with probability
@@ -94,8 +93,21 @@ class RRTSettings:
     try_direct: bool = False
 
     def __post_init__(self):
-        if self.extend not in ("step", "full"):
-            raise ParameterError(f"RRTSettings.extend must be 'step' or 'full', got {self.extend!r}")
+        from mjcplan.errors import check_int, check_number, short
+
+        check_number(self.goal_bias, "RRTSettings.goal_bias", 0.0)
+        if self.goal_bias > 1.0:
+            raise ParameterError(f"RRTSettings.goal_bias is a probability in [0, 1], got {self.goal_bias!r}")
+        check_int(self.connect, "RRTSettings.connect", minimum=1)
+        for name in ("max_translation_step", "max_rotation_step", "edge_translation_resolution", "edge_rotation_resolution"):
+            check_number(getattr(self, name), f"RRTSettings.{name}", 0.0, inclusive=False)
+        for name in ("goal_translation_tolerance", "goal_rotation_tolerance", "rotation_weight"):
+            check_number(getattr(self, name), f"RRTSettings.{name}", 0.0)
+        if self.smoothing_patience is not None:
+            check_int(self.smoothing_patience, "RRTSettings.smoothing_patience", minimum=0)
+        for name, choices in (("steer", ("screw", "linear")), ("extend", ("step", "full"))):
+            if not isinstance(getattr(self, name), str) or getattr(self, name) not in choices:
+                raise ParameterError(f"RRTSettings.{name} must be {' or '.join(map(repr, choices))}, got {short(getattr(self, name))}")
         if self.extend == "full" and self.bidirectional:
             raise ParameterError("RRTSettings.extend='full' grows a single tree: set bidirectional=False")
 
