@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 import mjcplan
-from mjcplan.envs.montecarlo import trial_failures, verify, wilson_interval
+from mjcplan.envs.montecarlo import trial_failures, verify
 from mjcplan.envs.replaying import replay
 from mjcplan.envs.uncertainty import SCALE_FACTORS, Perturbation, Uncertainty
 from mjcplan.tasks import builtin_scenes
@@ -97,7 +97,8 @@ def markdown(summaries: list[dict], trials: int, seconds: float) -> str:
             total[label][1] += s[label]["trials"]
         seconds_task = sum(s[label]["time"] for label, _ in EXECUTIONS)
         lines.append(f"| {s['task']} | {_cell(s['as made'])} | {_cell(s['re-targeted'])} | {seconds_task:.0f} |")
-    lines.append("| **all** | " + " | ".join(f"**{k}/{n} ({100 * k / max(n, 1):.0f} %)** | " for k, n in total.values()) + " |")
+    cells = [f"**{k}/{n} ({100 * k / max(n, 1):.0f} %)** | " for k, n in total.values()]
+    lines.append("| **all** | " + " | ".join(cells) + " |")
     extremes_rows = [s for s in summaries if s.get("extremes")]
     if extremes_rows:
         labels = [label for label, _ in extremes_rows[0]["extremes"]]

@@ -8,8 +8,14 @@ import math
 from dataclasses import fields
 from pathlib import Path
 
-from mjcplan.atomic import check_output
-from mjcplan.cli.arguments import check_grip_force, parent_folder, plan_and_scene, writable_dir
+from mjcplan.cli.arguments import (
+    check_grip_force,
+    check_outputs,
+    parent_folder,
+    plan_and_scene,
+    scene_inputs,
+    writable_dir,
+)
 from mjcplan.cli.progress import progress_bar
 from mjcplan.errors import MjcplanError, ParameterError
 
@@ -64,20 +70,24 @@ def uncertainty_from(items):
 
 
 def _source(args):
-    """(plan, scene, plan file or None): a plan file as saved, or the scene planned now."""
+    """(plan or None, scene, plan file or None): a plan file as saved, or the scene (planned after the outputs
+    are checked)."""
     from mjcplan.scene import load_scene
 
     path = Path(args.source)
     if path.suffix == ".npz":
         plan, scene = plan_and_scene(path)
         return plan, scene, path
+    return None, load_scene(args.source), None
+
+
+def _plan(scene, seed: int):
     from mjcplan.planning.pipeline import plan as make_plan
 
-    scene = load_scene(args.source)
-    result = make_plan(scene, seed=args.plan_seed)
+    result = make_plan(scene, seed=seed)
     if not result.success:
-        raise MjcplanError(f"{scene.name}: no plan to verify (seed {args.plan_seed}): {result.reason}")
-    return result, scene, None
+        raise MjcplanError(f"{scene.name}: no plan to verify (seed {seed}): {result.reason}")
+    return result
 
 
 def _check(args) -> None:
@@ -105,12 +115,15 @@ def cmd_verify(args) -> int:
     folder = Path(args.out or f"logs/verify_{scene.name}")
     if folder.exists() and not folder.is_dir():
         raise ParameterError(f"--out '{folder}' is a file: give a folder for the trials and the picture")
-    jsonl, picture = check_output(folder / "trials.jsonl", "trials file"), check_output(folder / "factors.png", "picture")
+    outputs = [(folder / "trials.jsonl", "trials file"), (folder / "factors.png", "picture")]
+    outputs += [(folder / "plan.npz", "plan file")] if plan_path is None else []
+    inputs = scene_inputs(scene) + ([plan_path] if plan_path is not None else [])
+    jsonl, picture, *planned = check_outputs(outputs, inputs)
     writable_dir(folder)
     if plan_path is None:
         from mjcplan.files.planfile import save_plan
 
-        plan_path = check_output(folder / "plan.npz", "plan file")
+        plan, plan_path = _plan(scene, args.plan_seed), planned[0]
         save_plan(plan, scene, plan_path)
     bar = progress_bar(args.trials, f"verify {scene.name}", not args.json)
 
