@@ -162,3 +162,21 @@ def test_the_readmes_imports_import():
         imported = importlib.import_module(module)
         for name in (n.strip() for n in names.split(",")):
             assert hasattr(imported, name), f"README: {module} has no {name}"
+
+
+def test_every_public_name_is_its_modules_object_and_loads_on_first_use():
+    """``mjcplan/__init__.py`` imports its names on first use (module ``__getattr__``): each is the very
+    object its module defines, ``dir()`` lists them, a submodule is found as ``import`` would, and a
+    name that is not there is an AttributeError."""
+    import importlib
+
+    for name in mjcplan.__all__:
+        module = importlib.import_module(mjcplan._SOURCES[name])
+        assert getattr(mjcplan, name) is (module if name == "envs" else getattr(module, name)), name
+    assert set(mjcplan.__all__) <= set(dir(mjcplan))
+    assert mjcplan.tasks is tasks
+    with pytest.raises(AttributeError, match="has no attribute 'no_such_name'"):
+        mjcplan.no_such_name  # noqa: B018
+    from mjcplan import plan, replay
+
+    assert plan is mjcplan.plan and replay is mjcplan.replay

@@ -3,9 +3,8 @@ grip force, the body to remove, output folders. A bad argument is one :class:`~m
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
-
-import numpy as np
 
 from mjcplan.atomic import probe_writable
 from mjcplan.errors import MjcplanError, ParameterError
@@ -16,7 +15,7 @@ def thickness_argument(args):
     if args.thickness_cm is not None:
         from mjcplan.contact.crust import COMPILED_MARGIN
 
-        if not (np.isfinite(args.thickness_cm) and 0 < args.thickness_cm <= 100 * COMPILED_MARGIN):
+        if not (math.isfinite(args.thickness_cm) and 0 < args.thickness_cm <= 100 * COMPILED_MARGIN):
             raise ParameterError(f"--thickness-cm must be in (0, {100 * COMPILED_MARGIN:g}] cm, got {args.thickness_cm:g}")
         return args.thickness_cm / 100.0
     if args.thickness == "dynamic":
@@ -33,7 +32,7 @@ def check_planning_args(args) -> None:
         raise ParameterError(f"--seed must be an integer >= 0, got {args.seed}")
     if args.max_iterations < 1:
         raise ParameterError(f"--max-iterations must be >= 1, got {args.max_iterations}")
-    if not (np.isfinite(args.max_time) and args.max_time > 0):
+    if not (math.isfinite(args.max_time) and args.max_time > 0):
         raise ParameterError(f"--max-time must be a finite number of seconds > 0, got {args.max_time}")
     from mjcplan.planning.request import check_thickness_mode
 

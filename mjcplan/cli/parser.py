@@ -31,6 +31,17 @@ def _version() -> str:
         return __version__
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: the installed version, looked up only when asked (importlib.metadata costs 20-30 ms)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help="show the version and exit"):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"mjcplan {_version()}")
+        parser.exit()
+
+
 def _verbosity(parser, top=False):
     """-v/-q before or after the subcommand; a subcommand's default never hides the top level's."""
     default = 0 if top else argparse.SUPPRESS
@@ -45,7 +56,7 @@ SCENE_HELP = "a built-in task (see 'mjcplan scenes') or an MJCF scene file"
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="mjcplan", description="Plan and physically verify contact-rich manipulation of heavy objects.")
-    parser.add_argument("--version", action="version", version=f"mjcplan {_version()}")
+    parser.add_argument("--version", action=_VersionAction)
     _verbosity(parser, top=True)
     common = argparse.ArgumentParser(add_help=False)
     _verbosity(common)

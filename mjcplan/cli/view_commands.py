@@ -8,8 +8,6 @@ import os
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from mjcplan.atomic import check_output
 from mjcplan.cli.arguments import parent_folder, plan_and_scene, saved_scene, writable_dir
 from mjcplan.cli.plan_commands import ROOT
@@ -42,6 +40,8 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_render(args) -> int:
+    import numpy as np
+
     from mjcplan.files.render import filmstrip, render_qpos, save_png
 
     source = Path(args.source)
