@@ -130,6 +130,14 @@ class CrustModel:
         self.is_object_geom[self.object_geoms] = True
         self.model.geom_gap[:] = 0.0
         self._thickness = None
+        # Per geom pair (geom1, geom2) of a MuJoCo contact: the sign that turns its normal (from geom1 to
+        # geom2) into ours (from the environment into the object), and the environment geom's scene id.
+        ngeom = self.model.ngeom
+        object_first = np.repeat(self.is_object_geom[:, None], ngeom, axis=1)
+        self._pair_sign = np.where(object_first, -1.0, 1.0).ravel()
+        self._pair_env = np.where(object_first, self.env_geom_to_scene[None, :], self.env_geom_to_scene[:, None]).ravel()
+        self._ngeom = ngeom
+        self._object_qpos = self.data.qpos[self.qpos_adr : self.qpos_adr + 7]  # a view: MjData never moves its buffers
 
     def classify(self, pose, thickness: float) -> CrustState:
         """Checked entry point: validates the pose and the thickness."""
@@ -142,27 +150,26 @@ class CrustModel:
         return self.classify_unchecked(_checked_pose(pose), thickness)
 
     def classify_unchecked(self, pose: np.ndarray, thickness: float) -> CrustState:
-        """Hot path for the planner: ``pose`` and ``thickness`` are trusted."""
+        """Hot path for the planner: ``pose`` and ``thickness`` are trusted. MuJoCo finds the contacts (a few
+        µs); turning them into ours is a handful of whole-array operations, each about 1 µs of numpy's
+        per-call cost whatever the number of contacts, so there are as few as the arithmetic allows."""
         model, data = self.model, self.data
         if thickness != self._thickness:
             model.geom_margin[self.object_geoms] = thickness
             self._thickness = thickness
-        data.qpos[self.qpos_adr : self.qpos_adr + 7] = pose
+        self._object_qpos[:] = pose
         mujoco.mj_kinematics(model, data)
         mujoco.mj_collision(model, data)
-        n = data.ncon
-        if n == 0:
+        if data.ncon == 0:
             return CrustState(FREE, ContactSet.empty(), thickness, np.inf)
         con = data.contact
-        dist = con.dist[:n].copy()
-        geom1 = con.geom1[:n]
-        normal = con.frame[:n, :3].copy()  # from geom1 to geom2
-        object_first = self.is_object_geom[geom1]
-        normal[object_first] *= -1.0  # now from the environment into the object
-        env = np.where(object_first, con.geom2[:n], geom1)
+        dist = con.dist.copy()
+        pair = con.geom1 * self._ngeom + con.geom2
+        normal = con.frame[:, :3] * self._pair_sign.take(pair)[:, None]  # now from the environment into the object
         # MuJoCo's contact point is midway between the surfaces; move it onto the environment's surface.
-        points = con.pos[:n] - normal * (0.5 * dist[:, None])
-        contacts = ContactSet(points, normal, dist, self.env_geom_to_scene[env])
+        points = normal * (0.5 * dist)[:, None]
+        np.subtract(con.pos, points, out=points)
+        contacts = ContactSet(points, normal, dist, self._pair_env.take(pair))
         min_distance = float(dist.min())
         return CrustState(_status(min_distance, thickness), contacts, thickness, min_distance)
 

@@ -134,6 +134,12 @@ class GraspWrenchModel:
         return out
 
     @functools.cached_property
+    def torque_force_map(self) -> np.ndarray:
+        """(3, 48): the torque rows of :attr:`wrench_map`, then its force rows, side by side, so that one
+        product ``R @ torque_force_map`` rotates both into the world frame (the force QP's hot path)."""
+        return np.hstack([self.wrench_map[3:], self.wrench_map[:3]])
+
+    @functools.cached_property
     def facet_rows(self) -> np.ndarray:
         """(8k, 24): ``rows @ pad ≤ 0`` is every corner's friction pyramid."""
         k = self.facets

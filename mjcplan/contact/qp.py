@@ -63,13 +63,23 @@ def _daqp_bounds(nvar: int, nlam: int, neq: int, nineq: int):
     return upper, lower, sense
 
 
+@functools.lru_cache(maxsize=256)
+def _daqp_limits(nvar: int, nlam: int, nineq: int, b: bytes):
+    """:func:`_daqp_bounds` with the equality rows' values ``b`` (float64 bytes) filled in: the right-hand
+    side is the object's weight and the grip, the same for every check of a plan. Shared, never modified
+    (daqp does not write to its inputs)."""
+    values = np.frombuffer(b)
+    upper, lower, sense = _daqp_bounds(nvar, nlam, len(values), nineq)
+    upper, lower = upper.copy(), lower.copy()
+    upper[nvar : nvar + len(values)] = values
+    lower[nvar : nvar + len(values)] = values
+    return upper, lower, sense
+
+
 def _solve_daqp(P, rows, b, nvar, nlam, **settings):
     """daqp called directly (qpsolvers' wrapper rebuilds these arrays on every call: about 30 µs).
     Returns the solution or None, and daqp's exit flag (1 optimal, −1 infeasible, −2 cycling, ...)."""
-    upper, lower, sense = _daqp_bounds(nvar, nlam, len(b), len(rows) - len(b))
-    upper, lower = upper.copy(), lower.copy()
-    upper[nvar : nvar + len(b)] = b
-    lower[nvar : nvar + len(b)] = b
+    upper, lower, sense = _daqp_limits(nvar, nlam, len(rows) - len(b), np.asarray(b, dtype=float).tobytes())
     x, _, exitflag, _ = daqp.solve(P, qp_linear_and_bounds(nvar, nlam)[0], rows, upper, lower, sense, **settings)
     return (x if exitflag > 0 else None), exitflag
 

@@ -54,7 +54,8 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+import threading
+from dataclasses import dataclass, field
 
 import numpy as np
 import qpsolvers
@@ -80,25 +81,59 @@ class HandForceResult:
     """Outcome of the force QP. ``hand_force`` is the force the hand applies to the object (N), at the
     TCP; ``hand_torque`` its moment about the TCP (N m), both in the world frame; ``grasp_wrench`` the
     same (force, torque) in the TCP frame (for a point force without ``tcp_rotation``, the world frame).
-    ``pad_normal_forces`` are the left and right pad's normal forces (N), ``corner_forces`` the pads' 8
-    corner forces (TCP frame, left pad first; see :attr:`GraspWrenchModel.corners`); NaN for a point force."""
+    ``support_forces`` (n, 3) are the environment's forces on the object; ``pad_normal_forces`` the left
+    and right pad's normal forces (N), ``corner_forces`` the pads' 8 corner forces (TCP frame, left pad
+    first; see :attr:`GraspWrenchModel.corners`); NaN for a point force. These three are computed from
+    the QP's solution when first read: the planner, which checks thousands of poses, reads none of them."""
 
     feasible: bool
     hand_force: np.ndarray  # (3,)
-    support_forces: np.ndarray  # (n, 3), environment on object
     hand_torque: np.ndarray  # (3,), zero for a point force
     force_residual: float  # N
     moment_residual: float  # N m
     reason: str  # "" when feasible
     solver: str
     grasp_wrench: np.ndarray  # (6,)
-    pad_normal_forces: np.ndarray  # (2,)
-    corner_forces: np.ndarray  # (8, 3), NaN for a point force
     limit: str = ""  # what made it infeasible: LIMIT_PAYLOAD, LIMIT_GRASP or LIMIT_EQUILIBRIUM; "" when feasible
+    # What the three lazy fields are computed from: (n,) when the QP found nothing, else (n, x, edges, grasp).
+    solution: tuple = field(default=(0,), repr=False)
 
     @property
     def hand_force_norm(self) -> float:
         return float(np.linalg.norm(self.hand_force))
+
+    @functools.cached_property
+    def support_forces(self) -> np.ndarray:
+        """(n, 3), environment on object."""
+        if len(self.solution) == 1:
+            return np.full((self.solution[0], 3), np.nan)
+        n, x, edges, _ = self.solution
+        if not n:
+            return np.zeros((0, 3))
+        facets = edges.shape[1]
+        lam = np.clip(x[3 : 3 + n * facets], 0.0, None).reshape(n, facets)
+        return np.matmul(lam[:, None, :], edges)[:, 0, :]
+
+    @functools.cached_property
+    def pad_normal_forces(self) -> np.ndarray:
+        """(2,) N, left pad then right."""
+        pad = self._pad()
+        if pad is None:
+            return np.full(2, np.nan)
+        normal = pad[::PAD_VARIABLES]
+        return np.array([normal[:4].sum(), normal[4:].sum()])
+
+    @functools.cached_property
+    def corner_forces(self) -> np.ndarray:
+        """(8, 3), TCP frame."""
+        pad = self._pad()
+        return np.full((8, 3), np.nan) if pad is None else self.solution[3].corner_forces(pad)
+
+    def _pad(self):
+        if len(self.solution) == 1 or self.solution[3] is None:
+            return None
+        n, x, edges, _ = self.solution
+        return x[3 + n * (0 if edges is None else edges.shape[1]) :]
 
 
 @functools.lru_cache(maxsize=64)
@@ -108,10 +143,23 @@ def _edge_template(mu: float, facets: int) -> np.ndarray:
     return np.column_stack([mu * np.cos(phi), mu * np.sin(phi), np.ones(facets)])
 
 
+# Up to this many contacts the frames are computed in plain floats, beyond it with whole-array numpy: the
+# same IEEE operations in the same order either way (bit-identical), numpy's ~1 µs a call against Python's
+# ~3 µs a contact.
+SCALAR_FRAMES = 6
+
+
 def _contact_frames(normals: np.ndarray, arms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per contact, the rows (t1, t2, n) of an orthonormal frame (n, 3, 3), and the same rows crossed by
     the lever arm: ``arm × row``. The tangents use the branch-free basis of Duff et al., "Building an
-    Orthonormal Basis, Revisited" (JCGT 2017), on whole columns at once."""
+    Orthonormal Basis, Revisited" (JCGT 2017)."""
+    if len(normals) <= SCALAR_FRAMES:
+        return _contact_frames_scalar(normals.tolist(), arms.tolist())
+    return _contact_frames_numpy(normals, arms)
+
+
+def _contact_frames_numpy(normals: np.ndarray, arms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_contact_frames` on whole columns at once."""
     x, y, z = normals[:, 0], normals[:, 1], normals[:, 2]
     sign = np.where(z >= 0.0, 1.0, -1.0)
     a = -1.0 / (sign + z)
@@ -128,6 +176,22 @@ def _contact_frames(normals: np.ndarray, arms: np.ndarray) -> tuple[np.ndarray, 
     return frames, moments
 
 
+def _contact_frames_scalar(normals: list, arms: list) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_contact_frames` for a few contacts, in Python floats (the same expressions, term by term),
+    both results from one flat list."""
+    frames, moments = [], []
+    for (x, y, z), (rx, ry, rz) in zip(normals, arms):
+        sign = 1.0 if z >= 0.0 else -1.0
+        a = -1.0 / (sign + z)
+        b = x * y * a
+        ax, ay, az, bx, by, bz = 1.0 + sign * x * x * a, sign * b, -sign * x, b, sign + y * y * a, -y
+        frames += (ax, ay, az, bx, by, bz, x, y, z)
+        moments += (ry * az - rz * ay, rz * ax - rx * az, rx * ay - ry * ax, ry * bz - rz * by, rz * bx - rx * bz,
+                    rx * by - ry * bx, ry * z - rz * y, rz * x - rx * z, rx * y - ry * x)
+    both = np.array(frames + moments).reshape(2, len(normals), 3, 3)
+    return both[0], both[1]
+
+
 def _support_columns(contacts: ContactSet, com: np.ndarray, mu: float, facets: int, sliding_directions):
     """The supports' edges (n, k, 3) and their force and moment-about-c columns (3, nk) each."""
     n = len(contacts)
@@ -136,14 +200,22 @@ def _support_columns(contacts: ContactSet, com: np.ndarray, mu: float, facets: i
     frames, frame_moments = _contact_frames(contacts.normals, arms)
     edges = np.matmul(template, frames)  # (n, k, 3)
     if sliding_directions is not None:
-        slipping = np.linalg.norm(sliding_directions, axis=1) > 0
+        slipping = np.add.reduce(sliding_directions * sliding_directions, axis=1) > 0  # norm > 0, as norm computes it
         if np.any(slipping):
             kinetic = contacts.normals[slipping] - mu * sliding_directions[slipping]
             edges[slipping] = kinetic[:, None, :]  # every generator of a sliding contact is the same edge
-        moments = np.cross(np.broadcast_to(arms[:, None, :], edges.shape), edges)
+        moments = _cross(arms[:, None, :], edges)
     else:
         moments = np.matmul(template, frame_moments)
     return edges, edges.reshape(n * facets, 3).T, moments.reshape(n * facets, 3).T
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross(a, b)`` for 3-vectors broadcast against each other, term by term as numpy computes it
+    (a1 b2 − a2 b1, ...) without its general machinery (about 15 µs a call)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def solve_hand_force(
@@ -175,36 +247,42 @@ def solve_hand_force(
     q, lb, ub = qp_linear_and_bounds(nvar, nlam)
     x = solve_qp(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver)
     infeasible = NO_EQUILIBRIUM if grasp is None else GRASP_LIMIT
-    if x is None or not np.isfinite(x).all():
+    if x is None:
         return _infeasible(n, infeasible, solver)
-    residual = np.abs(A @ x - b)
-    force_res = float(max(residual[0:3].max(), residual[6:].max(initial=0.0)))
-    moment_res = float(residual[3:6].max())
+    values = x.tolist()
+    if not math.isfinite(sum(values)) and not np.isfinite(x).all():  # a finite sum: every value finite
+        return _infeasible(n, infeasible, solver)
+    force_res, moment_res = _residuals(A @ x - b)
     # daqp meets bounds and inequalities to its primal tolerance (1e-6): a pad's N_c of −3e-9 N was seen.
-    bounds_ok = float((x - lb).min()) >= -RESIDUAL_TOLERANCE and (not len(G) or float((G @ x).max()) <= RESIDUAL_TOLERANCE)
+    bounded = values[3 : 3 + nlam] + values[3 + nlam :: PAD_VARIABLES]  # λ ≥ 0, the pads' N_c ≥ 0
+    bounds_ok = (not bounded or min(bounded) >= -RESIDUAL_TOLERANCE) and (
+        not len(G) or float((G @ x).max()) <= RESIDUAL_TOLERANCE)
     if force_res > RESIDUAL_TOLERANCE or moment_res > RESIDUAL_TOLERANCE or not bounds_ok:
         return _infeasible(n, infeasible, solver)
     hand = x[0:3].copy()
-    lam = np.clip(x[3 : 3 + nlam], 0.0, None).reshape(n, facets)
-    supports = np.matmul(lam[:, None, :], edges)[:, 0, :] if n else np.zeros((0, 3))
     if grasp is None:
         wrench = np.concatenate([hand if tcp_rotation is None else np.asarray(tcp_rotation).T @ hand, np.zeros(3)])
-        torque, pads, corners = np.zeros(3), np.full(2, np.nan), np.full((8, 3), np.nan)
+        torque = np.zeros(3)
     else:
-        pad = x[3 + nlam :]
-        wrench = grasp.wrench_map @ pad
+        wrench = grasp.wrench_map @ x[3 + nlam :]
         torque = np.asarray(tcp_rotation, dtype=float) @ wrench[3:]
-        normal = pad[::PAD_VARIABLES]
-        pads = np.array([normal[:4].sum(), normal[4:].sum()])
-        corners = grasp.corner_forces(pad)
     norm = math.sqrt(float(hand @ hand))
     reason = f"{OVER_PAYLOAD}: {norm:.1f} N > {max_hand_force:.1f} N" if norm > max_hand_force else ""
-    return HandForceResult(not reason, hand, supports, torque, force_res, moment_res, reason, solver, wrench, pads, corners,
-                           LIMIT_PAYLOAD if reason else "")
+    return HandForceResult(not reason, hand, torque, force_res, moment_res, reason, solver, wrench,
+                           LIMIT_PAYLOAD if reason else "", (n, x, edges, grasp))
+
+
+def _residuals(residual: np.ndarray) -> tuple[float, float]:
+    """The largest |force| (rows 0-2 and, with a grasp, 6-) and |moment| (rows 3-5) balance residuals, in
+    floats (numpy's abs and max on slices cost about 1 µs a call each); NaN where numpy's max would give it."""
+    values = residual.tolist()
+    force, moment = values[0:3] + values[6:], values[3:6]
+    return (math.nan if math.isnan(sum(force)) else max(map(abs, force)),
+            math.nan if math.isnan(sum(moment)) else max(map(abs, moment)))
 
 
 def _check_parameters(mu, facets, solver, grasp, tcp_rotation) -> None:
-    if mu < 0 or not np.isfinite(mu):
+    if mu < 0 or not math.isfinite(mu):
         raise ParameterError(f"friction coefficient must be >= 0, got {mu}")
     if facets < 3:
         raise ParameterError(f"a friction pyramid needs at least 3 facets, got {facets}")
@@ -220,20 +298,20 @@ def _equilibrium_rows(weight, com, contacts, hand_point, mu, facets, sliding_dir
     n = len(contacts)
     nlam = n * facets
     nvar = 3 + nlam + (0 if grasp is None else 8 * PAD_VARIABLES)
-    rx, ry, rz = hand_point - com
-    lever = ((0.0, -rz, ry), (rz, 0.0, -rx), (-ry, rx, 0.0))
+    rx, ry, rz = (hand_point - com).tolist()
     if grasp is None:
         rows = np.zeros((6, nvar))
         rows[0, 0] = rows[1, 1] = rows[2, 2] = 1.0
         b = np.array([0.0, 0.0, weight, 0.0, 0.0, 0.0])
     else:
-        rows, b = grasp_rows(grasp, nlam)
-        rows, b = rows.copy(), b.copy()
-        b[2] = weight
-        R = np.asarray(tcp_rotation, dtype=float)
-        rows[3:6, 3 + nlam :] = R @ grasp.wrench_map[3:]
-        rows[6:9, 3 + nlam :] = -(R @ grasp.wrench_map[:3])
-    rows[3:6, 0:3] = lever
+        rows, b = _grasp_buffer(grasp, nlam), _grasp_rhs(weight, grasp.grip_force)
+        rotated = np.asarray(tcp_rotation, dtype=float) @ grasp.torque_force_map
+        npad = 8 * PAD_VARIABLES
+        rows[3:6, 3 + nlam :] = rotated[:, :npad]
+        np.negative(rotated[:, npad:], out=rows[6:9, 3 + nlam :])
+    # The lever (r_h − c)× in rows 3-5, columns 0-2 (its diagonal stays 0), one number at a time: a nested
+    # tuple assigned as a block costs 3 µs.
+    rows[3, 1], rows[3, 2], rows[4, 0], rows[4, 2], rows[5, 0], rows[5, 1] = -rz, ry, rz, -rx, -ry, rx
     edges = None
     if n:
         edges, force_columns, moment_columns = _support_columns(contacts, com, mu, facets, sliding_directions)
@@ -242,11 +320,38 @@ def _equilibrium_rows(weight, com, contacts, hand_point, mu, facets, sliding_dir
     return rows, b, edges
 
 
+_BUFFERS = threading.local()
+MAX_BUFFERS = 64  # per thread
+
+
+def _grasp_buffer(grasp: GraspWrenchModel, nlam: int) -> np.ndarray:
+    """This thread's constraint matrix for the grasp and ``nlam`` support edges, its constant parts from
+    :func:`grasp_rows`: every check overwrites all of the rest (forces, moments, the rotated pad map), so
+    it is filled in place instead of copying 25 kB a call. One per thread: daqp releases the GIL."""
+    cache = getattr(_BUFFERS, "rows", None)
+    if cache is None:
+        cache = _BUFFERS.rows = {}
+    rows = cache.get((grasp, nlam))
+    if rows is None:
+        if len(cache) >= MAX_BUFFERS:
+            cache.clear()
+        rows = cache[grasp, nlam] = grasp_rows(grasp, nlam)[0].copy()
+    return rows
+
+
+@functools.lru_cache(maxsize=256)
+def _grasp_rhs(weight: float, grip_force: float) -> np.ndarray:
+    """The grasp QP's equality right-hand side: the weight (row 2) and the grip 2F (row 9). Shared, never
+    modified."""
+    b = np.zeros(10)
+    b[2], b[9] = weight, 2.0 * grip_force
+    return b
+
+
 def _infeasible(n: int, reason: str, solver: str) -> HandForceResult:
     nan3 = np.full(3, np.nan)
-    return HandForceResult(False, nan3, np.full((n, 3), np.nan), nan3, np.inf, np.inf, reason, solver,
-                           np.full(6, np.nan), np.full(2, np.nan), np.full((8, 3), np.nan),
-                           LIMIT_GRASP if reason == GRASP_LIMIT else LIMIT_EQUILIBRIUM)
+    return HandForceResult(False, nan3, nan3, np.inf, np.inf, reason, solver, np.full(6, np.nan),
+                           LIMIT_GRASP if reason == GRASP_LIMIT else LIMIT_EQUILIBRIUM, (n,))
 
 
 def min_hand_force(
