@@ -1,17 +1,19 @@
-"""The force QP's solver plumbing: the matrices in the layout daqp takes, the direct daqp call, its
+"""The force QP's solver plumbing: the matrices in the layout daqp takes (the grasp QP's constraint matrix
+one per thread and grasp, filled in place; the bounds one per right-hand side), the direct daqp call, its
 proximal-point retry, the proxqp fallback, and any other backend through qpsolvers. The problem itself
 is stated in :mod:`mjcplan.contact.statics`."""
 
 from __future__ import annotations
 
 import functools
+import threading
 
 import daqp
 import numpy as np
 import qpsolvers
 import scipy.sparse
 
-from mjcplan.contact.grasp_wrench import PAD_VARIABLES
+from mjcplan.contact.grasp_wrench import PAD_VARIABLES, GraspWrenchModel, grasp_rows
 
 REGULARISER = 1e-9
 # Backends that want sparse matrices, and tolerances tight enough for the 1e-6 N residual we check.
@@ -49,6 +51,34 @@ def qp_linear_and_bounds(nvar: int, nlam: int):
     lb[3 : 3 + nlam] = 0.0
     lb[3 + nlam :: PAD_VARIABLES] = 0.0  # empty without pads
     return np.zeros(nvar), lb, ub
+
+
+_BUFFERS = threading.local()
+MAX_BUFFERS = 64  # per thread
+
+
+def grasp_buffer(grasp: GraspWrenchModel, nlam: int) -> np.ndarray:
+    """This thread's constraint matrix for the grasp and ``nlam`` support edges, its constant parts from
+    :func:`grasp_rows`: every check overwrites all of the rest (forces, moments, the rotated pad map), so
+    it is filled in place instead of copying 25 kB a call. One per thread: daqp releases the GIL."""
+    cache = getattr(_BUFFERS, "rows", None)
+    if cache is None:
+        cache = _BUFFERS.rows = {}
+    rows = cache.get((grasp, nlam))
+    if rows is None:
+        if len(cache) >= MAX_BUFFERS:
+            cache.clear()
+        rows = cache[grasp, nlam] = grasp_rows(grasp, nlam)[0].copy()
+    return rows
+
+
+@functools.lru_cache(maxsize=256)
+def grasp_rhs(weight: float, grip_force: float) -> np.ndarray:
+    """The grasp QP's equality right-hand side: the weight (row 2) and the grip 2F (row 9). Shared, never
+    modified."""
+    b = np.zeros(10)
+    b[2], b[9] = weight, 2.0 * grip_force
+    return b
 
 
 @functools.lru_cache(maxsize=256)

@@ -54,15 +54,14 @@ from __future__ import annotations
 
 import functools
 import math
-import threading
 from dataclasses import dataclass, field
 
 import numpy as np
 import qpsolvers
 
 from mjcplan.contact.contacts import ContactSet
-from mjcplan.contact.grasp_wrench import DEFAULT_FACETS, PAD_VARIABLES, GraspWrenchModel, grasp_rows
-from mjcplan.contact.qp import qp_hessian, qp_linear_and_bounds, solve_qp
+from mjcplan.contact.grasp_wrench import DEFAULT_FACETS, PAD_VARIABLES, GraspWrenchModel
+from mjcplan.contact.qp import grasp_buffer, grasp_rhs, qp_hessian, qp_linear_and_bounds, solve_qp
 from mjcplan.errors import ParameterError
 from mjcplan.poses import as_pose, compose, rotation, transform_points
 from mjcplan.scene import GRAVITY, Scene
@@ -304,7 +303,7 @@ def _equilibrium_rows(weight, com, contacts, hand_point, mu, facets, sliding_dir
         rows[0, 0] = rows[1, 1] = rows[2, 2] = 1.0
         b = np.array([0.0, 0.0, weight, 0.0, 0.0, 0.0])
     else:
-        rows, b = _grasp_buffer(grasp, nlam), _grasp_rhs(weight, grasp.grip_force)
+        rows, b = grasp_buffer(grasp, nlam), grasp_rhs(weight, grasp.grip_force)
         rotated = np.asarray(tcp_rotation, dtype=float) @ grasp.torque_force_map
         npad = 8 * PAD_VARIABLES
         rows[3:6, 3 + nlam :] = rotated[:, :npad]
@@ -318,34 +317,6 @@ def _equilibrium_rows(weight, com, contacts, hand_point, mu, facets, sliding_dir
         rows[0:3, 3 : 3 + nlam] = force_columns
         rows[3:6, 3 : 3 + nlam] = moment_columns
     return rows, b, edges
-
-
-_BUFFERS = threading.local()
-MAX_BUFFERS = 64  # per thread
-
-
-def _grasp_buffer(grasp: GraspWrenchModel, nlam: int) -> np.ndarray:
-    """This thread's constraint matrix for the grasp and ``nlam`` support edges, its constant parts from
-    :func:`grasp_rows`: every check overwrites all of the rest (forces, moments, the rotated pad map), so
-    it is filled in place instead of copying 25 kB a call. One per thread: daqp releases the GIL."""
-    cache = getattr(_BUFFERS, "rows", None)
-    if cache is None:
-        cache = _BUFFERS.rows = {}
-    rows = cache.get((grasp, nlam))
-    if rows is None:
-        if len(cache) >= MAX_BUFFERS:
-            cache.clear()
-        rows = cache[grasp, nlam] = grasp_rows(grasp, nlam)[0].copy()
-    return rows
-
-
-@functools.lru_cache(maxsize=256)
-def _grasp_rhs(weight: float, grip_force: float) -> np.ndarray:
-    """The grasp QP's equality right-hand side: the weight (row 2) and the grip 2F (row 9). Shared, never
-    modified."""
-    b = np.zeros(10)
-    b[2], b[9] = weight, 2.0 * grip_force
-    return b
 
 
 def _infeasible(n: int, reason: str, solver: str) -> HandForceResult:

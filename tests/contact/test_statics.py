@@ -198,12 +198,12 @@ def test_the_reused_constraint_buffers_carry_nothing_from_one_check_to_the_next(
     GIL), comes out bit for bit as it did first."""
     import threading
 
-    from mjcplan.contact import statics
+    from mjcplan.contact import qp
 
     problems = _gripped_problems(40, seed=5)
     first = []
     for args, kwargs in problems:  # the reference: each on a new matrix
-        statics._BUFFERS.rows = {}
+        qp._BUFFERS.rows = {}
         first.append(_outcome(solve_hand_force(*args, **kwargs)))
     assert sum(f[0] for f in first) > len(first) // 2  # mostly feasible: the values are compared, not only NaN
     assert [_outcome(solve_hand_force(*a, **k)) for a, k in reversed(problems)] == first[::-1]
