@@ -24,6 +24,7 @@ Two implementations, which the tests cross-check on thousands of poses:
 
 from __future__ import annotations
 
+import ctypes
 import math
 import weakref
 from dataclasses import dataclass
@@ -134,10 +135,16 @@ class CrustModel:
         # geom2) into ours (from the environment into the object), and the environment geom's scene id.
         ngeom = self.model.ngeom
         object_first = np.repeat(self.is_object_geom[:, None], ngeom, axis=1)
-        self._pair_sign = np.where(object_first, -1.0, 1.0).ravel()
+        self._pair_sign = np.where(object_first, -1.0, 1.0).reshape(-1, 1)
         self._pair_env = np.where(object_first, self.env_geom_to_scene[None, :], self.env_geom_to_scene[:, None]).ravel()
         self._ngeom = ngeom
-        self._object_qpos = self.data.qpos[self.qpos_adr : self.qpos_adr + 7]  # a view: MjData never moves its buffers
+        # Views into MjData, which never moves its buffers: the object's qpos, its geoms' margins (a body's
+        # geoms are consecutive), and MuJoCo's contacts (made at the first contacts found).
+        self._object_qpos = self.data.qpos[self.qpos_adr : self.qpos_adr + 7]
+        first = int(self.model.body_geomadr[body])
+        self._margins = self.model.geom_margin[first : first + int(self.model.body_geomnum[body])]
+        assert np.array_equal(np.arange(first, first + len(self._margins)), self.object_geoms)
+        self._contacts = None
 
     def classify(self, pose, thickness: float) -> CrustState:
         """Checked entry point: validates the pose and the thickness."""
@@ -155,23 +162,66 @@ class CrustModel:
         per-call cost whatever the number of contacts, so there are as few as the arithmetic allows."""
         model, data = self.model, self.data
         if thickness != self._thickness:
-            model.geom_margin[self.object_geoms] = thickness
+            self._margins[:] = thickness
             self._thickness = thickness
         self._object_qpos[:] = pose
         mujoco.mj_kinematics(model, data)
         mujoco.mj_collision(model, data)
-        if data.ncon == 0:
-            return CrustState(FREE, ContactSet.empty(), thickness, np.inf)
-        con = data.contact
-        dist = con.dist.copy()
-        pair = con.geom1 * self._ngeom + con.geom2
-        normal = con.frame[:, :3] * self._pair_sign.take(pair)[:, None]  # now from the environment into the object
+        n = data.ncon
+        if n == 0:
+            return CrustState(FREE, _NO_CONTACTS, thickness, np.inf)
+        con = self._contacts or self._contact_views()
+        dist = con.dist[:n].copy()
+        pair = con.geom1[:n] * self._ngeom + con.geom2[:n]
+        normal = con.normal[:n] * self._pair_sign.take(pair, axis=0)  # now from the environment into the object
         # MuJoCo's contact point is midway between the surfaces; move it onto the environment's surface.
         points = normal * (0.5 * dist)[:, None]
-        np.subtract(con.pos, points, out=points)
+        np.subtract(con.pos[:n], points, out=points)
         contacts = ContactSet(points, normal, dist, self._pair_env.take(pair))
-        min_distance = float(dist.min())
+        distances = dist.tolist()
+        min_distance = math.nan if math.isnan(sum(distances)) else min(distances)  # numpy's min, in floats
         return CrustState(_status(min_distance, thickness), contacts, thickness, min_distance)
+
+    def _contact_views(self) -> "_ContactViews":
+        self._contacts = _ContactViews(self.data)
+        return self._contacts
+
+
+_NO_CONTACTS = ContactSet.empty()  # shared by every free pose: empty arrays hold nothing to change
+
+
+class _ContactViews:
+    """numpy views of the fields of MuJoCo's contact array the crust reads (distance, point, normal, geom
+    pair), for as many contacts as the arena holds, made once.
+
+    Each ``data.contact.<field>`` makes a new strided view in the bindings (0.3-1 µs; five a query).
+    MuJoCo keeps the contacts at the start of its arena (``mj_clearEfc`` sets ``d->contact = d->arena``
+    before each collision pass; google-deepmind/mujoco, src/engine/engine_memory.h) and MjData allocates
+    the arena once, so views of it stay valid for the MjData's life. The layout (stride, offsets) is the
+    bindings' own, read from their views of the first contacts and checked against them."""
+
+    def __init__(self, data: mujoco.MjData):
+        fields = {name: getattr(data.contact, name) for name in ("dist", "pos", "frame", "geom")}
+        address = {name: array.__array_interface__["data"][0] for name, array in fields.items()}
+        base, stride = address["dist"], fields["dist"].strides[0]
+        capacity = data.narena // stride
+        self._memory = (ctypes.c_char * (capacity * stride)).from_address(base)  # kept: the views' buffer
+
+        def view(name, dtype, offset=0, width=None):
+            shape, strides = ((capacity,), (stride,)) if width is None else ((capacity, width), (stride, 8))
+            return np.ndarray(shape, dtype, buffer=self._memory, offset=address[name] - base + offset, strides=strides)
+
+        self.dist, self.pos = view("dist", np.float64), view("pos", np.float64, width=3)
+        self.normal = view("frame", np.float64, width=3)  # the frame's first row
+        self.geom1, self.geom2 = view("geom", np.int32), view("geom", np.int32, offset=4)
+        assert self.matches(data), "MuJoCo's contact layout is not the bindings' views"
+
+    def matches(self, data: mujoco.MjData) -> bool:
+        """Do the views show what the bindings show for the current contacts?"""
+        n, con = data.ncon, data.contact
+        return (np.array_equal(self.dist[:n], con.dist) and np.array_equal(self.pos[:n], con.pos)
+                and np.array_equal(self.normal[:n], con.frame[:, :3]) and np.array_equal(self.geom1[:n], con.geom1)
+                and np.array_equal(self.geom2[:n], con.geom2))
 
 
 class FclCrustModel:

@@ -117,6 +117,30 @@ def test_mujoco_and_fcl_agree_on_2000_poses(scenes, name):
     assert disagreements < 40
 
 
+def test_the_contact_views_read_what_the_bindings_read(scenes):
+    """The crust reads MuJoCo's contacts through views made once (the arena does not move): after every
+    query, at every number of contacts and thickness, they show what ``data.contact`` shows, and the
+    contact set is built from the same numbers (points on the environment, normals into the object)."""
+    scene = scenes["cabinet_lower_table"]
+    model = CrustModel(scene)
+    rng = np.random.default_rng(11)
+    seen = set()
+    for k in range(300):
+        pose = scene.start_pose.copy()
+        pose[:3] += rng.normal(scale=0.02, size=3)
+        thickness = (0.005, 0.02, 0.06)[k % 3]
+        state = model.classify(pose, thickness)
+        con, n = model.data.contact, model.data.ncon
+        seen.add(n)
+        if n:
+            assert model._contacts.matches(model.data)
+            flip = np.where(model.is_object_geom[con.geom1], -1.0, 1.0)[:, None]
+            assert np.array_equal(state.contacts.normals, con.frame[:, :3] * flip)
+            assert np.array_equal(state.contacts.points, con.pos - state.contacts.normals * (0.5 * con.dist)[:, None])
+            assert np.array_equal(state.contacts.distances, con.dist) and state.min_distance == con.dist.min()
+    assert len(seen) > 5 and 0 in seen, seen
+
+
 def test_expanded_mesh_is_grown_by_thickness(scenes, tmp_path):
     scene = scenes["tatami_flip"]
     original = scene.object.mesh
