@@ -1,7 +1,8 @@
 """Component timings: crust classification, the force QP (point force, and with the grasp wrench limit),
-a motion step, whole plans (cold and warm) and what early-stopping smoothing gives up.
+the planner's node check per task (classify and the grasp QP against their floors), the command line's
+start-up, a motion step, whole plans (cold and warm) and what early-stopping smoothing gives up.
 
-    python -m benchmarks.components [--out benchmarks/results/components.md] [--quick] [--only qp]
+    python -m benchmarks.components [--out benchmarks/results/components.md] [--quick] [--only qp node startup]
                                     [--before CHECKOUT]
 
 Each timing is the median and 95th percentile of single calls (time.perf_counter), after a warm-up;
@@ -15,6 +16,15 @@ and ``classify_public`` / ``classify_internal`` (s per pose: :func:`mjcplan.clas
 planner's ``CrustModel.classify_unchecked``). Each cold/warm pair is the best (lowest cold total) of
 ``--rounds`` new processes. ``--before CHECKOUT`` measures the same plans with another checkout's code
 (its ``mjcplan``), e.g. the commit before a change, for a before/after table.
+
+The node section (a new process with the checkout's code, and one with ``--before``'s) adds ``node`` to
+the JSON: per built-in task the contacts at the start pose, ``classify`` (µs, median of single calls of
+the public :func:`mjcplan.classify` there) and ``collision_floor`` (µs, ``mj_kinematics`` + ``mj_collision``
+alone on the same model and pose), ``qp`` (µs, the median over the grasp-limited force QPs one plan,
+seed 0, asked for, replayed call by call), ``qp_daqp`` (µs, the median time inside ``daqp.solve`` in
+those calls), ``qp_checks`` and ``qp_feasible``. The start-up section adds ``startup``: the median wall
+time (s) of ``python -m mjcplan --help``, ``--version``, ``scenes``, ``python -c "import mjcplan"`` and an
+empty ``python -c pass``, each in new processes.
 """
 
 from __future__ import annotations
@@ -267,7 +277,132 @@ def smoothing_table(seeds: int) -> tuple[list[str], list[dict]]:
     return lines, rows
 
 
-SECTIONS = ("crust", "qp", "motion", "plan", "smoothing")
+# Run in a new process with a checkout's code (its own mjcplan): per task, the public classify on the start
+# pose and the floor under it (MuJoCo's kinematics and collision alone, same model and pose), and the
+# grasp-limited force QP on the checks one plan (seed 0) made, replayed call by call, with the time
+# inside daqp.solve apart.
+_NODE_SCRIPT = """
+import json, sys, time
+import numpy as np
+import mujoco
+import mjcplan
+import mjcplan.contact.qp as qp
+import mjcplan.planning.constraints as constraints
+from mjcplan.contact.crust import classify, crust_model
+from mjcplan.contact.statics import solve_hand_force
+
+count, rounds = int(sys.argv[1]), 3
+pc = time.perf_counter
+
+def median_us(fn, args):
+    best = np.inf
+    for _ in range(rounds):
+        samples = []
+        for a in args:
+            start = pc()
+            fn(*a)
+            samples.append(pc() - start)
+        best = min(best, float(np.median(samples)))
+    return best * 1e6
+
+out = {}
+for name in sys.argv[2:]:
+    scene = mjcplan.load_scene(name)
+    pose = scene.start_pose.copy()
+    state = classify(scene, pose)
+    model = crust_model(scene)
+    floor = lambda: (mujoco.mj_kinematics(model.model, model.data), mujoco.mj_collision(model.model, model.data))
+    row = {"contacts": len(state.contacts), "classify": median_us(lambda: classify(scene, pose), [()] * count),
+           "collision_floor": median_us(floor, [()] * count)}
+    calls, real = [], constraints.solve_hand_force
+    def record(*a, **k):
+        if k.get("grasp") is not None:
+            calls.append((a, k))
+        return real(*a, **k)
+    constraints.solve_hand_force = record
+    mjcplan.plan(scene, seed=0)
+    constraints.solve_hand_force = real
+    row["qp"] = median_us(lambda a, k: solve_hand_force(*a, **k), calls)
+    inside, solver = [], qp.daqp
+    class Timed:
+        @staticmethod
+        def solve(*a, **k):
+            start = pc()
+            result = solver.solve(*a, **k)
+            inside.append(pc() - start)
+            return result
+    qp.daqp = Timed
+    for a, k in calls:
+        solve_hand_force(*a, **k)
+    qp.daqp = solver
+    row.update(qp_checks=len(calls), qp_daqp=float(np.median(inside)) * 1e6,
+               qp_feasible=float(np.mean([solve_hand_force(*a, **k).feasible for a, k in calls])))
+    out[name] = row
+print(json.dumps(out))
+"""
+
+
+def _node_process(checkout: Path, tasks, count: int) -> dict:
+    run = subprocess.run([sys.executable, "-c", _NODE_SCRIPT, str(count), *tasks], cwd=checkout, capture_output=True,
+                         text=True, timeout=1800, env=dict(os.environ, PYTHONPATH=str(checkout)))
+    if run.returncode != 0:
+        raise RuntimeError(f"the node-check process failed: {run.stderr.strip().splitlines()[-1:]}")
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+def node_table(count: int, before: Path | None) -> tuple[list[str], dict]:
+    """Per task: public classify on the start pose against MuJoCo's own kinematics + collision there, and
+    the grasp-limited force QP over one plan's checks (seed 0), the part inside daqp apart."""
+    from mjcplan.tasks import builtin_scenes
+
+    tasks = builtin_scenes()
+    now = _node_process(ROOT, tasks, count)
+    old = _node_process(before, tasks, count) if before is not None else None
+    lines = ["| task | contacts | classify (µs) | MuJoCo kinematics + collision (µs) | grasp QP per check (µs) | "
+             "inside daqp (µs) | checks | feasible |" + (" before: classify / QP (µs) |" if old else ""),
+             "|---" * (8 + bool(old)) + "|"]
+    for name in tasks:
+        r = now[name]
+        line = (f"| {name} | {r['contacts']} | {r['classify']:.1f} | {r['collision_floor']:.1f} | {r['qp']:.0f} | "
+                f"{r['qp_daqp']:.0f} | {r['qp_checks']} | {100 * r['qp_feasible']:.0f} % |")
+        if old:
+            line += f" {old[name]['classify']:.1f} / {old[name]['qp']:.0f} |"
+        lines.append(line)
+    return lines, {"now": now, **({"before": old} if old else {})}
+
+
+STARTUP_COMMANDS = {"mjcplan --help": ["-m", "mjcplan", "--help"], "mjcplan --version": ["-m", "mjcplan", "--version"],
+                    "mjcplan scenes": ["-m", "mjcplan", "scenes"], "import mjcplan": ["-c", "import mjcplan"],
+                    "python (nothing)": ["-c", "pass"]}
+
+
+def _startup_times(checkout: Path, runs: int) -> dict:
+    """Median wall time of each command in new processes, after one run that compiles the bytecode (as an
+    install does; the environment's PYTHONDONTWRITEBYTECODE is dropped for these)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPATH"] = str(checkout)
+    out = {}
+    for label, args in STARTUP_COMMANDS.items():
+        command = [sys.executable, *args]
+        subprocess.run(command, env=env, cwd=tempfile.gettempdir(), capture_output=True, check=True, timeout=120)
+        times = []
+        for _ in range(runs):
+            start = time.perf_counter()
+            subprocess.run(command, env=env, cwd=tempfile.gettempdir(), capture_output=True, check=True, timeout=120)
+            times.append(time.perf_counter() - start)
+        out[label] = float(np.median(times))
+    return out
+
+
+def startup_table(runs: int, before: Path | None) -> tuple[list[str], dict]:
+    now = _startup_times(ROOT, runs)
+    old = _startup_times(before, runs) if before is not None else None
+    lines = ["| command | median (s) |" + (" before (s) |" if old else ""), "|---|---|" + ("---|" if old else "")]
+    lines += [f"| `{label}` | {now[label]:.3f} |" + (f" {old[label]:.3f} |" if old else "") for label in STARTUP_COMMANDS]
+    return lines, {"runs": runs, "now": now, **({"before": old} if old else {})}
+
+
+SECTIONS = ("crust", "qp", "node", "startup", "motion", "plan", "smoothing")
 
 
 def _arguments(argv):
@@ -277,7 +412,8 @@ def _arguments(argv):
     parser.add_argument("--only", nargs="*", choices=SECTIONS, default=SECTIONS, help="time only these sections")
     parser.add_argument("--rounds", type=int, default=3, help="new processes per task for the plan timings (best kept)")
     parser.add_argument("--before", type=Path, default=None,
-                        help="another checkout whose code the plan timings are repeated with (a before/after table)")
+                        help="another checkout whose code the plan, node-check and start-up timings are repeated with "
+                             "(before/after tables)")
     args = parser.parse_args(argv)
     if args.rounds < 1:
         parser.error(f"--rounds must be >= 1, got {args.rounds}")
@@ -303,6 +439,24 @@ def _micro_sections(args, count: int) -> list[str]:
     if "motion" in args.only:
         lines += _section("Robot motion, per path step (mink differential IK until 5 mm / 2 deg)",
                           ["Goal: ≤ 1 ms median per step with the torque limit."], motion_table())
+    return lines
+
+
+def _node_sections(args, count: int, report: dict) -> list[str]:
+    """The node check at its floor (per task) and the command line's start-up (both also go to the JSON report)."""
+    lines = []
+    if "node" in args.only:
+        table, report["node"] = node_table(count, args.before)
+        lines += _section("The planner's node check, per task (public classify on the start pose; the grasp-limited force QP "
+                          "over one plan's checks, seed 0)",
+                          ["Goals: classify <= 25 µs median on every start pose (MuJoCo's kinematics + collision alone",
+                           "beside it: the floor); the grasp QP <= 100 µs median over a plan's checks (the time inside",
+                           "daqp.solve beside it: the floor; an infeasible check asks daqp twice)."], table)
+    if "startup" in args.only:
+        table, report["startup"] = startup_table(5 if args.quick else 15, args.before)
+        lines += _section("Command-line start-up: a new process each run",
+                          ["Goals: `mjcplan --help` and `mjcplan scenes` under 0.3 s, `import mjcplan` under 0.5 s",
+                           "(`python -m mjcplan`, bytecode compiled; median of the runs)."], table)
     return lines
 
 
@@ -340,8 +494,8 @@ def main(argv=None) -> int:
     lines = ["# Component timings", "", f"Machine: {describe()}.",
              f"Command: `{command}` ({count} samples per row, best of 3 rounds; medians and 95th percentiles of single calls).", ""]
     report = {"machine": describe(), "command": command}
-    lines += _micro_sections(args, count) + _plan_sections(args, count, report)
-    if "plan" in args.only or "smoothing" in args.only:
+    lines += _micro_sections(args, count) + _node_sections(args, count, report) + _plan_sections(args, count, report)
+    if {"node", "startup", "plan", "smoothing"} & set(args.only):
         _write(Path(args.out).with_suffix(".json"), json.dumps(report, indent=1))
     text = "\n".join(lines)
     print(text)

@@ -145,7 +145,7 @@ def _edge_template(mu: float, facets: int) -> np.ndarray:
 # Up to this many contacts the frames are computed in plain floats, beyond it with whole-array numpy: the
 # same IEEE operations in the same order either way (bit-identical), numpy's ~1 µs a call against Python's
 # ~3 µs a contact.
-SCALAR_FRAMES = 6
+SCALAR_FRAMES = 12
 
 
 def _contact_frames(normals: np.ndarray, arms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -157,22 +157,18 @@ def _contact_frames(normals: np.ndarray, arms: np.ndarray) -> tuple[np.ndarray, 
     return _contact_frames_numpy(normals, arms)
 
 
+_ROLL1, _ROLL2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # a × b = a[1,2,0] b[2,0,1] − a[2,0,1] b[1,2,0]
+
+
 def _contact_frames_numpy(normals: np.ndarray, arms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_contact_frames` on whole columns at once."""
-    x, y, z = normals[:, 0], normals[:, 1], normals[:, 2]
-    sign = np.where(z >= 0.0, 1.0, -1.0)
+    """:func:`_contact_frames` on whole columns at once (as few numpy calls as the expressions allow)."""
+    x, y, z = normals.T
+    sign = (z >= 0.0) * 2.0 - 1.0  # 1 or -1, exactly
     a = -1.0 / (sign + z)
     b = x * y * a
-    frames = np.empty((len(normals), 3, 3))
-    frames[:, 0, 0], frames[:, 0, 1], frames[:, 0, 2] = 1.0 + sign * x * x * a, sign * b, -sign * x
-    frames[:, 1, 0], frames[:, 1, 1], frames[:, 1, 2] = b, sign + y * y * a, -y
-    frames[:, 2] = normals
-    rx, ry, rz = arms[:, 0, None], arms[:, 1, None], arms[:, 2, None]
-    moments = np.empty_like(frames)
-    moments[:, :, 0] = ry * frames[:, :, 2] - rz * frames[:, :, 1]
-    moments[:, :, 1] = rz * frames[:, :, 0] - rx * frames[:, :, 2]
-    moments[:, :, 2] = rx * frames[:, :, 1] - ry * frames[:, :, 0]
-    return frames, moments
+    rows = [1.0 + sign * x * x * a, sign * b, -sign * x, b, sign + y * y * a, -y, x, y, z]
+    frames = np.array(rows).T.reshape(len(normals), 3, 3)
+    return frames, _cross(arms[:, None, :], frames)
 
 
 def _contact_frames_scalar(normals: list, arms: list) -> tuple[np.ndarray, np.ndarray]:
@@ -200,9 +196,8 @@ def _support_columns(contacts: ContactSet, com: np.ndarray, mu: float, facets: i
     edges = np.matmul(template, frames)  # (n, k, 3)
     if sliding_directions is not None:
         slipping = np.add.reduce(sliding_directions * sliding_directions, axis=1) > 0  # norm > 0, as norm computes it
-        if np.any(slipping):
-            kinetic = contacts.normals[slipping] - mu * sliding_directions[slipping]
-            edges[slipping] = kinetic[:, None, :]  # every generator of a sliding contact is the same edge
+        kinetic = contacts.normals - mu * sliding_directions  # used where slipping
+        edges = np.where(slipping[:, None, None], kinetic[:, None, :], edges)  # a sliding contact's generators: one edge
         moments = _cross(arms[:, None, :], edges)
     else:
         moments = np.matmul(template, frame_moments)
@@ -211,10 +206,8 @@ def _support_columns(contacts: ContactSet, com: np.ndarray, mu: float, facets: i
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``np.cross(a, b)`` for 3-vectors broadcast against each other, term by term as numpy computes it
-    (a1 b2 − a2 b1, ...) without its general machinery (about 15 µs a call)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    (a1 b2 − a2 b1, ...) in seven whole-array steps instead of its general machinery (about 15 µs)."""
+    return a.take(_ROLL1, axis=-1) * b.take(_ROLL2, axis=-1) - a.take(_ROLL2, axis=-1) * b.take(_ROLL1, axis=-1)
 
 
 def solve_hand_force(
