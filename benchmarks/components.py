@@ -398,7 +398,8 @@ def startup_table(runs: int, before: Path | None) -> tuple[list[str], dict]:
     now = _startup_times(ROOT, runs)
     old = _startup_times(before, runs) if before is not None else None
     lines = ["| command | median (s) |" + (" before (s) |" if old else ""), "|---|---|" + ("---|" if old else "")]
-    lines += [f"| `{label}` | {now[label]:.3f} |" + (f" {old[label]:.3f} |" if old else "") for label in STARTUP_COMMANDS]
+    lines += [f"| `{label}` | {now[label]:.3f} |" + (f" {old[label]:.3f} |" if old else "")
+              for label in STARTUP_COMMANDS]
     return lines, {"runs": runs, "now": now, **({"before": old} if old else {})}
 
 
@@ -447,8 +448,8 @@ def _node_sections(args, count: int, report: dict) -> list[str]:
     lines = []
     if "node" in args.only:
         table, report["node"] = node_table(count, args.before)
-        lines += _section("The planner's node check, per task (public classify on the start pose; the grasp-limited force QP "
-                          "over one plan's checks, seed 0)",
+        lines += _section("The planner's node check, per task (public classify on the start pose; the grasp-limited "
+                          "force QP over one plan's checks, seed 0)",
                           ["Goals: classify <= 25 µs median on every start pose (MuJoCo's kinematics + collision alone",
                            "beside it: the floor); the grasp QP <= 100 µs median over a plan's checks (the time inside",
                            "daqp.solve beside it: the floor; an infeasible check asks daqp twice)."], table)

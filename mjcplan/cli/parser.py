@@ -34,7 +34,8 @@ def _version() -> str:
 class _VersionAction(argparse.Action):
     """``--version``: the installed version, looked up only when asked (importlib.metadata costs 20-30 ms)."""
 
-    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help="show the version and exit"):
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="show the version and exit"):
         super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
 
     def __call__(self, parser, namespace, values, option_string=None):

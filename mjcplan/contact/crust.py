@@ -136,7 +136,8 @@ class CrustModel:
         ngeom = self.model.ngeom
         object_first = np.repeat(self.is_object_geom[:, None], ngeom, axis=1)
         self._pair_sign = np.where(object_first, -1.0, 1.0).reshape(-1, 1)
-        self._pair_env = np.where(object_first, self.env_geom_to_scene[None, :], self.env_geom_to_scene[:, None]).ravel()
+        to_scene = self.env_geom_to_scene
+        self._pair_env = np.where(object_first, to_scene[None, :], to_scene[:, None]).ravel()
         self._ngeom = ngeom
         # Views into MjData, which never moves its buffers: the object's qpos, its geoms' margins (a body's
         # geoms are consecutive), and MuJoCo's contacts (made at the first contacts found).

@@ -106,11 +106,11 @@ def _daqp_limits(nvar: int, nlam: int, nineq: int, b: bytes):
     return upper, lower, sense
 
 
-def _solve_daqp(P, rows, b, nvar, nlam, **settings):
+def _solve_daqp(P, q, rows, b, nvar, nlam, **settings):
     """daqp called directly (qpsolvers' wrapper rebuilds these arrays on every call: about 30 µs).
     Returns the solution or None, and daqp's exit flag (1 optimal, −1 infeasible, −2 cycling, ...)."""
     upper, lower, sense = _daqp_limits(nvar, nlam, len(rows) - len(b), np.asarray(b, dtype=float).tobytes())
-    x, _, exitflag, _ = daqp.solve(P, qp_linear_and_bounds(nvar, nlam)[0], rows, upper, lower, sense, **settings)
+    x, _, exitflag, _ = daqp.solve(P, q, rows, upper, lower, sense, **settings)
     return (x if exitflag > 0 else None), exitflag
 
 
@@ -118,9 +118,9 @@ def solve_qp(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver):
     """x, or None when infeasible or undecided."""
     if solver != "daqp":
         return _solve_qpsolvers(P, q, A, b, G, lb, ub, solver)
-    x, _ = _solve_daqp(P, rows, b, nvar, nlam)
+    x, _ = _solve_daqp(P, q, rows, b, nvar, nlam)
     if x is None:
-        x, exitflag = _solve_daqp(P, rows, b, nvar, nlam, **RETRY_OPTIONS["daqp"])
+        x, exitflag = _solve_daqp(P, q, rows, b, nvar, nlam, **RETRY_OPTIONS["daqp"])
         # Cycled or gave up: no verdict, ask another backend. proxsuite is a test extra, not a run-time
         # dependency: without it the undecided problem counts as infeasible (the conservative answer).
         if x is None and exitflag != DAQP_INFEASIBLE and FALLBACK_SOLVER in qpsolvers.available_solvers:

@@ -31,10 +31,13 @@ grip is the limit: ``GRASP_LIMIT``. A least hand force above the payload is ``OV
 active-set method: it starts from the equality-constrained optimum and adds one violated constraint per
 iteration. In edge form nearly every pad λ ends at zero (a vertex of the grasp polytope); in facet form
 the uniform squeeze with no shear is interior and only the facets that bind enter (the component
-benchmark's 2-contact problems: 43 iterations instead of 75). Measured with ``python -m
-benchmarks.components --only qp`` (2 shared cores): 125-230 µs median for 2-16 contacts, against 70-95 µs
-for the point force; on the RRT's own checks (mostly 1-2 contacts, 80 % of them beyond the grip on the
-flip) about 170 µs. An infeasible check costs about twice a feasible one: the proximal retry below.
+benchmark's 2-contact problems: 43 iterations instead of 75). An infeasible check costs about twice a
+feasible one: the proximal retry below. Around daqp, which is most of a check, the Python is a few
+whole-array steps: the grasp QP's constraint matrix is filled in place (one per thread and grasp), its
+bounds are cached per right-hand side, the frames of up to 12 contacts are computed in floats, and the
+support, pad and corner forces only when read. Each step computes the same IEEE operations in the same
+order as the plain formulas, so every result is bit for bit what they give. Per task, over one plan's
+checks, against the time inside daqp: ``python -m benchmarks.components --only node``.
 
 **Sliding contacts.** The paper's QP is static: every support force may lie anywhere in its cone. A contact
 that slides (the tatami pushed along the table) has kinetic friction instead, ``f = λ (n − μ ŝ)`` with
@@ -148,13 +151,13 @@ def _edge_template(mu: float, facets: int) -> np.ndarray:
 SCALAR_FRAMES = 12
 
 
-def _contact_frames(normals: np.ndarray, arms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per contact, the rows (t1, t2, n) of an orthonormal frame (n, 3, 3), and the same rows crossed by
-    the lever arm: ``arm × row``. The tangents use the branch-free basis of Duff et al., "Building an
+def _contact_frames(normals: np.ndarray, arms: np.ndarray) -> np.ndarray:
+    """(2, n, 3, 3): per contact, the rows (t1, t2, n) of an orthonormal frame, and the same rows crossed
+    by the lever arm: ``arm × row``. The tangents use the branch-free basis of Duff et al., "Building an
     Orthonormal Basis, Revisited" (JCGT 2017)."""
     if len(normals) <= SCALAR_FRAMES:
         return _contact_frames_scalar(normals.tolist(), arms.tolist())
-    return _contact_frames_numpy(normals, arms)
+    return np.stack(_contact_frames_numpy(normals, arms))
 
 
 _ROLL1, _ROLL2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # a × b = a[1,2,0] b[2,0,1] − a[2,0,1] b[1,2,0]
@@ -183,8 +186,7 @@ def _contact_frames_scalar(normals: list, arms: list) -> tuple[np.ndarray, np.nd
         frames += (ax, ay, az, bx, by, bz, x, y, z)
         moments += (ry * az - rz * ay, rz * ax - rx * az, rx * ay - ry * ax, ry * bz - rz * by, rz * bx - rx * bz,
                     rx * by - ry * bx, ry * z - rz * y, rz * x - rx * z, rx * y - ry * x)
-    both = np.array(frames + moments).reshape(2, len(normals), 3, 3)
-    return both[0], both[1]
+    return np.array(frames + moments).reshape(2, len(normals), 3, 3)
 
 
 def _support_columns(contacts: ContactSet, com: np.ndarray, mu: float, facets: int, sliding_directions):
@@ -192,15 +194,15 @@ def _support_columns(contacts: ContactSet, com: np.ndarray, mu: float, facets: i
     n = len(contacts)
     template = _edge_template(mu, facets)
     arms = contacts.points - com
-    frames, frame_moments = _contact_frames(contacts.normals, arms)
-    edges = np.matmul(template, frames)  # (n, k, 3)
+    frames = _contact_frames(contacts.normals, arms)
     if sliding_directions is not None:
+        edges = np.matmul(template, frames[0])  # (n, k, 3)
         slipping = np.add.reduce(sliding_directions * sliding_directions, axis=1) > 0  # norm > 0, as norm computes it
         kinetic = contacts.normals - mu * sliding_directions  # used where slipping
-        edges = np.where(slipping[:, None, None], kinetic[:, None, :], edges)  # a sliding contact's generators: one edge
+        edges = np.where(slipping[:, None, None], kinetic[:, None, :], edges)  # a sliding contact: one edge, k times
         moments = _cross(arms[:, None, :], edges)
     else:
-        moments = np.matmul(template, frame_moments)
+        edges, moments = np.matmul(template, frames)  # both stacks in one product, each as alone
     return edges, edges.reshape(n * facets, 3).T, moments.reshape(n * facets, 3).T
 
 
@@ -247,8 +249,8 @@ def solve_hand_force(
     force_res, moment_res = _residuals(A @ x - b)
     # daqp meets bounds and inequalities to its primal tolerance (1e-6): a pad's N_c of −3e-9 N was seen.
     bounded = values[3 : 3 + nlam] + values[3 + nlam :: PAD_VARIABLES]  # λ ≥ 0, the pads' N_c ≥ 0
-    bounds_ok = (not bounded or min(bounded) >= -RESIDUAL_TOLERANCE) and (
-        not len(G) or float((G @ x).max()) <= RESIDUAL_TOLERANCE)
+    bounds_ok = ((not bounded or min(bounded) >= -RESIDUAL_TOLERANCE)
+                 and (not len(G) or _largest(G @ x) <= RESIDUAL_TOLERANCE))
     if force_res > RESIDUAL_TOLERANCE or moment_res > RESIDUAL_TOLERANCE or not bounds_ok:
         return _infeasible(n, infeasible, solver)
     hand = x[0:3].copy()
@@ -262,6 +264,12 @@ def solve_hand_force(
     reason = f"{OVER_PAYLOAD}: {norm:.1f} N > {max_hand_force:.1f} N" if norm > max_hand_force else ""
     return HandForceResult(not reason, hand, torque, force_res, moment_res, reason, solver, wrench,
                            LIMIT_PAYLOAD if reason else "", (n, x, edges, grasp))
+
+
+def _largest(values: np.ndarray) -> float:
+    """``float(values.max())`` in floats (NaN where numpy's max gives it)."""
+    values = values.tolist()
+    return math.nan if math.isnan(sum(values)) else max(values)
 
 
 def _residuals(residual: np.ndarray) -> tuple[float, float]:

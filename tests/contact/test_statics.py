@@ -160,7 +160,7 @@ def test_the_frames_in_floats_and_in_numpy_are_the_same_bits():
         arms = rng.normal(size=(n, 3))
         scalar = _contact_frames_scalar(normals.tolist(), arms.tolist())
         assert _bits(*scalar) == _bits(*_contact_frames_numpy(normals, arms)), n
-        assert all(a.flags.c_contiguous and a.shape == (n, 3, 3) for a in scalar)
+        assert scalar.flags.c_contiguous and scalar.shape == (2, n, 3, 3)
 
 
 def test_the_sliding_moments_are_numpys_cross_bit_for_bit():
@@ -179,7 +179,8 @@ def _gripped_problems(count, seed):
     problems = []
     for k in range(count):
         n = int(rng.integers(0, 7))
-        contacts = ContactSet.from_points(rng.uniform(-0.4, 0.4, (n, 3)) * [1, 1, 0.1], rng.normal(0, 0.3, (n, 3)) + [0, 0, 1])
+        points, normals = rng.uniform(-0.4, 0.4, (n, 3)) * [1, 1, 0.1], rng.normal(0, 0.3, (n, 3)) + [0, 0, 1]
+        contacts = ContactSet.from_points(points, normals)
         rotation = Rotation.random(random_state=int(rng.integers(2**31))).as_matrix()
         problems.append(((2.5, np.array([0.0, 0.0, 0.05]), contacts, np.array([0.3, 0.1, 0.1]), 34.3),
                          dict(grasp=grasps[k % 2], tcp_rotation=rotation)))
@@ -210,7 +211,8 @@ def test_the_reused_constraint_buffers_carry_nothing_from_one_check_to_the_next(
     results = {}
 
     def worker(name, order):
-        results[name] = [(i, _outcome(solve_hand_force(*problems[i][0], **problems[i][1]))) for i in order for _ in range(3)]
+        results[name] = [(i, _outcome(solve_hand_force(*problems[i][0], **problems[i][1])))
+                         for i in order for _ in range(3)]
 
     threads = [threading.Thread(target=worker, args=(t, list(range(len(problems)))[::1 - 2 * t])) for t in (0, 1)]
     for thread in threads:
@@ -223,7 +225,8 @@ def test_the_reused_constraint_buffers_carry_nothing_from_one_check_to_the_next(
 def test_the_lazy_fields_are_what_the_solution_gives():
     """support_forces, pad and corner forces are computed on first read; they balance the weight with
     the hand force and the pads' forces add up to the grip."""
-    (args, kwargs), = [p for p in _gripped_problems(30, seed=6) if len(p[0][2]) and solve_hand_force(*p[0], **p[1]).feasible][:1]
+    problems = _gripped_problems(30, seed=6)
+    (args, kwargs), = [p for p in problems if len(p[0][2]) and solve_hand_force(*p[0], **p[1]).feasible][:1]
     result = solve_hand_force(*args, **kwargs)
     assert "support_forces" not in vars(result)  # not computed yet
     total = result.hand_force + result.support_forces.sum(axis=0)
