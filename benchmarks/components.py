@@ -291,7 +291,7 @@ import mjcplan.planning.constraints as constraints
 from mjcplan.contact.crust import classify, crust_model
 from mjcplan.contact.statics import solve_hand_force
 
-count, rounds = int(sys.argv[1]), 3
+count, rounds = int(sys.argv[1]), 5
 pc = time.perf_counter
 
 def median_us(fn, args):
@@ -478,6 +478,12 @@ def _plan_sections(args, count: int, report: dict) -> list[str]:
     return lines
 
 
+def _commit(checkout: Path) -> str:
+    """The checkout's commit (short hash, '+' when it has uncommitted changes), or 'no git'."""
+    run = subprocess.run(["git", "-C", str(checkout), "describe", "--always", "--dirty=+"], capture_output=True, text=True)
+    return run.stdout.strip() if run.returncode == 0 else "no git"
+
+
 def _write(path: Path, text: str) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(text)
@@ -492,9 +498,11 @@ def main(argv=None) -> int:
     warnings.filterwarnings("ignore")
     command = "python -m benchmarks.components" + ("" if len(args.only) == len(SECTIONS) else " --only " + " ".join(args.only))
     command += "" if args.before is None else f" --before {args.before}"
+    checkouts = f"this checkout at {_commit(ROOT)}" + ("" if args.before is None else f", --before at {_commit(args.before)}")
     lines = ["# Component timings", "", f"Machine: {describe()}.",
-             f"Command: `{command}` ({count} samples per row, best of 3 rounds; medians and 95th percentiles of single calls).", ""]
-    report = {"machine": describe(), "command": command}
+             f"Command: `{command}` ({checkouts}; {count} samples per row, best of 3 rounds; medians and 95th "
+             "percentiles of single calls).", ""]
+    report = {"machine": describe(), "command": command, "checkouts": checkouts}
     lines += _micro_sections(args, count) + _node_sections(args, count, report) + _plan_sections(args, count, report)
     if {"node", "startup", "plan", "smoothing"} & set(args.only):
         _write(Path(args.out).with_suffix(".json"), json.dumps(report, indent=1))
