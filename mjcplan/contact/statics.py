@@ -34,7 +34,8 @@ the uniform squeeze with no shear is interior and only the facets that bind ente
 benchmark's 2-contact problems: 43 iterations instead of 75). An infeasible check costs about twice a
 feasible one: the proximal retry below. Around daqp, which is most of a check, the Python is a few
 whole-array steps: the grasp QP's constraint matrix is filled in place (one per thread and grasp), its
-bounds are cached per right-hand side, the frames of up to 12 contacts are computed in floats, and the
+bounds are cached per right-hand side, a contact set's frames and friction edges are kept by its
+normals (which repeat from check to check), a few contacts' moments are computed in floats, and the
 support, pad and corner forces only when read. Each step computes the same IEEE operations in the same
 order as the plain formulas, so every result is bit for bit what they give. Per task, over one plan's
 checks, against the time inside daqp: ``python -m benchmarks.components --only node``.
@@ -145,48 +146,64 @@ def _edge_template(mu: float, facets: int) -> np.ndarray:
     return np.column_stack([mu * np.cos(phi), mu * np.sin(phi), np.ones(facets)])
 
 
-# Up to this many contacts the frames are computed in plain floats, beyond it with whole-array numpy: the
-# same IEEE operations in the same order either way (bit-identical), numpy's ~1 µs a call against Python's
-# ~3 µs a contact.
-SCALAR_FRAMES = 12
+# Up to this many contacts the frames (and moments) are computed in plain floats, beyond it with whole-array
+# numpy: the same IEEE operations in the same order either way (bit-identical), numpy's ~1-2 µs a call
+# against Python's ~1-3 µs a contact.
+SCALAR_FRAMES, SCALAR_MOMENTS = 12, 6
+# A contact set's frames and friction edges depend on its normals alone, which repeat from check to check
+# (a box on the floor: the same (0, 0, 1) at every pose): they are kept, by the normals' bytes.
+MAX_FRAMES = 1024
+_FRAMES: dict = {}
 
 
-def _contact_frames(normals: np.ndarray, arms: np.ndarray) -> np.ndarray:
-    """(2, n, 3, 3): per contact, the rows (t1, t2, n) of an orthonormal frame, and the same rows crossed
-    by the lever arm: ``arm × row``. The tangents use the branch-free basis of Duff et al., "Building an
-    Orthonormal Basis, Revisited" (JCGT 2017)."""
-    if len(normals) <= SCALAR_FRAMES:
-        return _contact_frames_scalar(normals.tolist(), arms.tolist())
-    return np.stack(_contact_frames_numpy(normals, arms))
+def _frames_and_edges(normals: np.ndarray, template: np.ndarray, mu: float, facets: int):
+    """(frames (n, 3, 3), the same as one flat list of floats, the pyramid edges (n, k, 3)), shared and
+    read-only. A frame's rows are (t1, t2, n); the tangents use the branch-free basis of Duff et al.,
+    "Building an Orthonormal Basis, Revisited" (JCGT 2017)."""
+    key = (normals.tobytes(), mu, facets)
+    kept = _FRAMES.get(key)
+    if kept is None:
+        frames = _frames_scalar(normals.tolist()) if len(normals) <= SCALAR_FRAMES else _frames_numpy(normals)
+        edges = np.matmul(template, frames)  # (n, k, 3)
+        frames.flags.writeable = edges.flags.writeable = False
+        if len(_FRAMES) >= MAX_FRAMES:
+            _FRAMES.clear()
+        kept = _FRAMES[key] = (frames, frames.ravel().tolist(), edges)
+    return kept
 
 
-_ROLL1, _ROLL2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # a × b = a[1,2,0] b[2,0,1] − a[2,0,1] b[1,2,0]
-
-
-def _contact_frames_numpy(normals: np.ndarray, arms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_contact_frames` on whole columns at once (as few numpy calls as the expressions allow)."""
+def _frames_numpy(normals: np.ndarray) -> np.ndarray:
+    """The frames on whole columns at once (as few numpy calls as the expressions allow)."""
     x, y, z = normals.T
     sign = (z >= 0.0) * 2.0 - 1.0  # 1 or -1, exactly
     a = -1.0 / (sign + z)
     b = x * y * a
     rows = [1.0 + sign * x * x * a, sign * b, -sign * x, b, sign + y * y * a, -y, x, y, z]
-    frames = np.array(rows).T.reshape(len(normals), 3, 3)
-    return frames, _cross(arms[:, None, :], frames)
+    return np.array(rows).T.reshape(len(normals), 3, 3)
 
 
-def _contact_frames_scalar(normals: list, arms: list) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_contact_frames` for a few contacts, in Python floats (the same expressions, term by term),
-    both results from one flat list."""
-    frames, moments = [], []
-    for (x, y, z), (rx, ry, rz) in zip(normals, arms):
+def _frames_scalar(normals: list) -> np.ndarray:
+    """The frames of a few contacts, in Python floats (the same expressions, term by term)."""
+    frames = []
+    for x, y, z in normals:
         sign = 1.0 if z >= 0.0 else -1.0
         a = -1.0 / (sign + z)
         b = x * y * a
-        ax, ay, az, bx, by, bz = 1.0 + sign * x * x * a, sign * b, -sign * x, b, sign + y * y * a, -y
-        frames += (ax, ay, az, bx, by, bz, x, y, z)
+        frames += (1.0 + sign * x * x * a, sign * b, -sign * x, b, sign + y * y * a, -y, x, y, z)
+    return np.array(frames).reshape(len(normals), 3, 3)
+
+
+def _moments_scalar(frames: list, arms: list) -> np.ndarray:
+    """``arm × row`` for every frame row (n, 3, 3), in Python floats: ``_cross`` term by term."""
+    moments = []
+    for i, (rx, ry, rz) in enumerate(arms):
+        ax, ay, az, bx, by, bz, cx, cy, cz = frames[9 * i : 9 * i + 9]
         moments += (ry * az - rz * ay, rz * ax - rx * az, rx * ay - ry * ax, ry * bz - rz * by, rz * bx - rx * bz,
-                    rx * by - ry * bx, ry * z - rz * y, rz * x - rx * z, rx * y - ry * x)
-    return np.array(frames + moments).reshape(2, len(normals), 3, 3)
+                    rx * by - ry * bx, ry * cz - rz * cy, rz * cx - rx * cz, rx * cy - ry * cx)
+    return np.array(moments).reshape(len(arms), 3, 3)
+
+
+_ROLL1, _ROLL2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # a × b = a[1,2,0] b[2,0,1] − a[2,0,1] b[1,2,0]
 
 
 def _support_columns(contacts: ContactSet, com: np.ndarray, mu: float, facets: int, sliding_directions):
@@ -194,15 +211,16 @@ def _support_columns(contacts: ContactSet, com: np.ndarray, mu: float, facets: i
     n = len(contacts)
     template = _edge_template(mu, facets)
     arms = contacts.points - com
-    frames = _contact_frames(contacts.normals, arms)
+    frames, frame_values, edges = _frames_and_edges(contacts.normals, template, mu, facets)
     if sliding_directions is not None:
-        edges = np.matmul(template, frames[0])  # (n, k, 3)
         slipping = np.add.reduce(sliding_directions * sliding_directions, axis=1) > 0  # norm > 0, as norm computes it
         kinetic = contacts.normals - mu * sliding_directions  # used where slipping
         edges = np.where(slipping[:, None, None], kinetic[:, None, :], edges)  # a sliding contact: one edge, k times
         moments = _cross(arms[:, None, :], edges)
     else:
-        edges, moments = np.matmul(template, frames)  # both stacks in one product, each as alone
+        arm_moments = (_moments_scalar(frame_values, arms.tolist()) if n <= SCALAR_MOMENTS
+                       else _cross(arms[:, None, :], frames))
+        moments = np.matmul(template, arm_moments)
     return edges, edges.reshape(n * facets, 3).T, moments.reshape(n * facets, 3).T
 
 

@@ -148,9 +148,11 @@ def _bits(*arrays):
 
 
 def test_the_frames_in_floats_and_in_numpy_are_the_same_bits():
-    """The scalar path (a few contacts) and the whole-array path compute the same IEEE operations in the
-    same order: bit for bit the same frames and moments, downward normals and -0.0 included."""
-    from mjcplan.contact.statics import _contact_frames_numpy, _contact_frames_scalar
+    """The scalar paths (a few contacts) and the whole-array paths compute the same IEEE operations in the
+    same order: bit for bit the same frames and moments, downward normals and -0.0 included; the kept
+    frames and edges are read-only and found again by the normals alone."""
+    from mjcplan.contact.statics import (_cross, _edge_template, _frames_and_edges, _frames_numpy, _frames_scalar,
+                                         _moments_scalar)
 
     rng = np.random.default_rng(3)
     for n in range(1, 9):
@@ -158,9 +160,14 @@ def test_the_frames_in_floats_and_in_numpy_are_the_same_bits():
         normals[0] = (0.0, -0.0, 1.0) if n % 2 else (0.0, 0.0, -1.0)
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
         arms = rng.normal(size=(n, 3))
-        scalar = _contact_frames_scalar(normals.tolist(), arms.tolist())
-        assert _bits(*scalar) == _bits(*_contact_frames_numpy(normals, arms)), n
-        assert scalar.flags.c_contiguous and scalar.shape == (2, n, 3, 3)
+        frames = _frames_scalar(normals.tolist())
+        assert _bits(frames) == _bits(_frames_numpy(normals)) and frames.shape == (n, 3, 3), n
+        moments = _moments_scalar(frames.ravel().tolist(), arms.tolist())
+        assert _bits(moments) == _bits(_cross(arms[:, None, :], frames)), n
+        kept = _frames_and_edges(normals, _edge_template(0.5, 8), 0.5, 8)
+        assert _frames_and_edges(normals.copy(), _edge_template(0.5, 8), 0.5, 8) is kept
+        assert _bits(kept[0]) == _bits(frames) and not kept[0].flags.writeable and not kept[2].flags.writeable
+        assert _bits(kept[2]) == _bits(np.matmul(_edge_template(0.5, 8), frames))
 
 
 def test_the_sliding_moments_are_numpys_cross_bit_for_bit():
