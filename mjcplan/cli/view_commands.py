@@ -8,8 +8,6 @@ import os
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from mjcplan.cli.arguments import check_outputs, parent_folder, plan_and_scene, saved_scene, scene_inputs, writable_dir
 from mjcplan.cli.plan_commands import ROOT
 from mjcplan.errors import MjcplanError, ParameterError
@@ -41,6 +39,8 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_render(args) -> int:
+    import numpy as np
+
     from mjcplan.files.render import filmstrip, render_qpos, save_png
 
     source = Path(args.source)

@@ -24,6 +24,7 @@ Two implementations, which the tests cross-check on thousands of poses:
 
 from __future__ import annotations
 
+import ctypes
 import math
 import weakref
 from dataclasses import dataclass
@@ -130,6 +131,21 @@ class CrustModel:
         self.is_object_geom[self.object_geoms] = True
         self.model.geom_gap[:] = 0.0
         self._thickness = None
+        # Per geom pair (geom1, geom2) of a MuJoCo contact: the sign that turns its normal (from geom1 to
+        # geom2) into ours (from the environment into the object), and the environment geom's scene id.
+        ngeom = self.model.ngeom
+        object_first = np.repeat(self.is_object_geom[:, None], ngeom, axis=1)
+        self._pair_sign = np.where(object_first, -1.0, 1.0).reshape(-1, 1)
+        to_scene = self.env_geom_to_scene
+        self._pair_env = np.where(object_first, to_scene[None, :], to_scene[:, None]).ravel()
+        self._ngeom = ngeom
+        # Views into MjData, which never moves its buffers: the object's qpos, its geoms' margins (a body's
+        # geoms are consecutive), and MuJoCo's contacts (made at the first contacts found).
+        self._object_qpos = self.data.qpos[self.qpos_adr : self.qpos_adr + 7]
+        first = int(self.model.body_geomadr[body])
+        self._margins = self.model.geom_margin[first : first + int(self.model.body_geomnum[body])]
+        assert np.array_equal(np.arange(first, first + len(self._margins)), self.object_geoms)
+        self._contacts = None
 
     def classify(self, pose, thickness: float) -> CrustState:
         """Checked entry point: validates the pose and the thickness."""
@@ -142,29 +158,71 @@ class CrustModel:
         return self.classify_unchecked(_checked_pose(pose), thickness)
 
     def classify_unchecked(self, pose: np.ndarray, thickness: float) -> CrustState:
-        """Hot path for the planner: ``pose`` and ``thickness`` are trusted."""
+        """Hot path for the planner: ``pose`` and ``thickness`` are trusted. MuJoCo finds the contacts (a few
+        µs); turning them into ours is a handful of whole-array operations, each about 1 µs of numpy's
+        per-call cost whatever the number of contacts, so there are as few as the arithmetic allows."""
         model, data = self.model, self.data
         if thickness != self._thickness:
-            model.geom_margin[self.object_geoms] = thickness
+            self._margins[:] = thickness
             self._thickness = thickness
-        data.qpos[self.qpos_adr : self.qpos_adr + 7] = pose
+        self._object_qpos[:] = pose
         mujoco.mj_kinematics(model, data)
         mujoco.mj_collision(model, data)
         n = data.ncon
         if n == 0:
-            return CrustState(FREE, ContactSet.empty(), thickness, np.inf)
-        con = data.contact
+            return CrustState(FREE, _NO_CONTACTS, thickness, np.inf)
+        con = self._contacts or self._contact_views()
         dist = con.dist[:n].copy()
-        geom1 = con.geom1[:n]
-        normal = con.frame[:n, :3].copy()  # from geom1 to geom2
-        object_first = self.is_object_geom[geom1]
-        normal[object_first] *= -1.0  # now from the environment into the object
-        env = np.where(object_first, con.geom2[:n], geom1)
+        pair = con.geom1[:n] * self._ngeom + con.geom2[:n]
+        normal = con.normal[:n] * self._pair_sign.take(pair, axis=0)  # now from the environment into the object
         # MuJoCo's contact point is midway between the surfaces; move it onto the environment's surface.
-        points = con.pos[:n] - normal * (0.5 * dist[:, None])
-        contacts = ContactSet(points, normal, dist, self.env_geom_to_scene[env])
-        min_distance = float(dist.min())
+        points = normal * (0.5 * dist)[:, None]
+        np.subtract(con.pos[:n], points, out=points)
+        contacts = ContactSet(points, normal, dist, self._pair_env.take(pair))
+        distances = dist.tolist()
+        min_distance = math.nan if math.isnan(sum(distances)) else min(distances)  # numpy's min, in floats
         return CrustState(_status(min_distance, thickness), contacts, thickness, min_distance)
+
+    def _contact_views(self) -> "_ContactViews":
+        self._contacts = _ContactViews(self.data)
+        return self._contacts
+
+
+_NO_CONTACTS = ContactSet.empty()  # shared by every free pose: empty arrays hold nothing to change
+
+
+class _ContactViews:
+    """numpy views of the fields of MuJoCo's contact array the crust reads (distance, point, normal, geom
+    pair), for as many contacts as the arena holds, made once.
+
+    Each ``data.contact.<field>`` makes a new strided view in the bindings (0.3-1 µs; five a query).
+    MuJoCo keeps the contacts at the start of its arena (``mj_clearEfc`` sets ``d->contact = d->arena``
+    before each collision pass; google-deepmind/mujoco, src/engine/engine_memory.h) and MjData allocates
+    the arena once, so views of it stay valid for the MjData's life. The layout (stride, offsets) is the
+    bindings' own, read from their views of the first contacts and checked against them."""
+
+    def __init__(self, data: mujoco.MjData):
+        fields = {name: getattr(data.contact, name) for name in ("dist", "pos", "frame", "geom")}
+        address = {name: array.__array_interface__["data"][0] for name, array in fields.items()}
+        base, stride = address["dist"], fields["dist"].strides[0]
+        capacity = data.narena // stride
+        self._memory = (ctypes.c_char * (capacity * stride)).from_address(base)  # kept: the views' buffer
+
+        def view(name, dtype, offset=0, width=None):
+            shape, strides = ((capacity,), (stride,)) if width is None else ((capacity, width), (stride, 8))
+            return np.ndarray(shape, dtype, buffer=self._memory, offset=address[name] - base + offset, strides=strides)
+
+        self.dist, self.pos = view("dist", np.float64), view("pos", np.float64, width=3)
+        self.normal = view("frame", np.float64, width=3)  # the frame's first row
+        self.geom1, self.geom2 = view("geom", np.int32), view("geom", np.int32, offset=4)
+        assert self.matches(data), "MuJoCo's contact layout is not the bindings' views"
+
+    def matches(self, data: mujoco.MjData) -> bool:
+        """Do the views show what the bindings show for the current contacts?"""
+        n, con = data.ncon, data.contact
+        return (np.array_equal(self.dist[:n], con.dist) and np.array_equal(self.pos[:n], con.pos)
+                and np.array_equal(self.normal[:n], con.frame[:, :3]) and np.array_equal(self.geom1[:n], con.geom1)
+                and np.array_equal(self.geom2[:n], con.geom2))
 
 
 class FclCrustModel:

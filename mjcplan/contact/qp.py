@@ -1,17 +1,19 @@
-"""The force QP's solver plumbing: the matrices in the layout daqp takes, the direct daqp call, its
+"""The force QP's solver plumbing: the matrices in the layout daqp takes (the grasp QP's constraint matrix
+one per thread and grasp, filled in place; the bounds one per right-hand side), the direct daqp call, its
 proximal-point retry, the proxqp fallback, and any other backend through qpsolvers. The problem itself
 is stated in :mod:`mjcplan.contact.statics`."""
 
 from __future__ import annotations
 
 import functools
+import threading
 
 import daqp
 import numpy as np
 import qpsolvers
 import scipy.sparse
 
-from mjcplan.contact.grasp_wrench import PAD_VARIABLES
+from mjcplan.contact.grasp_wrench import PAD_VARIABLES, GraspWrenchModel, grasp_rows
 
 REGULARISER = 1e-9
 # Backends that want sparse matrices, and tolerances tight enough for the 1e-6 N residual we check.
@@ -51,6 +53,34 @@ def qp_linear_and_bounds(nvar: int, nlam: int):
     return np.zeros(nvar), lb, ub
 
 
+_BUFFERS = threading.local()
+MAX_BUFFERS = 64  # per thread
+
+
+def grasp_buffer(grasp: GraspWrenchModel, nlam: int) -> np.ndarray:
+    """This thread's constraint matrix for the grasp and ``nlam`` support edges, its constant parts from
+    :func:`grasp_rows`: every check overwrites all of the rest (forces, moments, the rotated pad map), so
+    it is filled in place instead of copying 25 kB a call. One per thread: daqp releases the GIL."""
+    cache = getattr(_BUFFERS, "rows", None)
+    if cache is None:
+        cache = _BUFFERS.rows = {}
+    rows = cache.get((grasp, nlam))
+    if rows is None:
+        if len(cache) >= MAX_BUFFERS:
+            cache.clear()
+        rows = cache[grasp, nlam] = grasp_rows(grasp, nlam)[0].copy()
+    return rows
+
+
+@functools.lru_cache(maxsize=256)
+def grasp_rhs(weight: float, grip_force: float) -> np.ndarray:
+    """The grasp QP's equality right-hand side: the weight (row 2) and the grip 2F (row 9). Shared, never
+    modified."""
+    b = np.zeros(10)
+    b[2], b[9] = weight, 2.0 * grip_force
+    return b
+
+
 @functools.lru_cache(maxsize=256)
 def _daqp_bounds(nvar: int, nlam: int, neq: int, nineq: int):
     """daqp's ``bupper``/``blower``/``sense`` for the layout: the variable bounds, then the equality rows
@@ -63,14 +93,24 @@ def _daqp_bounds(nvar: int, nlam: int, neq: int, nineq: int):
     return upper, lower, sense
 
 
-def _solve_daqp(P, rows, b, nvar, nlam, **settings):
+@functools.lru_cache(maxsize=256)
+def _daqp_limits(nvar: int, nlam: int, nineq: int, b: bytes):
+    """:func:`_daqp_bounds` with the equality rows' values ``b`` (float64 bytes) filled in: the right-hand
+    side is the object's weight and the grip, the same for every check of a plan. Shared, never modified
+    (daqp does not write to its inputs)."""
+    values = np.frombuffer(b)
+    upper, lower, sense = _daqp_bounds(nvar, nlam, len(values), nineq)
+    upper, lower = upper.copy(), lower.copy()
+    upper[nvar : nvar + len(values)] = values
+    lower[nvar : nvar + len(values)] = values
+    return upper, lower, sense
+
+
+def _solve_daqp(P, q, rows, b, nvar, nlam, **settings):
     """daqp called directly (qpsolvers' wrapper rebuilds these arrays on every call: about 30 µs).
     Returns the solution or None, and daqp's exit flag (1 optimal, −1 infeasible, −2 cycling, ...)."""
-    upper, lower, sense = _daqp_bounds(nvar, nlam, len(b), len(rows) - len(b))
-    upper, lower = upper.copy(), lower.copy()
-    upper[nvar : nvar + len(b)] = b
-    lower[nvar : nvar + len(b)] = b
-    x, _, exitflag, _ = daqp.solve(P, qp_linear_and_bounds(nvar, nlam)[0], rows, upper, lower, sense, **settings)
+    upper, lower, sense = _daqp_limits(nvar, nlam, len(rows) - len(b), np.asarray(b, dtype=float).tobytes())
+    x, _, exitflag, _ = daqp.solve(P, q, rows, upper, lower, sense, **settings)
     return (x if exitflag > 0 else None), exitflag
 
 
@@ -78,9 +118,9 @@ def solve_qp(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver):
     """x, or None when infeasible or undecided."""
     if solver != "daqp":
         return _solve_qpsolvers(P, q, A, b, G, lb, ub, solver)
-    x, _ = _solve_daqp(P, rows, b, nvar, nlam)
+    x, _ = _solve_daqp(P, q, rows, b, nvar, nlam)
     if x is None:
-        x, exitflag = _solve_daqp(P, rows, b, nvar, nlam, **RETRY_OPTIONS["daqp"])
+        x, exitflag = _solve_daqp(P, q, rows, b, nvar, nlam, **RETRY_OPTIONS["daqp"])
         # Cycled or gave up: no verdict, ask another backend. proxsuite is a test extra, not a run-time
         # dependency: without it the undecided problem counts as infeasible (the conservative answer).
         if x is None and exitflag != DAQP_INFEASIBLE and FALLBACK_SOLVER in qpsolvers.available_solvers:

@@ -31,10 +31,14 @@ grip is the limit: ``GRASP_LIMIT``. A least hand force above the payload is ``OV
 active-set method: it starts from the equality-constrained optimum and adds one violated constraint per
 iteration. In edge form nearly every pad λ ends at zero (a vertex of the grasp polytope); in facet form
 the uniform squeeze with no shear is interior and only the facets that bind enter (the component
-benchmark's 2-contact problems: 43 iterations instead of 75). Measured with ``python -m
-benchmarks.components --only qp`` (2 shared cores): 125-230 µs median for 2-16 contacts, against 70-95 µs
-for the point force; on the RRT's own checks (mostly 1-2 contacts, 80 % of them beyond the grip on the
-flip) about 170 µs. An infeasible check costs about twice a feasible one: the proximal retry below.
+benchmark's 2-contact problems: 43 iterations instead of 75). An infeasible check costs about twice a
+feasible one: the proximal retry below. Around daqp, which is most of a check, the Python is a few
+whole-array steps: the grasp QP's constraint matrix is filled in place (one per thread and grasp), its
+bounds are cached per right-hand side, a contact set's frames and friction edges are kept by its
+normals (which repeat from check to check), a few contacts' moments are computed in floats, and the
+support, pad and corner forces only when read. Each step computes the same IEEE operations in the same
+order as the plain formulas, so every result is bit for bit what they give. Per task, over one plan's
+checks, against the time inside daqp: ``python -m benchmarks.components --only node``.
 
 **Sliding contacts.** The paper's QP is static: every support force may lie anywhere in its cone. A contact
 that slides (the tatami pushed along the table) has kinetic friction instead, ``f = λ (n − μ ŝ)`` with
@@ -54,14 +58,14 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import qpsolvers
 
 from mjcplan.contact.contacts import ContactSet, check_contacts
-from mjcplan.contact.grasp_wrench import DEFAULT_FACETS, PAD_VARIABLES, GraspWrenchModel, grasp_rows
-from mjcplan.contact.qp import qp_hessian, qp_linear_and_bounds, solve_qp
+from mjcplan.contact.grasp_wrench import DEFAULT_FACETS, PAD_VARIABLES, GraspWrenchModel
+from mjcplan.contact.qp import grasp_buffer, grasp_rhs, qp_hessian, qp_linear_and_bounds, solve_qp
 from mjcplan.errors import ParameterError, check_array, check_int, check_number, check_vector
 from mjcplan.poses import as_pose, compose, rotation, transform_points
 from mjcplan.scene import GRAVITY, Scene, require_scene
@@ -80,25 +84,59 @@ class HandForceResult:
     """Outcome of the force QP. ``hand_force`` is the force the hand applies to the object (N), at the
     TCP; ``hand_torque`` its moment about the TCP (N m), both in the world frame; ``grasp_wrench`` the
     same (force, torque) in the TCP frame (for a point force without ``tcp_rotation``, the world frame).
-    ``pad_normal_forces`` are the left and right pad's normal forces (N), ``corner_forces`` the pads' 8
-    corner forces (TCP frame, left pad first; see :attr:`GraspWrenchModel.corners`); NaN for a point force."""
+    ``support_forces`` (n, 3) are the environment's forces on the object; ``pad_normal_forces`` the left
+    and right pad's normal forces (N), ``corner_forces`` the pads' 8 corner forces (TCP frame, left pad
+    first; see :attr:`GraspWrenchModel.corners`); NaN for a point force. These three are computed from
+    the QP's solution when first read: the planner, which checks thousands of poses, reads none of them."""
 
     feasible: bool
     hand_force: np.ndarray  # (3,)
-    support_forces: np.ndarray  # (n, 3), environment on object
     hand_torque: np.ndarray  # (3,), zero for a point force
     force_residual: float  # N
     moment_residual: float  # N m
     reason: str  # "" when feasible
     solver: str
     grasp_wrench: np.ndarray  # (6,)
-    pad_normal_forces: np.ndarray  # (2,)
-    corner_forces: np.ndarray  # (8, 3), NaN for a point force
     limit: str = ""  # what made it infeasible: LIMIT_PAYLOAD, LIMIT_GRASP or LIMIT_EQUILIBRIUM; "" when feasible
+    # What the three lazy fields are computed from: (n,) when the QP found nothing, else (n, x, edges, grasp).
+    solution: tuple = field(default=(0,), repr=False)
 
     @property
     def hand_force_norm(self) -> float:
         return float(np.linalg.norm(self.hand_force))
+
+    @functools.cached_property
+    def support_forces(self) -> np.ndarray:
+        """(n, 3), environment on object."""
+        if len(self.solution) == 1:
+            return np.full((self.solution[0], 3), np.nan)
+        n, x, edges, _ = self.solution
+        if not n:
+            return np.zeros((0, 3))
+        facets = edges.shape[1]
+        lam = np.clip(x[3 : 3 + n * facets], 0.0, None).reshape(n, facets)
+        return np.matmul(lam[:, None, :], edges)[:, 0, :]
+
+    @functools.cached_property
+    def pad_normal_forces(self) -> np.ndarray:
+        """(2,) N, left pad then right."""
+        pad = self._pad()
+        if pad is None:
+            return np.full(2, np.nan)
+        normal = pad[::PAD_VARIABLES]
+        return np.array([normal[:4].sum(), normal[4:].sum()])
+
+    @functools.cached_property
+    def corner_forces(self) -> np.ndarray:
+        """(8, 3), TCP frame."""
+        pad = self._pad()
+        return np.full((8, 3), np.nan) if pad is None else self.solution[3].corner_forces(pad)
+
+    def _pad(self):
+        if len(self.solution) == 1 or self.solution[3] is None:
+            return None
+        n, x, edges, _ = self.solution
+        return x[3 + n * (0 if edges is None else edges.shape[1]) :]
 
 
 @functools.lru_cache(maxsize=64)
@@ -108,24 +146,64 @@ def _edge_template(mu: float, facets: int) -> np.ndarray:
     return np.column_stack([mu * np.cos(phi), mu * np.sin(phi), np.ones(facets)])
 
 
-def _contact_frames(normals: np.ndarray, arms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per contact, the rows (t1, t2, n) of an orthonormal frame (n, 3, 3), and the same rows crossed by
-    the lever arm: ``arm × row``. The tangents use the branch-free basis of Duff et al., "Building an
-    Orthonormal Basis, Revisited" (JCGT 2017), on whole columns at once."""
-    x, y, z = normals[:, 0], normals[:, 1], normals[:, 2]
-    sign = np.where(z >= 0.0, 1.0, -1.0)
+# Up to this many contacts the frames (and moments) are computed in plain floats, beyond it with whole-array
+# numpy: the same IEEE operations in the same order either way (bit-identical), numpy's ~1-2 µs a call
+# against Python's ~1-3 µs a contact.
+SCALAR_FRAMES, SCALAR_MOMENTS = 12, 6
+# A contact set's frames and friction edges depend on its normals alone, which repeat from check to check
+# (a box on the floor: the same (0, 0, 1) at every pose): they are kept, by the normals' bytes.
+MAX_FRAMES = 1024
+_FRAMES: dict = {}
+
+
+def _frames_and_edges(normals: np.ndarray, template: np.ndarray, mu: float, facets: int):
+    """(frames (n, 3, 3), the same as one flat list of floats, the pyramid edges (n, k, 3)), shared and
+    read-only. A frame's rows are (t1, t2, n); the tangents use the branch-free basis of Duff et al.,
+    "Building an Orthonormal Basis, Revisited" (JCGT 2017)."""
+    key = (normals.tobytes(), mu, facets)
+    kept = _FRAMES.get(key)
+    if kept is None:
+        frames = _frames_scalar(normals.tolist()) if len(normals) <= SCALAR_FRAMES else _frames_numpy(normals)
+        edges = np.matmul(template, frames)  # (n, k, 3)
+        frames.flags.writeable = edges.flags.writeable = False
+        if len(_FRAMES) >= MAX_FRAMES:
+            _FRAMES.clear()
+        kept = _FRAMES[key] = (frames, frames.ravel().tolist(), edges)
+    return kept
+
+
+def _frames_numpy(normals: np.ndarray) -> np.ndarray:
+    """The frames on whole columns at once (as few numpy calls as the expressions allow)."""
+    x, y, z = normals.T
+    sign = (z >= 0.0) * 2.0 - 1.0  # 1 or -1, exactly
     a = -1.0 / (sign + z)
     b = x * y * a
-    frames = np.empty((len(normals), 3, 3))
-    frames[:, 0, 0], frames[:, 0, 1], frames[:, 0, 2] = 1.0 + sign * x * x * a, sign * b, -sign * x
-    frames[:, 1, 0], frames[:, 1, 1], frames[:, 1, 2] = b, sign + y * y * a, -y
-    frames[:, 2] = normals
-    rx, ry, rz = arms[:, 0, None], arms[:, 1, None], arms[:, 2, None]
-    moments = np.empty_like(frames)
-    moments[:, :, 0] = ry * frames[:, :, 2] - rz * frames[:, :, 1]
-    moments[:, :, 1] = rz * frames[:, :, 0] - rx * frames[:, :, 2]
-    moments[:, :, 2] = rx * frames[:, :, 1] - ry * frames[:, :, 0]
-    return frames, moments
+    rows = [1.0 + sign * x * x * a, sign * b, -sign * x, b, sign + y * y * a, -y, x, y, z]
+    return np.array(rows).T.reshape(len(normals), 3, 3)
+
+
+def _frames_scalar(normals: list) -> np.ndarray:
+    """The frames of a few contacts, in Python floats (the same expressions, term by term)."""
+    frames = []
+    for x, y, z in normals:
+        sign = 1.0 if z >= 0.0 else -1.0
+        a = -1.0 / (sign + z)
+        b = x * y * a
+        frames += (1.0 + sign * x * x * a, sign * b, -sign * x, b, sign + y * y * a, -y, x, y, z)
+    return np.array(frames).reshape(len(normals), 3, 3)
+
+
+def _moments_scalar(frames: list, arms: list) -> np.ndarray:
+    """``arm × row`` for every frame row (n, 3, 3), in Python floats: ``_cross`` term by term."""
+    moments = []
+    for i, (rx, ry, rz) in enumerate(arms):
+        ax, ay, az, bx, by, bz, cx, cy, cz = frames[9 * i : 9 * i + 9]
+        moments += (ry * az - rz * ay, rz * ax - rx * az, rx * ay - ry * ax, ry * bz - rz * by, rz * bx - rx * bz,
+                    rx * by - ry * bx, ry * cz - rz * cy, rz * cx - rx * cz, rx * cy - ry * cx)
+    return np.array(moments).reshape(len(arms), 3, 3)
+
+
+_ROLL1, _ROLL2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # a × b = a[1,2,0] b[2,0,1] − a[2,0,1] b[1,2,0]
 
 
 def _support_columns(contacts: ContactSet, com: np.ndarray, mu: float, facets: int, sliding_directions):
@@ -133,17 +211,23 @@ def _support_columns(contacts: ContactSet, com: np.ndarray, mu: float, facets: i
     n = len(contacts)
     template = _edge_template(mu, facets)
     arms = contacts.points - com
-    frames, frame_moments = _contact_frames(contacts.normals, arms)
-    edges = np.matmul(template, frames)  # (n, k, 3)
+    frames, frame_values, edges = _frames_and_edges(contacts.normals, template, mu, facets)
     if sliding_directions is not None:
-        slipping = np.linalg.norm(sliding_directions, axis=1) > 0
-        if np.any(slipping):
-            kinetic = contacts.normals[slipping] - mu * sliding_directions[slipping]
-            edges[slipping] = kinetic[:, None, :]  # every generator of a sliding contact is the same edge
-        moments = np.cross(np.broadcast_to(arms[:, None, :], edges.shape), edges)
+        slipping = np.add.reduce(sliding_directions * sliding_directions, axis=1) > 0  # norm > 0, as norm computes it
+        kinetic = contacts.normals - mu * sliding_directions  # used where slipping
+        edges = np.where(slipping[:, None, None], kinetic[:, None, :], edges)  # a sliding contact: one edge, k times
+        moments = _cross(arms[:, None, :], edges)
     else:
-        moments = np.matmul(template, frame_moments)
+        arm_moments = (_moments_scalar(frame_values, arms.tolist()) if n <= SCALAR_MOMENTS
+                       else _cross(arms[:, None, :], frames))
+        moments = np.matmul(template, arm_moments)
     return edges, edges.reshape(n * facets, 3).T, moments.reshape(n * facets, 3).T
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross(a, b)`` for 3-vectors broadcast against each other, term by term as numpy computes it
+    (a1 b2 − a2 b1, ...) in seven whole-array steps instead of its general machinery (about 15 µs)."""
+    return a.take(_ROLL1, axis=-1) * b.take(_ROLL2, axis=-1) - a.take(_ROLL2, axis=-1) * b.take(_ROLL1, axis=-1)
 
 
 def solve_hand_force(
@@ -175,36 +259,48 @@ def solve_hand_force(
     q, lb, ub = qp_linear_and_bounds(nvar, nlam)
     x = solve_qp(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver)
     infeasible = NO_EQUILIBRIUM if grasp is None else GRASP_LIMIT
-    if x is None or not np.isfinite(x).all():
+    if x is None:
         return _infeasible(n, infeasible, solver)
-    residual = np.abs(A @ x - b)
-    force_res = float(max(residual[0:3].max(), residual[6:].max(initial=0.0)))
-    moment_res = float(residual[3:6].max())
+    values = x.tolist()
+    if not math.isfinite(sum(values)) and not np.isfinite(x).all():  # a finite sum: every value finite
+        return _infeasible(n, infeasible, solver)
+    force_res, moment_res = _residuals(A @ x - b)
     # daqp meets bounds and inequalities to its primal tolerance (1e-6): a pad's N_c of −3e-9 N was seen.
-    bounds_ok = float((x - lb).min()) >= -RESIDUAL_TOLERANCE and (not len(G) or float((G @ x).max()) <= RESIDUAL_TOLERANCE)
+    bounded = values[3 : 3 + nlam] + values[3 + nlam :: PAD_VARIABLES]  # λ ≥ 0, the pads' N_c ≥ 0
+    bounds_ok = ((not bounded or min(bounded) >= -RESIDUAL_TOLERANCE)
+                 and (not len(G) or _largest(G @ x) <= RESIDUAL_TOLERANCE))
     if force_res > RESIDUAL_TOLERANCE or moment_res > RESIDUAL_TOLERANCE or not bounds_ok:
         return _infeasible(n, infeasible, solver)
     hand = x[0:3].copy()
-    lam = np.clip(x[3 : 3 + nlam], 0.0, None).reshape(n, facets)
-    supports = np.matmul(lam[:, None, :], edges)[:, 0, :] if n else np.zeros((0, 3))
     if grasp is None:
         wrench = np.concatenate([hand if tcp_rotation is None else np.asarray(tcp_rotation).T @ hand, np.zeros(3)])
-        torque, pads, corners = np.zeros(3), np.full(2, np.nan), np.full((8, 3), np.nan)
+        torque = np.zeros(3)
     else:
-        pad = x[3 + nlam :]
-        wrench = grasp.wrench_map @ pad
+        wrench = grasp.wrench_map @ x[3 + nlam :]
         torque = np.asarray(tcp_rotation, dtype=float) @ wrench[3:]
-        normal = pad[::PAD_VARIABLES]
-        pads = np.array([normal[:4].sum(), normal[4:].sum()])
-        corners = grasp.corner_forces(pad)
     norm = math.sqrt(float(hand @ hand))
     reason = f"{OVER_PAYLOAD}: {norm:.1f} N > {max_hand_force:.1f} N" if norm > max_hand_force else ""
-    return HandForceResult(not reason, hand, supports, torque, force_res, moment_res, reason, solver, wrench, pads, corners,
-                           LIMIT_PAYLOAD if reason else "")
+    return HandForceResult(not reason, hand, torque, force_res, moment_res, reason, solver, wrench,
+                           LIMIT_PAYLOAD if reason else "", (n, x, edges, grasp))
+
+
+def _largest(values: np.ndarray) -> float:
+    """``float(values.max())`` in floats (NaN where numpy's max gives it)."""
+    values = values.tolist()
+    return math.nan if math.isnan(sum(values)) else max(values)
+
+
+def _residuals(residual: np.ndarray) -> tuple[float, float]:
+    """The largest |force| (rows 0-2 and, with a grasp, 6-) and |moment| (rows 3-5) balance residuals, in
+    floats (numpy's abs and max on slices cost about 1 µs a call each); NaN where numpy's max would give it."""
+    values = residual.tolist()
+    force, moment = values[0:3] + values[6:], values[3:6]
+    return (math.nan if math.isnan(sum(force)) else max(map(abs, force)),
+            math.nan if math.isnan(sum(moment)) else max(map(abs, moment)))
 
 
 def _check_parameters(mu, facets, solver, grasp, tcp_rotation) -> None:
-    if mu < 0 or not np.isfinite(mu):
+    if mu < 0 or not math.isfinite(mu):
         raise ParameterError(f"friction coefficient must be >= 0, got {mu}")
     if facets < 3:
         raise ParameterError(f"a friction pyramid needs at least 3 facets, got {facets}")
@@ -220,20 +316,20 @@ def _equilibrium_rows(weight, com, contacts, hand_point, mu, facets, sliding_dir
     n = len(contacts)
     nlam = n * facets
     nvar = 3 + nlam + (0 if grasp is None else 8 * PAD_VARIABLES)
-    rx, ry, rz = hand_point - com
-    lever = ((0.0, -rz, ry), (rz, 0.0, -rx), (-ry, rx, 0.0))
+    rx, ry, rz = (hand_point - com).tolist()
     if grasp is None:
         rows = np.zeros((6, nvar))
         rows[0, 0] = rows[1, 1] = rows[2, 2] = 1.0
         b = np.array([0.0, 0.0, weight, 0.0, 0.0, 0.0])
     else:
-        rows, b = grasp_rows(grasp, nlam)
-        rows, b = rows.copy(), b.copy()
-        b[2] = weight
-        R = np.asarray(tcp_rotation, dtype=float)
-        rows[3:6, 3 + nlam :] = R @ grasp.wrench_map[3:]
-        rows[6:9, 3 + nlam :] = -(R @ grasp.wrench_map[:3])
-    rows[3:6, 0:3] = lever
+        rows, b = grasp_buffer(grasp, nlam), grasp_rhs(weight, grasp.grip_force)
+        rotated = np.asarray(tcp_rotation, dtype=float) @ grasp.torque_force_map
+        npad = 8 * PAD_VARIABLES
+        rows[3:6, 3 + nlam :] = rotated[:, :npad]
+        np.negative(rotated[:, npad:], out=rows[6:9, 3 + nlam :])
+    # The lever (r_h − c)× in rows 3-5, columns 0-2 (its diagonal stays 0), one number at a time: a nested
+    # tuple assigned as a block costs 3 µs.
+    rows[3, 1], rows[3, 2], rows[4, 0], rows[4, 2], rows[5, 0], rows[5, 1] = -rz, ry, rz, -rx, -ry, rx
     edges = None
     if n:
         edges, force_columns, moment_columns = _support_columns(contacts, com, mu, facets, sliding_directions)
@@ -244,9 +340,8 @@ def _equilibrium_rows(weight, com, contacts, hand_point, mu, facets, sliding_dir
 
 def _infeasible(n: int, reason: str, solver: str) -> HandForceResult:
     nan3 = np.full(3, np.nan)
-    return HandForceResult(False, nan3, np.full((n, 3), np.nan), nan3, np.inf, np.inf, reason, solver,
-                           np.full(6, np.nan), np.full(2, np.nan), np.full((8, 3), np.nan),
-                           LIMIT_GRASP if reason == GRASP_LIMIT else LIMIT_EQUILIBRIUM)
+    return HandForceResult(False, nan3, nan3, np.inf, np.inf, reason, solver, np.full(6, np.nan),
+                           LIMIT_GRASP if reason == GRASP_LIMIT else LIMIT_EQUILIBRIUM, (n,))
 
 
 def min_hand_force(
