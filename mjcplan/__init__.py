@@ -56,6 +56,10 @@ _SOURCES = {
     "expanded_mesh": "mjcplan.contact.crust",
     "load_scene": "mjcplan.scene",
     "min_hand_force": "mjcplan.contact.statics",
+    "Perturbation": "mjcplan.envs.uncertainty",
+    "Uncertainty": "mjcplan.envs.uncertainty",
+    "VerifyResult": "mjcplan.envs.montecarlo",
+    "verify": "mjcplan.envs.montecarlo",
 }
 __all__ = list(_SOURCES)
 __version__ = "0.1.0"
@@ -87,7 +91,9 @@ if TYPE_CHECKING:  # what the names are, for type checkers and editors (never ru
     from mjcplan.contact.grasp_wrench import GraspWrenchModel  # noqa: F401
     from mjcplan.contact.statics import HandForceResult, min_hand_force  # noqa: F401
     from mjcplan.envs.measurements import ReplayReport  # noqa: F401
+    from mjcplan.envs.montecarlo import VerifyResult, verify  # noqa: F401
     from mjcplan.envs.replaying import replay  # noqa: F401
+    from mjcplan.envs.uncertainty import Perturbation, Uncertainty  # noqa: F401
     from mjcplan.errors import MjcplanError, ParameterError, PoseError, SceneError  # noqa: F401
     from mjcplan.grasping.ranking import candidate_grasps  # noqa: F401
     from mjcplan.outcomes import CrustStatus, PlanStage, Rejection, RejectionKind, RRTStatus  # noqa: F401

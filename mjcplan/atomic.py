@@ -296,3 +296,16 @@ def signals_as_interrupt():
 def exit_code(interrupt: BaseException) -> int:
     """The shell's code for a run ended by a signal: 128 + its number (130 for Ctrl-C)."""
     return 128 + getattr(interrupt, "signum", signal.SIGINT)
+
+
+def save_figure(fig, out, dpi: int = 100) -> Path:
+    """A matplotlib figure written to ``out`` as a PNG, whole or not at all (:func:`atomic_write`), and closed."""
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    try:
+        with atomic_write(out) as tmp:
+            fig.savefig(tmp, dpi=dpi, format="png")
+    finally:
+        plt.close(fig)
+    return out

@@ -111,3 +111,17 @@ def test_check_output_refuses_names_the_file_system_would_refuse_after_the_work(
     with pytest.raises(ParameterError, match="temporary name"):
         check_output(tmp_path / ("p" * (name_max + 1)))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_save_figure_writes_a_whole_png_and_closes_the_figure(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from mjcplan.atomic import save_figure
+
+    fig = plt.figure()
+    out = save_figure(fig, tmp_path / "f.png", dpi=50)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and not plt.fignum_exists(fig.number)
+    assert [p.name for p in tmp_path.iterdir()] == ["f.png"]

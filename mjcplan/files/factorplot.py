@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjcplan.atomic import atomic_write
+from mjcplan.atomic import save_figure
 
 # (row key of the perturbation, axis label, factor to show it in)
 FACTORS = (("pad_friction", "pad friction (x)", 1.0), ("support_friction", "support friction (x)", 1.0),
@@ -58,10 +58,4 @@ def plot_factors(rows, out, title: str = "") -> Path:
         ax.set_ylabel("success")
     fig.suptitle(title)
     fig.tight_layout()
-    out = Path(out)
-    try:
-        with atomic_write(out) as tmp:
-            fig.savefig(tmp, dpi=90, format="png")
-    finally:
-        plt.close(fig)
-    return out
+    return save_figure(fig, out, dpi=90)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjcplan.atomic import atomic_write, refuse_inputs
+from mjcplan.atomic import atomic_write, refuse_inputs, save_figure
 from mjcplan.bodies import ARM_JOINTS
 from mjcplan.errors import MjcplanError
 from mjcplan.files.logfile import read_log
@@ -177,13 +177,7 @@ def plot(paths, out) -> Path:
             ax.legend(fontsize=8, loc="upper right")
         axes[-1, col].set_xlabel("time (s)")
     fig.tight_layout()
-    out = Path(out)
-    try:
-        with atomic_write(out) as tmp:
-            fig.savefig(tmp, dpi=100, format="png")
-    finally:
-        plt.close(fig)
-    return out
+    return save_figure(fig, out, dpi=100)
 
 
 def export_csv(path, out) -> Path:
