@@ -119,7 +119,14 @@ def command(*argv) -> list[str]:
     return [sys.executable, "-m", "mjcplan", *[str(a) for a in argv]]
 
 
+def _default_sigint() -> None:
+    """In the child: Ctrl-C's default action, as a terminal's process has it (a suite run in the background of a
+    non-interactive shell inherits SIGINT ignored, and every SIGINT case would then read as a hang)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def spawn(*argv, **options) -> subprocess.Popen:
+    options.setdefault("preexec_fn", _default_sigint)
     return subprocess.Popen(command(*argv), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env(),
                             cwd=str(options.pop("cwd", _ROOT)), **options)
 
