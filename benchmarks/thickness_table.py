@@ -463,20 +463,10 @@ def load_rows(path: Path) -> list[dict]:
 
 
 def repair_tail(path: Path) -> None:
-    """Make the file end with a newline before rows are appended: a last line that is a whole row gets
-    its newline, a torn one (or NUL bytes a crash left) is cut off. Otherwise the next row would be glued
-    onto it and both lost."""
-    if not path.is_file():
-        return
-    with open(path, "r+b") as f:
-        data = f.read()
-        if not data or data.endswith(b"\n"):
-            return
-        start = data.rfind(b"\n") + 1
-        if _row(data[start:]) is not None:
-            f.write(b"\n")
-        else:
-            f.truncate(start)
+    """The results file made ready for appending (:func:`mjcplan.atomic.repair_jsonl_tail`, with this table's rows)."""
+    from mjcplan.atomic import repair_jsonl_tail
+
+    repair_jsonl_tail(path, lambda line: _row(line) is not None)
 
 
 def run(all_specs, jsonl: Path, jobs: int = 1, executor=None, progress=True) -> list[dict]:

@@ -309,3 +309,21 @@ def save_figure(fig, out, dpi: int = 100) -> Path:
     finally:
         plt.close(fig)
     return out
+
+
+def repair_jsonl_tail(path, whole_row) -> None:
+    """Make a JSONL results file end with a newline before rows are appended: a last line that
+    ``whole_row(line_bytes)`` accepts gets its newline, a torn one (or NUL bytes a crash left) is cut off.
+    Otherwise the next row would be glued onto it and both lost."""
+    path = Path(path)
+    if not path.is_file():
+        return
+    with open(path, "r+b") as f:
+        data = f.read()
+        if not data or data.endswith(b"\n"):
+            return
+        start = data.rfind(b"\n") + 1
+        if whole_row(data[start:]):
+            f.write(b"\n")
+        else:
+            f.truncate(start)

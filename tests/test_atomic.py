@@ -125,3 +125,18 @@ def test_save_figure_writes_a_whole_png_and_closes_the_figure(tmp_path):
     out = save_figure(fig, tmp_path / "f.png", dpi=50)
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and not plt.fignum_exists(fig.number)
     assert [p.name for p in tmp_path.iterdir()] == ["f.png"]
+
+
+def test_a_jsonl_tail_is_repaired_before_appending(tmp_path):
+    from mjcplan.atomic import repair_jsonl_tail
+
+    whole = lambda line: line.startswith(b"{") and line.endswith(b"}")  # noqa: E731
+    path = tmp_path / "rows.jsonl"
+    path.write_bytes(b'{"a": 1}\n{"a": 2')  # torn
+    repair_jsonl_tail(path, whole)
+    assert path.read_bytes() == b'{"a": 1}\n'
+    path.write_bytes(b'{"a": 1}\n{"a": 2}')  # whole, newline missing
+    repair_jsonl_tail(path, whole)
+    assert path.read_bytes() == b'{"a": 1}\n{"a": 2}\n'
+    repair_jsonl_tail(tmp_path / "absent.jsonl", whole)
+    assert not (tmp_path / "absent.jsonl").exists()

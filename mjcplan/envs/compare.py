@@ -7,6 +7,7 @@ its :class:`SupportComparison` gives the verdict ``mjcplan run`` prints.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -55,7 +56,7 @@ def _headline(report: ReplayReport) -> str:
         return "OK"
     words = {"torque": "torques", "grasp": "took hold off the planned grasp", "slip": "slipped in the hand",
              "payload": f"hand {report.peak_hand_force:.1f} N over the payload's {report.payload_force:.1f} N",
-             "hold": f"{report.goal_position_error * 100:.1f} cm / {report.goal_rotation_error * 57.29578:.0f} deg off the goal",
+             "hold": f"{report.goal_position_error * 100:.1f} cm / {math.degrees(report.goal_rotation_error):.0f} deg off the goal",
              "rest": "not at rest at the goal after release"}
     return "FAIL: " + ", ".join(words[c] for c in report.failures)
 

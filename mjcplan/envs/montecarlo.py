@@ -154,17 +154,23 @@ def _config(scene: Scene, plan, uncertainty: Uncertainty, seed: int, retarget: b
             "uncertainty": uncertainty.to_dict()}
 
 
+def _trial_row(line: bytes) -> dict | None:
+    """The trial row on one line, or None for anything that is not a whole one."""
+    try:
+        row = json.loads(line)
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    return row if isinstance(row, dict) and "trial" in row and "config" in row else None
+
+
 def _load_rows(jsonl: Path, config: dict) -> dict:
     """The finished trials in ``jsonl`` (whole rows only) of this verification; another one's is refused."""
     rows = {}
     if not jsonl.is_file():
         return rows
     for line in jsonl.read_bytes().split(b"\n"):
-        try:
-            row = json.loads(line)
-        except (UnicodeDecodeError, json.JSONDecodeError):
-            continue
-        if not isinstance(row, dict) or "trial" not in row or "config" not in row:
+        row = _trial_row(line)
+        if row is None:
             continue
         if row["config"] != config:
             raise MjcplanError(f"{jsonl} holds trials of another verification (plan, uncertainty, seed or execution "
@@ -220,7 +226,7 @@ def verify(scene: Scene, plan, uncertainty: Uncertainty = Uncertainty(), trials:
     loading the scene once. ``jsonl``: a file for the rows (appended as trials finish; trials already in it
     are not run again). ``progress(done, total)`` is called after each trial. ``grip_force``: the nominal grip
     force per pad in N (default the MJCF's)."""
-    from mjcplan.atomic import OutputLock, check_output
+    from mjcplan.atomic import OutputLock, check_output, repair_jsonl_tail
 
     if not isinstance(scene, Scene):
         raise ParameterError(f"scene must be a Scene (mjcplan.load_scene), not {type(scene).__name__}")
@@ -242,6 +248,8 @@ def verify(scene: Scene, plan, uncertainty: Uncertainty = Uncertainty(), trials:
     result.jsonl = jsonl
     lock = OutputLock([jsonl], holder="mjcplan verify") if jsonl is not None else OutputLock([])
     with lock:
+        if jsonl is not None:  # a verification killed mid-row left a torn line: cut it, or the next row is glued on
+            repair_jsonl_tail(jsonl, lambda line: _trial_row(line) is not None)
         done = _load_rows(jsonl, config) if jsonl is not None else {}
         done = {k: row for k, row in done.items() if k < trials}
         todo = [k for k in range(trials) if k not in done]

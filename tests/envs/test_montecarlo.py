@@ -63,3 +63,15 @@ def test_bad_arguments_are_one_line_errors(supported_plan, kwargs, match):
     with pytest.raises(ParameterError, match=match):
         verify(scene, plan, **kwargs)
     assert np.isfinite(plan.object_path).all()
+
+
+def test_a_torn_last_row_is_cut_before_rows_are_appended(supported_plan, tmp_path):
+    scene, plan = supported_plan
+    jsonl = tmp_path / "trials.jsonl"
+    verify(scene, plan, trials=1, seed=1, jsonl=jsonl)
+    whole = jsonl.read_bytes()
+    jsonl.write_bytes(whole + whole[: len(whole) // 2])  # killed while writing trial 1's row
+    result = verify(scene, plan, trials=2, seed=1, jsonl=jsonl)
+    lines = jsonl.read_text().splitlines()
+    assert len(lines) == 2 and [json.loads(line)["trial"] for line in lines] == [0, 1]
+    assert [r["trial"] for r in result.rows] == [0, 1]
