@@ -58,7 +58,7 @@ def task_rows(task: str, trials: int, jobs: int, cache: Path, factors: bool) -> 
         result = verify(scene, plan, uncertainty, trials=trials, seed=0, retarget=retarget, jobs=jobs, jsonl=jsonl,
                         progress=lambda done, total: print(f"\r{task} {label}: {done}/{total}", end="", file=sys.stderr))
         print(file=sys.stderr)
-        rows += [{"task": task, "execution": label, **row} for row in result.rows]
+        rows += [{"task": task, "mode": label, **row} for row in result.rows]
         summary[label] = {"successes": result.successes, "trials": len(result.rows), "interval": result.interval,
                           "failures": result.clause_counts(), "time": time.perf_counter() - t0}
     if factors:
@@ -66,7 +66,7 @@ def task_rows(task: str, trials: int, jobs: int, cache: Path, factors: bool) -> 
         for label, perturbation in extremes(uncertainty):
             report = replay(scene, plan, perturbation=perturbation, retarget=True, torque_limits="enforced")
             failures = trial_failures(report)
-            rows.append({"task": task, "execution": "re-targeted", "factor": label, "ok": not failures,
+            rows.append({"task": task, "mode": "re-targeted", "factor": label, "ok": not failures,
                          "failures": list(failures), "perturbation": perturbation.to_dict()})
             summary["extremes"].append((label, failures))
     return rows, summary

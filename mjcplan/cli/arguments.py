@@ -38,6 +38,9 @@ def check_planning_args(args) -> None:
     from mjcplan.planning.request import check_thickness_mode
 
     check_thickness_mode(thickness_argument(args))
+    margin = getattr(args, "grip_margin", 1.0)
+    if not (math.isfinite(margin) and 0 < margin <= 1):
+        raise ParameterError(f"--grip-margin is a share of the grip force in (0, 1], got {margin:g}")
 
 
 def check_grip_force(args) -> None:
@@ -108,6 +111,8 @@ def add_planning_args(p):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-iterations", type=int, default=10000)
     p.add_argument("--max-time", type=float, default=100.0, help="s, for the whole planning")
+    p.add_argument("--grip-margin", type=float, default=1.0, metavar="SHARE",
+                   help="plan first with the pads' limit at this share of the grip force (e.g. 0.6), then at the full grip (default 1)")
     p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
 
 

@@ -38,7 +38,8 @@ def _plan(args, scene):
     try:
         bar.show(stage="grasp filtering")
         result = plan(scene, thickness=thickness_argument(args), sampler=args.sampler, seed=args.seed,
-                      limits=RRTLimits(args.max_iterations, 350, args.max_time), progress=bar.rrt, baseline=True)
+                      limits=RRTLimits(args.max_iterations, 350, args.max_time), progress=bar.rrt, baseline=True,
+                      grip_margin=args.grip_margin)
     finally:
         bar.close()
     logger.info("%s: %s in %.1f s, %s grasp(s) tried", scene.name, "planned" if result.success else "failed",
@@ -117,7 +118,10 @@ def _format_plan(summary) -> str:
         return f"{summary['scene']}: planning failed: {summary['reason']}"
     lines = [f"{summary['scene']}: planned in {summary['planning_time']:.2f} s (object RRT {summary['rrt_time']:.2f} s), "
              f"grasp #{summary['grasp']['index']} ({summary['grasps_tried']} tried), {summary['path_steps']} steps, "
-             f"thickness {summary['thickness']}, sampler {summary['sampler']}, seed {summary['seed']}"]
+             f"thickness {summary['thickness']}, sampler {summary['sampler']}, seed {summary['seed']}"
+             + (f", grip margin {summary['grip_margin']:g}" if summary.get("grip_margin", 1.0) < 1.0 else "")]
+    if "margin_search" in summary:
+        lines.append(f"no plan with the grip margin ({summary['margin_search']}): planned at the full grip")
     if "predicted_peak_torque_ratio" in summary:
         lines.append("predicted peak |tau|/limit, optimised:     " + " ".join(f"{r:.2f}" for r in summary["predicted_peak_torque_ratio"]))
     if "sequential_ik_peak_torque_ratio" in summary:

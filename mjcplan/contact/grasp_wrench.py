@@ -42,6 +42,7 @@ tasks slipped or dropped the object.)
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -53,6 +54,14 @@ from mjcplan.scene import Scene, require_scene
 
 DEFAULT_FACETS = 8
 PAD_VARIABLES = 3  # per corner: the normal force N and the shear (s_x, s_z)
+
+
+def check_grip_margin(value, name: str = "grip_margin") -> float:
+    """A share of the grip force in (0, 1], else a one-line :class:`~mjcplan.errors.ParameterError`."""
+    margin = check_number(value, name, 0.0, inclusive=False, what="a share of the grip force in (0, 1]")
+    if margin > 1.0:
+        raise ParameterError(f"{name} is a share of the grip force in (0, 1], got {margin:g}")
+    return margin
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,6 +107,12 @@ class GraspWrenchModel:
         depth = None if depth is None else check_number(depth, "grasp depth", 0.0, what="a finite number >= 0 m")
         return _grasp_model(float(robot.gripper_grip_force), float(robot.pad_friction), tuple(robot.pad_half_size),
                             width, tuple(robot.pad_centre), depth, check_int(facets, "facets", 3))
+
+    def at_margin(self, grip_margin: float) -> "GraspWrenchModel":
+        """The same pads at ``grip_margin`` (0, 1] of the grip force: the planner's safety factor
+        (docs/design.md §12); itself at 1."""
+        margin = check_grip_margin(grip_margin)
+        return self if margin == 1.0 else dataclasses.replace(self, grip_force=self.grip_force * margin)
 
     @property
     def pad_z_range(self) -> tuple[float, float]:

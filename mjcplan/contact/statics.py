@@ -357,9 +357,10 @@ def min_hand_force(
     grasp_width: float | None = None,
     grasp_depth: float | None = None,
     sliding_directions: np.ndarray | None = None,
+    grip_margin: float = 1.0,
 ) -> HandForceResult:
     """The force QP for the scene's object at ``pose`` with ``contacts``; ``sliding_directions`` (n, 3)
-    gives contacts that slide kinetic friction (see :func:`solve_hand_force`).
+    gives contacts that slide kinetic friction (see :func:`solve_hand_force`), ``grip_margin`` the grip's share (§12).
 
     Either ``hand_point`` (world): the paper's point force there; or ``grasp_in_object`` (7,), the TCP
     pose in the object frame, with ``grasp_width`` (and optionally ``grasp_depth``, see
@@ -381,7 +382,7 @@ def min_hand_force(
             raise ParameterError("grasp_in_object needs grasp_width, the width of material between the pads (m)")
         tcp = compose(pose, as_pose(grasp_in_object, name="grasp_in_object"))
         hand_point, tcp_rotation = tcp[:3], rotation(tcp).as_matrix()
-        grasp = GraspWrenchModel.from_scene(scene, grasp_width, grasp_depth, facets)
+        grasp = GraspWrenchModel.from_scene(scene, grasp_width, grasp_depth, facets).at_margin(grip_margin)
     elif hand_point is None:
         raise ParameterError("min_hand_force needs hand_point (world) or grasp_in_object with grasp_width")
     return solve_hand_force(

@@ -231,7 +231,7 @@ def replan(scene: Scene, plan, observed: np.ndarray):
     quiet.setLevel(logging.WARNING)  # a trial's own planning is not the user's: its grasp loop stays out of their log
     try:
         result = make_plan(moved, thickness=plan.thickness_mode, sampler=plan.sampler, seed=plan.seed,
-                           limits=RRTLimits(max_time=REPLAN_TIME))
+                           limits=RRTLimits(max_time=REPLAN_TIME), grip_margin=float(plan.stats.get("grip_margin", 1.0)))
     finally:
         quiet.setLevel(level)
     if not result.success:

@@ -13,15 +13,17 @@ from mjcplan.grasping.grasps import Grasp
 from mjcplan.scene import Scene
 
 
-def least_hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray, next_pose: np.ndarray | None = None) -> float:
+def least_hand_force(scene: Scene, grasp: Grasp, pose: np.ndarray, next_pose: np.ndarray | None = None,
+                     grip_margin: float = 1.0) -> float:
     """The least hand force at ``pose``; with ``next_pose`` the contacts that slide on the way there have
-    kinetic friction (what the grip must overcome when the object is pushed along its support)."""
+    kinetic friction (what the grip must overcome when the object is pushed along its support); the grip
+    at ``grip_margin`` of its force."""
     tcp = grasp.tcp_position(pose)
     thickness = max(dynamic_thickness(scene, tcp), 1e-3)
     state = classify(scene, pose, thickness)
     directions = None if next_pose is None else slip_directions(pose, next_pose, state.contacts)
     result = min_hand_force(scene, pose, state.contacts, grasp_in_object=grasp.tcp_in_object, grasp_width=grasp.width,
-                            grasp_depth=grasp.depth, sliding_directions=directions)
+                            grasp_depth=grasp.depth, sliding_directions=directions, grip_margin=grip_margin)
     return result.hand_force_norm if result.feasible else np.inf
 
 

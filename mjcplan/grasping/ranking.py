@@ -52,8 +52,9 @@ class LazyCandidates:
     force QPs. Work done is kept, so a second plan of the scene repeats none. Past ``deadline``,
     :class:`GraspFilteringTimeout`; a later call may pass a later deadline and go on."""
 
-    def __init__(self, scene: Scene, grasps: list | None = None, deadline: float | None = None):
+    def __init__(self, scene: Scene, grasps: list | None = None, deadline: float | None = None, grip_margin: float = 1.0):
         self.scene = scene
+        self.grip_margin = grip_margin  # the forces with the grip at this share of its force (docs/design.md §12)
         self.grasp_set = None
         self.arm = ArmModel(scene)
         if grasps is None:
@@ -113,7 +114,7 @@ class LazyCandidates:
             for _ in range(1 if any(self._probe_wins) else len(self.probes) - len(terms)):
                 k = self._next_probe(terms)
                 probe, ahead = self.probes[k]
-                terms = terms + ((k, min(least_hand_force(self.scene, grasp, probe, ahead) / self.scene.robot.max_hand_force, 10.0)),)
+                terms = terms + ((k, min(least_hand_force(self.scene, grasp, probe, ahead, self.grip_margin) / self.scene.robot.max_hand_force, 10.0)),)
             lever = max(term for _, term in terms)
             if len(terms) == len(self.probes):  # the probe that set this grasp's lever is asked first from now on
                 self._probe_wins[max(terms, key=lambda t: t[1])[0]] += 1
@@ -188,7 +189,8 @@ class LazyCandidates:
             self._final[grasp.index] = (start, check, posture)
             return posture + lever
         start, goal, posture = self._final.pop(grasp.index)
-        f_start, f_goal = least_hand_force(scene, grasp, scene.start_pose), least_hand_force(scene, grasp, scene.goal_pose)
+        f_start = least_hand_force(scene, grasp, scene.start_pose, grip_margin=self.grip_margin)
+        f_goal = least_hand_force(scene, grasp, scene.goal_pose, grip_margin=self.grip_margin)
         score = posture + lever + (10.0 if not np.isfinite(max(f_start, f_goal)) else 0.0)
         heapq.heappush(self._scored, (score, grasp.index, GraspCandidate(grasp, start, goal, f_start, f_goal, score)))
         return None

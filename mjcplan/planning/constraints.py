@@ -129,7 +129,7 @@ class ForceConstraint:
     (:class:`~mjcplan.contact.grasp_wrench.GraspWrenchModel`), otherwise a point force at the TCP."""
 
     def __init__(self, scene: Scene, mu: float = DEFAULT_FRICTION, *, grasp_in_object: np.ndarray | None = None,
-                 grasp_width: float | None = None, grasp_depth: float | None = None):
+                 grasp_width: float | None = None, grasp_depth: float | None = None, grip_margin: float = 1.0):
         self.scene = scene
         self.mu = mu
         self.com_local = scene.object.com
@@ -138,7 +138,7 @@ class ForceConstraint:
             if grasp_in_object is None:
                 raise ParameterError("a grasp width needs grasp_in_object, the TCP pose in the object frame")
             self.grasp_quat = np.asarray(grasp_in_object[3:7], dtype=float)
-            self.grasp = GraspWrenchModel.from_scene(scene, grasp_width, grasp_depth)
+            self.grasp = GraspWrenchModel.from_scene(scene, grasp_width, grasp_depth).at_margin(grip_margin)
 
     def check(self, pose: np.ndarray, contacts: ContactSet, tcp: np.ndarray, sliding_directions=None,
               mu: float | None = None):
@@ -179,15 +179,16 @@ def force_rejection(result, reason: str, kind: RejectionKind | None = None) -> R
 
 class ObjectMotionValidity:
     """Reach, crust contact and force for one grasp: the RRT's validity callable. Pass the grasp's
-    ``grasp_width`` (and ``grasp_depth``) to limit the hand to what the grip transmits."""
+    ``grasp_width`` (and ``grasp_depth``) to limit the hand to what the grip transmits, at ``grip_margin``
+    times the grip force."""
 
     def __init__(self, scene: Scene, grasp_in_object: np.ndarray, thickness, mu: float = DEFAULT_FRICTION,
-                 grasp_width: float | None = None, grasp_depth: float | None = None):
+                 grasp_width: float | None = None, grasp_depth: float | None = None, grip_margin: float = 1.0):
         self.grasp_position = np.asarray(grasp_in_object[:3], dtype=float)
         self.reach = ReachConstraint(scene)
         self.crust = CrustConstraint(scene, thickness)
         self.force = ForceConstraint(scene, mu, grasp_in_object=grasp_in_object, grasp_width=grasp_width,
-                                     grasp_depth=grasp_depth)
+                                     grasp_depth=grasp_depth, grip_margin=grip_margin)
         self.motion_stats: Counter = Counter()
 
     def motion(self, poses: list, infos: list):

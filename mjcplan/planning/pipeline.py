@@ -57,7 +57,7 @@ from mjcplan.planning.constraints import DYNAMIC, ObjectMotionValidity
 from mjcplan.planning.executed import executed_hand_forces, settle_path
 from mjcplan.planning.ompl_problem import OWN_PLANNER
 from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
-from mjcplan.planning.request import PlanningRequest
+from mjcplan.planning.request import GRIP_MARGIN, MARGIN_TIME, PlanningRequest
 from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings
 from mjcplan.planning.samplers import SAMPLERS
 from mjcplan.scene import Scene
@@ -73,17 +73,25 @@ def _log_stage(number: int, candidate: GraspCandidate, stage: str, t0: float, li
                 stage, f" {outcome}" if outcome else "", elapsed, limits.max_time, extra={"mjcplan_stage": not outcome})
 
 
-_GRASPS: "weakref.WeakKeyDictionary[Scene, LazyCandidates]" = weakref.WeakKeyDictionary()
+_GRASPS: "weakref.WeakKeyDictionary[Scene, dict[float, LazyCandidates]]" = weakref.WeakKeyDictionary()
 
 
-def scene_candidates(scene: Scene, deadline: float | None = None) -> LazyCandidates:
+def scene_candidates(scene: Scene, deadline: float | None = None, grip_margin: float = 1.0) -> LazyCandidates:
     """The scene's grasp candidates, best first, checked lazily and kept per loaded scene (a ``Scene``
-    built with other poses is another key); ``[k]``, ``[:n]`` and iteration check as far as they need.
+    built with other poses is another key) and grip margin (ranked with the grip at that share of its
+    force; the annotation is the full grip's); ``[k]``, ``[:n]`` and iteration check as far as they need.
     An annotation cut short by ``deadline`` raises :class:`~mjcplan.grasping.grasps.GraspFilteringTimeout` and is
     not kept; a ranking cut short goes on where it stopped at the next call."""
-    lazy = _GRASPS.get(scene)
+    kept = _GRASPS.setdefault(scene, {})
+    lazy = kept.get(grip_margin)
     if lazy is None:
-        lazy = _GRASPS[scene] = LazyCandidates(scene, deadline=deadline)
+        if grip_margin == 1.0:
+            lazy = LazyCandidates(scene, deadline=deadline)
+        else:
+            full = kept.get(1.0) or kept.setdefault(1.0, LazyCandidates(scene, deadline=deadline))
+            lazy = LazyCandidates(scene, full.grasps, deadline, grip_margin)
+            lazy.grasp_set = full.grasp_set
+        kept[grip_margin] = lazy
     lazy.rank(deadline)
     return lazy
 
@@ -102,7 +110,7 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, request: Plannin
     checker (whose kinetic edge checks the executed forces reuse)."""
     grasp_pose = candidate.grasp.tcp_in_object
     validity = ObjectMotionValidity(scene, grasp_pose, request.thickness, grasp_width=candidate.grasp.width,
-                                    grasp_depth=candidate.grasp.depth)
+                                    grasp_depth=candidate.grasp.depth, grip_margin=request.grip_margin)
     chooser, default_settings = SAMPLERS[request.sampler](scene, request.thickness, grasp_pose)
     motion = validity.motion if request.friction == "kinetic" else None
     if request.planner == OWN_PLANNER:
@@ -237,7 +245,7 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
          limits: RRTLimits = RRTLimits(), settings: RRTSettings | None = None, grasps: list | None = None,
          optimise_motion: bool = True, max_grasps: int | None = None, progress=None,
          friction: str = "kinetic", baseline: bool = False, planner: str = OWN_PLANNER,
-         smoothing: str = "ours") -> ManipulationPlan:
+         smoothing: str = "ours", grip_margin: float = GRIP_MARGIN, margin_time: float = MARGIN_TIME) -> ManipulationPlan:
     """Plan the object motion and the robot motion for ``scene``; see the module docstring and
     :class:`~mjcplan.planning.request.PlanningRequest` for the choices. ``grasps``: candidates to walk
     instead of the scene's; ``progress``: called with (iteration, nodes) by each RRT (ours: OMPL's planners
@@ -250,17 +258,41 @@ def plan(scene: Scene, thickness="dynamic", sampler: str = "project", seed: int 
     if progress is not None and not callable(progress):
         raise ParameterError(f"progress must be a callable (iteration, nodes) or None, got {short(progress)}")
     request = PlanningRequest(thickness, sampler, friction, limits, settings, seed, max_grasps, optimise_motion, baseline,
-                              planner, smoothing)
+                              planner, smoothing, grip_margin, margin_time)
     return plan_request(scene, request, grasps, progress)
 
 
 def plan_request(scene: Scene, request: PlanningRequest, grasps: list | None = None, progress=None) -> ManipulationPlan:
-    """:func:`plan` for a request already made."""
+    """:func:`plan` for a request already made: first with the grip margin (``request.grip_margin`` of the
+    grip force, for at most ``request.margin_time``), then, where that finds no plan, at the full grip in
+    the time left. ``plan.stats["grip_margin"]`` is the share the plan was made with; a plan at the full
+    grip after a failed margin search says why in ``stats["margin_search"]``."""
+    t0 = time.perf_counter()
+    if request.grip_margin >= 1.0:
+        result = _plan_at(scene, request, grasps, progress)
+        result.stats["grip_margin"] = 1.0
+        return result
+    budget = replace(request.limits, max_time=min(request.margin_time, request.limits.max_time))
+    result = _plan_at(scene, replace(request, limits=budget), grasps, progress)
+    left = request.limits.max_time - (time.perf_counter() - t0)
+    if result.success or left <= 0:
+        result.stats["grip_margin"] = request.grip_margin
+        return result
+    logger.info("%s: no plan with the grip margin %.2f within %.1f s (%s): planning at the full grip", scene.name,
+                request.grip_margin, budget.max_time, result.reason)
+    fallback = _plan_at(scene, replace(request, grip_margin=1.0, limits=replace(request.limits, max_time=left)), grasps, progress)
+    fallback.stats.update(grip_margin=1.0, margin_search=result.reason, time_margin_search=result.stats.get("time_total"),
+                          time_total=time.perf_counter() - t0)
+    return fallback
+
+
+def _plan_at(scene: Scene, request: PlanningRequest, grasps: list | None, progress) -> ManipulationPlan:
+    """One pass of the grasp loop at the request's grip margin."""
     loop = _Loop(time.perf_counter())
     deadline = loop.t0 + request.limits.max_time
     result = ManipulationPlan(False, "", scene.name, request.thickness_mode, request.sampler, request.seed)
     try:  # the one deadline covers grasp filtering too
-        candidates = scene_candidates(scene, deadline=deadline) if grasps is None else list(grasps)
+        candidates = scene_candidates(scene, deadline, request.grip_margin) if grasps is None else list(grasps)
     except GraspFilteringTimeout as timeout:
         return _failed(result, loop, PlanStage.GRASPS, str(timeout))
     loop.time_grasps = time.perf_counter() - loop.t0

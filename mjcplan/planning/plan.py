@@ -125,7 +125,10 @@ class ManipulationPlan:
                "sampler": self.sampler, "seed": self.seed,
                "planning_time": self.stats.get("time_total"), "rrt_time": self.stats.get("time_rrt"),
                "grasp": None if self.grasp is None else {"index": self.grasp.index, "tcp_in_object": self.grasp.tcp_in_object.tolist()},
-               "path_steps": len(self.object_path), "grasps_tried": self.stats.get("grasps_tried")}
+               "path_steps": len(self.object_path), "grasps_tried": self.stats.get("grasps_tried"),
+               "grip_margin": self.stats.get("grip_margin", 1.0)}
+        if "margin_search" in self.stats:  # asked for a margin, planned at the full grip: why
+            out["margin_search"] = self.stats["margin_search"]
         if self.failure is not None:  # the structured breakdown: where it stopped, rejections by kind
             out["failure"] = self.failure.to_dict()
         if self.robot_trajectory is not None:

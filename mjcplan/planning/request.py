@@ -11,7 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mjcplan.contact.crust import COMPILED_MARGIN
-from mjcplan.errors import ParameterError, check_int, short
+from mjcplan.contact.grasp_wrench import check_grip_margin
+from mjcplan.errors import ParameterError, check_int, check_number, short
 from mjcplan.planning.constraints import DYNAMIC
 from mjcplan.planning.ompl_problem import OWN_PLANNER, check_planner, check_projection, check_smoothing
 from mjcplan.planning.rrt import RRTLimits, RRTSettings
@@ -21,6 +22,16 @@ from mjcplan.planning.samplers import SAMPLERS
 # step without a balance fails the grasp; "static": the paper's QP only, and where the executed (kinetic)
 # balance has no solution the static force is kept, counted in ``plan.stats["executed_infeasible"]``.
 FRICTION_MODELS = ("kinetic", "static")
+
+# A margin in planning (docs/design.md §12), on request: with grip_margin < 1 the first search limits the
+# hand to what the pads transmit at that share of the grip force (grasps ranked with it too), for at most
+# margin_time seconds; where it finds no plan, the search runs again at the full grip (the same seed: the
+# plan the full limit gives). SUGGESTED_GRIP_MARGIN covers the standard uncertainty's weakest grip with its
+# least pad friction (0.8 x 0.8), and MuJoCo's pads, which start to rock about the approach axis before the
+# rectangle's bound. Off by default (1.0): measured, it helps one task and costs another (§12).
+GRIP_MARGIN = 1.0
+SUGGESTED_GRIP_MARGIN = 0.6
+MARGIN_TIME = 10.0  # s
 
 
 def check_thickness_mode(thickness) -> str | float:
@@ -60,6 +71,8 @@ class PlanningRequest:
     # "rrt" (ours) or "ompl:NAME", any OMPL geometric planner on the crust problem (planning/ompl_problem.py)
     planner: str = OWN_PLANNER
     smoothing: str = "ours"  # our shortcut smoothing, or "ompl" (OMPL's PathSimplifier, OMPL planners only)
+    grip_margin: float = GRIP_MARGIN  # 1.0: the full grip only (the paper's problem); e.g. 0.6 for a margin
+    margin_time: float = MARGIN_TIME  # s of the search with the margin before the full grip's
 
     def __post_init__(self):
         seed = self.seed
@@ -81,6 +94,9 @@ class PlanningRequest:
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise ParameterError(f"{name} must be True or False, got {short(getattr(self, name))}")
         check_smoothing(self.smoothing, check_planner(self.planner))
+        object.__setattr__(self, "grip_margin", check_grip_margin(self.grip_margin))
+        object.__setattr__(self, "margin_time", check_number(self.margin_time, "margin_time", 0.0, inclusive=False,
+                                                             what="a finite number of seconds > 0"))
         check_projection(self.planner, self.sampler)
 
     @property

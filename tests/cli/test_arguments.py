@@ -64,7 +64,9 @@ def test_the_thickness_is_dynamic_metres_or_centimetres():
     ({"max_time": float("inf")}, "--max-time must be a finite number of seconds > 0"),
     ({"max_time": 0.0}, "--max-time must be a finite number of seconds > 0"),
     ({"thickness": "2"}, "is it in cm"),
-], ids=["seed", "max-iterations", "max-time-inf", "max-time-0", "thickness-2-m"])
+    ({"grip_margin": 0.0}, r"--grip-margin is a share of the grip force in \(0, 1\], got 0"),
+    ({"grip_margin": 1.5}, r"--grip-margin is a share of the grip force in \(0, 1\], got 1.5"),
+], ids=["seed", "max-iterations", "max-time-inf", "max-time-0", "thickness-2-m", "grip-margin-0", "grip-margin-1.5"])
 def test_a_bad_planning_argument_is_refused_naming_its_option(changes, words):
     check_planning_args(_args())  # the defaults pass
     with pytest.raises(mjcplan.ParameterError, match=words):

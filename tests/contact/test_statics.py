@@ -10,6 +10,8 @@ import mjcplan
 from conftest import assert_balanced as _assert_balanced, plank_pivot as _plank_pivot
 from mjcplan.contact.contacts import ContactSet
 from mjcplan.contact.crust import classify
+from mjcplan.grasping.probes import least_hand_force, probe_motions
+from mjcplan.grasping.ranking import LazyCandidates
 from mjcplan.scene import GRAVITY
 from mjcplan.contact.statics import NO_EQUILIBRIUM, OVER_PAYLOAD, min_hand_force, solve_hand_force
 
@@ -141,6 +143,27 @@ def test_min_hand_force_with_a_grasp(scenes):
     with pytest.raises(mjcplan.ParameterError, match="not both"):
         min_hand_force(scene, scene.start_pose, state.contacts, [0, 0, 1], grasp_in_object=grasp.tcp_in_object,
                        grasp_width=0.03)
+
+
+def test_a_grip_margin_limits_the_pads_as_a_weaker_grip(scenes):
+    """grip_margin m is the grip at m times its force: the pads' normal forces sum to 2 m F, and the crate
+    pushed by its rim's end, which the full grip holds with its pads near their tilt limit, has no balance
+    at 0.6 (the grasp the margin's ranking puts last)."""
+    scene = scenes["tatami_flip"]
+    state = classify(scene, scene.start_pose, 0.01)
+    grasp = mjcplan.candidate_grasps(scene)[0].grasp
+    args = dict(grasp_in_object=grasp.tcp_in_object, grasp_width=grasp.width, grasp_depth=grasp.depth)
+    half = min_hand_force(scene, scene.start_pose, state.contacts, grip_margin=0.5, **args)
+    _assert_balanced(half)
+    assert half.pad_normal_forces.sum() == pytest.approx(scene.robot.gripper_grip_force, abs=1e-6)
+    pushed = mjcplan.load_scene("crate_push")  # the crate pushed by its rim: the pads near their tilt limit
+    rim = next(g for g in LazyCandidates(pushed).grasps if g.index == 81)
+    probe, ahead = probe_motions(pushed)[0]
+    assert np.isfinite(least_hand_force(pushed, rim, probe, ahead))
+    assert least_hand_force(pushed, rim, probe, ahead, grip_margin=0.6) == np.inf
+    for bad in (0.0, 1.2, float("nan")):
+        with pytest.raises(mjcplan.ParameterError, match="grip_margin"):
+            min_hand_force(scene, scene.start_pose, state.contacts, grip_margin=bad, **args)
 
 
 def _bits(*arrays):

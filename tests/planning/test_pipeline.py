@@ -143,3 +143,26 @@ def test_a_failed_plan_keeps_no_grasp_fields(scenes):
     assert not any(k.startswith(("executed_", "motion_")) for k in plan.stats)
     assert plan.failure.causes and all(isinstance(k, RejectionKind) for k in plan.failure.causes)
     assert plan.attempts[0].stage == PlanStage.EXECUTED_FORCES and plan.attempts == plan.failure.per_grasp
+
+
+def test_a_grip_margin_that_finds_nothing_falls_back_to_the_full_grips_plan(upright):
+    """cabinet_upright has no plan with the pads at 60 % of the grip within a second: the search runs again at
+    the full grip, with the same seed, and gives exactly the plan the default gives, saying why."""
+    scene, first = upright
+    plan = mjcplan.plan(scene, seed=0, limits=LIMITS, grip_margin=0.6, margin_time=1.0, optimise_motion=False)
+    assert plan.success and plan.stats["grip_margin"] == 1.0 and plan.stats["margin_search"]
+    assert plan.to_dict()["margin_search"] == plan.stats["margin_search"]
+    np.testing.assert_array_equal(plan.object_path, first.object_path)
+    assert first.stats["grip_margin"] == 1.0 and "margin_search" not in first.stats
+
+
+def test_a_grip_margin_ranks_the_grasps_with_the_weaker_grip():
+    """crate_push's best grasp at the full grip holds the rim near its end, its pads near the tilt limit
+    (replayed under model error it turns 3-5 deg in the pads); with the margin that grasp goes back and the
+    plan takes one nearer the middle, at 0.6 of the grip."""
+    scene = mjcplan.load_scene("crate_push")
+    full = mjcplan.plan(scene, seed=0, optimise_motion=False)
+    margin = mjcplan.plan(scene, seed=0, grip_margin=0.6, optimise_motion=False)
+    assert full.success and margin.success and margin.stats["grip_margin"] == 0.6
+    assert full.grasp.index != margin.grasp.index
+    assert np.abs(margin.hand_torques).max() < 0.75 * np.abs(full.hand_torques).max()

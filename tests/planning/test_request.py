@@ -17,6 +17,7 @@ def test_the_defaults_are_the_papers_limits_and_our_planner():
     request = PlanningRequest()
     assert (request.thickness, request.sampler, request.friction, request.seed) == ("dynamic", "project", "kinetic", 0)
     assert request.limits == RRTLimits(10000, 350, 100.0) and request.settings is None
+    assert request.grip_margin == 1.0  # no margin unless asked: the paper's problem
     assert PlanningRequest(thickness=np.float32(0.015)).thickness_mode == "0.015"
     with pytest.raises(dataclasses.FrozenInstanceError):
         request.seed = 3
@@ -33,6 +34,9 @@ def test_the_defaults_are_the_papers_limits_and_our_planner():
     ({"limits": (100, 10, 5.0)}, "limits must be an RRTLimits"),
     ({"settings": {"goal_bias": 0.2}}, "settings must be an RRTSettings"),
     ({"max_grasps": 0}, "max_grasps"),
+    ({"grip_margin": 0}, "grip_margin must be a share of the grip force in (0, 1]"),
+    ({"grip_margin": 1.5}, "grip_margin is a share of the grip force"),
+    ({"margin_time": -1.0}, "margin_time"),
 ])
 def test_a_bad_choice_is_one_line_naming_it(changes, words):
     with pytest.raises(ParameterError, match=words.replace("(", r"\(")) as err:
