@@ -5,8 +5,9 @@
                                        [--out DIR]
     mjcplan bench planners ...        (the same)
 
-A planner configuration is ``rrt`` (ours: our RRT-Connect with our projection), ``rrt+direct`` (ours trying
-the edge from start to goal first, ``RRTSettings(try_direct=True)``), ``rrt+linear`` (ours steering as
+A planner configuration is ``rrt`` (ours: our RRT-Connect with our projection, the edge from start to goal
+tried first), ``rrt-direct`` (ours without that first try, ``RRTSettings(try_direct=False)``: ours before it
+was the default), ``rrt+linear`` (ours steering as
 OMPL's SE(3) interpolates, straight line and slerp: ``steer="linear"``), ``ompl:NAME`` (the OMPL
 geometric planner NAME with OMPL's own samplers) or ``ompl:NAME+project`` (with our projection,
 ``mjcplan.planning.ompl_problem``). Each trial is the object-motion stage of ``mjcplan.plan`` for the
@@ -46,7 +47,7 @@ TASKS = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright
 THICKNESSES = ("0.005", "0.015", "dynamic")
 OMPL_PLANNERS = ("RRTConnect", "RRT", "KPIECE1", "BKPIECE1", "PRM", "BITstar")
 # Ours and its variants: the RRTSettings each changes from the projection sampler's own (samplers.projection_sampler)
-OURS = {"rrt": {}, "rrt+direct": {"try_direct": True}, "rrt+linear": {"steer": "linear"}}
+OURS = {"rrt": {}, "rrt-direct": {"try_direct": False}, "rrt+linear": {"steer": "linear"}}
 PLANNERS = tuple(OURS) + tuple(f"ompl:{name}{suffix}" for name in OMPL_PLANNERS for suffix in ("", "+project"))
 PROJECT = "+project"
 NAME = "planners"
@@ -263,7 +264,7 @@ def write_logs(rows: list[dict], selection: dict, folder: Path, started: str, ma
             total += sum(r["time"] for r in chosen)
             if chosen:
                 planner, sampler = parse_config(config)
-                name = ("mjcplan_RRTConnect" + config[3:].replace("+", "_") if planner == "rrt"
+                name = ("mjcplan_RRTConnect" + config[3:].replace("+", "_").replace("-", "_no") if planner == "rrt"
                         else f"geometric_{planner[5:]}" + ("_project" if sampler == "project" else ""))
                 planners[name] = ({"sampler": sampler, "smoothing": chosen[0]["smoothing"], "friction": friction},
                                   [_log_run(r) for r in chosen])

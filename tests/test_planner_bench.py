@@ -20,21 +20,22 @@ FIELDS = {"task", "thickness", "config", "seed", "time_limit", "friction", "smoo
 
 
 def test_a_small_run_writes_rows_table_and_logs_and_resumes(tmp_path):
-    args = ["--planners", "rrt", "rrt+direct", "--tasks", "cabinet_upright", "--thicknesses", "0.015", "--seeds", "1",
+    args = ["--planners", "rrt-direct", "rrt", "--tasks", "cabinet_upright", "--thicknesses", "0.015", "--seeds", "1",
             "--time-limit", "10", "--out", str(tmp_path)]
     assert planner_table.main(args) == 0
     rows = [json.loads(line) for line in (tmp_path / "planners.jsonl").read_text().splitlines()]
-    assert [r["config"] for r in rows] == ["rrt", "rrt+direct"]
+    assert [r["config"] for r in rows] == ["rrt-direct", "rrt"]
     for row in rows:
         assert set(row) == FIELDS
         assert row["success"] and row["solved"] and row["time"] > 0 and row["path_poses"] > 1
-    # The cabinet's direct screw holds: tried first, it is the path, without a tree (and shorter in time).
+    # The cabinet's direct screw holds: ours tries it first and it is the path, without a tree.
     assert rows[1]["iterations"] == 0 and rows[1]["nodes"] == 2 and rows[0]["iterations"] > 0
     table = (tmp_path / "planners.md").read_text()
     assert "(REDUCED RUN)" in table and "| cabinet_upright | kinetic | rrt |" in table
     log = tmp_path / "planners" / "cabinet_upright_0.015_kinetic.log"
     text = log.read_text()
-    assert text.startswith("OMPL version ") and "\nmjcplan_RRTConnect_direct\n" in text and text.endswith(".\n")
+    assert text.startswith("OMPL version ") and text.endswith(".\n")
+    assert "\nmjcplan_RRTConnect_nodirect\n" in text and "\nmjcplan_RRTConnect\n" in text
     before = (tmp_path / "planners.jsonl").read_text()
     assert planner_table.main(args) == 0  # every trial is there: none runs again
     assert (tmp_path / "planners.jsonl").read_text() == before
@@ -46,8 +47,8 @@ def test_a_small_run_writes_rows_table_and_logs_and_resumes(tmp_path):
         runs = db.execute("SELECT plannerConfigs.name, runs.solved, runs.time, runs.status FROM runs JOIN plannerConfigs "
                           "ON runs.plannerid = plannerConfigs.id ORDER BY plannerConfigs.name").fetchall()
     assert [(name, solved, status) for name, solved, _, status in runs] == [("mjcplan_RRTConnect", 1, 6),
-                                                                          ("mjcplan_RRTConnect_direct", 1, 6)]
-    assert runs[0][2] == pytest.approx(rows[0]["time_search"])
+                                                                          ("mjcplan_RRTConnect_nodirect", 1, 6)]
+    assert runs[1][2] == pytest.approx(rows[0]["time_search"])  # by name: rrt-direct is the second
 
 
 def test_the_log_writer_follows_the_reader(tmp_path):

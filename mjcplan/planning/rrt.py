@@ -89,7 +89,7 @@ class RRTSettings:
     extend: str = "step"
     smoothing_patience: int | None = 30  # shortcut attempts in a row without a gain before smoothing stops
     # Try the edge start -> goal before any tree grows (a roadmap planner such as OMPL's PRM does, joining
-    # start and goal to their neighbours); off by default, which keeps the default plans as they were.
+    # start and goal to their neighbours); the project sampler's settings (ours) turn it on, the paper's not.
     try_direct: bool = False
 
     def __post_init__(self):

@@ -153,10 +153,12 @@ def register_sampler(name: str):
 
 @register_sampler("project")
 def projection_sampler(scene: Scene, thickness, grasp_pose: np.ndarray) -> tuple[ProjectSampler, RRTSettings]:
-    """Ours: samples projected onto the crust, steered along screw motions."""
+    """Ours: samples projected onto the crust, steered along screw motions, the direct start-goal edge tried
+    first (on the nine built-in tasks the plans are bit for bit those without it, where smoothing ended on
+    that edge anyway, in 0.1-0.8 s instead of 0.4-7 s where it holds; docs/design.md §13)."""
     bounds = UniformSampler.around(scene.start_pose, scene.goal_pose)
     sampler = ProjectSampler(bounds.low, bounds.high, CrustConstraint(scene, thickness), grasp_pose[:3])
-    return sampler, RRTSettings(rotation_weight=rotation_weight(scene), steer="screw")
+    return sampler, RRTSettings(rotation_weight=rotation_weight(scene), steer="screw", try_direct=True)
 
 
 @register_sampler("uniform")
