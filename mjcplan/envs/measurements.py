@@ -15,7 +15,7 @@ from mjcplan.envs.model import JOINT_NAMES
 from mjcplan.envs.policy import PlanPolicy
 from mjcplan.errors import ParameterError
 from mjcplan.files.replaylog import ReplaySample
-from mjcplan.poses import rotation_angle
+from mjcplan.poses import quat_angles, rotation_angle
 from mjcplan.scene import GRAVITY, Scene
 
 # The verdict's clauses (docs/design.md §9): where the object must be, how far it may move in the hand,
@@ -33,7 +33,7 @@ PAYLOAD_MARGIN = 1.05
 # N the hand may still press on the object at the end of rest: "after release" means by itself (a pad left on
 # the material after the back-off once held a case up that could not stand alone, and it read "at the goal").
 RELEASE_FORCE_TOLERANCE = 0.5
-COMPLIANCE = [JOINT_NAMES.index(j) for j in COMPLIANCE_JOINTS]
+LEAN = slice(JOINT_NAMES.index(COMPLIANCE_JOINTS[0]), JOINT_NAMES.index(COMPLIANCE_JOINTS[-1]) + 1)  # the compliance hinges
 
 
 @dataclass
@@ -163,14 +163,21 @@ class ReplayReport:
         return f"{'OK' if not failed else 'FAIL'}: " + "; ".join(clauses)
 
 
+# One physics step's row in Measurements' record: the observations the report reads (slices of the row).
+_TIME, _TORQUES, _LEAN, _FT, _TCP_QUAT, _OBJECT, _IN_HAND = (slice(0, 1), slice(1, 8), slice(8, 10), slice(10, 16),
+                                                            slice(16, 20), slice(20, 27), slice(27, 34))
+ROW_WIDTH = 34
+
+
 class Measurements:
     """Turns the environment's observations into the report: :meth:`after_step` after every physics step
-    (the peaks and errors, and where the object is when ``hold`` ends), :meth:`sample` at each logged
-    instant (the log's sample), :meth:`report` at the end. ``policy`` is the plan's schedule (a :class:`PlanPolicy`): which
-    phase an instant belongs to and what the planner predicted there. Any controller's run in the
+    (records the step: a copy of the observations the report reads, into one array), :meth:`sample` at each
+    logged instant (the log's sample), :meth:`report` at the end (the peaks and errors over the recorded
+    steps, computed on the whole array at once). ``policy`` is the plan's schedule (a :class:`PlanPolicy`):
+    which phase an instant belongs to and what the planner predicted there. Any controller's run in the
     environment can be measured so, with the plan it is compared against."""
 
-    def __init__(self, scene: Scene, model: mujoco.MjModel, plan):
+    def __init__(self, scene: Scene, model: mujoco.MjModel, plan, capacity: int = 8192):
         robot = scene.robot
         self.scene, self.model = scene, model
         gripper = model.body("gripper_base").id
@@ -189,38 +196,37 @@ class Measurements:
         self.com_in_tcp = tcp_rot.T @ (data.subtree_com[gripper] - tcp_pos)
         self.grasp_in_object = plan.grasp.tcp_in_object
         self.limits = robot.torque_limits
-        self.peak_tau = np.zeros(7)
-        self.peak_force = self.peak_force_pred = self.peak_hand_torque = 0.0
-        self.peak_grasp_wrench = np.zeros(6)
-        self.slip = self.slip_rotation = 0.0
         self.took_hold = None  # the TCP in the object frame at the move's first step
         self.grasp_offset = (0.0, 0.0)
-        self.force_sq_err, self.force_samples = 0.0, 0
-        self.max_track = 0.0
-        self.compliance_peak = np.zeros(2)
-        self.hold_first = self.hold_last = None
-        self.hold_error = None
+        self._rows = np.empty((max(int(capacity), 1), ROW_WIDTH))
+        self._count = 0
+        self._policy = None
 
     def hand_wrench(self, obs: dict):
         """(sensor force, sensor torque in the world frame, hand force on the object, hand torque about the
-        TCP, the grasp wrench at the TCP in the gripper frame (6,)).
+        TCP, the grasp wrench at the TCP in the gripper frame (6,)): :meth:`hand_wrenches` of one observation."""
+        return tuple(value[0] for value in self.hand_wrenches(obs["tcp_pose"][None, 3:], obs["ft_wrench"][None]))
+
+    def hand_wrenches(self, tcp_quats: np.ndarray, ft_wrenches: np.ndarray):
+        """:meth:`hand_wrench` of N observations at once, from the TCP's quaternions (N, 4) and the F/T
+        readings (N, 6): five arrays of N rows.
 
         The sensor reads the force the flange exerts on the gripper subtree (at rest, holding nothing,
         +m_g g upwards). Quasi-statically the gripper is in balance between that, its weight at its centre
         of mass c_g and the object's reaction, so the hand's wrench on the object about the TCP p_t is
         F_h = F_s − m_g g ẑ and τ_h = τ_s + (p_s − p_t) × F_s + (c_g − p_t) × (−m_g g ẑ)."""
-        tcp_rot = np.zeros(9)
-        mujoco.mju_quat2Mat(tcp_rot, obs["tcp_pose"][3:])
-        tcp_rot = tcp_rot.reshape(3, 3)
-        site_rot = tcp_rot @ self.ft_rot_in_tcp
-        wrench = obs["ft_wrench"]
-        sensor_force = site_rot @ wrench[:3]
-        sensor_torque = site_rot @ wrench[3:]
+        tcp_rot = np.empty((len(tcp_quats), 9))
+        for row, quat in zip(tcp_rot, tcp_quats):
+            mujoco.mju_quat2Mat(row, quat)
+        tcp_rot = tcp_rot.reshape(-1, 3, 3)
+        sensor = (tcp_rot @ self.ft_rot_in_tcp) @ ft_wrenches.reshape(-1, 2, 3).transpose(0, 2, 1)  # (N, 3, 2)
+        sensor_force, sensor_torque = sensor[:, :, 0], sensor[:, :, 1]
         weight = np.array([0.0, 0.0, -self.gripper_mass * GRAVITY])
         hand_force = sensor_force + weight
-        hand_torque = (sensor_torque + _cross(tcp_rot @ self.ft_pos_in_tcp, sensor_force)
-                       + _cross(tcp_rot @ self.com_in_tcp, weight))
-        grasp_wrench = np.concatenate([tcp_rot.T @ hand_force, tcp_rot.T @ hand_torque])
+        hand_torque = (sensor_torque + _cross_rows(tcp_rot @ self.ft_pos_in_tcp, sensor_force)
+                       + _cross_rows(tcp_rot @ self.com_in_tcp, weight))
+        in_gripper = tcp_rot.transpose(0, 2, 1) @ np.stack([hand_force, hand_torque], axis=2)  # (N, 3, 2)
+        grasp_wrench = in_gripper.transpose(0, 2, 1).reshape(-1, 6)
         return sensor_force, sensor_torque, hand_force, hand_torque, grasp_wrench
 
     def in_hand(self, obs: dict) -> tuple[float, float]:
@@ -234,14 +240,8 @@ class Measurements:
         """m, the TCP from its planned grasp position in the object frame."""
         return float(np.linalg.norm(obs["tcp_in_object"][:3] - self.grasp_in_object[:3]))
 
-    def drift(self) -> tuple[float, float]:
-        """(m, rad) the in-hand pose moved during hold."""
-        if self.hold_first is None:
-            return 0.0, 0.0
-        return float(np.linalg.norm(self.hold_last[:3] - self.hold_first[:3])), rotation_angle(self.hold_first, self.hold_last)
-
     def sample(self, obs: dict, policy: PlanPolicy) -> ReplaySample:
-        """The log's sample at this instant (the peaks are :meth:`after_step`'s)."""
+        """The log's sample at this instant (the peaks are :meth:`report`'s)."""
         t = float(obs["time"][0])
         k = policy.path_index(t)
         _, _, wrench = policy.reference(t)
@@ -257,66 +257,99 @@ class Measurements:
         return float(np.linalg.norm(obj[:3] - goal[:3])), rotation_angle(obj, goal)
 
     def after_step(self, obs: dict, policy: PlanPolicy) -> None:
-        """Every physics step: the peaks (torques, compliance; hand force, torque and in-hand slip while the
-        hand holds), the force and tracking errors, and where the object is when ``hold`` ends."""
-        t = float(obs["time"][0])
-        if self.hold_error is None and t >= policy.hold_end:
-            self.hold_error = self.goal_error(obs)
-        np.maximum(self.peak_tau, np.abs(obs["joint_torques"]), out=self.peak_tau)
-        np.maximum(self.compliance_peak, np.abs(obs["joint_positions"][COMPLIANCE]), out=self.compliance_peak)
-        phase = policy.phase(t)
-        if phase not in ("move", "hold"):  # during close the object rests on its support: the sensor sees the fingers
-            return
-        if self.took_hold is None:
+        """Every physics step: the step recorded (what :meth:`report` reads), and where the pads took hold
+        at the move's first step (from then on the log's slip counts from there)."""
+        if self._count == len(self._rows):
+            self._rows = np.concatenate([self._rows, np.empty_like(self._rows)])
+        row = self._rows[self._count]
+        self._count += 1
+        row[_TIME] = t = obs["time"]
+        row[_TORQUES] = obs["joint_torques"]
+        row[_LEAN] = obs["joint_positions"][LEAN]
+        row[_FT] = obs["ft_wrench"]
+        row[_TCP_QUAT] = obs["tcp_pose"][3:]
+        row[_OBJECT] = obs["object_pose"]
+        row[_IN_HAND] = obs["tcp_in_object"]
+        self._policy = policy
+        if self.took_hold is None and policy.times[0] <= t[0] < policy.hold_end:  # the phase is move or hold
             self.grasp_offset = self.in_hand(obs)
             self.took_hold = obs["tcp_in_object"].copy()
-        planned_force = policy.planned_wrench(t)[:3]
-        _, _, hand_force, hand_torque, grasp_wrench = self.hand_wrench(obs)
-        slip, slip_rotation = self.in_hand(obs)
-        self.peak_force = max(self.peak_force, math.sqrt(float(hand_force @ hand_force)))
-        self.peak_force_pred = max(self.peak_force_pred, math.sqrt(float(planned_force @ planned_force)))
-        self.peak_hand_torque = max(self.peak_hand_torque, math.sqrt(float(hand_torque @ hand_torque)))
-        np.maximum(self.peak_grasp_wrench, np.abs(grasp_wrench), out=self.peak_grasp_wrench)
-        self.slip, self.slip_rotation = max(self.slip, slip), max(self.slip_rotation, slip_rotation)
-        if phase == "hold":
-            self.hold_last = obs["tcp_in_object"].copy()
-            if self.hold_first is None:
-                self.hold_first = self.hold_last
-        else:
-            error = hand_force - planned_force
-            self.force_sq_err += float(error @ error)
-            self.force_samples += 1
-            planned = policy.path[policy.path_index(t)]
-            offset = obs["object_pose"][:3] - planned[:3]
-            self.max_track = max(self.max_track, math.sqrt(float(offset @ offset)))
+
+    def _held(self, rows: np.ndarray, policy: PlanPolicy) -> dict:
+        """Over the recorded steps of move and hold (the hand holds; during close the object rests on its
+        support and the sensor sees the fingers): the peaks of hand force, torque, grasp wrench and in-hand
+        slip, the force and tracking errors along the move, the in-hand pose at hold's first and last step."""
+        out = {"force": 0.0, "predicted": 0.0, "torque": 0.0, "grasp_wrench": np.zeros(6), "slip": (0.0, 0.0),
+               "force_rms": 0.0, "track": 0.0, "hold": None}
+        if policy is None or self.took_hold is None:  # no step recorded in move or hold
+            return out
+        t = rows[:, 0]
+        rows = rows[(t >= policy.times[0]) & (t < policy.hold_end)]
+        t = rows[:, 0]
+        planned = policy.planned_wrenches(t)[:, :3]
+        _, _, force, torque, grasp_wrench = self.hand_wrenches(rows[:, _TCP_QUAT], rows[:, _FT])
+        in_hand = rows[:, _IN_HAND]
+        offsets = in_hand[:, :3] - self.took_hold[:3]
+        out.update(force=_largest_norm(force), predicted=_largest_norm(planned), torque=_largest_norm(torque),
+                   grasp_wrench=np.abs(grasp_wrench).max(axis=0),
+                   slip=(_largest_norm(offsets), _largest_angle(in_hand, self.took_hold)))
+        move = t < policy.move_end
+        if move.any():
+            error = force[move] - planned[move]
+            out["force_rms"] = float(np.sqrt(np.einsum("ij,ij->", error, error) / move.sum()))
+            steps = policy.move_states(t[move])[0] if len(policy.times) > 1 else np.zeros(move.sum(), dtype=int)
+            out["track"] = _largest_norm(rows[move][:, _OBJECT][:, :3] - policy.path[steps, :3])
+        if not move.all():
+            out["hold"] = (in_hand[~move][0], in_hand[~move][-1])
+        return out
 
     def report(self, final: dict, remove=(), torque_limits: str = "reported", grasp: str = "friction",
                grip_force: float = float("nan"), wall_time: float = 0.0) -> ReplayReport:
         """The report of a run whose last observation is ``final`` (the other arguments say how it ran)."""
+        rows, policy = self._rows[: self._count], self._policy
         rest_error = self.goal_error(final)
-        hold_error = self.hold_error or rest_error
-        drift = self.drift()
+        hold_error = rest_error
+        after = np.flatnonzero(rows[:, 0] >= policy.hold_end) if policy is not None else ()
+        if len(after):  # where the object was when hold ended
+            hold_error = self.goal_error({"object_pose": rows[after[0], _OBJECT]})
+        held = self._held(rows, policy)
+        drift = (0.0, 0.0)
+        if held["hold"] is not None:
+            first, last = held["hold"]
+            drift = float(np.linalg.norm(last[:3] - first[:3])), rotation_angle(first, last)
+        peak_tau = np.abs(rows[:, _TORQUES]).max(axis=0, initial=0.0)
         return ReplayReport(
             scene_name=self.scene.name, variant=variant_name(remove), torque_limits_mode=torque_limits,
-            grasp_model=grasp, grip_force=grip_force, peak_torque=self.peak_tau, torque_limits=self.limits.copy(),
-            peak_torque_ratio=self.peak_tau / self.limits, peak_hand_force=self.peak_force,
-            peak_hand_force_predicted=self.peak_force_pred, payload_force=self.scene.robot.max_hand_force,
-            hand_force_error_rms=float(np.sqrt(self.force_sq_err / max(self.force_samples, 1))),
-            peak_hand_torque=self.peak_hand_torque, peak_grasp_wrench=self.peak_grasp_wrench,
-            in_hand_slip=self.slip, in_hand_rotation=self.slip_rotation, grasp_offset=self.grasp_offset[0],
+            grasp_model=grasp, grip_force=grip_force, peak_torque=peak_tau, torque_limits=self.limits.copy(),
+            peak_torque_ratio=peak_tau / self.limits, peak_hand_force=held["force"],
+            peak_hand_force_predicted=held["predicted"], payload_force=self.scene.robot.max_hand_force,
+            hand_force_error_rms=held["force_rms"], peak_hand_torque=held["torque"], peak_grasp_wrench=held["grasp_wrench"],
+            in_hand_slip=held["slip"][0], in_hand_rotation=held["slip"][1], grasp_offset=self.grasp_offset[0],
             grasp_offset_rotation=self.grasp_offset[1], hold_drift=drift[0],
             hold_drift_rotation=drift[1], release_distance=self.release_distance(final),
-            max_tracking_error=self.max_track, goal_position_error=hold_error[0], goal_rotation_error=hold_error[1],
+            max_tracking_error=held["track"], goal_position_error=hold_error[0], goal_rotation_error=hold_error[1],
             rest_position_error=rest_error[0], rest_rotation_error=rest_error[1],
             hand_force_after_release=float(np.linalg.norm(final["contact_forces"][0])),
-            compliance_peak=self.compliance_peak, sim_time=float(final["time"][0]), wall_time=wall_time, log_path=None)
+            compliance_peak=np.abs(rows[:, _LEAN]).max(axis=0, initial=0.0), sim_time=float(final["time"][0]),
+            wall_time=wall_time, log_path=None)
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for two 3-vectors (numpy's cross costs 60 µs a call: this runs every physics step)."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b row by row, (N, 3) with (N, 3) or (3,) (numpy's cross costs some 20 µs a call, ten times this)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
+
+
+def _largest_angle(poses: np.ndarray, reference: np.ndarray) -> float:
+    """The largest rotation angle from ``reference`` to the rows of ``poses`` (N, 7): found vectorised, its
+    value :func:`rotation_angle`'s (the per-step number it once was)."""
+    return rotation_angle(poses[int(np.argmax(quat_angles(poses[:, 3:], reference[3:])))], reference)
+
+
+def _largest_norm(vectors: np.ndarray) -> float:
+    """The largest Euclidean norm of the rows of ``vectors`` (N, 3), 0 for none."""
+    return float(np.sqrt(np.einsum("ij,ij->i", vectors, vectors).max(initial=0.0)))
 
 
 def variant_name(remove) -> str:

@@ -108,6 +108,7 @@ class PlanPolicy:
         self.jac = np.zeros((6, model.nv))
         self.bias = np.zeros(model.nv)
         self._segments()
+        self._tabulate()
         self.reset()
 
     def _segments(self) -> None:
@@ -213,6 +214,33 @@ class PlanPolicy:
         v_ref = (self.q_back - self.qpos[-1]) * (rate / max(self.back_off_time, 1e-9))
         return q_ref, v_ref, np.zeros(6)
 
+    def move_states(self, t: np.ndarray):
+        """:meth:`_move_state` of each instant of ``t`` (an array, every one within the move), vectorised:
+        (path steps k, fractions α, rates); the same arithmetic, element by element."""
+        times, start, ramp = self.times, self._times[0], self.ramp
+        u, total = t - start, self._times[-1] - start
+        tau, rate = t.copy(), np.ones_like(t)
+        if ramp > 0.0:
+            up, late = u < ramp, u > total
+            flat = ~up & ~late
+            tau[up], rate[up] = start + 0.5 * u[up] * u[up] / ramp, u[up] / ramp
+            tau[flat] = start + u[flat] - 0.5 * ramp
+            after = u[late] - total
+            tau[late] = start + total - 0.5 * ramp + after - 0.5 * after * after / ramp
+            rate[late] = (ramp - after) / ramp
+        k = np.minimum(np.searchsorted(times, tau, side="right") - 1, len(times) - 2).clip(0)
+        return k, (tau - times[k]) * (1.0 / self.durations)[k], rate
+
+    def planned_wrenches(self, t: np.ndarray) -> np.ndarray:
+        """:meth:`planned_wrench` at each instant of the array ``t``, (N, 6), vectorised."""
+        out = np.zeros((len(t), 6))
+        out[(t >= self.times[0]) & (t < self.open_end)] = self.wrenches[-1]
+        if len(self.times) > 1:
+            move = (t >= self.times[0]) & (t < self.move_end)
+            k, alpha, _ = self.move_states(t[move])
+            out[move] = self.wrenches[k] + alpha[:, None] * self._wrench_step[k]
+        return out
+
     def planned_wrench(self, t: float) -> np.ndarray:
         """The planned hand wrench (6,) at time ``t``: :meth:`reference`'s third item, without the rest."""
         if self.times[0] <= t < self.move_end and len(self.times) > 1:
@@ -223,51 +251,81 @@ class PlanPolicy:
         return self.open_width if t >= self.hold_end else self.hold_command
 
     # -- the policy ----------------------------------------------------------------------------------------
+    def commands(self, t: np.ndarray):
+        """The controller's schedule at the instants ``t`` (an array), vectorised: (K_p q_ref + K_d q̇_ref (N, 7),
+        the base's target (N,), the planned wrench the feed-forward adds (N, 6), whether it adds one (N,),
+        the gripper's command (N,)), from the per-piece tables of :meth:`_segments`: on the move's path steps
+        the cubic Hermite, then hold, back-off (a smoothstep) and rest; ``reference(t)``'s numbers."""
+        n = len(t)
+        reference, base = np.empty((n, 7)), np.empty(n)
+        wrench, carries = np.zeros((n, 6)), np.zeros(n, dtype=bool)
+        times0 = self._times[0]
+        move = (t >= times0) & (t < self.move_end)
+        if move.any():
+            k, alpha, rate = self.move_states(t[move])
+            value, slope = hermite(alpha)
+            position, velocity, along = self._hermite_position[k], self._hermite_velocity[k], self._hermite_base[k]
+            reference[move] = (sum(value[j][:, None] * position[:, j] for j in range(4))
+                               + rate[:, None] * sum(slope[j][:, None] * velocity[:, j] for j in range(4)))
+            base[move] = sum(value[j] * along[:, j] for j in range(4))
+            wrench[move] = self.wrenches[k] + alpha[:, None] * self._wrench_step[k]
+            carries[move] = True
+        close = t < times0
+        reference[close], base[close] = self._close, self._base[0]
+        approaching = close & (t < APPROACH_TIME) if self.approach is not None else np.zeros(n, dtype=bool)
+        if approaching.any():  # the hand moves in from approach_from
+            arm_from, base_from, _ = self.approach
+            arm_to = self.qpos[0, self.arm_q]
+            s, rate = smoothstep(t[approaching] / APPROACH_TIME)
+            reference[approaching] = (KP * (arm_from + s[:, None] * (arm_to - arm_from))
+                                      + KD * (arm_to - arm_from) * (rate / APPROACH_TIME)[:, None])
+            base[approaching] = base_from + s * (self._base[0] - base_from)
+        hold = ~move & ~close & (t < self.open_end)
+        reference[hold], base[hold], wrench[hold], carries[hold] = self._hold, self._base[-1], self.wrenches[-1], True
+        release = (t >= self.open_end) & (t < self.release_end)
+        if release.any():
+            start, step, inverse_time = self._back_base
+            s, rate = smoothstep(np.minimum(1.0, (t[release] - self.open_end) * inverse_time))
+            reference[release] = self._back_c + s[:, None] * self._back_d + rate[:, None] * self._back_v
+            base[release] = start + s * step
+        rest = t >= self.release_end
+        reference[rest], base[rest] = self._rest, self._back_base[0] + self._back_base[1]
+        gripper = np.where(t >= self.hold_end, self.open_width, self.hold_command)
+        if self.approach is not None:
+            gripper[t < APPROACH_TIME] = self.approach[2]
+        return reference, base, wrench, carries, gripper
+
+    def _tabulate(self) -> None:
+        """:meth:`commands` at the instants a replay visits (the physics clock from 0 in steps of the scene's
+        timestep, added up as MuJoCo adds it), so that a step on that clock looks its commands up."""
+        steps = int(np.ceil(self.end_time / self.model.opt.timestep)) + 2
+        self._clock = np.cumsum(np.r_[0.0, np.full(steps - 1, self.model.opt.timestep)])
+        reference, base, wrench, carries, gripper = self.commands(self._clock)
+        self._actions = np.column_stack([base, reference, gripper])  # each step's action before feed-forward and PD
+        self._wrenches = [w if c else None for w, c in zip(wrench, carries.tolist())]
+
     def __call__(self, timestep) -> np.ndarray:
-        """The action for ``timestep`` (``reference(t)`` from the per-step tables, the same numbers)."""
+        """The action for ``timestep``: :meth:`commands` (looked up on the replay's clock, else computed at
+        the observation's time) through feed-forward plus PD."""
         obs = timestep.observation
         if timestep.first():
             self.reset()
-        t = float(obs["time"][0])
-        wrench = None
-        if self._times[0] <= t < self.move_end:
-            k, alpha, rate = self._move_state(t)
-            value, slope = hermite(alpha)
-            reference = value @ self._hermite_position[k] + rate * (slope @ self._hermite_velocity[k])
-            base = float(value @ self._hermite_base[k])
-            if self.steps % FEEDFORWARD_EVERY == 0:
-                wrench = self._wrench_at(k, alpha)
-        elif t < self._times[0]:
-            reference, base = self._close, self._base[0]
-            if self.approach is not None and t < APPROACH_TIME:
-                reference, base = self._approach_reference(t)
-        elif t < self.open_end:
-            reference, base, wrench = self._hold, self._base[-1], self.wrenches[-1]
-        elif t < self.release_end:
-            start, step, inverse_time = self._back_base
-            s, rate = smoothstep(min(1.0, (t - self.open_end) * inverse_time))
-            reference, base = self._back_c + s * self._back_d + rate * self._back_v, start + s * step
+        t = obs["time"][0]
+        i = self.steps
+        if i < len(self._clock) and t == self._clock[i]:
+            action, wrench = self._actions[i].copy(), self._wrenches[i]
         else:
-            reference, base = self._rest, self._back_base[0] + self._back_base[1]
+            reference, base, wrench, carries, gripper = (column[0] for column in self.commands(np.array([t])))
+            action, wrench = np.r_[base, reference, gripper], wrench if carries else None
         positions, velocities = obs["joint_positions"], obs["joint_velocities"]
-        if self.steps % FEEDFORWARD_EVERY == 0:  # quasi-static: bias and Jacobian change slowly
+        if i % FEEDFORWARD_EVERY == 0:  # quasi-static: bias and Jacobian change slowly
             self._update_feedforward(positions, velocities, wrench)
-        self.steps += 1
-        action = np.empty(9)
-        action[0] = base
-        action[1:8] = reference + self.feedforward - KP * positions[ARM] - KD * velocities[ARM]
-        action[8] = self.open_width if t >= self.hold_end else self.hold_command
-        if self.approach is not None and t < APPROACH_TIME:
-            action[8] = self.approach[2]
+        self.steps = i + 1
+        arm = action[1:8]  # K_p q_ref + K_d q̇_ref + feed-forward - K_p q - K_d q̇
+        arm += self.feedforward
+        arm -= KP * positions[ARM]
+        arm -= KD * velocities[ARM]
         return action
-
-    def _approach_reference(self, t: float):
-        """K_p q_ref + K_d q̇_ref and the base's target while the hand moves in from ``approach_from``."""
-        arm_from, base_from, _ = self.approach
-        arm_to = self.qpos[0, self.arm_q]
-        s, rate = smoothstep(t / APPROACH_TIME)
-        reference = KP * (arm_from + s * (arm_to - arm_from)) + KD * (arm_to - arm_from) * (rate / APPROACH_TIME)
-        return reference, base_from + s * (self._base[0] - base_from)
 
     def _update_feedforward(self, positions, velocities, wrench) -> None:
         model, data = self.model, self.data

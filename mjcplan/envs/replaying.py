@@ -146,10 +146,10 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", grasp
                 measure.after_step(timestep.observation, policy)
                 if step % log_every and step != steps - 1:
                     continue
-                sample = measure.sample(timestep.observation, policy)
                 if progress and step % (log_every * 50) == 0:
                     progress(data.time, policy.end_time)
                 if writer is not None:
+                    sample = measure.sample(timestep.observation, policy)
                     physics.forward()  # the log reads the contacts and their forces from the state reached
                     writer.log(data, sample)
         report = measure.report(timestep.observation, remove, torque_limits, grasp, force, time.perf_counter() - wall0)

@@ -76,7 +76,6 @@ from mjcplan.envs.model import (
     set_weld,
 )
 from mjcplan.errors import ParameterError
-from mjcplan.poses import quat_angle
 from mjcplan.scene import Scene, load_scene
 
 DROP_HEIGHT = 0.1  # m below the lower of the object's start and goal heights: dropped
@@ -120,7 +119,7 @@ def _physics_class():
             else:
                 mujoco.mj_step(model, data, nstep)
             warnings = self._mj_warnings
-            if warnings.any():  # all of them new: raise (or, in suppress_physics_errors, log) as dm_control does
+            if np.count_nonzero(warnings):  # all of them new: raise (or, in suppress_physics_errors, log) as dm_control does
                 self._clean = False
                 names = ", ".join(name for name, count in zip(mujoco.mjtWarning.__members__, warnings) if count)
                 message = f"Physics state is invalid. Warning(s) raised: {names}"
@@ -145,6 +144,8 @@ class ManipulationTask(control.Task):
         self.weld = model.equality("grasp").id if grasp == "weld" else None
         robot = scene.robot
         self.inverse_limits = 1.0 / robot.torque_limits
+        self._inverse_limits = self.inverse_limits.tolist()
+        self._omega = np.empty(3)
         self.hinge_q, self.hinge_v = robot.compliance_qpos_adr, robot.compliance_dof_adr
         self._goal_position, self._goal_quat = scene.goal_pose[:3].tolist(), scene.goal_pose[3:].copy()
         self.radius = float(np.max(np.linalg.norm(scene.object.mesh.vertices, axis=1)))
@@ -217,8 +218,12 @@ class ManipulationTask(control.Task):
     def before_step(self, action, physics):
         action = np.asarray(action, dtype=np.float64)
         self._ctrl[:] = action
-        excess = np.abs(action[1:8]) * self.inverse_limits
-        self.torque_excess = float(np.sum(excess[excess > 1.0] - 1.0)) if excess.max() > 1.0 else 0.0
+        excess = 0.0  # in plain floats: seven numbers a step
+        for torque, inverse in zip(action[1:8].tolist(), self._inverse_limits):
+            over = abs(torque) * inverse
+            if over > 1.0:
+                excess += over - 1.0
+        self.torque_excess = excess
         if self.weld is not None:
             attach = bool(action[8] < self.reset_opening)
             if attach != self.attached:
@@ -240,7 +245,7 @@ class ManipulationTask(control.Task):
             if self.grip_reference is None:  # the hand just took hold: slip counts from here
                 self.grip_reference, self.slip_max = (pos, quat.copy()), 0.0
             ref_pos, ref_quat = self.grip_reference
-            offset = math.dist(pos, ref_pos) + SLIP_ROTATION_LENGTH * quat_angle(ref_quat, quat)
+            offset = math.dist(pos, ref_pos) + SLIP_ROTATION_LENGTH * self._angle(ref_quat, quat)
             self.slip = (offset - self.slip_max) / SLIP_SCALE if offset > self.slip_max else 0.0
             self.slip_max = max(self.slip_max, offset)
         else:
@@ -250,8 +255,14 @@ class ManipulationTask(control.Task):
     def _goal_error(self) -> float:
         sensors, at = self._sensordata, self._object_pos
         error = (math.dist(sensors[at : at + 3].tolist(), self._goal_position)
-                 + self.radius * quat_angle(self._goal_quat, sensors[at + 3 : at + 7]))
+                 + self.radius * self._angle(self._goal_quat, sensors[at + 3 : at + 7]))
         return max(error, 1e-6)
+
+    def _angle(self, quat_a: np.ndarray, quat_b: np.ndarray) -> float:
+        """:func:`mjcplan.poses.quat_angle` (MuJoCo's ``mju_subQuat``, the same numbers) into a kept buffer."""
+        mujoco.mju_subQuat(self._omega, quat_b, quat_a)
+        x, y, z = self._omega.tolist()
+        return math.hypot(x, y, z)
 
     def get_observation(self, physics):
         values = self._sensordata.copy()

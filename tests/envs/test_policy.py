@@ -111,3 +111,29 @@ def test_a_plan_without_a_trajectory_or_an_unknown_grasp_is_refused(planned):
         envs.PlanPolicy(scene, dataclasses.replace(plan, robot_trajectory=None))
     with pytest.raises(mjcplan.ParameterError, match="grasp must be one of friction, weld"):
         envs.PlanPolicy(scene, plan, grasp="glue")
+
+
+def test_the_replay_clock_s_table_is_the_schedule_computed_at_that_instant(planned, policy):
+    """On the replay's clock the policy looks its commands up (tabulated once); off it (another instant, or
+    a step counted differently) it computes them: the same action to the bit, in every phase."""
+    scene, _ = planned
+    env = envs.load(scene, initial_qpos=policy.initial_qpos)
+    first = env.reset()
+    dt = env.physics.model.ptr.opt.timestep
+    clock = policy._clock
+    assert clock[1] == dt and clock[-1] >= policy.end_time
+    samples = np.linspace(0, len(clock) - 1, 40).astype(int)
+    assert {policy.phase(clock[i]) for i in samples} == {"close", "move", "hold", "release", "rest"}
+    for i in [*samples, *(samples - samples % 4)]:  # a multiple of 4: the feed-forward (and its wrench) updated too
+        timestep = first._replace(step_type=dm_env.StepType.MID, observation=dict(first.observation, time=np.array([clock[i]])))
+        policy.reset()
+        policy.steps = int(i)  # on the clock: looked up
+        looked_up = policy(timestep)
+        policy.reset()
+        policy.steps = int(i)
+        policy._clock = clock[:0]  # no table: computed
+        try:
+            computed = policy(timestep)
+        finally:
+            policy._clock = clock
+        np.testing.assert_array_equal(looked_up, computed, err_msg=policy.phase(clock[i]))
