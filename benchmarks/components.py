@@ -3,7 +3,7 @@ the planner's node check per task (classify and the grasp QP against their floor
 start-up, a motion step, whole plans (cold and warm) and what early-stopping smoothing gives up.
 
     python -m benchmarks.components [--out benchmarks/results/components.md] [--quick] [--only qp node startup]
-                                    [--before CHECKOUT]
+                                    [--before CHECKOUT] [--merge]
 
 Each timing is the median and 95th percentile of single calls (time.perf_counter), after a warm-up;
 each is measured in three rounds and the round with the lowest median is reported (as ``timeit``
@@ -24,7 +24,10 @@ alone on the same model and pose), ``qp`` (µs, the median over the grasp-limite
 seed 0, asked for, replayed call by call), ``qp_daqp`` (µs, the median time inside ``daqp.solve`` in
 those calls), ``qp_checks`` and ``qp_feasible``. The start-up section adds ``startup``: the median wall
 time (s) of ``python -m mjcplan --help``, ``--version``, ``scenes``, ``python -c "import mjcplan"`` and an
-empty ``python -c pass``, each in new processes.
+empty ``python -c pass``, each in new processes. The replay and demo sections (``benchmarks/replay_speed.py``)
+add ``replay`` (per task: ``mj_step`` alone, ``replay()`` without and with its log, wall and CPU s) and
+``demo`` (``mjcplan demo`` cold and warm, s). ``--merge`` with ``--only``: those sections replace their
+namesakes in the existing files, which keep the rest (and a line says which run each part comes from).
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ from mjcplan.contact.statics import solve_hand_force
 from mjcplan.planning.rrt import RRTSettings
 
 from .machine import describe
+from .replay_speed import demo_table, replay_table
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright")
@@ -403,7 +407,7 @@ def startup_table(runs: int, before: Path | None) -> tuple[list[str], dict]:
     return lines, {"runs": runs, "now": now, **({"before": old} if old else {})}
 
 
-SECTIONS = ("crust", "qp", "node", "startup", "motion", "plan", "smoothing")
+SECTIONS = ("crust", "qp", "node", "startup", "replay", "demo", "motion", "plan", "smoothing")
 
 
 def _arguments(argv):
@@ -415,6 +419,8 @@ def _arguments(argv):
     parser.add_argument("--before", type=Path, default=None,
                         help="another checkout whose code the plan, node-check and start-up timings are repeated with "
                              "(before/after tables)")
+    parser.add_argument("--merge", action="store_true",
+                        help="with --only: replace (or add) only these sections in the existing --out files")
     args = parser.parse_args(argv)
     if args.rounds < 1:
         parser.error(f"--rounds must be >= 1, got {args.rounds}")
@@ -461,6 +467,24 @@ def _node_sections(args, count: int, report: dict) -> list[str]:
     return lines
 
 
+def _replay_sections(args, report: dict) -> list[str]:
+    """The replay against mj_step alone per task, and the demo end to end (both also go to the JSON report)."""
+    lines = []
+    rounds = 1 if args.quick else 3
+    if "replay" in args.only:
+        table, report["replay"] = replay_table(rounds, args.before, ROOT)
+        lines += _section("The replay against MuJoCo stepping alone, per task (seed-0 plans; the same model, first "
+                          "state, controls and number of steps)",
+                          ["Goal: the replay (policy, measurements every step, report; no log) within 2x of `mj_step`",
+                           "alone. Best of the rounds, interleaved; the log's own cost is the difference of the two replays."],
+                          table)
+    if "demo" in args.only:
+        table, report["demo"] = demo_table(rounds, args.before, ROOT)
+        lines += _section("`mjcplan demo` end to end: a new process, cold (empty grasp cache) and warm",
+                          ["Goal: cold under 4 s. Best of the rounds."], table)
+    return lines
+
+
 def _plan_sections(args, count: int, report: dict) -> list[str]:
     """The whole-plan timings and the smoothing comparison (both also go to the JSON report)."""
     lines = []
@@ -490,6 +514,20 @@ def _write(path: Path, text: str) -> None:
     tmp.replace(path)
 
 
+def _merged(path: Path, header: list[str], body: list[str], note: str) -> str:
+    """With ``--only`` (and ``--merge``): the file at ``path`` with the sections of ``body`` replaced (by title) or
+    added, and a line saying which run they come from; the header (machine, command) of the earlier run kept."""
+    old = path.read_text().split("\n## ") if path.is_file() else []
+    if not old:
+        return "\n".join(header + body)
+    preamble, sections = old[0].rstrip("\n").split("\n"), {part.split("\n", 1)[0]: part for part in old[1:]}
+    for part in "\n".join(body).split("## ")[1:]:
+        title = part.split("\n", 1)[0]
+        sections[title] = part.rstrip("\n") + "\n"
+    preamble = [line for line in preamble if not line.startswith(f"Sections {note.split(':', 1)[0]}")]
+    return "\n".join(preamble + [note, ""]) + "\n" + "\n## ".join([""] + [p.rstrip("\n") + "\n" for p in sections.values()])[1:]
+
+
 def main(argv=None) -> int:
     args = _arguments(argv)
     count = 300 if args.quick else 3000
@@ -498,17 +536,27 @@ def main(argv=None) -> int:
     warnings.filterwarnings("ignore")
     command = "python -m benchmarks.components" + ("" if len(args.only) == len(SECTIONS) else " --only " + " ".join(args.only))
     command += "" if args.before is None else f" --before {args.before}"
+    command += (" --quick" if args.quick else "") + (" --merge" if args.merge else "")
     checkouts = f"this checkout at {_commit(ROOT)}" + ("" if args.before is None else f", --before at {_commit(args.before)}")
-    lines = ["# Component timings", "", f"Machine: {describe()}.",
-             f"Command: `{command}` ({checkouts}; {count} samples per row, best of 3 rounds; medians and 95th "
-             "percentiles of single calls).", ""]
-    report = {"machine": describe(), "command": command, "checkouts": checkouts}
-    lines += _micro_sections(args, count) + _node_sections(args, count, report) + _plan_sections(args, count, report)
-    if {"node", "startup", "plan", "smoothing"} & set(args.only):
-        _write(Path(args.out).with_suffix(".json"), json.dumps(report, indent=1))
-    text = "\n".join(lines)
-    print(text)
-    _write(Path(args.out), text)
+    load = f"load average {os.getloadavg()[0]:.2f} at the start"
+    header = ["# Component timings", "", f"Machine: {describe()}.",
+              f"Command: `{command}` ({checkouts}; {count} samples per row, best of 3 rounds; medians and 95th "
+              f"percentiles of single calls; {load}).", ""]
+    report = {"machine": describe(), "command": command, "checkouts": checkouts, "load": os.getloadavg()[0]}
+    lines = (_micro_sections(args, count) + _node_sections(args, count, report) + _replay_sections(args, report)
+             + _plan_sections(args, count, report))
+    out = Path(args.out)
+    if {"node", "startup", "replay", "demo", "plan", "smoothing"} & set(args.only):
+        json_path = out.with_suffix(".json")
+        merged = json.loads(json_path.read_text()) if args.merge and json_path.is_file() else {}
+        if args.merge:
+            merged.setdefault("runs", {})[" ".join(args.only)] = {k: report.pop(k) for k in ("machine", "command", "checkouts", "load")}
+        _write(json_path, json.dumps({**merged, **report}, indent=1))
+    note = (f"Sections {', '.join(args.only)}: `{command}` ({checkouts}; {load}), machine as above."
+            if args.merge else "")
+    text = _merged(out, header, lines, note) if args.merge else "\n".join(header + lines)
+    print("\n".join(header + lines))
+    _write(out, text)
     return 0
 
 
