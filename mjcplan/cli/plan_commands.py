@@ -183,7 +183,7 @@ def _run(args, scene, removed, plan_path, with_log, without_log) -> int:
     comparison = compare_supports(scene, result, removed, grasp=args.grasp, grip_force=args.grip_force,
                                   torque_limits=args.torque_limits, logs=(with_log, without_log),
                                   metadata={"scene_fingerprint": scene.fingerprint},
-                                  replay=functools.partial(_replay, json_mode=args.json))
+                                  replay=functools.partial(_replay, json_mode=args.json), jobs=_cores())
     reports, supported = comparison.reports, comparison.ok
     summary["verdict"] = comparison.verdict
     summary["replays"] = [r.to_dict() for r in reports]
@@ -200,6 +200,13 @@ def _run(args, scene, removed, plan_path, with_log, without_log) -> int:
         print(f"the replays use the nominal model; under model error: mjcplan verify {plan_path}")
         print(summary["verdict"])
     return 0 if supported else 1
+
+
+def _cores() -> int:
+    """The CPUs this process may use (the two replays of a comparison run side by side on two)."""
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
 def cmd_replay(args) -> int:

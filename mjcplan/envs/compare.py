@@ -8,6 +8,7 @@ its :class:`SupportComparison` gives the verdict ``mjcplan run`` prints.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from typing import Callable
 
@@ -63,13 +64,64 @@ def _headline(report: ReplayReport) -> str:
 
 def compare_supports(scene, plan, removed: str | None = "table", *, grasp: str = "friction", grip_force: float | None = None,
                      torque_limits: str = "reported", logs=(None, None), metadata: dict | None = None,
-                     replay: Callable[..., ReplayReport] = physics_replay) -> SupportComparison:
+                     replay: Callable[..., ReplayReport] = physics_replay, jobs: int = 1) -> SupportComparison:
     """Replay ``plan`` with everything, then (``removed`` not None) without the body ``removed`` with the
     weld grasp; ``logs``: the two MCAP paths (or None). ``replay``: the replay function to call, with
-    :func:`~mjcplan.envs.replaying.replay`'s keywords (the CLI passes one that shows a progress bar)."""
+    :func:`~mjcplan.envs.replaying.replay`'s keywords (the CLI passes one that shows a progress bar).
+    ``jobs`` 2 (where the system can fork: Linux) runs the replay without the support in a second process
+    meanwhile, through :func:`~mjcplan.envs.replaying.replay` itself: the same reports, in the time of one."""
     common = {"torque_limits": torque_limits, "metadata": metadata}
-    supported = replay(scene, plan, remove=(), log_path=logs[0], grasp=grasp, grip_force=grip_force, **common)
     unsupported = None
+    if removed is not None and jobs >= 2 and sys.platform.startswith("linux"):
+        background = _forked(lambda: physics_replay(scene, plan, remove=(removed,), log_path=logs[1], grasp="weld", **common))
+        try:
+            supported = replay(scene, plan, remove=(), log_path=logs[0], grasp=grasp, grip_force=grip_force, **common)
+        except BaseException:
+            background.stop()
+            raise
+        return SupportComparison(supported, background.result(), removed)
+    supported = replay(scene, plan, remove=(), log_path=logs[0], grasp=grasp, grip_force=grip_force, **common)
     if removed is not None:
         unsupported = replay(scene, plan, remove=(removed,), log_path=logs[1], grasp="weld", **common)
     return SupportComparison(supported, unsupported, removed)
+
+
+class _forked:
+    """``fn()`` run in a forked process (it inherits everything, so nothing is pickled on the way in);
+    :meth:`result` waits for its value (or raises its exception), :meth:`stop` ends it (SIGTERM: a replay
+    removes its partial log, as on any interruption)."""
+
+    def __init__(self, fn):
+        import multiprocessing
+
+        context = multiprocessing.get_context("fork")
+        for stream in (sys.stdout, sys.stderr):  # else the child's exit writes the parent's pending output again
+            stream.flush()
+        self._receive, send = context.Pipe(duplex=False)
+
+        def run():
+            try:
+                outcome = (True, fn())
+            except BaseException as error:  # noqa: BLE001 - handed to the parent, which raises it
+                outcome = (False, error)
+            send.send(outcome)
+
+        self._process = context.Process(target=run, daemon=True)
+        self._process.start()
+        send.close()
+
+    def result(self):
+        try:
+            ok, value = self._receive.recv()
+        except EOFError:  # it died without a word (killed)
+            raise RuntimeError("the background replay ended without a report") from None
+        finally:
+            self._process.join()
+        if not ok:
+            raise value
+        return value
+
+    def stop(self) -> None:
+        if self._process.is_alive():
+            self._process.terminate()
+        self._process.join()

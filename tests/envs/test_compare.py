@@ -57,3 +57,39 @@ def test_the_comparison_states_its_own_verdict_when_its_torques_are_within_limit
     assert result.ok and result.verdict.endswith("torques within limits; its own verdict FAIL: hand 41.8 N over the "
                                                  f"payload's {weld.payload_force:.1f} N, 27.6 cm / 1 deg off the goal, "
                                                  "not at rest at the goal after release")
+
+
+def test_two_jobs_replay_without_the_support_in_a_second_process(monkeypatch):
+    """jobs=2: the weld replay runs in a forked process through mjcplan.replay itself (here a stand-in that
+    says which process ran it), the supported one here; the same reports come back, and an error there is
+    raised here."""
+    import os
+    import sys
+
+    import pytest
+
+    from mjcplan.envs import compare
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("jobs=2 forks: Linux only")
+    here = os.getpid()
+
+    def background(scene, plan, **options):
+        assert options == {"remove": ("table",), "log_path": "without.mcap", "grasp": "weld", "torque_limits": "reported",
+                           "metadata": None}
+        if plan == "broken":
+            raise ValueError("no replay")
+        return replay_report(variant=f"without table in {'another' if os.getpid() != here else 'this'} process")
+
+    monkeypatch.setattr(compare, "physics_replay", background)
+    supported = Recorder(replay_report(), replay_report())
+    result = compare_supports("scene", "plan", "table", logs=("with.mcap", "without.mcap"), replay=supported, jobs=2)
+    assert len(supported.calls) == 1 and supported.calls[0]["log_path"] == "with.mcap"
+    assert result.reports[0] is supported.reports[0] and result.unsupported.variant == "without table in another process"
+    with pytest.raises(ValueError, match="no replay"):
+        compare_supports("scene", "broken", "table", logs=("with.mcap", "without.mcap"), replay=Recorder(replay_report()), jobs=2)
+
+    def failing(scene, plan, **options):
+        raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt):  # the supported replay interrupted: the background one is ended too
+        compare_supports("scene", "plan", "table", logs=("with.mcap", "without.mcap"), replay=failing, jobs=2)
