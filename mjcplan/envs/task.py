@@ -50,7 +50,8 @@ the observed joint state) and the planner's hand wrench as feed-forward, refresh
 ``reference``, ``path_index``) tells :class:`mjcplan.envs.measurements.Measurements` what an observation was meant to be.
 
 Speed: a replay steps this environment some 15000 times, so the per-step code (the ``Physics.step`` below,
-the task's hooks, the policy) is written to cost about what the former bare ``mj_step`` loop's controller did.
+the task's hooks, the policy's table lookup, the measurements' one copy) is kept to a few plain-float and
+small-array operations: the replay stays within about 2x of ``mj_step`` alone (benchmarks/components.py).
 dm_control's MuJoCo wrapper (and with it a rendering backend) is imported when an environment is made.
 """
 
