@@ -117,7 +117,7 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", grasp
     remove, trajectory = _check_replay_arguments(scene, plan, remove, trajectory, log_rate, grip_force)
     policy = PlanPolicy(scene, plan, grasp=grasp, trajectory=trajectory, timing=timing)
     env = load(scene, remove, grasp, torque_limits=torque_limits, grip_force=grip_force,
-               initial_qpos=policy.initial_qpos, drop_terminates=False, perturbation=perturbation)
+               initial_qpos=policy.initial_qpos, drop_terminates=False, perturbation=perturbation, reward=False)
     physics = env.physics
     model, data = physics.model.ptr, physics.data.ptr
     start = None

@@ -134,12 +134,13 @@ def _physics_class():
 class ManipulationTask(control.Task):
     """Move the scene's object to its goal pose; see the module docstring for the spec."""
 
-    def __init__(self, scene: Scene, model: mujoco.MjModel, grasp: str, initial_qpos=None, drop_terminates: bool = True):
+    def __init__(self, scene: Scene, model: mujoco.MjModel, grasp: str, initial_qpos=None, drop_terminates: bool = True,
+                 reward: bool = True):
         self.scene, self.grasp_model = scene, grasp  # "friction" | "weld", as PlanPolicy.grasp_model
         self.initial_qpos = scene.start_qpos.copy() if initial_qpos is None else np.array(initial_qpos, dtype=float)
         if self.initial_qpos.shape != (model.nq,):
             raise ParameterError(f"initial_qpos must have the scene's {model.nq} qpos entries, got shape {self.initial_qpos.shape}")
-        self.drop_terminates = drop_terminates
+        self.drop_terminates, self.rewarded = drop_terminates, reward
         if tuple(model.actuator(i).name for i in range(model.nu)) != ACTION_NAMES:
             raise ParameterError(f"the robot's actuators must be {', '.join(ACTION_NAMES)}, in that order")
         self.weld = model.equality("grasp").id if grasp == "weld" else None
@@ -219,12 +220,13 @@ class ManipulationTask(control.Task):
     def before_step(self, action, physics):
         action = np.asarray(action, dtype=np.float64)
         self._ctrl[:] = action
-        excess = 0.0  # in plain floats: seven numbers a step
-        for torque, inverse in zip(action[1:8].tolist(), self._inverse_limits):
-            over = abs(torque) * inverse
-            if over > 1.0:
-                excess += over - 1.0
-        self.torque_excess = excess
+        if self.rewarded:
+            excess = 0.0  # in plain floats: seven numbers a step
+            for torque, inverse in zip(action[1:8].tolist(), self._inverse_limits):
+                over = abs(torque) * inverse
+                if over > 1.0:
+                    excess += over - 1.0
+            self.torque_excess = excess
         if self.weld is not None:
             attach = bool(action[8] < self.reset_opening)
             if attach != self.attached:
@@ -237,6 +239,9 @@ class ManipulationTask(control.Task):
 
     def after_step(self, physics):
         sensors = self._sensordata
+        if not self.rewarded:  # nothing to keep track of but a drop that ends the episode
+            self.dropped = self.drop_terminates and bool(sensors[self._object_pos + 2] < self.drop_z)
+            return
         error = self._goal_error()
         self.progress = (self.error - error) / self.error_start
         self.error = error
@@ -275,6 +280,8 @@ class ManipulationTask(control.Task):
         return obs
 
     def get_reward(self, physics):
+        if not self.rewarded:
+            return 0.0
         return self.progress - TORQUE_PENALTY * self.torque_excess * self.timestep - self.slip
 
     def get_termination(self, physics):
@@ -289,13 +296,14 @@ class ManipulationTask(control.Task):
 
 def load(scene, remove=(), grasp: str = "friction", time_limit: float | None = None, *, torque_limits: str = "enforced",
          grip_force: float | None = None, initial_qpos=None, drop_terminates: bool = True,
-         perturbation=None) -> control.Environment:
+         perturbation=None, reward: bool = True) -> control.Environment:
     """The task of ``scene`` (a :class:`Scene` or a scene file) as a ``dm_control.rl.control.Environment``.
 
     ``remove``, ``grasp``, ``torque_limits``, ``grip_force``: as :func:`build_physics_model`. ``time_limit`` in s
     (``None``: none). ``initial_qpos``: where episodes start (the scene's qpos layout; default its ``start``
     keyframe; ``PlanPolicy.initial_qpos`` is where a plan's replay starts). ``drop_terminates``: whether a
-    dropped object ends the episode. ``perturbation``: model error applied to the model
+    dropped object ends the episode. ``reward=False``: every reward 0.0, none computed (a run that only
+    measures, as :func:`mjcplan.replay`). ``perturbation``: model error applied to the model
     (:class:`~mjcplan.envs.uncertainty.Perturbation`). Actions, observations, reward, termination: the module docstring."""
     from dm_control.mujoco import wrapper
 
@@ -306,5 +314,5 @@ def load(scene, remove=(), grasp: str = "friction", time_limit: float | None = N
     check_grip_force(grip_force)
     model = build_physics_model(scene, tuple(remove), torque_limits, grasp, grip_force, perturbation)
     physics = _physics_class().from_model(wrapper.MjModel(model))
-    task = ManipulationTask(scene, model, grasp, initial_qpos, drop_terminates)
+    task = ManipulationTask(scene, model, grasp, initial_qpos, drop_terminates, reward)
     return control.Environment(physics, task, time_limit=float("inf") if time_limit is None else float(time_limit))

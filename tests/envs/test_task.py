@@ -201,6 +201,27 @@ def test_asking_twice_a_joints_limit_costs_the_excess_per_second(planned):
     assert total == pytest.approx(-envs.TORQUE_PENALTY * 1.0 * 0.1, abs=2e-3)
 
 
+def test_without_rewards_the_episode_is_the_same_and_every_reward_zero(planned, policy):
+    """reward=False (what replay() asks for: it only measures): the same observations bit for bit, each reward
+    0.0 where the rewarded environment pays and charges."""
+    scene, _ = planned
+    runs = []
+    for reward in (True, False):
+        env = envs.load(scene, time_limit=0.2, reward=reward, initial_qpos=policy.initial_qpos)
+        timestep, out = env.reset(), []
+        while not timestep.last():
+            action = policy(timestep)
+            action[4] *= 3.0  # joint4 over its limit: a torque penalty where rewarded
+            timestep = env.step(action)
+            out.append((timestep.reward, timestep.observation))
+        runs.append(out)
+    assert len(runs[0]) == len(runs[1]) == 100 and any(r != 0.0 for r, _ in runs[0])
+    for (_, rewarded), (reward, unrewarded) in zip(*runs):
+        assert reward == 0.0
+        for name in rewarded:
+            np.testing.assert_array_equal(rewarded[name], unrewarded[name], err_msg=name)
+
+
 def test_a_zero_torque_policy_drops_the_object_and_ends_with_discount_zero(planned, policy):
     """Without the table the plan's grasp is all that holds the object; with no arm torque the arm falls
     and the object with it: the episode ends at once (10 cm of free fall take 0.14 s), discount 0."""
