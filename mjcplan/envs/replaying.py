@@ -117,7 +117,7 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", grasp
     remove, trajectory = _check_replay_arguments(scene, plan, remove, trajectory, log_rate, grip_force)
     policy = PlanPolicy(scene, plan, grasp=grasp, trajectory=trajectory, timing=timing)
     env = load(scene, remove, grasp, torque_limits=torque_limits, grip_force=grip_force,
-               initial_qpos=policy.initial_qpos, drop_terminates=False, perturbation=perturbation)
+               initial_qpos=policy.initial_qpos, drop_terminates=False, perturbation=perturbation, reward=False)
     physics = env.physics
     model, data = physics.model.ptr, physics.data.ptr
     start = None
@@ -146,10 +146,10 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", grasp
                 measure.after_step(timestep.observation, policy)
                 if step % log_every and step != steps - 1:
                     continue
-                sample = measure.sample(timestep.observation, policy)
                 if progress and step % (log_every * 50) == 0:
                     progress(data.time, policy.end_time)
                 if writer is not None:
+                    sample = measure.sample(timestep.observation, policy)
                     physics.forward()  # the log reads the contacts and their forces from the state reached
                     writer.log(data, sample)
         report = measure.report(timestep.observation, remove, torque_limits, grasp, force, time.perf_counter() - wall0)
