@@ -215,3 +215,47 @@ def screw_path(pose_a: np.ndarray, pose_b: np.ndarray, fractions: np.ndarray, lo
     quats = np.column_stack([xyzw[:, 3], xyzw[:, :3]])
     quats[quats[:, 0] < 0] *= -1.0
     return np.hstack([positions, quats])
+
+
+# ---------------------------------------------------------------------- motion of the object's points
+#
+# How far an object moves is measured on its material, never at its frame's origin, which a scene's author
+# places freely (docs/design.md §7): ``points`` (k, 3) are points in the object frame (its convex hull's
+# vertices). Both measures below are convex in the point (the norm of an affine map), so over a convex body
+# their largest value is at one of its hull's vertices: the vertices give the exact largest over the body.
+
+
+def quat_matrices(quats: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) of unit quaternions ``[qw, qx, qy, qz]`` (n, 4), vectorised."""
+    w, x, y, z = np.asarray(quats, dtype=float).T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+    ], axis=-2)
+
+
+def largest_displacements(points: np.ndarray, poses: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """For each row of ``poses`` (n, 7), the largest straight-line distance any of ``points`` (object frame)
+    is from where it is at ``pose``, m (n,). A metric on poses: the largest of k Euclidean distances."""
+    poses = np.asarray(poses, dtype=float)
+    points = np.asarray(points, dtype=float)
+    # (R_i - R) p + (t_i - t) for every pose i and point p: one (n, 3, 3) difference, one product.
+    rotations = quat_matrices(poses[:, 3:7]) - quat_matrices(pose[None, 3:7])
+    moved = np.einsum("nij,kj->nki", rotations, points) + (poses[:, None, :3] - pose[:3])
+    return np.sqrt(np.einsum("nki,nki->nk", moved, moved)).max(axis=1)
+
+
+def largest_displacement(points: np.ndarray, pose_a: np.ndarray, pose_b: np.ndarray) -> float:
+    """The largest distance between where one of ``points`` (object frame) is at ``pose_a`` and at ``pose_b``, m."""
+    return float(largest_displacements(points, np.asarray(pose_b, dtype=float)[None], np.asarray(pose_a, dtype=float))[0])
+
+
+def screw_travel(points: np.ndarray, pose_a: np.ndarray, pose_b: np.ndarray) -> float:
+    """The longest path any of ``points`` (object frame) traces along the screw motion from ``a`` to ``b``
+    (:func:`screw_interpolate`), m. With the twist ``[v, ω]`` (:func:`screw_twist`, in ``a``'s frame), the
+    point ``p`` moves at the constant speed ``|v + ω × p|`` along its helix, so the travel up to a fraction
+    ``s`` is ``s`` times this and the straight-line displacement is never more."""
+    twist = screw_twist(pose_a, pose_b)
+    velocities = twist[:3] + np.cross(twist[3:], np.asarray(points, dtype=float))
+    return float(np.sqrt(np.einsum("ki,ki->k", velocities, velocities)).max())

@@ -171,3 +171,23 @@ def test_as_pose_refuses_what_is_not_a_pose(bad, words):
 def test_a_complex_or_boolean_pose_is_refused_not_cast(pose):
     with pytest.raises(PoseError, match="real numbers"):
         poses.as_pose(pose)
+
+
+def test_point_displacements_are_the_largest_over_the_points(pairs):
+    """quat_matrices is scipy's; largest_displacements is the brute-force largest distance of the points;
+    screw_travel is the length of each point's helix (summed over 1000 small chords) and bounds the chord."""
+    rng = np.random.default_rng(7)
+    points = rng.normal(scale=0.4, size=(9, 3))
+    pairs = [(a, b) for a, b, _ in pairs[:6]]
+    quats = np.array([b[3:7] for _, b in pairs])
+    assert np.allclose(poses.quat_matrices(quats), Rotation.from_quat(quats[:, [1, 2, 3, 0]]).as_matrix(), atol=TIGHT)
+    for a, b in pairs:
+        moved = np.linalg.norm(poses.transform_points(b, points) - poses.transform_points(a, points), axis=1)
+        assert poses.largest_displacement(points, a, b) == pytest.approx(moved.max(), abs=1e-12)
+        along = np.array([poses.transform_points(p, points) for p in poses.screw_path(a, b, np.linspace(0, 1, 1001))])
+        helix = np.linalg.norm(np.diff(along, axis=0), axis=2).sum(axis=0)
+        assert poses.screw_travel(points, a, b) == pytest.approx(helix.max(), rel=1e-6)
+        assert poses.screw_travel(points, a, b) >= moved.max() - 1e-12
+    many = np.array([b for _, b in pairs])
+    one = pairs[0][0]
+    assert np.allclose(poses.largest_displacements(points, many, one), [poses.largest_displacement(points, one, b) for b in many], atol=TIGHT)

@@ -10,6 +10,8 @@ import numpy as np
 
 from mjcplan.contact.contacts import ContactSet
 from mjcplan.planning.constraints import ObjectMotionValidity
+from mjcplan.planning.space import object_points
+from mjcplan.poses import largest_displacement, screw_path, screw_travel
 from mjcplan.scene import Scene
 
 SETTLE_GAP = 5e-4  # m: how far above its support a settled pose is left
@@ -51,8 +53,10 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
         settled_infos.append(best_info)
         moved.append(best is not pose)
 
+    points = object_points(scene, validity.grasp_position)  # the spacing is the object's, not its frame's
+
     def spaced(a, b):
-        return np.linalg.norm(a[:3] - b[:3]) <= max_step + 1e-12 and rotation_angle(a, b) <= max_turn + 1e-12
+        return largest_displacement(points, a, b) <= max_step + 1e-12 and rotation_angle(a, b) <= max_turn + 1e-12
 
     # Where a settled pose and its neighbour break the spacing, put both back (the originals are spaced).
     changed = True
@@ -64,7 +68,38 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
                     if moved[k]:
                         settled[k], settled_infos[k], moved[k] = path[k], infos[k], False
                         changed = True
-    return np.array(settled), settled_infos
+    return densify(scene, np.array(settled), settled_infos, validity, max_step, max_turn)
+
+
+def densify(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMotionValidity, max_step: float = 0.01,
+            max_turn: float = np.radians(2.0)):
+    """Cut each step of ``path`` finer where it is longer than the robot can follow (docs/design.md §8): a
+    point of the object (:func:`~mjcplan.planning.space.object_points`, the TCP included) moving more than
+    ``max_step``, the TCP more than the base's ``base_step`` (the base moves at most that per step; where
+    the arm is stretched it must follow the hand), or a turn over ``max_turn``. The poses put in lie on the
+    screw motion between the two, evenly, each checked by ``validity``; a step where one is not valid is
+    kept as it was (the robot motion then says which of its limits the step breaks)."""
+    from mjcplan.poses import rotation_angle
+
+    points = object_points(scene, validity.grasp_position)
+    tcp = points[-1:]
+    base_step = min(max_step, scene.robot.base_step)
+    poses, kept = [path[0]], [infos[0]]
+    for k in range(1, len(path)):
+        a, b = path[k - 1], path[k]
+        angle = rotation_angle(a, b)
+        if (largest_displacement(points, a, b) > max_step + 1e-12 or largest_displacement(tcp, a, b) > base_step + 1e-12
+                or angle > max_turn + 1e-12):
+            cuts = max(int(np.ceil(screw_travel(points, a, b) / max_step)), int(np.ceil(screw_travel(tcp, a, b) / base_step)),
+                       int(np.ceil(angle / max_turn)))
+            between = screw_path(a, b, np.arange(1, cuts) / cuts)
+            checks = [validity(pose) for pose in between]
+            if all(ok for ok, _, _ in checks):
+                poses.extend(between)
+                kept.extend(info for _, _, info in checks)
+        poses.append(b)
+        kept.append(infos[k])
+    return np.array(poses), kept
 
 
 SUPPORT_GAP = 2e-3  # m: after settling, a support farther than this touches nothing and carries no force

@@ -60,6 +60,7 @@ from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
 from mjcplan.planning.request import PlanningRequest
 from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings
 from mjcplan.planning.samplers import SAMPLERS
+from mjcplan.planning.space import on_object
 from mjcplan.scene import Scene
 
 logger = logging.getLogger(__name__)
@@ -104,14 +105,15 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, request: Plannin
     validity = ObjectMotionValidity(scene, grasp_pose, request.thickness, grasp_width=candidate.grasp.width,
                                     grasp_depth=candidate.grasp.depth)
     chooser, default_settings = SAMPLERS[request.sampler](scene, request.thickness, grasp_pose)
+    settings = on_object(request.settings or default_settings, scene, grasp_pose[:3])  # docs/design.md §7
     motion = validity.motion if request.friction == "kinetic" else None
     if request.planner == OWN_PLANNER:
-        rrt = RRT(chooser, validity, request.settings or default_settings, request.limits, progress, motion=motion)
+        rrt = RRT(chooser, validity, settings, request.limits, progress, motion=motion)
         result = rrt.plan(scene.start_pose, scene.goal_pose, seed=rng, deadline=deadline)
     else:
         from mjcplan.planning.ompl_planner import solve_with_ompl  # imports OMPL: only when asked for
 
-        result = solve_with_ompl(request.planner, validity, motion, chooser, request.settings or default_settings,
+        result = solve_with_ompl(request.planner, validity, motion, chooser, settings,
                                  request.limits, scene.start_pose, scene.goal_pose, rng, deadline,
                                  project=request.sampler == "project", smoothing=request.smoothing)
     if result.success:

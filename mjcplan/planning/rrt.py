@@ -48,9 +48,8 @@ import numpy as np
 
 from mjcplan.errors import ParameterError
 from mjcplan.outcomes import RejectionKind, RRTStatus
-from mjcplan.planning.space import PoseSpace
+from mjcplan.planning.space import PoseSpace, check_points
 from mjcplan.planning.tree import SearchTree
-from mjcplan.poses import rotation_angle
 
 
 @dataclass(frozen=True)
@@ -80,7 +79,10 @@ class RRTSettings:
     edge_rotation_resolution: float = np.radians(1.8)  # rad
     goal_translation_tolerance: float = 0.05  # m: how close a node must be before the goal edge is tried
     goal_rotation_tolerance: float = np.radians(10.0)
-    rotation_weight: float = 0.3  # m per rad in the metric
+    rotation_weight: float = 0.3  # m per rad in the metric without points
+    # Object-frame points of PoseSpace (plan() gives the hull and TCP, the centre of mass); None: the origin.
+    points: tuple | None = None
+    centre: tuple | None = None
     bidirectional: bool = True  # RRT-Connect; False: a single tree from the start with goal bias
     steer: str = "screw"  # "screw" | "linear" (see the module docstring)
     # "step": a random sample gets one step, a goal sample up to ``connect`` steps; "full" (single tree only,
@@ -103,6 +105,8 @@ class RRTSettings:
             check_number(getattr(self, name), f"RRTSettings.{name}", 0.0, inclusive=False)
         for name in ("goal_translation_tolerance", "goal_rotation_tolerance", "rotation_weight"):
             check_number(getattr(self, name), f"RRTSettings.{name}", 0.0)
+        object.__setattr__(self, "points", check_points(self.points))
+        object.__setattr__(self, "centre", check_points(None if self.centre is None else [self.centre], "centre"))
         if self.smoothing_patience is not None:
             check_int(self.smoothing_patience, "RRTSettings.smoothing_patience", minimum=0)
         for name, choices in (("steer", ("screw", "linear")), ("extend", ("step", "full"))):
@@ -212,15 +216,13 @@ class RRT:
         and whether it reached ``target`` (within the goal tolerance, with a valid last edge). A connect
         (many steps, each an edge of kinetic force checks: 0.2 s on the unload) stops at ``clock``'s
         deadline, so that the search's limit is not overrun by one iteration's connect."""
-        s = self.settings
         near = int(np.argmin(self.space.distance(tree.nodes[: tree.count], target)))
         last = -1
         for step in range(steps):
             if step and clock is not None and clock.passed():
                 break
             current = tree.nodes[near]
-            if (np.linalg.norm(current[:3] - target[:3]) < s.goal_translation_tolerance
-                    and rotation_angle(current, target) < s.goal_rotation_tolerance):
+            if self._near(current, target):
                 edge = _edge_valid(current, target, self.validity, self.space, rejections, motion=self.motion,
                                    a_info=tree.edges[near][-1][1], reverse=not tree.forward)
                 if edge is not None:
@@ -241,9 +243,7 @@ class RRT:
         return last, False
 
     def _near(self, pose: np.ndarray, target: np.ndarray) -> bool:
-        s = self.settings
-        return bool(np.linalg.norm(pose[:3] - target[:3]) < s.goal_translation_tolerance
-                    and rotation_angle(pose, target) < s.goal_rotation_tolerance)
+        return self.space.near(pose, target, self.settings.goal_translation_tolerance, self.settings.goal_rotation_tolerance)
 
     def _extend_full(self, tree: SearchTree, target: np.ndarray, goal: np.ndarray, rng, rejections, clock=None):
         """Grow ``tree`` from its node nearest ``target`` towards it step by step until ``target`` is a node

@@ -153,7 +153,10 @@ def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_force
         pos_errors[i], rot_errors[i] = pos_err, rot_err
         step_times[i] = time.perf_counter() - t0
         if pos_err > POSITION_TOLERANCE or rot_err > ROTATION_TOLERANCE:
-            reason = f"step {i}: TCP {pos_err * 1000:.1f} mm / {np.degrees(rot_err):.1f} deg from the hand pose (limits 5 mm / 2 deg)"
+            hand_step = float(np.linalg.norm(target[:3] - grasp.tcp_pose(path[i - 1])[:3])) if i else 0.0
+            reason = missed_step_reason(i, pos_err, rot_err, hand_step, abs(configuration.q[arm.base_qpos] - base.reference),
+                                        base.step, configuration.q[np.r_[arm.base_qpos, arm.arm_qpos]], arm.joint_range,
+                                        np.abs(taus[i]) / torque.torque_max if torque_limit else None)
             break
         if torque_limit and np.any(np.abs(taus[i]) > scene.robot.torque_limits + 1e-6):
             j = int(np.argmax(np.abs(taus[i]) / scene.robot.torque_limits))
@@ -166,3 +169,32 @@ def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_force
         torque_limits=scene.robot.torque_limits.copy(), hand_forces=np.asarray(hand_forces)[:done],
         hand_torques=np.asarray(hand_torques)[:done], position_errors=pos_errors[:done],
         rotation_errors=rot_errors[:done], step_times=step_times[:done], torque_limited=torque_limit)
+
+
+def missed_step_reason(step: int, position_error: float, rotation_error: float, hand_step: float, base_moved: float,
+                       base_step: float, q: np.ndarray, joint_range: np.ndarray, torque_ratios: np.ndarray | None) -> str:
+    """Why step ``step`` ended off the hand pose, in one line: the tolerance missed and by how much, then the
+    limit that held the arm back and what to change. ``hand_step``: how far the hand pose moved since the
+    previous step (m); ``base_moved``: how far the base did (m) against ``base_step``; ``q`` the planning
+    base_x and joint1..7 against ``joint_range`` (8, 2); ``torque_ratios``: |τ| over each
+    joint's torque bound (None without the torque limit)."""
+    head = (f"step {step}: TCP {position_error * 1000:.1f} mm / {np.degrees(rotation_error):.1f} deg from the hand pose "
+            f"(limits {POSITION_TOLERANCE * 1000:.0f} mm / {np.degrees(ROTATION_TOLERANCE):.0f} deg)")
+    if base_moved >= base_step * (1.0 - 1e-3) and hand_step > base_step:
+        return (f"{head}: the hand pose moved {hand_step * 1000:.1f} mm this step, {(hand_step - base_step) * 1000:.1f} mm "
+                f"more than the base can follow (base_step {base_step * 1000:.0f} mm a step, reached): cut the path finer "
+                "where the hand moves fast (at most base_step at the TCP a step) or raise the scene's base_step")
+    if base_moved >= base_step * (1.0 - 1e-3):
+        return (f"{head}: the base moved its full base_step ({base_step * 1000:.0f} mm) and the arm could not make up "
+                "the rest: raise the scene's base_step or choose a grasp nearer the base")
+    names = ("base_x",) + tuple(f"joint{k}" for k in range(1, 8))
+    at_end = [k for k in range(len(names)) if min(q[k] - joint_range[k, 0], joint_range[k, 1] - q[k]) < 1e-3]
+    if at_end:
+        k = at_end[0]
+        return (f"{head}: {names[k]} at the end of its range ({q[k]:.3f} of [{joint_range[k, 0]:.3f}, "
+                f"{joint_range[k, 1]:.3f}]): move the task within the robot's range or try another grasp")
+    if torque_ratios is not None and np.max(torque_ratios) >= 1.0 - 1e-3:
+        j = int(np.argmax(torque_ratios))
+        return f"{head}: joint{j + 1} at its torque bound with the plan's hand wrench: a grasp nearer the load or a lighter wrench"
+    return (f"{head}: not reached in the step's QPs (collision clearance, joint speed or the arm's stretch): "
+            "try another grasp, or cut the path finer here")
