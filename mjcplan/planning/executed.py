@@ -10,7 +10,6 @@ import numpy as np
 
 from mjcplan.contact.contacts import ContactSet
 from mjcplan.planning.constraints import ObjectMotionValidity
-from mjcplan.planning.space import object_points
 from mjcplan.poses import largest_displacement, screw_path, screw_travel
 from mjcplan.scene import Scene
 
@@ -21,13 +20,11 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
                 max_turn: float = np.radians(2.0)):
     """Lower each pose of a crust path onto its support: translate it along the nearest contact's normal
     until that gap is ``SETTLE_GAP``, and keep the move only if the pose stays valid (contact, force,
-    reach) and the path's spacing bounds still hold.
+    reach) and the step to each neighbour can be cut within the path's spacing bounds (:func:`densify`).
 
     Planning in the crust tolerates a gap of up to the thickness, which the real robot's compliance
     closes. The replay's arm is stiff, so an object planned to hover 1.5 cm above the table would really
     hover, and the hand would carry all of its weight. Executing the settled path puts it on its support."""
-    from mjcplan.poses import rotation_angle
-
     settled, settled_infos, moved = [], [], []
     for pose, info in zip(path, infos):
         best, best_info = pose, info
@@ -53,53 +50,91 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
         settled_infos.append(best_info)
         moved.append(best is not pose)
 
-    points = object_points(scene, validity.grasp_position)  # the spacing is the object's, not its frame's
-
-    def spaced(a, b):
-        return largest_displacement(points, a, b) <= max_step + 1e-12 and rotation_angle(a, b) <= max_turn + 1e-12
-
-    # Where a settled pose and its neighbour break the spacing, put both back (the originals are spaced).
+    # Where a settled step breaks the spacing bounds it is cut finer (densify); only where that is not possible
+    # (a pose in between not valid) are the settled pose and its neighbour put back (the originals are spaced).
+    cutter = StepCutter(validity, scene.object.com[None], max_step, max_turn)
     changed = True
     while changed:
         changed = False
         for i in range(len(settled) - 1):
-            if not spaced(settled[i], settled[i + 1]):
+            if cutter.cut(settled[i], settled[i + 1]) is None:
                 for k in (i, i + 1):
                     if moved[k]:
                         settled[k], settled_infos[k], moved[k] = path[k], infos[k], False
                         changed = True
-    return densify(scene, np.array(settled), settled_infos, validity, max_step, max_turn)
+    return densify(np.array(settled), settled_infos, cutter)
 
 
-def densify(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMotionValidity, max_step: float = 0.01,
-            max_turn: float = np.radians(2.0)):
-    """Cut each step of ``path`` finer where it is longer than the robot can follow (docs/design.md §8): a
-    point of the object (:func:`~mjcplan.planning.space.object_points`, the TCP included) moving more than
-    ``max_step``, the TCP more than the base's ``base_step`` (the base moves at most that per step; where
-    the arm is stretched it must follow the hand), or a turn over ``max_turn``. The poses put in lie on the
-    screw motion between the two, evenly, each checked by ``validity``; a step where one is not valid is
-    kept as it was (the robot motion then says which of its limits the step breaks)."""
-    from mjcplan.poses import rotation_angle
+class StepCutter:
+    """The poses that cut one step finer, each checked, remembered per step: no one of ``points`` (object
+    frame, (k, 3): the centre of mass for the path's spacing, the TCP for the base, docs/design.md §7-§8)
+    moving more than ``max_step`` and the turn at most ``max_turn``."""
 
-    points = object_points(scene, validity.grasp_position)
-    tcp = points[-1:]
-    base_step = min(max_step, scene.robot.base_step)
+    def __init__(self, validity: ObjectMotionValidity, points: np.ndarray, max_step: float, max_turn: float):
+        self.validity, self.points = validity, np.asarray(points, dtype=float)
+        self.max_step, self.max_turn = max_step, max_turn
+        self.known: dict = {}
+
+    def cut(self, a: np.ndarray, b: np.ndarray) -> list | None:
+        """The (pose, info) pairs strictly between ``a`` and ``b`` on the screw motion, evenly, that bring
+        every step within the bounds (none when the step is within them already), or None when one of them
+        is not valid."""
+        from mjcplan.poses import rotation_angle
+
+        key = (a.tobytes(), b.tobytes())
+        if key not in self.known:
+            angle, between = rotation_angle(a, b), []
+            if largest_displacement(self.points, a, b) > self.max_step + 1e-12 or angle > self.max_turn + 1e-12:
+                cuts = max(int(np.ceil(screw_travel(self.points, a, b) / self.max_step)), int(np.ceil(angle / self.max_turn)))
+                for pose in screw_path(a, b, np.arange(1, cuts) / cuts):
+                    ok, _, info = self.validity(pose)
+                    if not ok:
+                        between = None
+                        break
+                    between.append((pose, info))
+            self.known[key] = between
+        return self.known[key]
+
+
+def densify(path: np.ndarray, infos: list, cutter: StepCutter, steps=None):
+    """Cut each step ``path[k - 1] -> path[k]`` (for ``k`` in ``steps``, default all) finer where it is longer
+    than ``cutter``'s bounds; the poses put in lie on the screw motion between the two, evenly, each checked.
+    A step where one is not valid is kept as it was."""
+    steps = range(1, len(path)) if steps is None else set(steps)
     poses, kept = [path[0]], [infos[0]]
     for k in range(1, len(path)):
-        a, b = path[k - 1], path[k]
-        angle = rotation_angle(a, b)
-        if (largest_displacement(points, a, b) > max_step + 1e-12 or largest_displacement(tcp, a, b) > base_step + 1e-12
-                or angle > max_turn + 1e-12):
-            cuts = max(int(np.ceil(screw_travel(points, a, b) / max_step)), int(np.ceil(screw_travel(tcp, a, b) / base_step)),
-                       int(np.ceil(angle / max_turn)))
-            between = screw_path(a, b, np.arange(1, cuts) / cuts)
-            checks = [validity(pose) for pose in between]
-            if all(ok for ok, _, _ in checks):
-                poses.extend(between)
-                kept.extend(info for _, _, info in checks)
-        poses.append(b)
+        for pose, info in (cutter.cut(path[k - 1], path[k]) if k in steps else None) or ():
+            poses.append(pose)
+            kept.append(info)
+        poses.append(path[k])
         kept.append(infos[k])
     return np.array(poses), kept
+
+
+def follow_the_hand(scene: Scene, candidate, path: np.ndarray, infos: list, validity: ObjectMotionValidity, executed,
+                    rounds: int = 3):
+    """The robot motion along ``path`` (:func:`~mjcplan.robot.motion.optimise_robot_motion`), cut finer
+    where the hand outruns the base, never failed for it (docs/design.md §8): where a step misses the hand
+    pose with the base at its ``base_step``, the steps up to it over the 20 before, in which the TCP moves
+    more than half the base's step, are cut to half of it (each new pose checked, the executed forces
+    recomputed), and the motion is solved again, up to ``rounds`` times. Returns the trajectory, the path,
+    its infos and its :class:`ExecutedForces` (the ones it was solved with)."""
+    from mjcplan.robot.motion import optimise_robot_motion
+
+    trajectory = optimise_robot_motion(scene, candidate, path, executed.hand_forces, executed.hand_torques)
+    cutter = StepCutter(validity, validity.grasp_position[None], 0.5 * scene.robot.base_step, np.pi)
+    for _ in range(rounds):
+        if trajectory.success or trajectory.base_outrun is None:
+            break
+        finer, finer_infos = densify(path, infos, cutter, range(max(1, trajectory.base_outrun - 20), trajectory.base_outrun + 1))
+        if len(finer) == len(path):
+            break
+        finer_executed = executed_hand_forces(finer, finer_infos, validity)
+        if len(finer_executed.infeasible) > len(executed.infeasible):
+            break
+        path, infos, executed = finer, finer_infos, finer_executed
+        trajectory = optimise_robot_motion(scene, candidate, path, executed.hand_forces, executed.hand_torques)
+    return trajectory, path, infos, executed
 
 
 SUPPORT_GAP = 2e-3  # m: after settling, a support farther than this touches nothing and carries no force

@@ -54,7 +54,7 @@ from mjcplan.grasping.grasps import GraspCandidate, GraspFilteringTimeout
 from mjcplan.grasping.ranking import LazyCandidates
 from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
 from mjcplan.planning.constraints import DYNAMIC, ObjectMotionValidity
-from mjcplan.planning.executed import executed_hand_forces, settle_path
+from mjcplan.planning.executed import executed_hand_forces, follow_the_hand, settle_path
 from mjcplan.planning.ompl_problem import OWN_PLANNER
 from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
 from mjcplan.planning.request import PlanningRequest
@@ -105,7 +105,7 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, request: Plannin
     validity = ObjectMotionValidity(scene, grasp_pose, request.thickness, grasp_width=candidate.grasp.width,
                                     grasp_depth=candidate.grasp.depth)
     chooser, default_settings = SAMPLERS[request.sampler](scene, request.thickness, grasp_pose)
-    settings = on_object(request.settings or default_settings, scene, grasp_pose[:3])  # docs/design.md §7
+    settings = on_object(request.settings or default_settings, scene)  # measured on the object, docs/design.md §7
     motion = validity.motion if request.friction == "kinetic" else None
     if request.planner == OWN_PLANNER:
         rrt = RRT(chooser, validity, settings, request.limits, progress, motion=motion)
@@ -209,7 +209,7 @@ def _attempt(scene: Scene, candidate: GraspCandidate, number: int, request: Plan
 
         _log_stage(number, candidate, "robot motion", loop.t0, limits)
         t_motion = time.perf_counter()
-        trajectory = optimise_robot_motion(scene, candidate, path, executed.hand_forces, executed.hand_torques)
+        trajectory, path, infos, executed = follow_the_hand(scene, candidate, path, infos, validity, executed)
         loop.time_motion += time.perf_counter() - t_motion
         if not trajectory.success:
             _log_stage(number, candidate, "robot motion", loop.t0, limits, f"failed: {trajectory.reason}")

@@ -2,11 +2,11 @@
 the planner only asks it).
 
 Poses are ``[x, y, z, qw, qx, qy, qz]`` (docs/design.md §2). Motion is measured on the object, never at its
-frame's origin, which a scene's author places freely (docs/design.md §7). The space holds two kinds of
-object-frame points: ``centre``, the object's centre of mass, where the search measures, and ``points``
-(:func:`object_points`: the convex hull's vertices and the grasp's TCP), where what is checked and
-executed is measured. The hull's vertices bound every point of the object: a bound that holds at them holds
-on the whole object. The space gives:
+frame's origin, which a scene's author places freely (docs/design.md §7): the space holds object-frame
+points, ``centre`` for the metric, the steps and the goal tolerance, ``points`` for the edges;
+:func:`on_object` sets both to the object's centre of mass, what :func:`mjcplan.plan` measures at
+(:func:`object_points`, the convex hull's vertices and the TCP, bound the whole object and the hand, for
+who asks for them). The space gives:
 
 - the metric ``|Δc| + rotation_weight · angle``, ``c`` the centre (:meth:`PoseSpace.distance`,
   :meth:`PoseSpace.path_length`), with ``rotation_weight`` in m/rad; :func:`rotation_weight` sets it from
@@ -18,14 +18,12 @@ on the whole object. The space gives:
   slerp (``"linear"``, the paper-fit planner's: the one choice that depends on the frame, its step still
   the centre's); the goal tolerance (:meth:`PoseSpace.near`) is the centre's too;
 - edges: the poses between two nodes, checked one by one, always along the screw motion (whatever the
-  steering), so many that no point travels more than ``edge_translation_resolution`` between consecutive
-  ones (each point moves along a helix at a constant speed: :func:`~mjcplan.poses.screw_travel`) and the
-  turn is at most ``edge_rotation_resolution``: a corner far from the centre moves no more between two
-  checks than one near it, and the hand (the TCP) no more than the base can follow (docs/design.md §8). An
-  object pivoting on an edge moves on a screw, so a pivot checked along its edge stays on its support.
+  steering), so many that no point moves more than ``edge_translation_resolution`` between consecutive
+  ones and the turn is at most ``edge_rotation_resolution``. An object pivoting on an edge moves on a
+  screw, so a pivot checked along its edge stays on its support.
 
 Without ``centre`` and ``points`` (a bare ``PoseSpace()``, toy problems with no object) both are the frame's
-origin; :func:`mjcplan.plan` always gives the object's (:func:`on_object`).
+origin.
 """
 
 from __future__ import annotations
@@ -40,10 +38,10 @@ from mjcplan.poses import (
     largest_displacement,
     largest_displacements,
     quat_angles,
+    quat_matrices,
     rotation_angle,
     screw_interpolate,
     screw_path,
-    screw_travel,
 )
 from mjcplan.scene import Scene
 
@@ -146,10 +144,7 @@ class PoseSpace:
         """One step from ``a`` towards ``b`` (``b`` itself when it is within a step)."""
         step = self.max_translation_step
         angle = rotation_angle(a, b)
-        # Along the screw each point's travel is the fraction of its whole travel; along the line, start
-        # from the straight-line displacement and shorten below.
-        reach = screw_travel(self.measured_centre, a, b) if self.steering == "screw" else self.displacement(a, b)
-        fraction = min(1.0, step / max(reach, 1e-12), self.max_rotation_step / max(angle, 1e-12))
+        fraction = min(1.0, step / max(self.displacement(a, b), 1e-12), self.max_rotation_step / max(angle, 1e-12))
         if fraction >= 1.0:
             return b.copy()
         if self.steering == "screw":
@@ -165,21 +160,33 @@ class PoseSpace:
         return pose
 
     def edge_poses(self, a: np.ndarray, b: np.ndarray) -> list[np.ndarray]:
-        """Poses strictly after ``a`` up to and including ``b`` along the screw motion, no point travelling
-        more than the edge translation resolution (along its helix, so also in a straight line) and the
-        turn at most the rotation resolution between consecutive ones."""
-        travel = screw_travel(self.measured_points, a, b)
-        steps = max(1, int(np.ceil(travel / self.edge_translation_resolution)),
+        """Poses strictly after ``a`` up to and including ``b`` along the screw motion, no point moving more
+        than the edge translation resolution and the turn at most the rotation resolution between
+        consecutive ones (a point off the screw's axis moves on a helix, longer than the chord: the count is
+        raised until the spacing holds)."""
+        points, res_t = self.measured_points, self.edge_translation_resolution
+        steps = max(1, int(np.ceil(largest_displacement(points, a, b) / res_t)),
                     int(np.ceil(rotation_angle(a, b) / self.edge_rotation_resolution)))
-        poses = screw_path(a, b, np.arange(0, min(steps, MAX_EDGE_STEPS) + 1) / min(steps, MAX_EDGE_STEPS))
-        poses[0], poses[-1] = a, b
-        return list(poses[1:])
+        while True:
+            poses = screw_path(a, b, np.arange(0, steps + 1) / steps)
+            poses[0], poses[-1] = a, b
+            spacing = max_spacing(points, poses)
+            if spacing <= res_t or steps > MAX_EDGE_STEPS:
+                return list(poses[1:])
+            steps = int(np.ceil(steps * spacing / res_t * 1.01))
 
 
-def on_object(settings, scene: Scene, tcp: np.ndarray):
-    """``settings`` (an :class:`~mjcplan.planning.rrt.RRTSettings`) measured on the object: with
-    :func:`object_points` of ``scene`` and the grasp's ``tcp`` (object frame) unless it has points of its own."""
+def max_spacing(points: np.ndarray, poses: np.ndarray) -> float:
+    """The largest displacement of any of ``points`` (object frame) between consecutive ``poses``, m."""
+    world = np.einsum("nij,kj->nki", quat_matrices(poses[:, 3:7]), points) + poses[:, None, :3]
+    return float(np.sqrt(np.einsum("nki,nki->nk", np.diff(world, axis=0), np.diff(world, axis=0))).max())
+
+
+def on_object(settings, scene: Scene):
+    """``settings`` (an :class:`~mjcplan.planning.rrt.RRTSettings`) measured on the object: its ``points`` and
+    ``centre``, unless it has its own, the object's centre of mass (docs/design.md §7)."""
     import dataclasses
 
-    return dataclasses.replace(settings, points=object_points(scene, tcp) if settings.points is None else settings.points,
-                               centre=scene.object.com if settings.centre is None else settings.centre)
+    com = scene.object.com
+    return dataclasses.replace(settings, points=com[None] if settings.points is None else settings.points,
+                               centre=com if settings.centre is None else settings.centre)

@@ -14,8 +14,10 @@ solution at the start pose, each step solves, until the TCP is within ε_p = 5 m
   compliance hinges do not exist in the planning model: they stay at 0).
 
 A step that does not converge, or whose torques exceed the limits, fails the trajectory with a reason
-(the grasp loop then moves on). ``torque_limit=False`` gives the paper's baseline: the same sequential IK
-without the torque constraint.
+(:func:`missed_step_reason`: which limit held the arm, by how much, what to change; the grasp loop then
+moves on). Where the base was at its step limit (``base_outrun``), the planner cuts the path finer there
+and solves again (:func:`mjcplan.planning.executed.follow_the_hand`). ``torque_limit=False`` gives the
+paper's baseline: the same sequential IK without the torque constraint.
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ class RobotTrajectory:
     rotation_errors: np.ndarray  # (N,) rad
     step_times: np.ndarray  # (N,) s
     torque_limited: bool
+    base_outrun: int | None = None  # the failed step, when the base was at its base_step there (the hand outran it)
 
     @property
     def peak_torque_ratio(self) -> np.ndarray:
@@ -126,7 +129,7 @@ def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_force
     pos_errors = np.zeros(n)
     rot_errors = np.zeros(n)
     step_times = np.zeros(n)
-    reason = ""
+    reason, outrun = "", None
     for i in range(n):
         t0 = time.perf_counter()
         target = grasp.tcp_pose(path[i])
@@ -154,9 +157,11 @@ def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_force
         step_times[i] = time.perf_counter() - t0
         if pos_err > POSITION_TOLERANCE or rot_err > ROTATION_TOLERANCE:
             hand_step = float(np.linalg.norm(target[:3] - grasp.tcp_pose(path[i - 1])[:3])) if i else 0.0
-            reason = missed_step_reason(i, pos_err, rot_err, hand_step, abs(configuration.q[arm.base_qpos] - base.reference),
-                                        base.step, configuration.q[np.r_[arm.base_qpos, arm.arm_qpos]], arm.joint_range,
+            base_moved = abs(configuration.q[arm.base_qpos] - base.reference)
+            reason = missed_step_reason(i, pos_err, rot_err, hand_step, base_moved, base.step,
+                                        configuration.q[np.r_[arm.base_qpos, arm.arm_qpos]], arm.joint_range,
                                         np.abs(taus[i]) / torque.torque_max if torque_limit else None)
+            outrun = i if base_moved >= base.step * (1.0 - 1e-3) else None
             break
         if torque_limit and np.any(np.abs(taus[i]) > scene.robot.torque_limits + 1e-6):
             j = int(np.argmax(np.abs(taus[i]) / scene.robot.torque_limits))
@@ -168,7 +173,7 @@ def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_force
         success=not reason, reason=reason, qpos=full, arm_q=qs[:done], predicted_torques=taus[:done],
         torque_limits=scene.robot.torque_limits.copy(), hand_forces=np.asarray(hand_forces)[:done],
         hand_torques=np.asarray(hand_torques)[:done], position_errors=pos_errors[:done],
-        rotation_errors=rot_errors[:done], step_times=step_times[:done], torque_limited=torque_limit)
+        rotation_errors=rot_errors[:done], step_times=step_times[:done], torque_limited=torque_limit, base_outrun=outrun)
 
 
 def missed_step_reason(step: int, position_error: float, rotation_error: float, hand_step: float, base_moved: float,

@@ -54,3 +54,55 @@ def test_executed_forces_resting_need_nothing_and_hovering_drops_every_support(r
     assert lifted.infeasible == (0, 1) and lifted.dropped_supports == 2 * len(hover.contacts) > 0
     assert all("grasp cannot transmit" in reason for reason in lifted.reasons)
     np.testing.assert_array_equal(lifted.hand_forces, [hover.hand_force, hover.hand_force])
+
+
+def test_a_long_step_is_cut_finer_each_pose_checked(resting):
+    """The tatami turned 5 deg about its centre in one step: its corners, 0.92 m out, move 8 cm. Cut so that
+    no hull vertex moves more than 1 cm a step and the turn stays under 2 deg, every pose put in checked;
+    the TCP alone to 5 mm. A step through invalid poses (into the table) is kept as it was."""
+    from mjcplan.planning.executed import StepCutter, densify
+    from mjcplan.planning.space import object_points
+    from mjcplan.poses import compose, largest_displacement, rotation_angle
+
+    scene, validity, (start, (_, _, info)), _ = resting
+    turned = compose(start, np.array([0, 0, 0, np.cos(np.radians(2.5)), 0, 0, np.sin(np.radians(2.5))]))
+    ok, _, turned_info = validity(turned)
+    assert ok
+    hull = object_points(scene)
+    assert largest_displacement(hull, start, turned) > 0.07
+    for points, bound in ((hull, 0.01), (validity.grasp_position[None], 0.005)):
+        path, infos = densify(np.array([start, turned]), [info, turned_info], StepCutter(validity, points, bound, np.radians(2.0)))
+        assert np.array_equal(path[0], start) and np.array_equal(path[-1], turned) and len(infos) == len(path)
+        steps = [largest_displacement(points, a, b) for a, b in zip(path[:-1], path[1:])]
+        assert max(steps) <= bound + 1e-12 and min(steps) > 0.7 * bound
+        assert max(rotation_angle(a, b) for a, b in zip(path[:-1], path[1:])) <= np.radians(2.0)
+        assert all(validity(pose)[0] for pose in path[1:-1])
+    sunk = start.copy()
+    sunk[2] -= 0.05
+    path, _ = densify(np.array([start, sunk]), [info, info], StepCutter(validity, hull, 0.01, np.radians(2.0)))
+    assert len(path) == 2
+
+
+def test_where_the_hand_outruns_the_base_the_path_is_cut_finer_not_failed():
+    """crate_turn's plan with only every 4th pose: its hand moves 32 mm a step, the base 10 mm (base_step),
+    and the robot motion misses the hand pose, saying so; follow_the_hand cuts those steps (the TCP to half
+    the base's step) and the motion succeeds on the finer path, every pose of it checked."""
+    from mjcplan.planning.executed import follow_the_hand
+    from mjcplan.robot.motion import optimise_robot_motion
+
+    scene = mjcplan.load_scene("crate_turn")
+    plan = mjcplan.plan(scene, seed=0, limits=mjcplan.RRTLimits(max_time=60))
+    assert plan.success, plan.reason
+    grasp = plan.grasp
+    validity = ObjectMotionValidity(scene, grasp.tcp_in_object, "dynamic", grasp_width=grasp.width, grasp_depth=grasp.depth)
+    keep = sorted(set(range(0, len(plan.object_path), 4)) | {len(plan.object_path) - 1})
+    path = plan.object_path[keep]
+    infos = [validity(pose)[2] for pose in path]
+    executed = executed_hand_forces(path, infos, validity)
+    coarse = optimise_robot_motion(scene, plan.candidate, path, executed.hand_forces, executed.hand_torques)
+    assert not coarse.success and coarse.base_outrun is not None
+    assert "more than the base can follow (base_step 10 mm a step, reached): cut the path finer" in coarse.reason
+    trajectory, finer, finer_infos, finer_executed = follow_the_hand(scene, plan.candidate, path, infos, validity, executed)
+    assert trajectory.success, trajectory.reason
+    assert len(finer) > len(path) and len(trajectory.qpos) == len(finer) == len(finer_infos) == len(finer_executed.hand_forces)
+    assert all(validity(pose)[0] for pose in finer)

@@ -45,12 +45,10 @@ def test_a_step_is_bounded_by_both_limits_and_a_near_target_is_reached():
     fraction = min(0.03 / 1.0, np.radians(6.0) / 1.0)
     linear = PoseSpace(rotation_weight=0.2, steering="linear").steer(a, far)
     assert np.linalg.norm(linear[:3] - a[:3]) == pytest.approx(0.03) and rotation_angle(a, linear) <= np.radians(6.0) + 1e-9
-    # Along the screw the origin rides a helix, longer than the chord: the fraction is the step over the
-    # helix's length (screw_travel), so the origin travels exactly the 3 cm bound along it, the chord less.
+    # Along the screw the same fraction of the motion: the origin rides a helix, so it may move a little
+    # more than that fraction of the chord (here 0.031 m for a 0.03 m bound); the turn is bounded exactly.
     screw = SPACE.steer(a, far)
-    travel = screw_travel(np.zeros((1, 3)), a, far)
-    assert travel > 1.0 and np.allclose(screw, screw_interpolate(a, far, min(0.03 / travel, fraction)))
-    assert np.linalg.norm(screw[:3]) < 0.03 and rotation_angle(a, screw) < 0.03
+    assert np.allclose(screw, screw_interpolate(a, far, fraction)) and rotation_angle(a, screw) == pytest.approx(0.03)
     near = pose([0.01, 0, 0], [0, 0, 0.02])
     assert np.array_equal(SPACE.steer(a, near), near)
 
@@ -145,14 +143,15 @@ def test_moving_the_frame_changes_no_length_step_or_edge():
         assert len(edge) == len(edge2) and np.allclose([compose(p, shift) for p in edge], edge2, atol=1e-9)
 
 
-def test_the_object_points_are_its_hull_and_the_tcp_whatever_its_frame(scene):
+def test_the_object_points_are_its_hull_and_the_tcp_and_plan_measures_at_the_centre_of_mass(scene):
     points = object_points(scene, np.array([0.1, 0.2, 0.3]))
     assert np.array_equal(points[-1], [0.1, 0.2, 0.3])
     hull = points[:-1]
     assert len(hull) == 8 and np.allclose(np.sort(np.abs(hull), axis=0)[0], [0.205, 0.145, 0.145])
-    settings = on_object(RRTSettings(), scene, np.array([0.1, 0.2, 0.3]))
-    space = PoseSpace.from_settings(settings)
-    assert np.allclose(space.points, points) and np.allclose(space.centre[0], scene.object.com)
+    space = PoseSpace.from_settings(on_object(RRTSettings(), scene))
+    assert np.allclose(space.points, [scene.object.com]) and np.allclose(space.centre[0], scene.object.com)
+    own = PoseSpace.from_settings(on_object(RRTSettings(points=hull), scene))  # a user's points are kept
+    assert np.allclose(own.points, hull)
 
 
 @pytest.mark.parametrize("points", [[[0, 0]], [], [[0, 0, float("nan")]], "abc"])

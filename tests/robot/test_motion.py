@@ -112,3 +112,22 @@ def test_a_second_trajectory_of_the_same_plan_is_the_same(scenes):
     again = optimise_robot_motion(*args)
     assert first.success and np.array_equal(first.qpos, again.qpos)
     assert np.array_equal(first.predicted_torques, again.predicted_torques)
+
+
+def test_a_missed_step_says_which_limit_held_the_arm_and_what_to_change():
+    from mjcplan.robot.motion import missed_step_reason
+
+    ranges = np.array([[-1.0, 1.0]] * 8)
+    q = np.zeros(8)
+    outrun = missed_step_reason(41, 0.0076, np.radians(0.4), 0.0157, 0.01, 0.01, q, ranges, None)
+    assert outrun.startswith("step 41: TCP 7.6 mm / 0.4 deg from the hand pose (limits 5 mm / 2 deg)")
+    assert "moved 15.7 mm this step, 5.7 mm more than the base can follow (base_step 10 mm" in outrun and "raise" in outrun
+    lagging = missed_step_reason(3, 0.006, 0.0, 0.008, 0.01, 0.01, q, ranges, None)
+    assert "the base moved its full base_step (10 mm)" in lagging
+    q[3] = 1.0 - 1e-4
+    assert "joint3 at the end of its range" in missed_step_reason(3, 0.006, 0.0, 0.002, 0.0, 0.01, q, ranges, None)
+    q[3] = 0.0
+    ratios = np.array([0.2, 1.0, 0.3, 0, 0, 0, 0])
+    assert "joint2 at its torque bound" in missed_step_reason(3, 0.006, 0.0, 0.002, 0.0, 0.01, q, ranges, ratios)
+    assert "not reached in the step's QPs" in missed_step_reason(3, 0.006, 0.0, 0.002, 0.0, 0.01, q, ranges, ratios * 0.5)
+    assert all("\n" not in m and len(m) < 300 for m in (outrun, lagging))
