@@ -210,6 +210,7 @@ def _attempt(scene: Scene, candidate: GraspCandidate, number: int, request: Plan
         _log_stage(number, candidate, "robot motion", loop.t0, limits)
         t_motion = time.perf_counter()
         trajectory, path, infos, executed = follow_the_hand(scene, candidate, path, infos, validity, executed)
+        result.stats["executed_steps"] = len(path)  # more where the hand outran the base
         loop.time_motion += time.perf_counter() - t_motion
         if not trajectory.success:
             _log_stage(number, candidate, "robot motion", loop.t0, limits, f"failed: {trajectory.reason}")

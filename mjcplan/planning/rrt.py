@@ -79,8 +79,8 @@ class RRTSettings:
     edge_rotation_resolution: float = np.radians(1.8)  # rad
     goal_translation_tolerance: float = 0.05  # m: how close a node must be before the goal edge is tried
     goal_rotation_tolerance: float = np.radians(10.0)
-    rotation_weight: float = 0.3  # m per rad in the metric without points
-    # Object-frame points of PoseSpace (plan() gives the hull and TCP, the centre of mass); None: the origin.
+    rotation_weight: float = 0.3  # m per rad in the metric
+    # Object-frame points (PoseSpace): the edges' (k, 3) and the centre (3,); plan(): the CoM. None: the origin.
     points: tuple | None = None
     centre: tuple | None = None
     bidirectional: bool = True  # RRT-Connect; False: a single tree from the start with goal bias
