@@ -6,8 +6,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import mjcplan
-from mjcplan.planning.rrt import RRTSettings
 from mjcplan.errors import ParameterError
+from mjcplan.planning.rrt import RRTSettings
 from mjcplan.planning.space import PoseSpace, object_points, on_object, rotation_weight
 from mjcplan.poses import (
     compose,
