@@ -54,12 +54,13 @@ from mjcplan.grasping.grasps import GraspCandidate, GraspFilteringTimeout
 from mjcplan.grasping.ranking import LazyCandidates
 from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
 from mjcplan.planning.constraints import DYNAMIC, ObjectMotionValidity
-from mjcplan.planning.executed import executed_hand_forces, settle_path
+from mjcplan.planning.executed import executed_hand_forces, follow_the_hand, settle_path
 from mjcplan.planning.ompl_problem import OWN_PLANNER
 from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
 from mjcplan.planning.request import GRIP_MARGIN, MARGIN_TIME, PlanningRequest
 from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings
 from mjcplan.planning.samplers import SAMPLERS
+from mjcplan.planning.space import on_object
 from mjcplan.scene import Scene
 
 logger = logging.getLogger(__name__)
@@ -112,14 +113,15 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, request: Plannin
     validity = ObjectMotionValidity(scene, grasp_pose, request.thickness, grasp_width=candidate.grasp.width,
                                     grasp_depth=candidate.grasp.depth, grip_margin=request.grip_margin)
     chooser, default_settings = SAMPLERS[request.sampler](scene, request.thickness, grasp_pose)
+    settings = on_object(request.settings or default_settings, scene)  # measured on the object, docs/design.md §7
     motion = validity.motion if request.friction == "kinetic" else None
     if request.planner == OWN_PLANNER:
-        rrt = RRT(chooser, validity, request.settings or default_settings, request.limits, progress, motion=motion)
+        rrt = RRT(chooser, validity, settings, request.limits, progress, motion=motion)
         result = rrt.plan(scene.start_pose, scene.goal_pose, seed=rng, deadline=deadline)
     else:
         from mjcplan.planning.ompl_planner import solve_with_ompl  # imports OMPL: only when asked for
 
-        result = solve_with_ompl(request.planner, validity, motion, chooser, request.settings or default_settings,
+        result = solve_with_ompl(request.planner, validity, motion, chooser, settings,
                                  request.limits, scene.start_pose, scene.goal_pose, rng, deadline,
                                  project=request.sampler == "project", smoothing=request.smoothing)
     if result.success:
@@ -215,7 +217,8 @@ def _attempt(scene: Scene, candidate: GraspCandidate, number: int, request: Plan
 
         _log_stage(number, candidate, "robot motion", loop.t0, limits)
         t_motion = time.perf_counter()
-        trajectory = optimise_robot_motion(scene, candidate, path, executed.hand_forces, executed.hand_torques)
+        trajectory, path, infos, executed = follow_the_hand(scene, candidate, path, infos, validity, executed)
+        result.stats["executed_steps"] = len(path)  # more where the hand outran the base
         loop.time_motion += time.perf_counter() - t_motion
         if not trajectory.success:
             _log_stage(number, candidate, "robot motion", loop.t0, limits, f"failed: {trajectory.reason}")

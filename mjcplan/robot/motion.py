@@ -14,8 +14,10 @@ solution at the start pose, each step solves, until the TCP is within ε_p = 5 m
   compliance hinges do not exist in the planning model: they stay at 0).
 
 A step that does not converge, or whose torques exceed the limits, fails the trajectory with a reason
-(the grasp loop then moves on). ``torque_limit=False`` gives the paper's baseline: the same sequential IK
-without the torque constraint.
+(:func:`missed_step_reason`: which limit held the arm, by how much, what to change; the grasp loop then
+moves on). Where the base was at its step limit (``base_outrun``), the planner cuts the path finer there
+and solves again (:func:`mjcplan.planning.executed.follow_the_hand`). ``torque_limit=False`` gives the
+paper's baseline: the same sequential IK without the torque constraint.
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ class RobotTrajectory:
     rotation_errors: np.ndarray  # (N,) rad
     step_times: np.ndarray  # (N,) s
     torque_limited: bool
+    base_outrun: int | None = None  # the failed step, when the base was at its base_step there (the hand outran it)
 
     @property
     def peak_torque_ratio(self) -> np.ndarray:
@@ -126,7 +129,7 @@ def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_force
     pos_errors = np.zeros(n)
     rot_errors = np.zeros(n)
     step_times = np.zeros(n)
-    reason = ""
+    reason, outrun = "", None
     for i in range(n):
         t0 = time.perf_counter()
         target = grasp.tcp_pose(path[i])
@@ -153,7 +156,12 @@ def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_force
         pos_errors[i], rot_errors[i] = pos_err, rot_err
         step_times[i] = time.perf_counter() - t0
         if pos_err > POSITION_TOLERANCE or rot_err > ROTATION_TOLERANCE:
-            reason = f"step {i}: TCP {pos_err * 1000:.1f} mm / {np.degrees(rot_err):.1f} deg from the hand pose (limits 5 mm / 2 deg)"
+            hand_step = float(np.linalg.norm(target[:3] - grasp.tcp_pose(path[i - 1])[:3])) if i else 0.0
+            base_moved = abs(configuration.q[arm.base_qpos] - base.reference)
+            reason = missed_step_reason(i, pos_err, rot_err, hand_step, base_moved, base.step,
+                                        configuration.q[np.r_[arm.base_qpos, arm.arm_qpos]], arm.joint_range,
+                                        np.abs(taus[i]) / torque.torque_max if torque_limit else None)
+            outrun = i if base_moved >= base.step * (1.0 - 1e-3) else None
             break
         if torque_limit and np.any(np.abs(taus[i]) > scene.robot.torque_limits + 1e-6):
             j = int(np.argmax(np.abs(taus[i]) / scene.robot.torque_limits))
@@ -165,4 +173,33 @@ def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_force
         success=not reason, reason=reason, qpos=full, arm_q=qs[:done], predicted_torques=taus[:done],
         torque_limits=scene.robot.torque_limits.copy(), hand_forces=np.asarray(hand_forces)[:done],
         hand_torques=np.asarray(hand_torques)[:done], position_errors=pos_errors[:done],
-        rotation_errors=rot_errors[:done], step_times=step_times[:done], torque_limited=torque_limit)
+        rotation_errors=rot_errors[:done], step_times=step_times[:done], torque_limited=torque_limit, base_outrun=outrun)
+
+
+def missed_step_reason(step: int, position_error: float, rotation_error: float, hand_step: float, base_moved: float,
+                       base_step: float, q: np.ndarray, joint_range: np.ndarray, torque_ratios: np.ndarray | None) -> str:
+    """Why step ``step`` ended off the hand pose, in one line: the tolerance missed and by how much, then the
+    limit that held the arm back and what to change. ``hand_step``: how far the hand pose moved since the
+    previous step (m); ``base_moved``: how far the base did (m) against ``base_step``; ``q`` the planning
+    base_x and joint1..7 against ``joint_range`` (8, 2); ``torque_ratios``: |τ| over each
+    joint's torque bound (None without the torque limit)."""
+    head = (f"step {step}: TCP {position_error * 1000:.1f} mm / {np.degrees(rotation_error):.1f} deg from the hand pose "
+            f"(limits {POSITION_TOLERANCE * 1000:.0f} mm / {np.degrees(ROTATION_TOLERANCE):.0f} deg)")
+    if base_moved >= base_step * (1.0 - 1e-3) and hand_step > base_step:
+        return (f"{head}: the hand pose moved {hand_step * 1000:.1f} mm this step, {(hand_step - base_step) * 1000:.1f} mm "
+                f"more than the base can follow (base_step {base_step * 1000:.0f} mm a step, reached): cut the path finer "
+                "where the hand moves fast (at most base_step at the TCP a step) or raise the scene's base_step")
+    if base_moved >= base_step * (1.0 - 1e-3):
+        return (f"{head}: the base moved its full base_step ({base_step * 1000:.0f} mm) and the arm could not make up "
+                "the rest: raise the scene's base_step or choose a grasp nearer the base")
+    names = ("base_x",) + tuple(f"joint{k}" for k in range(1, 8))
+    at_end = [k for k in range(len(names)) if min(q[k] - joint_range[k, 0], joint_range[k, 1] - q[k]) < 1e-3]
+    if at_end:
+        k = at_end[0]
+        return (f"{head}: {names[k]} at the end of its range ({q[k]:.3f} of [{joint_range[k, 0]:.3f}, "
+                f"{joint_range[k, 1]:.3f}]): move the task within the robot's range or try another grasp")
+    if torque_ratios is not None and np.max(torque_ratios) >= 1.0 - 1e-3:
+        j = int(np.argmax(torque_ratios))
+        return f"{head}: joint{j + 1} at its torque bound with the plan's hand wrench: a grasp nearer the load or a lighter wrench"
+    return (f"{head}: not reached in the step's QPs (collision clearance, joint speed or the arm's stretch): "
+            "try another grasp, or cut the path finer here")
