@@ -54,6 +54,7 @@ from mjcplan.bodies import (
     robot_root,
 )
 from mjcplan.errors import ParameterError, SceneError, short
+from mjcplan.goals import GoalTolerance, read_goal_tolerance
 from mjcplan.keyframes import check_keyframes, log_warnings, warn_goal_robot, written_spec
 from mjcplan.modelcheck import (
     check_angle_values,
@@ -146,6 +147,7 @@ class Scene:
     start_pose: np.ndarray  # (7,) object pose at keyframe "start"
     goal_pose: np.ndarray  # (7,) object pose at keyframe "goal"
     start_qpos: np.ndarray  # (nq,) the whole "start" keyframe (robot initial configuration)
+    goal_tolerance: GoalTolerance = GoalTolerance()  # the scene's <custom> goal entries (mjcplan.goals)
 
     def geom_name(self, geom_id: int) -> str:
         return mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, geom_id) or f"geom{geom_id}"
@@ -370,6 +372,7 @@ def load_scene(path) -> Scene:
         start_pose=poses["start"],
         goal_pose=poses["goal"],
         start_qpos=keys["start"],
+        goal_tolerance=read_goal_tolerance(model, path),
     )
 
 

@@ -15,13 +15,15 @@ from mjcplan.envs.model import JOINT_NAMES
 from mjcplan.envs.policy import PlanPolicy
 from mjcplan.errors import ParameterError
 from mjcplan.files.replaylog import ReplaySample
+from mjcplan.goals import DEFAULT_POSITION_TOLERANCE, DEFAULT_ROTATION_TOLERANCE
 from mjcplan.poses import rotation_angle
 from mjcplan.scene import GRAVITY, Scene
 
 # The verdict's clauses (docs/design.md §9): where the object must be, how far it may move in the hand,
 # and how far over the payload a measured (noisy, dynamic) hand force may go.
-GOAL_POSITION_TOLERANCE = 0.02  # m
-GOAL_ROTATION_TOLERANCE = np.radians(5.0)
+# The goal's defaults; a scene may state its own (mjcplan.goals): the report carries the scene's.
+GOAL_POSITION_TOLERANCE = DEFAULT_POSITION_TOLERANCE  # m, at the centre of mass
+GOAL_ROTATION_TOLERANCE = DEFAULT_ROTATION_TOLERANCE  # rad
 SLIP_TOLERANCE = 0.005  # m
 SLIP_ROTATION_TOLERANCE = np.radians(3.0)
 # Where the pads took hold, against the planned grasp: the compliant base leans 1-4 mrad under the arm before
@@ -71,6 +73,8 @@ class ReplayReport:
     log_path: str | None
     message_counts: dict = field(default_factory=dict)
     execution: dict = field(default_factory=dict)  # a perturbed replay's start (mjcplan.envs.execution), else {}
+    goal_position_tolerance: float = GOAL_POSITION_TOLERANCE  # m, the scene's (mjcplan.goals)
+    goal_rotation_tolerance: float = GOAL_ROTATION_TOLERANCE  # rad
 
     @property
     def within_limits(self) -> bool:
@@ -82,8 +86,11 @@ class ReplayReport:
     @property
     def at_goal(self) -> bool:
         """At the goal at the end of hold and after release."""
-        return (self.goal_position_error <= GOAL_POSITION_TOLERANCE and self.goal_rotation_error <= GOAL_ROTATION_TOLERANCE
-                and self.rest_position_error <= GOAL_POSITION_TOLERANCE and self.rest_rotation_error <= GOAL_ROTATION_TOLERANCE)
+        return self._near_goal(self.goal_position_error, self.goal_rotation_error) and self._near_goal(
+            self.rest_position_error, self.rest_rotation_error)
+
+    def _near_goal(self, position_error: float, rotation_error: float) -> bool:
+        return position_error <= self.goal_position_tolerance and rotation_error <= self.goal_rotation_tolerance
 
     @property
     def realtime_factor(self) -> float:
@@ -102,9 +109,9 @@ class ReplayReport:
             failed.append("slip")
         if not self.peak_hand_force <= PAYLOAD_MARGIN * self.payload_force:
             failed.append("payload")
-        if not (self.goal_position_error <= GOAL_POSITION_TOLERANCE and self.goal_rotation_error <= GOAL_ROTATION_TOLERANCE):
+        if not self._near_goal(self.goal_position_error, self.goal_rotation_error):
             failed.append("hold")
-        if not (self.rest_position_error <= GOAL_POSITION_TOLERANCE and self.rest_rotation_error <= GOAL_ROTATION_TOLERANCE
+        if not (self._near_goal(self.rest_position_error, self.rest_rotation_error)
                 and self.hand_force_after_release <= RELEASE_FORCE_TOLERANCE):
             failed.append("rest")
         return tuple(failed)
@@ -156,7 +163,7 @@ class ReplayReport:
         hold = f"{self.goal_position_error * 100:.1f} cm / {np.degrees(self.goal_rotation_error):.1f} deg"
         rest = f"{self.rest_position_error * 100:.1f} cm / {np.degrees(self.rest_rotation_error):.1f} deg"
         clauses.append(("NOT at the goal" if "hold" in failed else "at the goal") + f" after hold ({hold})")
-        placed = self.rest_position_error <= GOAL_POSITION_TOLERANCE and self.rest_rotation_error <= GOAL_ROTATION_TOLERANCE
+        placed = self._near_goal(self.rest_position_error, self.rest_rotation_error)
         clauses.append(("at the goal" if placed else "NOT at the goal") + f" after release ({rest})")
         if self.hand_force_after_release > RELEASE_FORCE_TOLERANCE:
             clauses.append(f"NOT let go: the hand still presses on it with {self.hand_force_after_release:.1f} N")
@@ -252,9 +259,8 @@ class Measurements:
                             obs["object_pose"].copy(), policy.path[k], k, grasp_wrench, slip, slip_rotation)
 
     def goal_error(self, obs: dict) -> tuple[float, float]:
-        obj = obs["object_pose"]
-        goal = self.scene.goal_pose
-        return float(np.linalg.norm(obj[:3] - goal[:3])), rotation_angle(obj, goal)
+        # at the centre of mass, less any turn about the scene's symmetry axis (mjcplan.goals)
+        return self.scene.goal_tolerance.errors(obs["object_pose"], self.scene.goal_pose, self.scene.object.com)
 
     def after_step(self, obs: dict, policy: PlanPolicy) -> None:
         """Every physics step: the peaks (torques, compliance; hand force, torque and in-hand slip while the
@@ -309,7 +315,8 @@ class Measurements:
             max_tracking_error=self.max_track, goal_position_error=hold_error[0], goal_rotation_error=hold_error[1],
             rest_position_error=rest_error[0], rest_rotation_error=rest_error[1],
             hand_force_after_release=float(np.linalg.norm(final["contact_forces"][0])),
-            compliance_peak=self.compliance_peak, sim_time=float(final["time"][0]), wall_time=wall_time, log_path=None)
+            compliance_peak=self.compliance_peak, sim_time=float(final["time"][0]), wall_time=wall_time, log_path=None,
+            goal_position_tolerance=self.scene.goal_tolerance.position, goal_rotation_tolerance=self.scene.goal_tolerance.rotation)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

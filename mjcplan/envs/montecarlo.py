@@ -28,8 +28,6 @@ from pathlib import Path
 import numpy as np
 
 from mjcplan.envs.measurements import (
-    GOAL_POSITION_TOLERANCE,
-    GOAL_ROTATION_TOLERANCE,
     PAYLOAD_MARGIN,
     RELEASE_FORCE_TOLERANCE,
     SLIP_ROTATION_TOLERANCE,
@@ -53,7 +51,8 @@ def severity(report: ReplayReport) -> float:
     """How far the worst clause went, in units of its tolerance (above 1: failed)."""
     return float(max(np.max(report.peak_torque_ratio), report.peak_hand_force / (PAYLOAD_MARGIN * report.payload_force),
                      report.in_hand_slip / SLIP_TOLERANCE, report.in_hand_rotation / SLIP_ROTATION_TOLERANCE,
-                     report.rest_position_error / GOAL_POSITION_TOLERANCE, report.rest_rotation_error / GOAL_ROTATION_TOLERANCE,
+                     report.rest_position_error / report.goal_position_tolerance,
+                     report.rest_rotation_error / report.goal_rotation_tolerance,
                      report.hand_force_after_release / RELEASE_FORCE_TOLERANCE))
 
 

@@ -30,6 +30,7 @@ import mujoco
 import numpy as np
 
 from mjcplan.contact.crust import COLLISION, COMPILED_MARGIN, CONTACT, check_thickness, classify, planning_spec
+from mjcplan.contact.nudge import rest_warning
 from mjcplan.errors import ParameterError, check_number
 from mjcplan.grasping.annotation import annotate_grasps
 from mjcplan.grasping.feasibility import WIDTH_CLEARANCE, check_grasp
@@ -93,6 +94,7 @@ class SceneCheck:
     advice: tuple  # sentences: what to change
     reason: str  # "" when ok, else one line
     outcomes: tuple = ()  # (Grasp, start PoseCheck, goal PoseCheck) for every grasp, for the picture
+    warnings: tuple = ()  # sentences that do not stop the task: a goal the object rolls or tips from (contact.nudge)
 
     @property
     def ok(self) -> bool:
@@ -107,7 +109,7 @@ class SceneCheck:
 
         return {"scene": self.scene, "ok": self.ok, "reason": self.reason, "grasps": self.grasps,
                 "too_wide_pairs": self.too_wide_pairs, "feasible_both": self.feasible_both,
-                "start": pose(self.start), "goal": pose(self.goal), "advice": list(self.advice),
+                "start": pose(self.start), "goal": pose(self.goal), "advice": list(self.advice), "warnings": list(self.warnings),
                 "nearest_misses": [{"grasp": m.grasp, "where": m.where, "cause": m.cause, "geoms": list(m.geoms),
                                     "miss": _finite(m.miss), "detail": m.detail} for m in self.nearest_misses]}
 
@@ -169,8 +171,9 @@ def check_scene(scene: Scene, thickness: float = DEFAULT_THICKNESS, settle_time:
     both = sum(1 for _, s, g in outcomes if s.status == FEASIBLE and g.status == FEASIBLE)
     misses = _nearest_misses(outcomes)
     advice = _advice(scene, start, goal, both, grasp_set.infeasible_width, len(outcomes), misses)
+    warning = rest_warning(scene, scene.goal_pose) if goal.status == CONTACT and goal.at_rest else ""
     return SceneCheck(scene.name, len(outcomes), grasp_set.infeasible_width, both, start, goal, misses, advice,
-                      _reason(start, goal, both, len(outcomes)), outcomes)
+                      _reason(start, goal, both, len(outcomes)), outcomes, (warning,) if warning else ())
 
 
 def _reason(start: PoseReport, goal: PoseReport, both: int, annotated: int) -> str:
@@ -305,7 +308,7 @@ def format_check(check: SceneCheck) -> str:
         for m in check.nearest_misses:
             by = f", missed by {m.miss * 1000:.1f} mm" if np.isfinite(m.miss) else ""
             lines.append(f"  grasp #{m.grasp} at the {m.where}: {m.cause}{by} ({m.detail})")
-    lines += [f"advice: {sentence}" for sentence in check.advice]
+    lines += [f"advice: {sentence}" for sentence in check.advice] + [f"warning: {sentence}" for sentence in check.warnings]
     lines.append(f"FAIL: {check.reason}" if not check.ok else
                  f"OK: the task can be attempted ({check.feasible_both} grasps feasible at both ends)")
     return "\n".join(lines)
