@@ -18,6 +18,9 @@ SCENES = ROOT / "mjcf" / "scenes"
 SCENE_NAMES = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright")
 # The example tasks (one kind of contact each, mjcf/README.md): built-in too, tested by tests/test_examples.py.
 EXAMPLE_SCENES = ("crate_push", "crate_turn", "crate_tumble", "board_lean", "plank_pivot")
+# Five more examples written from README's task-writing section alone (up a ramp, a cylinder, a yaw about one end,
+# stood on an edge, a round object with a symmetric goal): built-in too, tested by tests/test_more_examples.py.
+MORE_EXAMPLE_SCENES = ("plank_ramp", "disc_pull", "beam_turn", "panel_stand", "pipe_roll")
 
 
 @pytest.fixture(scope="session")

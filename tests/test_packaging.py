@@ -13,12 +13,12 @@ from pathlib import Path
 
 import pytest
 
-from conftest import EXAMPLE_SCENES, ROOT, SCENE_NAMES
+from conftest import EXAMPLE_SCENES, MORE_EXAMPLE_SCENES, ROOT, SCENE_NAMES
 
 import mjcplan
 from mjcplan import tasks
 
-BUILTIN = sorted(SCENE_NAMES + EXAMPLE_SCENES)  # the paper's four tasks and the examples, as `mjcplan scenes` lists them
+BUILTIN = sorted(SCENE_NAMES + EXAMPLE_SCENES + MORE_EXAMPLE_SCENES)  # the paper's four tasks and the examples, as `mjcplan scenes` lists them
 
 
 def _env(**extra):

@@ -4,12 +4,12 @@ from pathlib import Path
 
 import pytest
 
-from conftest import EXAMPLE_SCENES, SCENE_NAMES
+from conftest import EXAMPLE_SCENES, MORE_EXAMPLE_SCENES, SCENE_NAMES
 from mjcplan.errors import SceneError
 from mjcplan.tasks import ROBOT_FILE, builtin_scenes, mjcf_dir, scene_path
 from mjcplan.scene import shared_scene
 
-NAMES = sorted(SCENE_NAMES + EXAMPLE_SCENES)  # the paper's four tasks and the examples
+NAMES = sorted(SCENE_NAMES + EXAMPLE_SCENES + MORE_EXAMPLE_SCENES)  # the paper's four tasks and the examples
 
 
 def test_the_tasks_are_built_in_and_found_from_another_directory(tmp_path, monkeypatch):

@@ -9,11 +9,16 @@
   - the work table's 180 cm length along world x, centre (0, 0.77): near long edge at y = 0.40;
   - start: the disc flat, centre (0, 0.62): it overhangs the near edge by 8 cm (room for a finger below it);
   - goal: centre (0, 0.50): it overhangs by 20 cm, its centre of mass 10 cm inside the edge.
+  Any turn about its axis is the goal (the scene's goal_symmetry_axis).
   How it was found: the first layout planned and held (mjcplan run, seeds 0-2).
 -->
 <mujoco model="disc_pull">
   <include file="../mobile_xarm7.xml"/>
   <include file="../common/environment.xml"/>
+  <custom>
+    <!-- a round top: any turn about its axis (its frame's z) is the goal (mjcplan.goals) -->
+    <numeric name="goal_symmetry_axis" data="0 0 1"/>
+  </custom>
 
   <worldbody>
     <frame pos="0 0.77 0">

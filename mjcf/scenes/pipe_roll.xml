@@ -7,13 +7,18 @@
   Layout:
   - the work table's 180 cm length along world x, centre (0, 0.77): near long edge at y = 0.40;
   - start: the pipe along x, its axis at (y, z) = (0.58, 0.785); goal: at y = 0.45 (its near side 2 cm
-    inside the edge). A lying pipe rests neutrally: nudged across, it rolls on.
+    inside the edge). How far it turns about its own axis does not matter: the scene's goal_symmetry_axis.
+    A lying pipe rests neutrally (nudged across, it rolls on): mjcplan check warns.
   Status: start and goal at rest and reachable (mjcplan check OK); the plan of seeds 0-2 (one grasp, the
   same path) did not hold in physics: see mjcf/README.md.
 -->
 <mujoco model="pipe_roll">
   <include file="../mobile_xarm7.xml"/>
   <include file="../common/environment.xml"/>
+  <custom>
+    <!-- any roll about the pipe's own axis (its frame's x) is the goal (mjcplan.goals) -->
+    <numeric name="goal_symmetry_axis" data="1 0 0"/>
+  </custom>
 
   <worldbody>
     <frame pos="0 0.77 0">
