@@ -70,7 +70,8 @@ ROOT = Path(__file__).resolve().parents[1]
 EXECUTORS = "local, dask, dask://ADDRESS, ray, ray://ADDRESS"
 TASKS = ("tatami_flip", "tatami_unload", "cabinet_lower_table", "cabinet_upright")
 # The example tasks (mjcf/scenes/, README "Writing a new task"): Table I's extra rows, beyond the paper.
-EXAMPLES = ("board_lean", "crate_push", "crate_tumble", "crate_turn", "plank_pivot")
+EXAMPLES = ("board_lean", "crate_push", "crate_tumble", "crate_turn", "plank_pivot",
+            "beam_turn", "disc_pull", "panel_stand", "pipe_roll", "plank_ramp")
 THICKNESSES = ("0.005", "0.015", "0.03", "dynamic")
 SAMPLERS = ("uniform", "project")
 # The paper's Table I (time in s / success in %); the cabinet tasks are reported only as solved.

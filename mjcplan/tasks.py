@@ -2,7 +2,7 @@
 
     scene_path("tatami_flip")           -> .../mjcf/scenes/tatami_flip.xml (the package's copy)
     scene_path("my_task.xml")           -> my_task.xml, a user's own scene file, as given
-    builtin_scenes()                    -> ["board_lean", "cabinet_lower_table", ..., "tatami_unload"] (the four tasks and five examples)
+    builtin_scenes()                    -> ["board_lean", "cabinet_lower_table", ..., "tatami_unload"] (the four tasks and ten examples)
 
 The MJCF tree (robot, shared pieces, scenes) lives at the repository's top as ``mjcf/``; a wheel carries
 the same tree as package data, ``mjcplan/mjcf/`` (see ``pyproject.toml``). :func:`mjcf_dir` finds whichever
