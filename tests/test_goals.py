@@ -93,3 +93,12 @@ def test_bad_entries_are_one_line(tmp_path, numerics, words):
     with pytest.raises(SceneError) as err:
         scene_with(tmp_path, numerics)
     assert words in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_verdict_uses_the_tolerance_the_report_carries():
+    from conftest import replay_report
+
+    off = dict(goal_position_error=0.025, rest_position_error=0.025, rest_rotation_error=0.12)
+    assert {"hold", "rest"} <= set(replay_report(**off).failures)  # beyond the default 2 cm / 5 deg
+    assert replay_report(**off, goal_position_tolerance=0.03, goal_rotation_tolerance=0.15).ok
+    assert "NOT at the goal after release" in replay_report(**off).verdict

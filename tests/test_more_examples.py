@@ -4,11 +4,15 @@ each loads, `mjcplan check` says it can be attempted, and each plans with the de
 Which hold in physics is recorded in mjcf/README.md (mjcplan run, seeds 0-2); plank_ramp, disc_pull and
 beam_turn hold, and the replay of one of them is checked here."""
 
+import dataclasses
+
+import mujoco
 import numpy as np
 import pytest
 
 import mjcplan
 from conftest import MORE_EXAMPLE_SCENES, SCENES
+from mjcplan.goals import GoalTolerance
 from mjcplan.planning.check import check_scene
 
 # Planned in 0.4-1.7 s (seeds 0-2, one grasp tried); panel_stand takes 6-8 s (14 grasps), so it is left to `mjcplan run`.
@@ -39,6 +43,13 @@ def test_example_plans_in_contact(name):
     plan = mjcplan.plan(scene, seed=0, limits=mjcplan.RRTLimits(max_time=30))
     assert plan.success, plan.reason
     assert np.all(plan.contact_counts > 0)  # the environment carries it at every step
-    if name == "disc_pull":  # the cheapest replay of the three that hold: 15 steps
-        report = mjcplan.replay(scene, plan, grasp="friction")
+    if name == "disc_pull":  # the cheapest replay of the three that hold (15 steps), against its goal spun 90 deg
+        # about the disc's axis: it holds and ends at that goal by the scene's symmetry, 90 deg off it without
+        spun = scene.goal_pose.copy()
+        mujoco.mju_mulQuat(spun[3:], np.array([np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]), scene.goal_pose[3:])
+        symmetric = dataclasses.replace(scene, goal_pose=spun)
+        assert symmetric.goal_tolerance.symmetry_axis == (0.0, 0.0, 1.0)
+        report = mjcplan.replay(symmetric, plan, grasp="friction")
         assert report.ok, report.verdict
+        plain = mjcplan.replay(dataclasses.replace(symmetric, goal_tolerance=GoalTolerance()), plan, grasp="friction")
+        assert {"hold", "rest"} <= set(plain.failures) and plain.rest_rotation_error == pytest.approx(np.pi / 2, abs=0.05)
