@@ -17,7 +17,9 @@ object to move. The loader recognises, by name:
 - the robot: joints ``base_x``, ``compliance_x``, ``compliance_y``, ``joint1``..``joint7``, sites ``tcp`` and
   ``ft_sensor``, the arm actuators' force ranges (= joint torque limits) and ``<custom><numeric>`` parameters;
   the finger pads, box geoms ``left_pad`` and ``right_pad``: their size in the TCP frame and their sliding
-  friction are the grasp model's numbers (:class:`~mjcplan.contact.grasp_wrench.GraspWrenchModel`).
+  friction are the grasp model's numbers (:class:`~mjcplan.contact.grasp_wrench.GraspWrenchModel`);
+- optionally, the goal's tolerance and symmetry: ``<custom><numeric>`` entries ``goal_position_tolerance``,
+  ``goal_rotation_tolerance``, ``goal_symmetry_axis`` (:mod:`mjcplan.goals`), :attr:`Scene.goal_tolerance`.
 
 Anything missing raises :class:`~mjcplan.errors.SceneError` with one line that says what and how to fix it.
 

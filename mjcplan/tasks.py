@@ -11,7 +11,8 @@ repository on ``sys.path``). The scenes include ``../mobile_xarm7.xml`` and ``..
 whole tree is found together, never a scene alone.
 
 A name that is an existing file is that file; otherwise a built-in task name; anything else is a
-:class:`~mjcplan.errors.SceneError` whose one line lists the built-in names.
+:class:`~mjcplan.errors.SceneError` in one line: an unknown name's lists the built-in names, a missing file's
+(a name with a suffix or a folder) says where they are listed.
 """
 
 from __future__ import annotations
@@ -48,5 +49,7 @@ def scene_path(name_or_path) -> Path:
         return mjcf_dir() / "scenes" / f"{text}.xml"
     known = ", ".join(names)
     if path.suffix or len(path.parts) > 1:
-        raise SceneError(f"scene file '{path}' not found: pass an MJCF file or a built-in task ({known})")
+        # a path was meant: the fourteen names would make the line long and say little ('mjcplan scenes' lists them)
+        raise SceneError(f"scene file '{path}' not found: pass an existing MJCF file or a built-in task name "
+                         "('mjcplan scenes' lists them)")
     raise SceneError(f"unknown scene '{text}': built-in tasks are {known} (see 'mjcplan scenes'), or pass an MJCF file")

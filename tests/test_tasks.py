@@ -35,7 +35,10 @@ def test_anything_else_is_a_one_line_error_listing_the_tasks(name, words):
     with pytest.raises(SceneError) as err:
         scene_path(name)
     assert str(err.value).startswith(words) and "\n" not in str(err.value)
-    assert all(task in str(err.value) for task in NAMES)
+    if "/" in name:  # a path was meant: where the names are listed, not all fourteen of them
+        assert "built-in task name ('mjcplan scenes' lists them)" in str(err.value) and len(str(err.value)) < 150
+    else:
+        assert all(task in str(err.value) for task in NAMES)
 
 
 def test_shared_scene_is_loaded_once():
