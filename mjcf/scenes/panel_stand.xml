@@ -13,7 +13,8 @@
   Statics at the goal: the centre of mass 17.5 cm above a base 2.5 cm wide: it rests upright, and tips
   only when pushed 4 deg over.
   Status: start and goal at rest and reachable (mjcplan check OK); the plan of seeds 0-2 (the same grasp
-  and path) did not hold in physics: see mjcf/README.md.
+  and path) did not hold in physics: its arm passes through the panel (the planner checks the robot's
+  collisions only at the grasp's start and goal); see mjcf/README.md.
 -->
 <mujoco model="panel_stand">
   <include file="../mobile_xarm7.xml"/>
