@@ -17,7 +17,9 @@ object to move. The loader recognises, by name:
 - the robot: joints ``base_x``, ``compliance_x``, ``compliance_y``, ``joint1``..``joint7``, sites ``tcp`` and
   ``ft_sensor``, the arm actuators' force ranges (= joint torque limits) and ``<custom><numeric>`` parameters;
   the finger pads, box geoms ``left_pad`` and ``right_pad``: their size in the TCP frame and their sliding
-  friction are the grasp model's numbers (:class:`~mjcplan.contact.grasp_wrench.GraspWrenchModel`).
+  friction are the grasp model's numbers (:class:`~mjcplan.contact.grasp_wrench.GraspWrenchModel`);
+- optionally, the goal's tolerance and symmetry: ``<custom><numeric>`` entries ``goal_position_tolerance``,
+  ``goal_rotation_tolerance``, ``goal_symmetry_axis`` (:mod:`mjcplan.goals`), :attr:`Scene.goal_tolerance`.
 
 Anything missing raises :class:`~mjcplan.errors.SceneError` with one line that says what and how to fix it.
 
@@ -54,6 +56,7 @@ from mjcplan.bodies import (
     robot_root,
 )
 from mjcplan.errors import ParameterError, SceneError, short
+from mjcplan.goals import GoalTolerance, read_goal_tolerance
 from mjcplan.keyframes import check_keyframes, log_warnings, warn_goal_robot, written_spec
 from mjcplan.modelcheck import (
     check_angle_values,
@@ -146,6 +149,7 @@ class Scene:
     start_pose: np.ndarray  # (7,) object pose at keyframe "start"
     goal_pose: np.ndarray  # (7,) object pose at keyframe "goal"
     start_qpos: np.ndarray  # (nq,) the whole "start" keyframe (robot initial configuration)
+    goal_tolerance: GoalTolerance = GoalTolerance()  # the scene's <custom> goal entries (mjcplan.goals)
 
     def geom_name(self, geom_id: int) -> str:
         return mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_GEOM, geom_id) or f"geom{geom_id}"
@@ -370,6 +374,7 @@ def load_scene(path) -> Scene:
         start_pose=poses["start"],
         goal_pose=poses["goal"],
         start_qpos=keys["start"],
+        goal_tolerance=read_goal_tolerance(model, path),
     )
 
 
