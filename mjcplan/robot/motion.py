@@ -7,8 +7,9 @@ solution at the start pose, each step solves, until the TCP is within ε_p = 5 m
 - a FrameTask on ``tcp`` (the paper's FK constraint, as a task), with mink's damping as the ‖Δq‖²
   objective of eq. 3 (least joint motion);
 - ConfigurationLimit (joint ranges) and VelocityLimit (joint speed per QP);
-- collision avoidance of the arm links and the gripper against the environment (mink's
-  CollisionAvoidanceLimit, 5 mm clearance);
+- collision avoidance of the arm links and the gripper against the environment, and of the arm links
+  (not the gripper, which holds it) against the object at the path pose (mink's CollisionAvoidanceLimit,
+  5 mm clearance);
 - :class:`~mjcplan.robot.limits.JointTorqueLimit` with the plan's hand wrench at that step;
 - :class:`~mjcplan.robot.limits.BaseStepLimit`: the base moves along x only, by at most d_x per path step (the
   compliance hinges do not exist in the planning model: they stay at 0).
@@ -30,7 +31,7 @@ import mink
 import mujoco
 import numpy as np
 
-from mjcplan.robot.kinematics import ArmModel, ik_velocity
+from mjcplan.robot.kinematics import GRIPPER_BODIES, ArmModel, ik_velocity
 from mjcplan.robot.limits import BaseStepLimit, JointTorqueLimit
 from mjcplan.scene import Scene
 
@@ -104,7 +105,13 @@ def _checkout(scene: Scene) -> _MotionProblem:
                                           if name.startswith("joint")})
     arm_geoms = [int(g) for g in arm.robot_geoms if model.geom_bodyid[g] != model.body("base").id]
     env_geoms = [int(g) for g in arm.environment_geoms]
-    collision = mink.CollisionAvoidanceLimit(model, [(arm_geoms, env_geoms)], minimum_distance_from_collisions=0.005,
+    # The arm's links keep clear of the object too (the gripper holds it; the object is the planning model's
+    # mocap body, placed at each path pose): a check at the start and goal IK alone let a panel stood on
+    # its edge swing through links 2-4 between them.
+    gripper = {model.body(name).id for name in GRIPPER_BODIES}
+    links = [g for g in arm_geoms if model.geom_bodyid[g] not in gripper]
+    pairs = [(arm_geoms, env_geoms), (links, [int(g) for g in arm.object_geoms])]
+    collision = mink.CollisionAvoidanceLimit(model, pairs, minimum_distance_from_collisions=0.005,
                                              collision_detection_distance=0.03)
     return _MotionProblem(arm, mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3),
                           JointTorqueLimit(model, "tcp", arm.arm_dof, scene.robot.torque_limits), base,
@@ -139,6 +146,7 @@ def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_force
         arm.set_object(path[i])
         configuration.data.mocap_pos[:] = arm.data.mocap_pos
         configuration.data.mocap_quat[:] = arm.data.mocap_quat
+        mujoco.mj_kinematics(model, configuration.data)  # the object's geoms at this pose for the clearance
         pos_err, rot_err = arm.site_error(configuration.data, target)  # its kinematics are at configuration.q
         for _ in range(max_iterations):
             if pos_err < POSITION_TOLERANCE * 0.2 and rot_err < ROTATION_TOLERANCE * 0.2:

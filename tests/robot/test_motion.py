@@ -131,3 +131,28 @@ def test_a_missed_step_says_which_limit_held_the_arm_and_what_to_change():
     assert "joint2 at its torque bound" in missed_step_reason(3, 0.006, 0.0, 0.002, 0.0, 0.01, q, ranges, ratios)
     assert "not reached in the step's QPs" in missed_step_reason(3, 0.006, 0.0, 0.002, 0.0, 0.01, q, ranges, ratios * 0.5)
     assert all("\n" not in m and len(m) < 300 for m in (outrun, lagging))
+
+
+def test_the_arm_keeps_clear_of_the_object_along_the_path():
+    """panel_stand stands a panel on its edge: checked only at the grasp's start and goal IK, the motion
+    once swung links 2-4 through the panel (78 mm deep; the replay's hand then met 1207 N), and without the
+    object in the clearance link 3 still grazes it (0.02 mm). The motion stage keeps the arm's links 5 mm
+    (its clearance) from the object at every path pose."""
+    from mjcplan.robot.kinematics import GRIPPER_BODIES, ArmModel
+
+    scene = mjcplan.load_scene("panel_stand")
+    plan = mjcplan.plan(scene, seed=0)
+    assert plan.success, plan.reason
+    arm = ArmModel(scene)
+    model, data = arm.model, arm.data
+    arm.set_fingers(plan.grasp.width)
+    gripper = {model.body(name).id for name in GRIPPER_BODIES} | {model.body("base").id}
+    links = [int(g) for g in arm.robot_geoms if model.geom_bodyid[g] not in gripper]
+    nearest = np.inf
+    for q, pose in zip(plan.robot_trajectory.arm_q, plan.object_path):
+        arm.set_object(pose)
+        data.qpos[:] = arm.with_fingers(q)
+        mujoco.mj_kinematics(model, data)
+        nearest = min(nearest, min(mujoco.mj_geomDistance(model, data, g, int(o), 0.05, None)
+                                   for g in links for o in arm.object_geoms))
+    assert nearest > 0.004, f"an arm link comes {nearest * 1000:.2f} mm from the object"
