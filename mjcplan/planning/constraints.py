@@ -36,7 +36,7 @@ import numpy as np
 
 from mjcplan.contact.compliance import base_position_for_tcp, dynamic_thickness, shoulder_position, tcp_displacement
 from mjcplan.contact.contacts import ContactSet, slip_directions
-from mjcplan.contact.crust import COLLISION, CONTACT, crust_model
+from mjcplan.contact.crust import COLLISION, CONTACT, PENETRATION_TOLERANCE, crust_model
 from mjcplan.contact.grasp_wrench import GraspWrenchModel
 from mjcplan.contact.statics import DEFAULT_FRICTION, LIMIT_GRASP, LIMIT_PAYLOAD, solve_hand_force
 from mjcplan.errors import ParameterError
@@ -45,6 +45,17 @@ from mjcplan.scene import Scene
 
 DYNAMIC = "dynamic"
 SINGLE_SUPPORT_MARGIN = 0.1  # friction taken off where one contact carries the object alone
+SETTLE_GAP = 5e-4  # m: how far above its nearest support a settled pose is left
+SUPPORT_GAP = 2e-3  # m: a support farther than this from the settled pose touches nothing and carries no force
+SETTLE_TRIES = 4  # back-offs of a settling move that would make another feature penetrate
+
+
+def touching(contacts: ContactSet, gap: float = SUPPORT_GAP) -> ContactSet:
+    """The contacts within ``gap`` of the object: the supports that carry load in what is executed."""
+    keep = contacts.distances <= gap
+    if np.all(keep):
+        return contacts
+    return ContactSet(contacts.points[keep], contacts.normals[keep], contacts.distances[keep], contacts.geoms[keep])
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,6 +67,12 @@ class NodeInfo:
     contacts: ContactSet
     hand_force: np.ndarray
     hand_torque: np.ndarray
+    settled: np.ndarray | None = None  # the pose lowered onto its nearest support, which is executed (None: itself)
+
+
+def executed_pose(pose: np.ndarray, info: NodeInfo) -> np.ndarray:
+    """What is executed for a checked ``pose``: its settled pose (docs/design.md §6)."""
+    return pose if info.settled is None else info.settled
 
 
 def tcp_position(pose: np.ndarray, grasp_position: np.ndarray) -> np.ndarray:
@@ -90,6 +107,9 @@ class ReachConstraint:
         return None, base_x
 
 
+_DOWN = np.array([0.0, 0.0, 1.0])  # a settling move is ``-shift * direction``: straight down
+
+
 class CrustConstraint:
     """The object in the crust: M_e overlaps the environment, M_o does not."""
 
@@ -119,6 +139,28 @@ class CrustConstraint:
         gap = "nothing within the crust" if not np.isfinite(state.min_distance) else f"{state.min_distance * 1000:.1f} mm away"
         return state, Rejection(RejectionKind.NO_CONTACT, f"not in contact ({gap}, crust {thickness * 1000:.1f} mm)",
                                 state.min_distance)
+
+    def settle(self, pose: np.ndarray, state, thickness: float) -> tuple:
+        """The pose a stiff arm executes for a crust pose: moved against its nearest contact's normal until
+        that gap is ``SETTLE_GAP``, backed off where that would make another feature penetrate, else
+        straight down (docs/design.md §6). Returns (settled pose, its crust state at ``thickness``)."""
+        contacts = state.contacts
+        k = int(np.argmin(contacts.distances))
+        gap = float(contacts.distances[k])
+        if gap <= SETTLE_GAP:
+            return pose, state
+        for direction in (contacts.normals[k], _DOWN):
+            shift = gap - SETTLE_GAP
+            for _ in range(SETTLE_TRIES):
+                candidate = pose.copy()
+                candidate[:3] -= shift * direction
+                settled = self.crust.classify_unchecked(candidate, thickness)
+                if settled.min_distance >= -PENETRATION_TOLERANCE:
+                    return candidate, settled
+                shift -= SETTLE_GAP - settled.min_distance  # back off by the penetration, with the gap left
+                if shift <= 0.0:
+                    break
+        return pose, state
 
 
 class ForceConstraint:
@@ -197,7 +239,8 @@ class ObjectMotionValidity:
         stats = self.motion_stats
         for j in range(len(poses) - 1):
             info = infos[j]
-            result, reason, sliding = self.force.step(poses[j], poses[j + 1], info.contacts, info.tcp)
+            result, reason, sliding = self.force.step(executed_pose(poses[j], info), executed_pose(poses[j + 1], infos[j + 1]),
+                                                      touching(info.contacts), info.tcp)
             stats["steps"] += 1
             if result is None:
                 continue
@@ -218,7 +261,11 @@ class ObjectMotionValidity:
         state, rejection = self.crust.check(pose, thickness)
         if rejection is not None:
             return False, rejection, None
-        result, reason = self.force.check(pose, state.contacts, tcp)
+        # The force is the settled pose's, on the supports that touch it: what a stiff arm executes.
+        settled, state = self.crust.settle(pose, state, thickness)
+        if settled is not pose:
+            tcp = tcp_position(settled, self.grasp_position)
+        result, reason = self.force.check(settled, touching(state.contacts), tcp)
         if reason:
             return False, force_rejection(result, reason), None
-        return True, None, NodeInfo(tcp, thickness, state.contacts, result.hand_force, result.hand_torque)
+        return True, None, NodeInfo(tcp, thickness, state.contacts, result.hand_force, result.hand_torque, settled)

@@ -8,74 +8,50 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjcplan.contact.contacts import ContactSet
-from mjcplan.planning.constraints import ObjectMotionValidity
+from mjcplan.planning.constraints import SETTLE_GAP, SUPPORT_GAP, ObjectMotionValidity, executed_pose, touching
+from mjcplan.poses import screw_path
 from mjcplan.scene import Scene
 
-SETTLE_GAP = 5e-4  # m: how far above its support a settled pose is left
+__all__ = ["SETTLE_GAP", "SUPPORT_GAP", "ExecutedForces", "executed_failure", "executed_hand_forces", "settle_path", "touching"]
+
+SETTLE_DEPTH = 3  # halvings of a step whose settled ends are farther apart than the path spacing
 
 
 def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMotionValidity, max_step: float = 0.01,
                 max_turn: float = np.radians(2.0)):
-    """Lower each pose of a crust path onto its support: translate it along the nearest contact's normal
-    until that gap is ``SETTLE_GAP``, and keep the move only if the pose stays valid (contact, force,
-    reach) and the path's spacing bounds still hold.
+    """The executed path of a crust path: each pose replaced by its settled pose (the validity check lowered
+    it onto its nearest support to ``SETTLE_GAP`` and balanced it on the supports that touch there,
+    :meth:`~mjcplan.planning.constraints.CrustConstraint.settle`), with poses inserted where two settled
+    neighbours break the path's spacing bounds.
 
     Planning in the crust tolerates a gap of up to the thickness, which the real robot's compliance
     closes. The replay's arm is stiff, so an object planned to hover 1.5 cm above the table would really
-    hover, and the hand would carry all of its weight. Executing the settled path puts it on its support."""
+    hover, and the hand would carry all of its weight. Executing the settled path puts it on its support.
+    Neighbours settle by different amounts where the nearest support changes (a ramp's foot, a table's
+    edge): the crust poses between them along the screw motion are checked and settled in turn, halving
+    up to ``SETTLE_DEPTH`` times; where an inserted pose is invalid the step is left as it is."""
     from mjcplan.poses import rotation_angle
-
-    settled, settled_infos, moved = [], [], []
-    for pose, info in zip(path, infos):
-        best, best_info = pose, info
-        if len(info.contacts):
-            k = int(np.argmin(info.contacts.distances))
-            gap = info.contacts.distances[k]
-            if gap > SETTLE_GAP:
-                # First along the nearest contact's normal; if that is not valid, straight down, by
-                # bisection on how far (the object drops under gravity until something holds it).
-                for direction, tries in ((info.contacts.normals[k], 1), (np.array([0.0, 0.0, 1.0]), 8)):
-                    shift = gap - SETTLE_GAP
-                    for _ in range(tries):
-                        candidate = pose.copy()
-                        candidate[:3] -= shift * direction
-                        ok, _, new_info = validity(candidate)
-                        if ok:
-                            best, best_info = candidate, new_info
-                            break
-                        shift *= 0.5
-                    if best is not pose:
-                        break
-        settled.append(best)
-        settled_infos.append(best_info)
-        moved.append(best is not pose)
 
     def spaced(a, b):
         return np.linalg.norm(a[:3] - b[:3]) <= max_step + 1e-12 and rotation_angle(a, b) <= max_turn + 1e-12
 
-    # Where a settled pose and its neighbour break the spacing, put both back (the originals are spaced).
-    changed = True
-    while changed:
-        changed = False
-        for i in range(len(settled) - 1):
-            if not spaced(settled[i], settled[i + 1]):
-                for k in (i, i + 1):
-                    if moved[k]:
-                        settled[k], settled_infos[k], moved[k] = path[k], infos[k], False
-                        changed = True
-    return np.array(settled), settled_infos
+    def fill(a, b, depth):
+        """Settled (pose, info) pairs strictly between crust poses ``a`` and ``b`` (each a (pose, info))."""
+        ea, eb = executed_pose(*a), executed_pose(*b)
+        if depth == 0 or spaced(ea, eb):
+            return []
+        middle = screw_path(a[0], b[0], np.array([0.5]))[0]
+        ok, _, info = validity(middle)
+        if not ok:
+            return []
+        m = (middle, info)
+        return fill(a, m, depth - 1) + [m] + fill(m, b, depth - 1)
 
-
-SUPPORT_GAP = 2e-3  # m: after settling, a support farther than this touches nothing and carries no force
-
-
-def touching(contacts: ContactSet, gap: float = SUPPORT_GAP) -> ContactSet:
-    """The contacts within ``gap`` of the object: the supports that carry load in what is executed."""
-    keep = contacts.distances <= gap
-    if np.all(keep):
-        return contacts
-    return ContactSet(contacts.points[keep], contacts.normals[keep], contacts.distances[keep], contacts.geoms[keep])
+    pairs = list(zip(path, infos))
+    out = [pairs[0]]
+    for a, b in zip(pairs[:-1], pairs[1:]):
+        out += fill(a, b, SETTLE_DEPTH) + [b]
+    return np.array([executed_pose(p, i) for p, i in out]), [i for _, i in out]
 
 
 @dataclass(frozen=True)
@@ -90,6 +66,7 @@ class ExecutedForces:
     reasons: tuple  # one per infeasible step
     sliding: int  # steps with a sliding contact
     dropped_supports: int  # contacts beyond SUPPORT_GAP, over the whole path
+    hovering: tuple = ()  # (step, gap in m, environment geom id) of the infeasible steps nothing touches
 
 
 def executed_hand_forces(path: np.ndarray, infos: list, validity: ObjectMotionValidity,
@@ -100,7 +77,7 @@ def executed_hand_forces(path: np.ndarray, infos: list, validity: ObjectMotionVa
     step that needs only the static QP on the pose's own contacts keeps the force its check found."""
     forces = np.zeros((len(path), 3))
     torques = np.zeros((len(path), 3))
-    infeasible, reasons = [], []
+    infeasible, reasons, hovering = [], [], []
     sliding = dropped = 0
     for i, (pose, info) in enumerate(zip(path, infos)):
         contacts = touching(info.contacts, gap)
@@ -109,8 +86,8 @@ def executed_hand_forces(path: np.ndarray, infos: list, validity: ObjectMotionVa
         if i + 1 < len(path):
             result, reason, slides = validity.force.step(pose, path[i + 1], contacts, info.tcp)
             sliding += bool(slides)
-        if result is None and contacts is info.contacts:
-            # The pose's own static QP, solved when it was checked (same pose, contacts and TCP): reused.
+        if result is None and (contacts is info.contacts or (info.settled is not None and gap == SUPPORT_GAP)):
+            # The pose's own static QP on its touching supports, solved when it was checked: reused.
             forces[i], torques[i] = info.hand_force, info.hand_torque
             continue
         if result is None:
@@ -119,7 +96,37 @@ def executed_hand_forces(path: np.ndarray, infos: list, validity: ObjectMotionVa
             infeasible.append(i)
             reasons.append(reason)
             forces[i], torques[i] = info.hand_force, info.hand_torque
+            if len(contacts) == 0 and len(info.contacts):
+                k = int(np.argmin(info.contacts.distances))
+                hovering.append((i, float(info.contacts.distances[k]), int(info.contacts.geoms[k])))
         else:
             forces[i], torques[i] = result.hand_force, result.hand_torque
-    return ExecutedForces(forces, torques, tuple(infeasible), tuple(reasons), sliding, dropped)
+    return ExecutedForces(forces, torques, tuple(infeasible), tuple(reasons), sliding, dropped, tuple(hovering))
+
+
+def _ranges(steps) -> str:
+    """``[3, 4, 5, 9]`` as ``"3-5, 9"``."""
+    runs = []
+    for step in steps:
+        if runs and step == runs[-1][1] + 1:
+            runs[-1][1] = step
+        else:
+            runs.append([step, step])
+    return ", ".join(f"{a}" if a == b else f"{a}-{b}" for a, b in runs)
+
+
+def executed_failure(scene: Scene, executed: ExecutedForces, steps: int) -> str:
+    """The one-line reason a settled path fails its executed forces: where nothing touches, how far above
+    which support the path runs and what to change; otherwise the first step's QP."""
+    count = f"{len(executed.infeasible)} of {steps} settled steps have no force balance with kinetic friction"
+    if executed.hovering:
+        import mujoco
+
+        where = [step for step, _, _ in executed.hovering]
+        _, gap, geom = max(executed.hovering, key=lambda h: h[1])
+        name = mujoco.mj_id2name(scene.model, mujoco.mjtObj.mjOBJ_GEOM, geom) or f"geom {geom}"
+        return (f"{count}: nothing touches on steps {_ranges(where)}: the path runs {gap * 1000:.0f} mm above {name} "
+                f"(more than the {SUPPORT_GAP * 1000:g} mm at which a support carries load) and the hand cannot carry "
+                f"the object alone; try a thinner crust (--thickness 0.005) or a grasp nearer the centre of mass")
+    return f"{count} and the touching supports (first, step {executed.infeasible[0]}: {executed.reasons[0]})"
 

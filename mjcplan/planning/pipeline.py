@@ -54,7 +54,7 @@ from mjcplan.grasping.grasps import GraspCandidate, GraspFilteringTimeout
 from mjcplan.grasping.ranking import LazyCandidates
 from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
 from mjcplan.planning.constraints import DYNAMIC, ObjectMotionValidity
-from mjcplan.planning.executed import executed_hand_forces, settle_path
+from mjcplan.planning.executed import executed_failure, executed_hand_forces, settle_path
 from mjcplan.planning.ompl_problem import OWN_PLANNER
 from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
 from mjcplan.planning.request import PlanningRequest
@@ -196,8 +196,7 @@ def _attempt(scene: Scene, candidate: GraspCandidate, number: int, request: Plan
         logger.warning("%s: %d of %d steps keep the static hand force: no kinetic balance (first, step %d: %s)",
                        scene.name, len(executed.infeasible), len(path), executed.infeasible[0], executed.reasons[0])
     elif executed.infeasible:
-        reason = (f"{len(executed.infeasible)} of {len(path)} settled steps have no force balance with kinetic friction "
-                  f"and the touching supports (first, step {executed.infeasible[0]}: {executed.reasons[0]})")
+        reason = executed_failure(scene, executed, len(path))
         _log_stage(number, candidate, "object motion", loop.t0, limits, f"failed: {reason}")
         loop.attempts.append(replace(attempt, stage=PlanStage.EXECUTED_FORCES, kind=RejectionKind.KINETIC, reason=reason))
         return _Next.GRASP

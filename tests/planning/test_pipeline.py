@@ -12,6 +12,7 @@ from conftest import BOARD, goal_moved
 from mjcplan.contact.compliance import dynamic_thickness
 from mjcplan.errors import ParameterError
 from mjcplan.outcomes import PlanStage, Rejection, RejectionKind, RRTStatus
+from mjcplan.planning.executed import executed_hand_forces
 from mjcplan.planning.plan import PlanFailure
 from mjcplan.planning.pipeline import grasp_independent, scene_candidates
 from mjcplan.planning.rrt import RRTLimits
@@ -127,15 +128,21 @@ def test_unreachable_goal_tries_every_grasp(scenes):
     assert plan.failure.summary().startswith("3 grasp(s) tried (object motion: reach x3)")
 
 
-def test_a_failed_plan_keeps_no_grasp_fields(scenes):
-    """The unload with its first goal (tilted 35 deg, see the scene's header): the best grasp passes the RRT,
-    but the settled path's last step onto the floor needs just over the payload with kinetic friction."""
+def test_a_failed_plan_keeps_no_grasp_fields(scenes, monkeypatch):
+    """The best grasp passes the RRT, but its settled path's last step is made to have no kinetic balance
+    (the validity check balances the settled poses the RRT's edges are made of, so a natural failure here
+    is rare; it used to be the unload's first goal, whose settled path hovered)."""
     import dataclasses
 
-    first_goal = np.array([1.31515072, 0.67, 0.48261996, 0.95371695, 0.0, 0.3007058, 0.0])
-    scene = dataclasses.replace(scenes["tatami_unload"], goal_pose=first_goal)
-    plan = mjcplan.plan(scene, seed=0, limits=LIMITS, max_grasps=1)
-    assert not plan.success
+    from mjcplan.planning import pipeline
+
+    def last_step_fails(path, infos, validity):
+        executed = executed_hand_forces(path, infos, validity)
+        return dataclasses.replace(executed, infeasible=(len(path) - 2,), reasons=("kinetic friction: over the payload",))
+
+    monkeypatch.setattr(pipeline, "executed_hand_forces", last_step_fails)
+    plan = mjcplan.plan(scenes["cabinet_upright"], seed=0, limits=LIMITS, max_grasps=1)
+    assert not plan.success and "over the payload" in plan.reason
     assert plan.failure.stage == PlanStage.EXECUTED_FORCES and plan.failure.per_grasp[0].kind == RejectionKind.KINETIC
     assert plan.grasp is None and plan.candidate is None and plan.robot_trajectory is None
     for field in ("object_path", "hand_forces", "hand_torques", "static_hand_forces", "thicknesses", "contact_counts"):
