@@ -48,6 +48,8 @@ SINGLE_SUPPORT_MARGIN = 0.1  # friction taken off where one contact carries the 
 SETTLE_GAP = 5e-4  # m: how far above its nearest support a settled pose is left
 SUPPORT_GAP = 2e-3  # m: a support farther than this from the settled pose touches nothing and carries no force
 SETTLE_TRIES = 4  # back-offs of a settling move that would make another feature penetrate
+LEAN_TRIES = 2  # the nearest non-touching contacts tried as a second support
+LEAN_MIN_RATE = 0.3  # a second support is leant on only where a move keeping the first closes its gap this fast
 
 
 def touching(contacts: ContactSet, gap: float = SUPPORT_GAP) -> ContactSet:
@@ -150,17 +152,45 @@ class CrustConstraint:
         if gap <= SETTLE_GAP:
             return pose, state
         for direction in (contacts.normals[k], _DOWN):
-            shift = gap - SETTLE_GAP
-            for _ in range(SETTLE_TRIES):
-                candidate = pose.copy()
-                candidate[:3] -= shift * direction
-                settled = self.crust.classify_unchecked(candidate, thickness)
-                if settled.min_distance >= -PENETRATION_TOLERANCE:
-                    return candidate, settled
-                shift -= SETTLE_GAP - settled.min_distance  # back off by the penetration, with the gap left
-                if shift <= 0.0:
-                    break
+            moved = self._move(pose, direction, gap - SETTLE_GAP, thickness)
+            if moved is not None:
+                return moved
         return pose, state
+
+    def lean(self, pose: np.ndarray, state, thickness: float) -> tuple | None:
+        """A settled pose moved onto a second support as well, for a balance that needs two (a plank on the
+        floor and a table's edge): translated along the nearest non-touching contact's normal with the
+        component along the touching support's normal removed, so that one stays where it is, by at most
+        the thickness. Returns (pose, crust state) or None where no such move is possible."""
+        contacts = state.contacts
+        held = contacts.distances <= SUPPORT_GAP
+        if not held.any() or held.all():
+            return None
+        normal = contacts.normals[int(np.argmin(np.where(held, contacts.distances, np.inf)))]
+        free = np.where(held, np.inf, contacts.distances)
+        for k in np.argsort(free)[: min(LEAN_TRIES, int((~held).sum()))]:
+            direction = contacts.normals[k] - (contacts.normals[k] @ normal) * normal
+            rate = float(np.linalg.norm(direction))
+            shift = (float(contacts.distances[k]) - SETTLE_GAP) / max(rate, 1e-12)
+            if rate >= LEAN_MIN_RATE and shift <= thickness:
+                moved = self._move(pose, direction / rate, shift, thickness)
+                if moved is not None:
+                    return moved
+        return None
+
+    def _move(self, pose: np.ndarray, direction: np.ndarray, shift: float, thickness: float) -> tuple | None:
+        """``pose`` translated by ``-shift * direction``, backed off (up to ``SETTLE_TRIES`` times) by the depth
+        wherever that penetrates; (pose, crust state) or None."""
+        for _ in range(SETTLE_TRIES):
+            candidate = pose.copy()
+            candidate[:3] -= shift * direction
+            state = self.crust.classify_unchecked(candidate, thickness)
+            if state.min_distance >= -PENETRATION_TOLERANCE:
+                return candidate, state
+            shift -= SETTLE_GAP - state.min_distance  # back off by the penetration, with the gap left
+            if shift <= 0.0:
+                return None
+        return None
 
 
 class ForceConstraint:
@@ -266,6 +296,12 @@ class ObjectMotionValidity:
         if settled is not pose:
             tcp = tcp_position(settled, self.grasp_position)
         result, reason = self.force.check(settled, touching(state.contacts), tcp)
+        leant = self.crust.lean(settled, state, thickness) if reason else None
+        if leant is not None:  # one support is not enough: lean on a second the crust holds, if that balances
+            lean_tcp = tcp_position(leant[0], self.grasp_position)
+            lean_result, lean_reason = self.force.check(leant[0], touching(leant[1].contacts), lean_tcp)
+            if not lean_reason:
+                (settled, state), tcp, result, reason = leant, lean_tcp, lean_result, ""
         if reason:
             return False, force_rejection(result, reason), None
         return True, None, NodeInfo(tcp, thickness, state.contacts, result.hand_force, result.hand_torque, settled)

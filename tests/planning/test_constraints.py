@@ -1,12 +1,15 @@
-"""The RRT's validity check: the force constraint holds the object through the grasp's pads, and a
-support that carries the object alone is checked with the single-support margin."""
+"""The RRT's validity check: the force constraint holds the object through the grasp's pads, a support
+that carries the object alone is checked with the single-support margin, and a pose whose balance needs
+two supports is leant on the second (the settling itself: tests/planning/test_executed.py)."""
 
 import numpy as np
 import pytest
 
 import mjcplan
 from mjcplan.contact.contacts import ContactSet
-from mjcplan.planning.constraints import SINGLE_SUPPORT_MARGIN, ForceConstraint, ObjectMotionValidity, tcp_position, tcp_rotation
+from conftest import SCENES
+from mjcplan.planning.constraints import (SINGLE_SUPPORT_MARGIN, ForceConstraint, ObjectMotionValidity, tcp_position,
+                                          tcp_rotation, touching)
 from mjcplan.contact.crust import classify
 from mjcplan.poses import compose, rotation
 from mjcplan.contact.statics import GRASP_LIMIT, min_hand_force
@@ -66,3 +69,27 @@ def test_one_support_alone_is_checked_with_less_friction(scenes):
     result, _, sliding = validity.force.step(scene.start_pose, scene.start_pose, single, info.tcp)
     assert result is not None and not sliding  # checked although nothing slides
     assert SINGLE_SUPPORT_MARGIN == pytest.approx(0.1)
+
+
+def test_a_pose_that_needs_two_supports_leans_on_the_second():
+    """The plank of plank_pivot leaning from the floor on the table's edge, slid 4 mm away from the edge:
+    settled, only the floor touches and the grip cannot hold the rest; the check then leans it on the edge
+    too (translated along the edge's normal without its vertical part, so the foot stays on the floor), and
+    balances it there."""
+    scene = mjcplan.load_scene(SCENES / "plank_pivot.xml")
+    pose = scene.start_pose.copy()
+    pose[0] -= 0.004
+    alone = touching(classify(scene, pose, 0.015).contacts)
+    assert 0 < len(alone) < len(touching(classify(scene, scene.start_pose, 0.015).contacts))
+    for candidate in mjcplan.candidate_grasps(scene)[:6]:  # the first whose grip cannot hold the plank on its foot
+        grasp = candidate.grasp
+        validity = ObjectMotionValidity(scene, grasp.tcp_in_object, 0.015, grasp_width=grasp.width, grasp_depth=grasp.depth)
+        if validity.force.check(pose, alone, tcp_position(pose, grasp.tcp_in_object[:3]))[1]:
+            break
+    else:
+        pytest.fail("every grasp holds the plank on its foot alone")
+    ok, reason, info = validity(pose)
+    assert ok, reason
+    supports = touching(info.contacts)
+    assert len(set(supports.geoms.tolist())) == 2  # the floor and the table's top (its edge)
+    assert abs(info.settled[2] - pose[2]) < 1e-9 and np.linalg.norm(info.settled[:3] - pose[:3]) <= 0.015
