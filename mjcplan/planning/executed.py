@@ -28,8 +28,8 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
     closes. The replay's arm is stiff, so an object planned to hover 1.5 cm above the table would really
     hover, and the hand would carry all of its weight. Executing the settled path puts it on its support.
     Neighbours settle by different amounts where the nearest support changes (a ramp's foot, a table's
-    edge): the crust poses between them along the screw motion are checked and settled in turn, halving
-    up to ``SETTLE_DEPTH`` times; where an inserted pose is invalid the step is left as it is."""
+    edge): the pose halfway between the settled ones along the screw motion is checked and settled in
+    turn, halving up to ``SETTLE_DEPTH`` times; where an inserted pose is invalid the step is left as it is."""
     from mjcplan.poses import rotation_angle
 
     def spaced(a, b):
@@ -40,7 +40,7 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
         ea, eb = executed_pose(*a), executed_pose(*b)
         if depth == 0 or spaced(ea, eb):
             return []
-        middle = screw_path(a[0], b[0], np.array([0.5]))[0]
+        middle = screw_path(ea, eb, np.array([0.5]))[0]  # between the settled poses: near the support
         ok, _, info = validity(middle)
         if not ok:
             return []

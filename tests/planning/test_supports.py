@@ -2,17 +2,19 @@
 
 The validity check balances each crust pose where a stiff arm executes it, lowered onto its nearest
 support (``CrustConstraint.settle``), on the supports that touch there. So a path planned in a thick crust
-never leans on a table it hovers above, and a thicker crust only gives the planner more room.
+never leans on a support it hovers above, and a thicker crust only gives the planner more room.
 
-- The ramp (tests/planning/data/ramp_push.xml): a 4 kg box, heavier than the grip can hold alone, pushed up
-  a 12° ramp onto a 4 cm platform. The path planned in the default (dynamic, about 1.5 cm) crust used to
-  run up to 13 mm above the ramp, where nothing touched: no grasp's settled path had a kinetic balance.
-- cabinet_lower_table in a fixed 3 cm crust with kinetic friction: it did not plan in 100 s (its paths
-  hovered 15 mm above the table, the middle of the crust); it plans on the first grasp.
+- The ramp (tests/planning/data/ramp_push.xml): a box pushed up a 12° ramp onto a 4 cm platform. In the
+  default (dynamic, about 1.5 cm) crust its path used to run up to 13 mm above the ramp, where nothing
+  touched: at 2.5 kg the hand carried the whole box; at 4 kg, more than the grip holds alone, no grasp's
+  settled path had a kinetic balance (16 grasps failed in 21 s).
+- cabinet_lower_table in a fixed 3 cm crust with kinetic friction: it did not plan in 100 s (7 grasps, their
+  paths 15 mm above the table, the middle of the crust); it plans on the first grasp.
 """
 
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -22,41 +24,47 @@ from mjcplan.planning.constraints import SUPPORT_GAP, touching
 RAMP = Path(__file__).parent / "data" / "ramp_push.xml"
 
 
-
-
-@pytest.fixture(scope="module")
-def ramp():
-    return mjcplan.load_scene(RAMP)
-
-
-def _check_on_supports(scene, plan, thickness):
+def _on_supports(scene, plan, thickness: float) -> None:
+    """The plan succeeded and its executed path touches a support at every pose, 1 cm steps at most."""
     assert plan.success, plan.reason
     assert plan.stats["executed_infeasible"] == 0
     gaps = [mjcplan.classify(scene, pose, thickness).contacts.distances.min() for pose in plan.object_path]
-    assert max(gaps) <= SUPPORT_GAP  # the whole executed path touches a support
+    assert max(gaps) <= SUPPORT_GAP
     steps = np.linalg.norm(np.diff(plan.object_path[:, :3], axis=0), axis=1)
-    assert steps.max() <= 0.0105  # settling kept the path's spacing (1 cm), inserting poses where needed
+    assert steps.max() <= 0.0105  # settling kept the spacing (1 cm), inserting poses where needed
 
 
-def test_the_ramp_plans_at_the_default_thickness_on_touching_supports(ramp):
-    plan = mjcplan.plan(ramp, seed=0, optimise_motion=False, limits=mjcplan.RRTLimits(max_time=60))
-    _check_on_supports(ramp, plan, 0.03)
-    assert plan.stats["grasps_tried"] <= 2
-    # Up the slope the box leans on the ramp: some poses touch nothing but ramp_slope.
-    slope = mujoco_geom(ramp, "ramp_slope")
-    on_slope = [set(touching(mjcplan.classify(ramp, p, 0.01).contacts).geoms.tolist()) == {slope} for p in plan.object_path]
-    assert sum(on_slope) >= 5
+def _leans_on_the_slope(scene, plan) -> int:
+    """How many poses touch nothing but the ramp's slope."""
+    slope = mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_GEOM, "ramp_slope")
+    return sum(set(touching(mjcplan.classify(scene, pose, 0.01).contacts).geoms.tolist()) == {slope}
+               for pose in plan.object_path)
+
+
+def test_the_ramp_plans_at_the_default_thickness_on_its_supports_and_replays():
+    scene = mjcplan.load_scene(RAMP)
+    plan = mjcplan.plan(scene, seed=0, limits=mjcplan.RRTLimits(max_time=60))
+    _on_supports(scene, plan, 0.03)
+    assert _leans_on_the_slope(scene, plan) >= 5
+    report = mjcplan.replay(scene, plan)  # the friction grasp at 30 N
+    assert report.ok, report.verdict
+
+
+def test_the_ramp_with_a_box_heavier_than_the_grip_holds_plans(tmp_path):
+    """At 4 kg (39 N: the grip's 36 N of shear cannot hold it alone) only a path on the ramp balances."""
+    heavy = tmp_path / "ramp_push_4kg.xml"
+    xml = RAMP.read_text().replace('mass="2.5"', 'mass="4"').replace('file="../../../mjcf/', f'file="{RAMP.parents[3]}/mjcf/')
+    heavy.write_text(xml)
+    scene = mjcplan.load_scene(heavy)
+    assert scene.object.mass == 4.0
+    plan = mjcplan.plan(scene, seed=0, optimise_motion=False, limits=mjcplan.RRTLimits(max_time=60))
+    _on_supports(scene, plan, 0.03)
+    assert plan.stats["grasps_tried"] <= 2 and _leans_on_the_slope(scene, plan) >= 5
 
 
 def test_cabinet_plans_in_a_fixed_3_cm_crust_with_kinetic_friction(scenes):
-    """Table I's limits (100 s); measured 4.6 s on the first grasp, where before no grasp planned."""
+    """Table I's limits (100 s); measured 5-6 s on the first grasp, where before no grasp planned."""
     scene = scenes["cabinet_lower_table"]
     plan = mjcplan.plan(scene, thickness=0.03, seed=0, optimise_motion=False, limits=mjcplan.RRTLimits(max_time=100))
-    _check_on_supports(scene, plan, 0.03)
+    _on_supports(scene, plan, 0.03)
     assert plan.stats["grasps_tried"] == 1
-
-
-def mujoco_geom(scene, name):
-    import mujoco
-
-    return mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_GEOM, name)

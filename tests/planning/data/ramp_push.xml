@@ -1,9 +1,11 @@
 <!-- Test scene (not a built-in task): push a box up a 12 degree ramp onto a 4 cm platform on the work table.
-  The box (12 x 6 x 8 cm, 2 kg) is pinched across its 6 cm width. On the ramp the table-side face carries it
-  tilted by 12 degrees; at the top it tips over the ramp's upper edge onto the platform and ends flat on it.
-  Pushing it up the ramp with kinetic friction asks the hand for m g (sin 12 + 0.5 cos 12) = 13.7 N along the
-  slope, within the payload (34.3 N) and the pads' 36 N of shear, so the plan must lean on the ramp all the way:
-  a path that hovers in the crust leaves the hand to carry the whole weight.
+  The box (12 x 6 x 8 cm, 2.5 kg, 24.5 N) is pinched across its 6 cm width. Up the slope it leans on the ramp,
+  at the top it goes over the ramp's upper edge onto the platform and ends flat on it. Pushed up the ramp
+  with kinetic friction it needs m g (sin 12 + 0.5 cos 12) = 17.1 N along the slope from the hand.
+  Planned in the default (dynamic, about 1.5 cm) crust, the path used to run up to 13 mm above the ramp,
+  where nothing touches and the hand carries the whole box (26 N measured in the replay, joint 4 at 0.96
+  of its limit); tests/planning/test_supports.py checks that the executed path touches a support at every
+  step, and that the same box at 4 kg (more than the grip holds alone) plans at all.
 
   Layout (world frame, the table's top at z = 0.755):
   - the ramp: a 1 cm slab whose top face rises from the table at x = -0.12 to z = 0.795 at x = 0.068
@@ -28,7 +30,7 @@
     </body>
     <body name="object" pos="-0.26 0.55 0.795">
       <freejoint name="object"/>
-      <geom name="box" class="object" type="box" size="0.06 0.03 0.04" mass="4" rgba="0.3 0.5 0.8 1"/>
+      <geom name="box" class="object" type="box" size="0.06 0.03 0.04" mass="2.5" rgba="0.3 0.5 0.8 1"/>
     </body>
   </worldbody>
 
