@@ -251,11 +251,14 @@ def force_rejection(result, reason: str, kind: RejectionKind | None = None) -> R
 
 class ObjectMotionValidity:
     """Reach, crust contact and force for one grasp: the RRT's validity callable. Pass the grasp's
-    ``grasp_width`` (and ``grasp_depth``) to limit the hand to what the grip transmits."""
+    ``grasp_width`` (and ``grasp_depth``) to limit the hand to what the grip transmits. The force is the
+    settled pose's on the supports touching it (docs/design.md §6); ``settle=False`` is the paper's check,
+    every crust contact of the pose itself a support (``friction="static"``)."""
 
     def __init__(self, scene: Scene, grasp_in_object: np.ndarray, thickness, mu: float = DEFAULT_FRICTION,
-                 grasp_width: float | None = None, grasp_depth: float | None = None):
+                 grasp_width: float | None = None, grasp_depth: float | None = None, settle: bool = True):
         self.grasp_position = np.asarray(grasp_in_object[:3], dtype=float)
+        self.settle = settle  # False: the paper's check, the force on every crust contact of the pose itself
         self.reach = ReachConstraint(scene)
         self.crust = CrustConstraint(scene, thickness)
         self.force = ForceConstraint(scene, mu, grasp_in_object=grasp_in_object, grasp_width=grasp_width,
@@ -291,6 +294,11 @@ class ObjectMotionValidity:
         state, rejection = self.crust.check(pose, thickness)
         if rejection is not None:
             return False, rejection, None
+        if not self.settle:
+            result, reason = self.force.check(pose, state.contacts, tcp)
+            if reason:
+                return False, force_rejection(result, reason), None
+            return True, None, NodeInfo(tcp, thickness, state.contacts, result.hand_force, result.hand_torque)
         # The force is the settled pose's, on the supports that touch it: what a stiff arm executes.
         settled, state = self.crust.settle(pose, state, thickness)
         if settled is not pose:

@@ -29,7 +29,9 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
     hover, and the hand would carry all of its weight. Executing the settled path puts it on its support.
     Neighbours settle by different amounts where the nearest support changes (a ramp's foot, a table's
     edge): the pose halfway between the settled ones along the screw motion is checked and settled in
-    turn, halving up to ``SETTLE_DEPTH`` times; where an inserted pose is invalid the step is left as it is."""
+    turn, halving up to ``SETTLE_DEPTH`` times; where an inserted pose is invalid the step is left as it is.
+    A path of the paper's check (``settle=False``, static friction) is lowered here instead, each pose
+    where the lowered pose passes the check too."""
     from mjcplan.poses import rotation_angle
 
     def spaced(a, b):
@@ -47,7 +49,16 @@ def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMot
         m = (middle, info)
         return fill(a, m, depth - 1) + [m] + fill(m, b, depth - 1)
 
-    pairs = list(zip(path, infos))
+    def lowered(pose, info):
+        """A pose of the paper's check (no settled pose): lowered onto its support where that passes too."""
+        if info.settled is not None:
+            return pose, info
+        state = validity.crust.crust.classify_unchecked(pose, info.thickness)
+        candidate, _ = validity.crust.settle(pose, state, info.thickness) if len(state.contacts) else (pose, None)
+        ok, _, candidate_info = validity(candidate) if candidate is not pose else (False, None, None)
+        return (candidate, candidate_info) if ok else (pose, info)
+
+    pairs = [lowered(pose, info) for pose, info in zip(path, infos)]
     out = [pairs[0]]
     for a, b in zip(pairs[:-1], pairs[1:]):
         out += fill(a, b, SETTLE_DEPTH) + [b]

@@ -102,7 +102,7 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, request: Plannin
     checker (whose kinetic edge checks the executed forces reuse)."""
     grasp_pose = candidate.grasp.tcp_in_object
     validity = ObjectMotionValidity(scene, grasp_pose, request.thickness, grasp_width=candidate.grasp.width,
-                                    grasp_depth=candidate.grasp.depth)
+                                    grasp_depth=candidate.grasp.depth, settle=request.friction == "kinetic")
     chooser, default_settings = SAMPLERS[request.sampler](scene, request.thickness, grasp_pose)
     motion = validity.motion if request.friction == "kinetic" else None
     if request.planner == OWN_PLANNER:

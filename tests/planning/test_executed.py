@@ -95,3 +95,17 @@ def test_executed_forces_resting_need_nothing_and_hovering_drops_every_support(r
     assert [h[0] for h in lifted.hovering] == [0, 1] and lifted.hovering[0][1] == pytest.approx(0.006)
     message = executed_failure(scene, lifted, 2)
     assert "nothing touches on steps 0-1: the path runs 6 mm above table" in message and "try " in message
+
+
+def test_the_papers_check_is_lowered_after_planning(resting):
+    """With ``settle=False`` (the paper's check, static friction) the raised pose is valid on its crust
+    contacts as it is; settle_path lowers it onto the table, where it passes the check too."""
+    scene, validity, (start, _), (raised, _) = resting
+    grasp = mjcplan.candidate_grasps(scene)[0].grasp
+    paper = ObjectMotionValidity(scene, grasp.tcp_in_object, 0.01, grasp_width=grasp.width, grasp_depth=grasp.depth,
+                                 settle=False)
+    ok, _, info = paper(raised)
+    assert ok and info.settled is None and info.contacts.distances.min() == pytest.approx(0.006)
+    path, infos = settle_path(scene, np.array([raised]), [info], paper)
+    np.testing.assert_allclose(path[0], start + [0, 0, SETTLE_GAP, 0, 0, 0, 0], atol=1e-12)
+    assert infos[0].contacts.distances.min() == pytest.approx(SETTLE_GAP)
