@@ -272,8 +272,8 @@ class ObjectMotionValidity:
         stats = self.motion_stats
         for j in range(len(poses) - 1):
             info = infos[j]
-            result, reason, sliding = self.force.step(executed_pose(poses[j], info), executed_pose(poses[j + 1], infos[j + 1]),
-                                                      touching(info.contacts), info.tcp)
+            a, b = executed_pose(poses[j], info), executed_pose(poses[j + 1], infos[j + 1])
+            result, reason, sliding = self.force.step(a, b, touching(info.contacts), info.tcp)
             stats["steps"] += 1
             if result is None:
                 continue

@@ -12,7 +12,8 @@ from mjcplan.planning.constraints import SETTLE_GAP, SUPPORT_GAP, ObjectMotionVa
 from mjcplan.poses import screw_path
 from mjcplan.scene import Scene
 
-__all__ = ["SETTLE_GAP", "SUPPORT_GAP", "ExecutedForces", "executed_failure", "executed_hand_forces", "settle_path", "touching"]
+__all__ = ["SETTLE_GAP", "SUPPORT_GAP", "ExecutedForces", "executed_failure", "executed_hand_forces", "settle_path",
+           "touching"]
 
 SETTLE_DEPTH = 3  # halvings of a step whose settled ends are farther apart than the path spacing
 
@@ -137,7 +138,7 @@ def executed_failure(scene: Scene, executed: ExecutedForces, steps: int) -> str:
         _, gap, geom = max(executed.hovering, key=lambda h: h[1])
         name = mujoco.mj_id2name(scene.model, mujoco.mjtObj.mjOBJ_GEOM, geom) or f"geom {geom}"
         return (f"{count}: nothing touches on steps {_ranges(where)}: the path runs {gap * 1000:.0f} mm above {name} "
-                f"(more than the {SUPPORT_GAP * 1000:g} mm at which a support carries load) and the hand cannot carry "
-                f"the object alone; try a thinner crust (--thickness 0.005) or a grasp nearer the centre of mass")
+                f"(a support carries load within {SUPPORT_GAP * 1000:g} mm) and the hand cannot hold the object alone; "
+                f"try a thinner crust (--thickness 0.005), which keeps the path within 5 mm of its supports")
     return f"{count} and the touching supports (first, step {executed.infeasible[0]}: {executed.reasons[0]})"
 

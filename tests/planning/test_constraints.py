@@ -83,7 +83,8 @@ def test_a_pose_that_needs_two_supports_leans_on_the_second():
     assert 0 < len(alone) < len(touching(classify(scene, scene.start_pose, 0.015).contacts))
     for candidate in mjcplan.candidate_grasps(scene)[:6]:  # the first whose grip cannot hold the plank on its foot
         grasp = candidate.grasp
-        validity = ObjectMotionValidity(scene, grasp.tcp_in_object, 0.015, grasp_width=grasp.width, grasp_depth=grasp.depth)
+        validity = ObjectMotionValidity(scene, grasp.tcp_in_object, 0.015, grasp_width=grasp.width,
+                                        grasp_depth=grasp.depth)
         if validity.force.check(pose, alone, tcp_position(pose, grasp.tcp_in_object[:3]))[1]:
             break
     else:

@@ -53,7 +53,8 @@ def test_the_ramp_plans_at_the_default_thickness_on_its_supports_and_replays():
 def test_the_ramp_with_a_box_heavier_than_the_grip_holds_plans(tmp_path):
     """At 4 kg (39 N: the grip's 36 N of shear cannot hold it alone) only a path on the ramp balances."""
     heavy = tmp_path / "ramp_push_4kg.xml"
-    xml = RAMP.read_text().replace('mass="2.5"', 'mass="4"').replace('file="../../../mjcf/', f'file="{RAMP.parents[3]}/mjcf/')
+    xml = RAMP.read_text().replace('mass="2.5"', 'mass="4"')
+    xml = xml.replace('file="../../../mjcf/', f'file="{RAMP.parents[3]}/mjcf/')  # written elsewhere: absolute includes
     heavy.write_text(xml)
     scene = mjcplan.load_scene(heavy)
     assert scene.object.mass == 4.0
