@@ -36,7 +36,7 @@ import numpy as np
 
 from mjcplan.contact.compliance import base_position_for_tcp, dynamic_thickness, shoulder_position, tcp_displacement
 from mjcplan.contact.contacts import ContactSet, slip_directions
-from mjcplan.contact.crust import COLLISION, CONTACT, crust_model
+from mjcplan.contact.crust import COLLISION, CONTACT, PENETRATION_TOLERANCE, crust_model
 from mjcplan.contact.grasp_wrench import GraspWrenchModel
 from mjcplan.contact.statics import DEFAULT_FRICTION, LIMIT_GRASP, LIMIT_PAYLOAD, solve_hand_force
 from mjcplan.errors import ParameterError
@@ -45,6 +45,19 @@ from mjcplan.scene import Scene
 
 DYNAMIC = "dynamic"
 SINGLE_SUPPORT_MARGIN = 0.1  # friction taken off where one contact carries the object alone
+SETTLE_GAP = 5e-4  # m: how far above its nearest support a settled pose is left
+SUPPORT_GAP = 2e-3  # m: a support farther than this from the settled pose touches nothing and carries no force
+SETTLE_TRIES = 4  # back-offs of a settling move that would make another feature penetrate
+LEAN_TRIES = 2  # the nearest non-touching contacts tried as a second support
+LEAN_MIN_RATE = 0.3  # a second support is leant on only where a move keeping the first closes its gap this fast
+
+
+def touching(contacts: ContactSet, gap: float = SUPPORT_GAP) -> ContactSet:
+    """The contacts within ``gap`` of the object: the supports that carry load in what is executed."""
+    keep = contacts.distances <= gap
+    if np.all(keep):
+        return contacts
+    return ContactSet(contacts.points[keep], contacts.normals[keep], contacts.distances[keep], contacts.geoms[keep])
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,6 +69,12 @@ class NodeInfo:
     contacts: ContactSet
     hand_force: np.ndarray
     hand_torque: np.ndarray
+    settled: np.ndarray | None = None  # the pose lowered onto its nearest support, which is executed (None: itself)
+
+
+def executed_pose(pose: np.ndarray, info: NodeInfo) -> np.ndarray:
+    """What is executed for a checked ``pose``: its settled pose (docs/design.md §6)."""
+    return pose if info.settled is None else info.settled
 
 
 def tcp_position(pose: np.ndarray, grasp_position: np.ndarray) -> np.ndarray:
@@ -90,6 +109,9 @@ class ReachConstraint:
         return None, base_x
 
 
+_DOWN = np.array([0.0, 0.0, 1.0])  # a settling move is ``-shift * direction``: straight down
+
+
 class CrustConstraint:
     """The object in the crust: M_e overlaps the environment, M_o does not."""
 
@@ -119,6 +141,56 @@ class CrustConstraint:
         gap = "nothing within the crust" if not np.isfinite(state.min_distance) else f"{state.min_distance * 1000:.1f} mm away"
         return state, Rejection(RejectionKind.NO_CONTACT, f"not in contact ({gap}, crust {thickness * 1000:.1f} mm)",
                                 state.min_distance)
+
+    def settle(self, pose: np.ndarray, state, thickness: float) -> tuple:
+        """The pose a stiff arm executes for a crust pose: moved against its nearest contact's normal until
+        that gap is ``SETTLE_GAP``, backed off where that would make another feature penetrate, else
+        straight down (docs/design.md §6). Returns (settled pose, its crust state at ``thickness``)."""
+        contacts = state.contacts
+        k = int(np.argmin(contacts.distances))
+        gap = float(contacts.distances[k])
+        if gap <= SETTLE_GAP:
+            return pose, state
+        for direction in (contacts.normals[k], _DOWN):
+            moved = self._move(pose, direction, gap - SETTLE_GAP, thickness)
+            if moved is not None:
+                return moved
+        return pose, state
+
+    def lean(self, pose: np.ndarray, state, thickness: float) -> tuple | None:
+        """A settled pose moved onto a second support as well, for a balance that needs two (a plank on the
+        floor and a table's edge): translated along the nearest non-touching contact's normal with the
+        component along the touching support's normal removed, so that one stays where it is, by at most
+        the thickness. Returns (pose, crust state) or None where no such move is possible."""
+        contacts = state.contacts
+        held = contacts.distances <= SUPPORT_GAP
+        if not held.any() or held.all():
+            return None
+        normal = contacts.normals[int(np.argmin(np.where(held, contacts.distances, np.inf)))]
+        free = np.where(held, np.inf, contacts.distances)
+        for k in np.argsort(free)[: min(LEAN_TRIES, int((~held).sum()))]:
+            direction = contacts.normals[k] - (contacts.normals[k] @ normal) * normal
+            rate = float(np.linalg.norm(direction))
+            shift = (float(contacts.distances[k]) - SETTLE_GAP) / max(rate, 1e-12)
+            if rate >= LEAN_MIN_RATE and shift <= thickness:
+                moved = self._move(pose, direction / rate, shift, thickness)
+                if moved is not None:
+                    return moved
+        return None
+
+    def _move(self, pose: np.ndarray, direction: np.ndarray, shift: float, thickness: float) -> tuple | None:
+        """``pose`` translated by ``-shift * direction``, backed off (up to ``SETTLE_TRIES`` times) by the depth
+        wherever that penetrates; (pose, crust state) or None."""
+        for _ in range(SETTLE_TRIES):
+            candidate = pose.copy()
+            candidate[:3] -= shift * direction
+            state = self.crust.classify_unchecked(candidate, thickness)
+            if state.min_distance >= -PENETRATION_TOLERANCE:
+                return candidate, state
+            shift -= SETTLE_GAP - state.min_distance  # back off by the penetration, with the gap left
+            if shift <= 0.0:
+                return None
+        return None
 
 
 class ForceConstraint:
@@ -180,11 +252,15 @@ def force_rejection(result, reason: str, kind: RejectionKind | None = None) -> R
 class ObjectMotionValidity:
     """Reach, crust contact and force for one grasp: the RRT's validity callable. Pass the grasp's
     ``grasp_width`` (and ``grasp_depth``) to limit the hand to what the grip transmits, at ``grip_margin``
-    times the grip force."""
+    times the grip force. The force is the settled pose's on the supports touching it (docs/design.md §6);
+    ``settle=False`` is the paper's check, every crust contact of the pose itself a support
+    (``friction="static"``)."""
 
     def __init__(self, scene: Scene, grasp_in_object: np.ndarray, thickness, mu: float = DEFAULT_FRICTION,
-                 grasp_width: float | None = None, grasp_depth: float | None = None, grip_margin: float = 1.0):
+                 grasp_width: float | None = None, grasp_depth: float | None = None, settle: bool = True,
+                 grip_margin: float = 1.0):
         self.grasp_position = np.asarray(grasp_in_object[:3], dtype=float)
+        self.settle = settle  # False: the paper's check, the force on every crust contact of the pose itself
         self.reach = ReachConstraint(scene)
         self.crust = CrustConstraint(scene, thickness)
         self.force = ForceConstraint(scene, mu, grasp_in_object=grasp_in_object, grasp_width=grasp_width,
@@ -198,7 +274,8 @@ class ObjectMotionValidity:
         stats = self.motion_stats
         for j in range(len(poses) - 1):
             info = infos[j]
-            result, reason, sliding = self.force.step(poses[j], poses[j + 1], info.contacts, info.tcp)
+            a, b = executed_pose(poses[j], info), executed_pose(poses[j + 1], infos[j + 1])
+            result, reason, sliding = self.force.step(a, b, touching(info.contacts), info.tcp)
             stats["steps"] += 1
             if result is None:
                 continue
@@ -219,7 +296,22 @@ class ObjectMotionValidity:
         state, rejection = self.crust.check(pose, thickness)
         if rejection is not None:
             return False, rejection, None
-        result, reason = self.force.check(pose, state.contacts, tcp)
+        if not self.settle:
+            result, reason = self.force.check(pose, state.contacts, tcp)
+            if reason:
+                return False, force_rejection(result, reason), None
+            return True, None, NodeInfo(tcp, thickness, state.contacts, result.hand_force, result.hand_torque)
+        # The force is the settled pose's, on the supports that touch it: what a stiff arm executes.
+        settled, state = self.crust.settle(pose, state, thickness)
+        if settled is not pose:
+            tcp = tcp_position(settled, self.grasp_position)
+        result, reason = self.force.check(settled, touching(state.contacts), tcp)
+        leant = self.crust.lean(settled, state, thickness) if reason else None
+        if leant is not None:  # one support is not enough: lean on a second the crust holds, if that balances
+            lean_tcp = tcp_position(leant[0], self.grasp_position)
+            lean_result, lean_reason = self.force.check(leant[0], touching(leant[1].contacts), lean_tcp)
+            if not lean_reason:
+                (settled, state), tcp, result, reason = leant, lean_tcp, lean_result, ""
         if reason:
             return False, force_rejection(result, reason), None
-        return True, None, NodeInfo(tcp, thickness, state.contacts, result.hand_force, result.hand_torque)
+        return True, None, NodeInfo(tcp, thickness, state.contacts, result.hand_force, result.hand_torque, settled)

@@ -8,61 +8,65 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjcplan.contact.contacts import ContactSet
-from mjcplan.planning.constraints import ObjectMotionValidity
+from mjcplan.planning.constraints import SETTLE_GAP, SUPPORT_GAP, ObjectMotionValidity, executed_pose, touching
 from mjcplan.poses import largest_displacement, screw_path, screw_travel
 from mjcplan.scene import Scene
 
-SETTLE_GAP = 5e-4  # m: how far above its support a settled pose is left
+__all__ = ["SETTLE_GAP", "SUPPORT_GAP", "ExecutedForces", "executed_failure", "executed_hand_forces", "settle_path",
+           "touching"]
+
+SETTLE_DEPTH = 3  # halvings of a step whose settled ends are farther apart than the path spacing
 
 
 def settle_path(scene: Scene, path: np.ndarray, infos: list, validity: ObjectMotionValidity, max_step: float = 0.01,
                 max_turn: float = np.radians(2.0)):
-    """Lower each pose of a crust path onto its support: translate it along the nearest contact's normal
-    until that gap is ``SETTLE_GAP``, and keep the move only if the pose stays valid (contact, force,
-    reach) and the step to each neighbour can be cut within the path's spacing bounds (:func:`densify`).
+    """The executed path of a crust path: each pose replaced by its settled pose (the validity check lowered
+    it onto its nearest support to ``SETTLE_GAP`` and balanced it on the supports that touch there,
+    :meth:`~mjcplan.planning.constraints.CrustConstraint.settle`), with poses inserted where two settled
+    neighbours break the path's spacing bounds.
 
     Planning in the crust tolerates a gap of up to the thickness, which the real robot's compliance
     closes. The replay's arm is stiff, so an object planned to hover 1.5 cm above the table would really
-    hover, and the hand would carry all of its weight. Executing the settled path puts it on its support."""
-    settled, settled_infos, moved = [], [], []
-    for pose, info in zip(path, infos):
-        best, best_info = pose, info
-        if len(info.contacts):
-            k = int(np.argmin(info.contacts.distances))
-            gap = info.contacts.distances[k]
-            if gap > SETTLE_GAP:
-                # First along the nearest contact's normal; if that is not valid, straight down, by
-                # bisection on how far (the object drops under gravity until something holds it).
-                for direction, tries in ((info.contacts.normals[k], 1), (np.array([0.0, 0.0, 1.0]), 8)):
-                    shift = gap - SETTLE_GAP
-                    for _ in range(tries):
-                        candidate = pose.copy()
-                        candidate[:3] -= shift * direction
-                        ok, _, new_info = validity(candidate)
-                        if ok:
-                            best, best_info = candidate, new_info
-                            break
-                        shift *= 0.5
-                    if best is not pose:
-                        break
-        settled.append(best)
-        settled_infos.append(best_info)
-        moved.append(best is not pose)
+    hover, and the hand would carry all of its weight. Executing the settled path puts it on its support.
+    Neighbours settle by different amounts where the nearest support changes (a ramp's foot, a table's
+    edge): the pose halfway between the settled ones along the screw motion is checked and settled in
+    turn, halving up to ``SETTLE_DEPTH`` times; where an inserted pose is invalid the step is left as it is.
+    A path of the paper's check (``settle=False``, static friction) is lowered here instead, each pose
+    where the lowered pose passes the check too."""
+    from mjcplan.poses import rotation_angle
 
-    # Where a settled step breaks the spacing bounds it is cut finer (densify); only where that is not possible
-    # (a pose in between not valid) are the settled pose and its neighbour put back (the originals are spaced).
-    cutter = StepCutter(validity, scene.object.com[None], max_step, max_turn)
-    changed = True
-    while changed:
-        changed = False
-        for i in range(len(settled) - 1):
-            if cutter.cut(settled[i], settled[i + 1]) is None:
-                for k in (i, i + 1):
-                    if moved[k]:
-                        settled[k], settled_infos[k], moved[k] = path[k], infos[k], False
-                        changed = True
-    return densify(np.array(settled), settled_infos, cutter)
+    centre = scene.object.com[None]  # the spacing measured at the centre of mass, not the frame (§7)
+
+    def spaced(a, b):
+        return largest_displacement(centre, a, b) <= max_step + 1e-12 and rotation_angle(a, b) <= max_turn + 1e-12
+
+    def fill(a, b, depth):
+        """Settled (pose, info) pairs strictly between crust poses ``a`` and ``b`` (each a (pose, info))."""
+        ea, eb = executed_pose(*a), executed_pose(*b)
+        if depth == 0 or spaced(ea, eb):
+            return []
+        middle = screw_path(ea, eb, np.array([0.5]))[0]  # between the settled poses: near the support
+        ok, _, info = validity(middle)
+        if not ok:
+            return []
+        m = (middle, info)
+        return fill(a, m, depth - 1) + [m] + fill(m, b, depth - 1)
+
+    def lowered(pose, info):
+        """A pose of the paper's check (no settled pose): lowered onto its support where that passes too."""
+        if info.settled is not None:
+            return pose, info
+        state = validity.crust.crust.classify_unchecked(pose, info.thickness)
+        candidate, _ = validity.crust.settle(pose, state, info.thickness) if len(state.contacts) else (pose, None)
+        ok, _, candidate_info = validity(candidate) if candidate is not pose else (False, None, None)
+        return (candidate, candidate_info) if ok else (pose, info)
+
+    pairs = [lowered(pose, info) for pose, info in zip(path, infos)]
+    out = [pairs[0]]
+    for a, b in zip(pairs[:-1], pairs[1:]):
+        out += fill(a, b, SETTLE_DEPTH) + [b]
+    return np.array([executed_pose(p, i) for p, i in out]), [i for _, i in out]
+
 
 
 class StepCutter:
@@ -104,7 +108,7 @@ def densify(path: np.ndarray, infos: list, cutter: StepCutter, steps=None):
     poses, kept = [path[0]], [infos[0]]
     for k in range(1, len(path)):
         for pose, info in (cutter.cut(path[k - 1], path[k]) if k in steps else None) or ():
-            poses.append(pose)
+            poses.append(executed_pose(pose, info))  # the checked pose settled onto its support (§6)
             kept.append(info)
         poses.append(path[k])
         kept.append(infos[k])
@@ -137,17 +141,6 @@ def follow_the_hand(scene: Scene, candidate, path: np.ndarray, infos: list, vali
     return trajectory, path, infos, executed
 
 
-SUPPORT_GAP = 2e-3  # m: after settling, a support farther than this touches nothing and carries no force
-
-
-def touching(contacts: ContactSet, gap: float = SUPPORT_GAP) -> ContactSet:
-    """The contacts within ``gap`` of the object: the supports that carry load in what is executed."""
-    keep = contacts.distances <= gap
-    if np.all(keep):
-        return contacts
-    return ContactSet(contacts.points[keep], contacts.normals[keep], contacts.distances[keep], contacts.geoms[keep])
-
-
 @dataclass(frozen=True)
 class ExecutedForces:
     """The hand wrench along a settled path, as it will be executed. ``infeasible`` lists the steps whose
@@ -160,6 +153,7 @@ class ExecutedForces:
     reasons: tuple  # one per infeasible step
     sliding: int  # steps with a sliding contact
     dropped_supports: int  # contacts beyond SUPPORT_GAP, over the whole path
+    hovering: tuple = ()  # (step, gap in m, environment geom id) of the infeasible steps nothing touches
 
 
 def executed_hand_forces(path: np.ndarray, infos: list, validity: ObjectMotionValidity,
@@ -170,7 +164,7 @@ def executed_hand_forces(path: np.ndarray, infos: list, validity: ObjectMotionVa
     step that needs only the static QP on the pose's own contacts keeps the force its check found."""
     forces = np.zeros((len(path), 3))
     torques = np.zeros((len(path), 3))
-    infeasible, reasons = [], []
+    infeasible, reasons, hovering = [], [], []
     sliding = dropped = 0
     for i, (pose, info) in enumerate(zip(path, infos)):
         contacts = touching(info.contacts, gap)
@@ -179,8 +173,8 @@ def executed_hand_forces(path: np.ndarray, infos: list, validity: ObjectMotionVa
         if i + 1 < len(path):
             result, reason, slides = validity.force.step(pose, path[i + 1], contacts, info.tcp)
             sliding += bool(slides)
-        if result is None and contacts is info.contacts:
-            # The pose's own static QP, solved when it was checked (same pose, contacts and TCP): reused.
+        if result is None and (contacts is info.contacts or (info.settled is not None and gap == SUPPORT_GAP)):
+            # The pose's own static QP on its touching supports, solved when it was checked: reused.
             forces[i], torques[i] = info.hand_force, info.hand_torque
             continue
         if result is None:
@@ -189,7 +183,37 @@ def executed_hand_forces(path: np.ndarray, infos: list, validity: ObjectMotionVa
             infeasible.append(i)
             reasons.append(reason)
             forces[i], torques[i] = info.hand_force, info.hand_torque
+            if len(contacts) == 0 and len(info.contacts):
+                k = int(np.argmin(info.contacts.distances))
+                hovering.append((i, float(info.contacts.distances[k]), int(info.contacts.geoms[k])))
         else:
             forces[i], torques[i] = result.hand_force, result.hand_torque
-    return ExecutedForces(forces, torques, tuple(infeasible), tuple(reasons), sliding, dropped)
+    return ExecutedForces(forces, torques, tuple(infeasible), tuple(reasons), sliding, dropped, tuple(hovering))
+
+
+def _ranges(steps) -> str:
+    """``[3, 4, 5, 9]`` as ``"3-5, 9"``."""
+    runs = []
+    for step in steps:
+        if runs and step == runs[-1][1] + 1:
+            runs[-1][1] = step
+        else:
+            runs.append([step, step])
+    return ", ".join(f"{a}" if a == b else f"{a}-{b}" for a, b in runs)
+
+
+def executed_failure(scene: Scene, executed: ExecutedForces, steps: int) -> str:
+    """The one-line reason a settled path fails its executed forces: where nothing touches, how far above
+    which support the path runs and what to change; otherwise the first step's QP."""
+    count = f"{len(executed.infeasible)} of {steps} settled steps have no force balance with kinetic friction"
+    if executed.hovering:
+        import mujoco
+
+        where = [step for step, _, _ in executed.hovering]
+        _, gap, geom = max(executed.hovering, key=lambda h: h[1])
+        name = mujoco.mj_id2name(scene.model, mujoco.mjtObj.mjOBJ_GEOM, geom) or f"geom {geom}"
+        return (f"{count}: nothing touches on steps {_ranges(where)}: the path runs {gap * 1000:.0f} mm above {name} "
+                f"(a support carries load within {SUPPORT_GAP * 1000:g} mm) and the hand cannot hold the object alone; "
+                f"try a thinner crust (--thickness 0.005), which keeps the path within 5 mm of its supports")
+    return f"{count} and the touching supports (first, step {executed.infeasible[0]}: {executed.reasons[0]})"
 

@@ -54,7 +54,7 @@ from mjcplan.grasping.grasps import GraspCandidate, GraspFilteringTimeout
 from mjcplan.grasping.ranking import LazyCandidates
 from mjcplan.outcomes import PlanStage, RejectionKind, RRTStatus
 from mjcplan.planning.constraints import DYNAMIC, ObjectMotionValidity
-from mjcplan.planning.executed import executed_hand_forces, follow_the_hand, settle_path
+from mjcplan.planning.executed import executed_failure, executed_hand_forces, follow_the_hand, settle_path
 from mjcplan.planning.ompl_problem import OWN_PLANNER
 from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
 from mjcplan.planning.request import GRIP_MARGIN, MARGIN_TIME, PlanningRequest
@@ -111,7 +111,8 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, request: Plannin
     checker (whose kinetic edge checks the executed forces reuse)."""
     grasp_pose = candidate.grasp.tcp_in_object
     validity = ObjectMotionValidity(scene, grasp_pose, request.thickness, grasp_width=candidate.grasp.width,
-                                    grasp_depth=candidate.grasp.depth, grip_margin=request.grip_margin)
+                                    grasp_depth=candidate.grasp.depth, settle=request.friction == "kinetic",
+                                    grip_margin=request.grip_margin)
     chooser, default_settings = SAMPLERS[request.sampler](scene, request.thickness, grasp_pose)
     settings = on_object(request.settings or default_settings, scene)  # measured on the object, docs/design.md §7
     motion = validity.motion if request.friction == "kinetic" else None
@@ -206,8 +207,7 @@ def _attempt(scene: Scene, candidate: GraspCandidate, number: int, request: Plan
         logger.warning("%s: %d of %d steps keep the static hand force: no kinetic balance (first, step %d: %s)",
                        scene.name, len(executed.infeasible), len(path), executed.infeasible[0], executed.reasons[0])
     elif executed.infeasible:
-        reason = (f"{len(executed.infeasible)} of {len(path)} settled steps have no force balance with kinetic friction "
-                  f"and the touching supports (first, step {executed.infeasible[0]}: {executed.reasons[0]})")
+        reason = executed_failure(scene, executed, len(path))
         _log_stage(number, candidate, "object motion", loop.t0, limits, f"failed: {reason}")
         loop.attempts.append(replace(attempt, stage=PlanStage.EXECUTED_FORCES, kind=RejectionKind.KINETIC, reason=reason))
         return _Next.GRASP
