@@ -60,6 +60,7 @@ def cmd_scenes(args) -> int:
 def cmd_check(args) -> int:
     from mjcplan.files.render import render_check
     from mjcplan.planning.check import DEFAULT_THICKNESS, check_scene, format_check
+    from mjcplan.planning.constraints import DYNAMIC
     from mjcplan.planning.request import check_thickness_mode
     from mjcplan.scene import load_scene
 
@@ -72,7 +73,8 @@ def cmd_check(args) -> int:
     if out is not None:
         writable_dir(parent_folder(out))
     with OutputLock([out] if out is not None else []):
-        result = check_scene(scene, thickness)
+        # the probe asks the planner's questions with its crust: the one given, else the planner's default
+        result = check_scene(scene, thickness, probe_thickness=DYNAMIC if args.thickness is None else thickness)
         if out is not None:
             from mjcplan.files.render import save_png
 
@@ -82,7 +84,7 @@ def cmd_check(args) -> int:
     else:
         if out is not None:
             print(f"picture written to {out}")
-        print(format_check(result))  # its last line is the verdict, OK or FAIL
+        print(format_check(result))  # its last line is the verdict, OK, WARN (exit 0: may plan) or FAIL
     return 0 if result.ok else 1
 
 

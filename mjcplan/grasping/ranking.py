@@ -52,8 +52,11 @@ class LazyCandidates:
     force QPs. Work done is kept, so a second plan of the scene repeats none. Past ``deadline``,
     :class:`GraspFilteringTimeout`; a later call may pass a later deadline and go on."""
 
-    def __init__(self, scene: Scene, grasps: list | None = None, deadline: float | None = None):
+    def __init__(self, scene: Scene, grasps: list | None = None, deadline: float | None = None, known: dict | None = None):
+        """``known``: (grasp index, "start" | "goal") -> the :class:`PoseCheck` of :func:`ik_check` there, when
+        already computed (:func:`mjcplan.planning.check.check_scene`'s): used instead of solving it again."""
         self.scene = scene
+        self.known = known or {}
         self.grasp_set = None
         self.arm = ArmModel(scene)
         if grasps is None:
@@ -175,7 +178,8 @@ class LazyCandidates:
         candidate is scored. Returns the new bound, or None (rejected, or scored)."""
         scene = self.scene
         if step != "score":
-            check = ik_check(scene, grasp, scene.start_pose if step == "start" else scene.goal_pose, self.arm)
+            check = self.known.get((grasp.index, step)) or ik_check(scene, grasp, scene.start_pose if step == "start"
+                                                                   else scene.goal_pose, self.arm)
             if check.status != FEASIBLE:
                 self.rejected.append((grasp, step, check))
                 self._final.pop(grasp.index, None)

@@ -17,6 +17,10 @@
 
 The task can be attempted (:attr:`SceneCheck.ok`) when the start and the goal are both in contact, neither
 penetrates, and some grasp is feasible at both; otherwise :attr:`SceneCheck.reason` says why, in one line.
+Then (``probe=True``, the default) :func:`mjcplan.planning.probe.probe_scene` asks the planner's own questions
+at the ends (a necessary condition: when no grasp passes them the check fails) and along the direct motion
+(a heuristic: :attr:`SceneCheck.verdict` ``warn`` when it fails for the best grasps, with one line each of
+what looks infeasible and what to change in ``probe.findings``).
 :func:`mjcplan.files.render.render_check` draws the start and the goal with the grasps coloured by their outcome (the paper's
 Fig. 5b: green feasible, red collided, yellow unreachable, grey too wide).
 """
@@ -24,7 +28,7 @@ Fig. 5b: green feasible, red collided, yellow unreachable, grey too wide).
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -34,6 +38,8 @@ from mjcplan.errors import ParameterError, check_number
 from mjcplan.grasping.annotation import annotate_grasps
 from mjcplan.grasping.feasibility import WIDTH_CLEARANCE, check_grasp
 from mjcplan.grasping.grasps import FEASIBLE, GRIPPER_COLLISION, IK_FAILED, OUT_OF_REACH, ROBOT_COLLISION, TOO_WIDE
+from mjcplan.planning.probe import FAIL, OK, ProbeResult, format_probe, probe_scene
+from mjcplan.planning.request import check_thickness_mode
 from mjcplan.poses import rotation_angle
 from mjcplan.robot.kinematics import ArmModel
 from mjcplan.scene import Scene, require_scene
@@ -93,10 +99,17 @@ class SceneCheck:
     advice: tuple  # sentences: what to change
     reason: str  # "" when ok, else one line
     outcomes: tuple = ()  # (Grasp, start PoseCheck, goal PoseCheck) for every grasp, for the picture
+    probe: ProbeResult | None = None  # the feasibility probe, when asked for and the static checks pass
 
     @property
     def ok(self) -> bool:
         return not self.reason
+
+    @property
+    def verdict(self) -> str:
+        """``fail`` (not :attr:`ok`), ``warn`` (the probe's direct motion or an end's support gap looks bad)
+        or ``ok``."""
+        return FAIL if not self.ok else (self.probe.verdict if self.probe is not None else OK)
 
     def to_dict(self) -> dict:
         def pose(report: PoseReport) -> dict:
@@ -105,11 +118,12 @@ class SceneCheck:
                     "settle_motion": _finite(report.settle_motion), "settle_rotation": _finite(report.settle_rotation),
                     "feasible_grasps": report.feasible, "rejections": dict(report.rejections), "hit": dict(report.hit)}
 
-        return {"scene": self.scene, "ok": self.ok, "reason": self.reason, "grasps": self.grasps,
+        return {"scene": self.scene, "ok": self.ok, "verdict": self.verdict, "reason": self.reason, "grasps": self.grasps,
                 "too_wide_pairs": self.too_wide_pairs, "feasible_both": self.feasible_both,
                 "start": pose(self.start), "goal": pose(self.goal), "advice": list(self.advice),
                 "nearest_misses": [{"grasp": m.grasp, "where": m.where, "cause": m.cause, "geoms": list(m.geoms),
-                                    "miss": _finite(m.miss), "detail": m.detail} for m in self.nearest_misses]}
+                                    "miss": _finite(m.miss), "detail": m.detail} for m in self.nearest_misses],
+                "probe": self.probe.to_dict() if self.probe is not None else None}
 
 
 def _finite(value: float):
@@ -149,8 +163,10 @@ def _rejection_counts(checks: list) -> tuple[int, dict, dict]:
     return feasible, dict(causes.most_common()), dict(hit.most_common())
 
 
-def check_scene(scene: Scene, thickness: float = DEFAULT_THICKNESS, settle_time: float = SETTLE_TIME) -> SceneCheck:
-    """Check ``scene`` before planning: see the module docstring."""
+def check_scene(scene: Scene, thickness: float = DEFAULT_THICKNESS, settle_time: float = SETTLE_TIME,
+                probe: bool = True, probe_thickness="dynamic") -> SceneCheck:
+    """Check ``scene`` before planning: see the module docstring. ``probe``: also the feasibility probe, with
+    the planner's crust ``probe_thickness`` (its default, ``"dynamic"``, or metres)."""
     require_scene(scene, "check_scene()")
     thickness = check_thickness(thickness)
     if not check_number(settle_time, "settle_time", 0.0) <= MAX_SETTLE_TIME:
@@ -169,8 +185,12 @@ def check_scene(scene: Scene, thickness: float = DEFAULT_THICKNESS, settle_time:
     both = sum(1 for _, s, g in outcomes if s.status == FEASIBLE and g.status == FEASIBLE)
     misses = _nearest_misses(outcomes)
     advice = _advice(scene, start, goal, both, grasp_set.infeasible_width, len(outcomes), misses)
-    return SceneCheck(scene.name, len(outcomes), grasp_set.infeasible_width, both, start, goal, misses, advice,
-                      _reason(start, goal, both, len(outcomes)), outcomes)
+    result = SceneCheck(scene.name, len(outcomes), grasp_set.infeasible_width, both, start, goal, misses, advice,
+                        _reason(start, goal, both, len(outcomes)), outcomes)
+    if not probe or not result.ok:
+        return result
+    found = probe_scene(scene, result, check_thickness_mode(probe_thickness))
+    return replace(result, probe=found, reason=found.reason if found.verdict == FAIL else "")
 
 
 def _reason(start: PoseReport, goal: PoseReport, both: int, annotated: int) -> str:
@@ -306,6 +326,14 @@ def format_check(check: SceneCheck) -> str:
             by = f", missed by {m.miss * 1000:.1f} mm" if np.isfinite(m.miss) else ""
             lines.append(f"  grasp #{m.grasp} at the {m.where}: {m.cause}{by} ({m.detail})")
     lines += [f"advice: {sentence}" for sentence in check.advice]
-    lines.append(f"FAIL: {check.reason}" if not check.ok else
-                 f"OK: the task can be attempted ({check.feasible_both} grasps feasible at both ends)")
+    if check.probe is not None:
+        lines += format_probe(check.probe)
+    attempt = f"the task can be attempted ({check.feasible_both} grasps feasible at both ends)"
+    if check.verdict == FAIL:
+        lines.append(f"FAIL: {check.reason}")
+    elif check.verdict == OK:
+        passed = [p for p in check.probe.grasps if p.passed] if check.probe is not None else []
+        lines.append(f"OK: {attempt}" + (f"; the direct motion passes the probe with grasp #{passed[0].grasp}" if passed else ""))
+    else:
+        lines.append(f"WARN: {attempt}, but {check.probe.reason}")
     return "\n".join(lines)

@@ -50,14 +50,16 @@ def test_every_shipped_scene_can_be_attempted(checks, scenes, name):
 @pytest.mark.parametrize("name", SCENE_NAMES)
 def test_cli_check_exits_0_on_every_shipped_scene(checks, name, capsys, monkeypatch):
     """The command on each task, given the check computed above (the board's test below runs it whole)."""
-    def computed(scene, thickness):
-        assert scene.name == name and thickness == 0.005
+    def computed(scene, thickness, probe_thickness):
+        assert scene.name == name and thickness == 0.005 and probe_thickness == "dynamic"
         return checks[name]
 
     monkeypatch.setattr("mjcplan.planning.check.check_scene", computed)
-    assert main(["check", name, "-q"]) == 0
+    assert main(["check", name, "-q"]) == 0  # OK, or WARN when the probe's direct motion fails: exit 0 both
     out = capsys.readouterr().out
-    assert out.strip().splitlines()[-1].startswith(f"OK: the task can be attempted ({checks[name].feasible_both} grasps")
+    verdict = checks[name].verdict.upper()
+    assert verdict in ("OK", "WARN")
+    assert out.strip().splitlines()[-1].startswith(f"{verdict}: the task can be attempted ({checks[name].feasible_both} grasps")
 
 
 def test_rejection_causes_are_structured(scenes):
