@@ -109,3 +109,16 @@ def test_a_goal_outside_the_planners_crust_fails_as_the_planner_does(tmp_path):
     assert last == f"FAIL: {check.reason}" and check.to_dict()["verdict"] == FAIL
     plan = mjcplan.plan(scene, thickness=0.001, max_grasps=1, optimise_motion=False)
     assert not plan.success and plan.attempts[0].status == RRTStatus.GOAL_INVALID
+
+
+def test_the_probe_solves_no_ik_the_check_solved(crate, crate_check, monkeypatch):
+    """The candidates' ranking (the planner's order) takes check_scene's IK at start and goal: asked to
+    solve one again, this run would raise."""
+    from mjcplan.planning.probe import probe_scene
+
+    def solve_again(*args):
+        raise AssertionError("ik_check called again")
+
+    monkeypatch.setattr("mjcplan.grasping.ranking.ik_check", solve_again)
+    again = probe_scene(crate, crate_check)
+    assert [p.grasp for p in again.grasps] == [p.grasp for p in crate_check.probe.grasps]
