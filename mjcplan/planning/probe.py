@@ -108,10 +108,10 @@ def _validity(scene: Scene, grasp, thickness) -> ObjectMotionValidity:
     return ObjectMotionValidity(scene, grasp.tcp_in_object, thickness, grasp_width=grasp.width, grasp_depth=grasp.depth)
 
 
-def check_ends(scene: Scene, grasps: list, thickness=DYNAMIC) -> tuple[int, dict, dict]:
-    """(grasps valid at both ends, rejections "start: kind" -> count, the first rejection of each such key)
-    of the planner's first check of each grasp: its RRT's start and goal validity."""
-    valid, counts, examples = 0, {}, {}
+def check_ends(scene: Scene, grasps: list, thickness=DYNAMIC) -> tuple[set, dict, dict]:
+    """(the indices of the grasps valid at both ends, rejections "start: kind" -> count, the first rejection
+    of each such key) of the planner's first check of each grasp: its RRT's start and goal validity."""
+    valid, counts, examples = set(), {}, {}
     for grasp in grasps:
         validity = _validity(scene, grasp, thickness)
         bad = False
@@ -122,7 +122,8 @@ def check_ends(scene: Scene, grasps: list, thickness=DYNAMIC) -> tuple[int, dict
                 counts[key] = counts.get(key, 0) + 1
                 examples.setdefault(key, rejection)
                 bad = True
-        valid += not bad
+        if not bad:
+            valid.add(grasp.index)
     return valid, dict(sorted(counts.items(), key=lambda item: -item[1])), examples
 
 
@@ -221,15 +222,15 @@ def probe_grasp(scene: Scene, candidate, rank: int, arm, thickness=DYNAMIC, step
         return failed(EXECUTED, k, np.nan, f"settled onto the supports within {SUPPORT_GAP * 1000:.0f} mm: "
                       f"{executed.reasons[0]}", point)
     peak = max(peak, float(np.max(np.linalg.norm(executed.hand_forces, axis=1))))
-    for k, (pose, info) in enumerate(zip(poses, infos)):
+    for k, (pose, force) in enumerate(zip(poses, executed.hand_forces)):
         check = candidate.start if k == 0 else candidate.goal if k == len(poses) - 1 else check_grasp(scene, grasp, pose, arm)
         if check.status != FEASIBLE:
             return failed(IK_FAILURE, k, check.miss, f"{check.cause or check.status}: {check.detail}")
-        ratios = np.abs(arm.joint_torques(check.q, info.hand_force)) / scene.robot.torque_limits
+        ratios = np.abs(arm.joint_torques(check.q, force)) / scene.robot.torque_limits
         if np.max(ratios) > 1.0:
             joint = int(np.argmax(ratios))
             return failed(TORQUE, k, float(np.max(ratios)), f"joint{joint + 1} needs {np.max(ratios):.2f} x its torque "
-                          f"limit holding {np.linalg.norm(info.hand_force):.1f} N")
+                          f"limit holding {np.linalg.norm(force):.1f} N")
     return GraspProbe(grasp.index, rank, "", 1.0, np.nan, "", peak, travel)
 
 
@@ -240,7 +241,7 @@ def probe_scene(scene: Scene, check, thickness=DYNAMIC, grasps: int = PROBE_GRAS
     both = [g for g, s, e in check.outcomes if s.status == FEASIBLE and e.status == FEASIBLE]
     valid, counts, examples = check_ends(scene, both, thickness)
     findings = [_hover_finding(report) for report in (check.start, check.goal) if report.distance > SUPPORT_GAP]
-    if valid == 0:
+    if not valid:
         key = next(iter(counts))
         reason = (f"no grasp of {len(both)} feasible at both ends passes the planner's first check at both (" +
                   ", ".join(f"{k} {n}" for k, n in counts.items()) + f"; e.g. {examples[key].detail}): every RRT "
@@ -251,16 +252,15 @@ def probe_scene(scene: Scene, check, thickness=DYNAMIC, grasps: int = PROBE_GRAS
     candidates = LazyCandidates(scene, grasps=[outcome[0] for outcome in check.outcomes], known=known)
     candidates.log_candidates = False
     arm = candidates.arm
-    probes = []
-    for rank in range(grasps):
+    probes, rank = [], 0
+    while len(probes) < grasps and not (probes and probes[-1].passed):  # one passing grasp decides
         try:
             candidate = candidates.get(rank)
         except IndexError:
             break
-        if _ends_valid(scene, candidate.grasp, thickness):
+        if candidate.grasp.index in valid:  # the planner's RRT stops at once for the others
             probes.append(probe_grasp(scene, candidate, rank, arm, thickness, steps))
-            if probes[-1].passed:  # one passing grasp decides
-                break
+        rank += 1
     passed = [p for p in probes if p.passed]
     if not passed:
         seen = set()
@@ -271,15 +271,13 @@ def probe_scene(scene: Scene, check, thickness=DYNAMIC, grasps: int = PROBE_GRAS
     verdict = OK if passed and not findings else WARN
     if passed:
         reason = "" if verdict == OK else findings[0]
+    elif not probes:  # cannot happen: a grasp valid at both ends is a candidate
+        reason = "no candidate to probe"
     else:
         reason = (f"the direct motion fails for the {len(probes)} best grasps valid at both ends (first: grasp "
                   f"#{probes[0].grasp}, {probes[0].kind} at {probes[0].fraction:.0%}): the planner must find another")
-    return ProbeResult(verdict, valid, len(both), counts, tuple(probes), tuple(findings), reason, time.perf_counter() - t0)
-
-
-def _ends_valid(scene: Scene, grasp, thickness) -> bool:
-    validity = _validity(scene, grasp, thickness)
-    return bool(validity(scene.start_pose)[0] and validity(scene.goal_pose)[0])
+    return ProbeResult(verdict, len(valid), len(both), counts, tuple(probes), tuple(findings), reason,
+                       time.perf_counter() - t0)
 
 
 def _hover_finding(report) -> str:
