@@ -50,7 +50,8 @@ the observed joint state) and the planner's hand wrench as feed-forward, refresh
 ``reference``, ``path_index``) tells :class:`mjcplan.envs.measurements.Measurements` what an observation was meant to be.
 
 Speed: a replay steps this environment some 15000 times, so the per-step code (the ``Physics.step`` below,
-the task's hooks, the policy) is written to cost about what the former bare ``mj_step`` loop's controller did.
+the task's hooks, the policy's table lookup, the measurements' one copy) is kept to a few plain-float and
+small-array operations: the replay stays within about 2x of ``mj_step`` alone (benchmarks/components.py).
 dm_control's MuJoCo wrapper (and with it a rendering backend) is imported when an environment is made.
 """
 
@@ -76,7 +77,6 @@ from mjcplan.envs.model import (
     set_weld,
 )
 from mjcplan.errors import ParameterError
-from mjcplan.poses import quat_angle
 from mjcplan.scene import Scene, load_scene
 
 DROP_HEIGHT = 0.1  # m below the lower of the object's start and goal heights: dropped
@@ -120,7 +120,7 @@ def _physics_class():
             else:
                 mujoco.mj_step(model, data, nstep)
             warnings = self._mj_warnings
-            if warnings.any():  # all of them new: raise (or, in suppress_physics_errors, log) as dm_control does
+            if np.count_nonzero(warnings):  # all of them new: raise (or, in suppress_physics_errors, log) as dm_control does
                 self._clean = False
                 names = ", ".join(name for name, count in zip(mujoco.mjtWarning.__members__, warnings) if count)
                 message = f"Physics state is invalid. Warning(s) raised: {names}"
@@ -134,17 +134,20 @@ def _physics_class():
 class ManipulationTask(control.Task):
     """Move the scene's object to its goal pose; see the module docstring for the spec."""
 
-    def __init__(self, scene: Scene, model: mujoco.MjModel, grasp: str, initial_qpos=None, drop_terminates: bool = True):
+    def __init__(self, scene: Scene, model: mujoco.MjModel, grasp: str, initial_qpos=None, drop_terminates: bool = True,
+                 reward: bool = True):
         self.scene, self.grasp_model = scene, grasp  # "friction" | "weld", as PlanPolicy.grasp_model
         self.initial_qpos = scene.start_qpos.copy() if initial_qpos is None else np.array(initial_qpos, dtype=float)
         if self.initial_qpos.shape != (model.nq,):
             raise ParameterError(f"initial_qpos must have the scene's {model.nq} qpos entries, got shape {self.initial_qpos.shape}")
-        self.drop_terminates = drop_terminates
+        self.drop_terminates, self.rewarded = drop_terminates, reward
         if tuple(model.actuator(i).name for i in range(model.nu)) != ACTION_NAMES:
             raise ParameterError(f"the robot's actuators must be {', '.join(ACTION_NAMES)}, in that order")
         self.weld = model.equality("grasp").id if grasp == "weld" else None
         robot = scene.robot
         self.inverse_limits = 1.0 / robot.torque_limits
+        self._inverse_limits = self.inverse_limits.tolist()
+        self._omega = np.empty(3)
         self.hinge_q, self.hinge_v = robot.compliance_qpos_adr, robot.compliance_dof_adr
         self._goal_position, self._goal_quat = scene.goal_pose[:3].tolist(), scene.goal_pose[3:].copy()
         self.radius = float(np.max(np.linalg.norm(scene.object.mesh.vertices, axis=1)))
@@ -217,8 +220,13 @@ class ManipulationTask(control.Task):
     def before_step(self, action, physics):
         action = np.asarray(action, dtype=np.float64)
         self._ctrl[:] = action
-        excess = np.abs(action[1:8]) * self.inverse_limits
-        self.torque_excess = float(np.sum(excess[excess > 1.0] - 1.0)) if excess.max() > 1.0 else 0.0
+        if self.rewarded:
+            excess = 0.0  # in plain floats: seven numbers a step
+            for torque, inverse in zip(action[1:8].tolist(), self._inverse_limits):
+                over = abs(torque) * inverse
+                if over > 1.0:
+                    excess += over - 1.0
+            self.torque_excess = excess
         if self.weld is not None:
             attach = bool(action[8] < self.reset_opening)
             if attach != self.attached:
@@ -231,6 +239,9 @@ class ManipulationTask(control.Task):
 
     def after_step(self, physics):
         sensors = self._sensordata
+        if not self.rewarded:  # nothing to keep track of but a drop that ends the episode
+            self.dropped = self.drop_terminates and bool(sensors[self._object_pos + 2] < self.drop_z)
+            return
         error = self._goal_error()
         self.progress = (self.error - error) / self.error_start
         self.error = error
@@ -240,7 +251,7 @@ class ManipulationTask(control.Task):
             if self.grip_reference is None:  # the hand just took hold: slip counts from here
                 self.grip_reference, self.slip_max = (pos, quat.copy()), 0.0
             ref_pos, ref_quat = self.grip_reference
-            offset = math.dist(pos, ref_pos) + SLIP_ROTATION_LENGTH * quat_angle(ref_quat, quat)
+            offset = math.dist(pos, ref_pos) + SLIP_ROTATION_LENGTH * self._angle(ref_quat, quat)
             self.slip = (offset - self.slip_max) / SLIP_SCALE if offset > self.slip_max else 0.0
             self.slip_max = max(self.slip_max, offset)
         else:
@@ -250,8 +261,14 @@ class ManipulationTask(control.Task):
     def _goal_error(self) -> float:
         sensors, at = self._sensordata, self._object_pos
         error = (math.dist(sensors[at : at + 3].tolist(), self._goal_position)
-                 + self.radius * quat_angle(self._goal_quat, sensors[at + 3 : at + 7]))
+                 + self.radius * self._angle(self._goal_quat, sensors[at + 3 : at + 7]))
         return max(error, 1e-6)
+
+    def _angle(self, quat_a: np.ndarray, quat_b: np.ndarray) -> float:
+        """:func:`mjcplan.poses.quat_angle` (MuJoCo's ``mju_subQuat``, the same numbers) into a kept buffer."""
+        mujoco.mju_subQuat(self._omega, quat_b, quat_a)
+        x, y, z = self._omega.tolist()
+        return math.hypot(x, y, z)
 
     def get_observation(self, physics):
         values = self._sensordata.copy()
@@ -263,6 +280,8 @@ class ManipulationTask(control.Task):
         return obs
 
     def get_reward(self, physics):
+        if not self.rewarded:
+            return 0.0
         return self.progress - TORQUE_PENALTY * self.torque_excess * self.timestep - self.slip
 
     def get_termination(self, physics):
@@ -277,13 +296,14 @@ class ManipulationTask(control.Task):
 
 def load(scene, remove=(), grasp: str = "friction", time_limit: float | None = None, *, torque_limits: str = "enforced",
          grip_force: float | None = None, initial_qpos=None, drop_terminates: bool = True,
-         perturbation=None) -> control.Environment:
+         perturbation=None, reward: bool = True) -> control.Environment:
     """The task of ``scene`` (a :class:`Scene` or a scene file) as a ``dm_control.rl.control.Environment``.
 
     ``remove``, ``grasp``, ``torque_limits``, ``grip_force``: as :func:`build_physics_model`. ``time_limit`` in s
     (``None``: none). ``initial_qpos``: where episodes start (the scene's qpos layout; default its ``start``
     keyframe; ``PlanPolicy.initial_qpos`` is where a plan's replay starts). ``drop_terminates``: whether a
-    dropped object ends the episode. ``perturbation``: model error applied to the model
+    dropped object ends the episode. ``reward=False``: every reward 0.0, none computed (a run that only
+    measures, as :func:`mjcplan.replay`). ``perturbation``: model error applied to the model
     (:class:`~mjcplan.envs.uncertainty.Perturbation`). Actions, observations, reward, termination: the module docstring."""
     from dm_control.mujoco import wrapper
 
@@ -294,5 +314,5 @@ def load(scene, remove=(), grasp: str = "friction", time_limit: float | None = N
     check_grip_force(grip_force)
     model = build_physics_model(scene, tuple(remove), torque_limits, grasp, grip_force, perturbation)
     physics = _physics_class().from_model(wrapper.MjModel(model))
-    task = ManipulationTask(scene, model, grasp, initial_qpos, drop_terminates)
+    task = ManipulationTask(scene, model, grasp, initial_qpos, drop_terminates, reward)
     return control.Environment(physics, task, time_limit=float("inf") if time_limit is None else float(time_limit))
