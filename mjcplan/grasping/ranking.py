@@ -52,9 +52,13 @@ class LazyCandidates:
     force QPs. Work done is kept, so a second plan of the scene repeats none. Past ``deadline``,
     :class:`GraspFilteringTimeout`; a later call may pass a later deadline and go on."""
 
-    def __init__(self, scene: Scene, grasps: list | None = None, deadline: float | None = None, grip_margin: float = 1.0):
+    def __init__(self, scene: Scene, grasps: list | None = None, deadline: float | None = None, grip_margin: float = 1.0,
+                 known: dict | None = None):
+        """``known``: (grasp index, "start" | "goal") -> the :class:`PoseCheck` of :func:`ik_check` there, when
+        already computed (:func:`mjcplan.planning.check.check_scene`'s): used instead of solving it again."""
         self.scene = scene
         self.grip_margin = grip_margin  # the forces with the grip at this share of its force (docs/design.md §12)
+        self.known = known or {}
         self.grasp_set = None
         self.arm = ArmModel(scene)
         if grasps is None:
@@ -176,7 +180,8 @@ class LazyCandidates:
         candidate is scored. Returns the new bound, or None (rejected, or scored)."""
         scene = self.scene
         if step != "score":
-            check = ik_check(scene, grasp, scene.start_pose if step == "start" else scene.goal_pose, self.arm)
+            check = self.known.get((grasp.index, step)) or ik_check(scene, grasp, scene.start_pose if step == "start"
+                                                                   else scene.goal_pose, self.arm)
             if check.status != FEASIBLE:
                 self.rejected.append((grasp, step, check))
                 self._final.pop(grasp.index, None)

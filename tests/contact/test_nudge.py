@@ -33,4 +33,5 @@ def test_check_warns_of_a_neutral_goal_and_still_lets_the_task_be_attempted():
     assert check.ok and len(check.warnings) == 1 and "neutral rest" in check.warnings[0]
     assert check.to_dict()["warnings"] == list(check.warnings)
     lines = format_check(check).splitlines()
-    assert lines[-2] == f"warning: {check.warnings[0]}" and lines[-1].startswith("OK:")
+    assert f"warning: {check.warnings[0]}" in lines and check.verdict == "warn"
+    assert lines[-1].startswith("WARN: the task can be attempted") and "neutral rest" in lines[-1]
