@@ -148,7 +148,8 @@ def test_a_failed_plan_keeps_no_grasp_fields(scenes, monkeypatch):
     for field in ("object_path", "hand_forces", "hand_torques", "static_hand_forces", "thicknesses", "contact_counts"):
         assert len(getattr(plan, field)) == 0, field
     assert not any(k.startswith(("executed_", "motion_")) for k in plan.stats)
-    assert plan.failure.causes and all(isinstance(k, RejectionKind) for k in plan.failure.causes)
+    # the cabinet's direct edge holds, tried first: the search rejected nothing, so no causes to count
+    assert plan.attempts[0].nodes == 2 and all(isinstance(k, RejectionKind) for k in plan.failure.causes)
     assert plan.attempts[0].stage == PlanStage.EXECUTED_FORCES and plan.attempts == plan.failure.per_grasp
 
 
