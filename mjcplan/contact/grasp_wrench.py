@@ -49,7 +49,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mjcplan.contact.pad_patch import pad_patches
 from mjcplan.errors import ParameterError, check_int, check_number
+from mjcplan.poses import as_pose
 from mjcplan.scene import Scene, require_scene
 
 DEFAULT_FACETS = 8
@@ -80,6 +82,7 @@ class GraspWrenchModel:
     pad_centre: tuple = (0.0, 0.0)  # m, along the TCP's x and z
     depth: float | None = None  # m
     facets: int = DEFAULT_FACETS
+    patch: tuple | None = None  # ((4 (x, z)) left pad, (4 (x, z)) right pad): where each touches; None: the whole face
 
     def __post_init__(self):
         if not (self.grip_force > 0 and np.isfinite(self.grip_force)):
@@ -100,13 +103,22 @@ class GraspWrenchModel:
                                  f"{self.pad_centre[1] - self.pad_half_size[1]:.4f} m")
 
     @staticmethod
-    def from_scene(scene: Scene, width: float, depth: float | None = None, facets: int = DEFAULT_FACETS) -> "GraspWrenchModel":
-        """The scene's gripper (grip force, pad size and friction from the robot MJCF) at ``width``."""
+    def from_scene(scene: Scene, width: float, depth: float | None = None, facets: int = DEFAULT_FACETS,
+                   grasp_in_object=None) -> "GraspWrenchModel":
+        """The scene's gripper (grip force, pad size and friction from the robot MJCF) at ``width``; with
+        ``grasp_in_object`` (the TCP pose in the object frame) the pads touch only where the object's surface
+        lies on them (:func:`~mjcplan.contact.pad_patch.pad_patches`), else over their whole faces."""
         robot = require_scene(scene, "GraspWrenchModel.from_scene()").robot
         width = check_number(width, "grasp width", 0.0, what="a finite number >= 0 m")
         depth = None if depth is None else check_number(depth, "grasp depth", 0.0, what="a finite number >= 0 m")
-        return _grasp_model(float(robot.gripper_grip_force), float(robot.pad_friction), tuple(robot.pad_half_size),
-                            width, tuple(robot.pad_centre), depth, check_int(facets, "facets", 3))
+        numbers = (float(robot.gripper_grip_force), float(robot.pad_friction), tuple(robot.pad_half_size), width,
+                   tuple(robot.pad_centre), depth, check_int(facets, "facets", 3))
+        if grasp_in_object is None:
+            return _grasp_model(*numbers)
+        full = _grasp_model(*numbers)
+        x_range = (full.pad_centre[0] - full.pad_half_size[0], full.pad_centre[0] + full.pad_half_size[0])
+        patch = pad_patches(scene, as_pose(grasp_in_object, name="grasp_in_object"), width, x_range, full.pad_z_range)
+        return full if patch is None else _grasp_model(*numbers, patch)
 
     def at_margin(self, grip_margin: float) -> "GraspWrenchModel":
         """The same pads at ``grip_margin`` (0, 1] of the grip force: the planner's safety factor
@@ -124,11 +136,14 @@ class GraspWrenchModel:
 
     @functools.cached_property
     def corners(self) -> np.ndarray:
-        """(8, 3) contact points in the TCP frame: left pad's 4 corners, then the right pad's."""
+        """(8, 3) contact points in the TCP frame: left pad's 4 corners, then the right pad's (of its
+        :attr:`patch` where given)."""
+        half = 0.5 * self.width
+        if self.patch is not None:
+            return np.array([(x, y, z) for y, pad in zip((half, -half), self.patch) for x, z in pad])
         x0, a = self.pad_centre[0], self.pad_half_size[0]
         low, high = self.pad_z_range
         rectangle = [(x0 + a, high), (x0 - a, high), (x0 - a, low), (x0 + a, low)]
-        half = 0.5 * self.width
         return np.array([(x, y, z) for y in (half, -half) for x, z in rectangle])
 
     @functools.cached_property
@@ -184,9 +199,9 @@ class GraspWrenchModel:
 
 
 @functools.lru_cache(maxsize=1024)
-def _grasp_model(grip, friction, half_size, width, centre, depth, facets) -> GraspWrenchModel:
+def _grasp_model(grip, friction, half_size, width, centre, depth, facets, patch=None) -> GraspWrenchModel:
     """One model per set of numbers: its matrices are computed once and reused by every check."""
-    return GraspWrenchModel(grip, friction, half_size, width, centre, depth, facets)
+    return GraspWrenchModel(grip, friction, half_size, width, centre, depth, facets, patch)
 
 
 @functools.lru_cache(maxsize=256)

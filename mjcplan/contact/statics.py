@@ -382,7 +382,7 @@ def min_hand_force(
             raise ParameterError("grasp_in_object needs grasp_width, the width of material between the pads (m)")
         tcp = compose(pose, as_pose(grasp_in_object, name="grasp_in_object"))
         hand_point, tcp_rotation = tcp[:3], rotation(tcp).as_matrix()
-        grasp = GraspWrenchModel.from_scene(scene, grasp_width, grasp_depth, facets).at_margin(grip_margin)
+        grasp = GraspWrenchModel.from_scene(scene, grasp_width, grasp_depth, facets, grasp_in_object).at_margin(grip_margin)
     elif hand_point is None:
         raise ParameterError("min_hand_force needs hand_point (world) or grasp_in_object with grasp_width")
     return solve_hand_force(

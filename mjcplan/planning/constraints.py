@@ -138,7 +138,8 @@ class ForceConstraint:
             if grasp_in_object is None:
                 raise ParameterError("a grasp width needs grasp_in_object, the TCP pose in the object frame")
             self.grasp_quat = np.asarray(grasp_in_object[3:7], dtype=float)
-            self.grasp = GraspWrenchModel.from_scene(scene, grasp_width, grasp_depth).at_margin(grip_margin)
+            self.grasp = GraspWrenchModel.from_scene(scene, grasp_width, grasp_depth, grasp_in_object=grasp_in_object)
+            self.grasp = self.grasp.at_margin(grip_margin)
 
     def check(self, pose: np.ndarray, contacts: ContactSet, tcp: np.ndarray, sliding_directions=None,
               mu: float | None = None):

@@ -1,0 +1,95 @@
+"""Where the pads touch the object (mjcplan.contact.pad_patch): a pad on a cylinder touches along a line, so
+its tilt limit about the cylinder's axis is the shear couple μ F w alone; on a box face the whole pad, the
+model unchanged; a pad tilted to a face or a cylinder seats on it."""
+
+import numpy as np
+import pytest
+from conftest import SCENES
+from scipy.spatial.transform import Rotation
+
+import mjcplan
+from mjcplan.contact.contacts import ContactSet
+from mjcplan.contact.grasp_wrench import GraspWrenchModel
+from mjcplan.contact.pad_patch import patch_of, surface_gaps
+from mjcplan.contact.statics import GRASP_LIMIT, solve_hand_force
+from mjcplan.scene import GRAVITY
+
+# world <- TCP with the TCP's x along the world's y, the pivot's hinge (as tests/contact/test_grasp_wrench.py).
+TILT_X = np.column_stack([[0, 1, 0], [0, 0, 1], [1, 0, 0]]).astype(float)
+
+
+@pytest.fixture(scope="module")
+def pipe():
+    return mjcplan.load_scene(SCENES / "pipe_roll.xml")  # a cylinder of radius 30 mm along the object's x
+
+
+def _pose(matrix, position=(0.0, 0.0, 0.0)):
+    w, x, y, z = np.roll(Rotation.from_matrix(matrix).as_quat(), 1)
+    return np.array([*position, w, x, y, z])
+
+
+# TCP in the object frame: x along the pipe's axis, closing across it (y), approach from above (z down).
+ACROSS = np.column_stack([[1, 0, 0], [0, 1, 0], [0, 0, 1]]).astype(float) @ np.diag([1.0, -1.0, -1.0])
+
+
+def _pivot_tilt(torque, grasp):
+    """The hand must twist by ``torque`` about its x (see tests/contact/test_grasp_wrench.py's _pivot)."""
+    mass = 2 * torque / GRAVITY
+    contacts = ContactSet.from_points([[0, -0.2, 0], [0, 0.2, 0]], [[0, 0, 1], [0, 0, 1]])
+    return solve_hand_force(mass, np.array([0.5, 0, 0]), contacts, np.zeros(3), 1e6, mu=0.0, grasp=grasp,
+                            tcp_rotation=TILT_X)
+
+
+def test_pad_on_a_cylinder_touches_along_a_line(pipe):
+    grasp = GraspWrenchModel.from_scene(pipe, 0.06, 0.03, grasp_in_object=_pose(ACROSS))
+    a = grasp.pad_half_size[0]
+    for pad in grasp.patch:  # the line z = 0 across the whole pad, its ends each twice
+        np.testing.assert_allclose(np.array(pad), [[a, 0], [a, 0], [-a, 0], [-a, 0]], atol=2e-4)
+    capacity = grasp.pad_friction * grasp.grip_force * grasp.width  # μ F w: the shear couple alone
+    held = _pivot_tilt(0.99 * capacity, grasp)
+    assert held.feasible and held.hand_torque[1] == pytest.approx(-0.99 * capacity, rel=1e-6)
+    dropped = _pivot_tilt(1.01 * capacity, grasp)
+    assert not dropped.feasible and dropped.reason == GRASP_LIMIT
+    whole = GraspWrenchModel.from_scene(pipe, 0.06, 0.03)  # as the model had it: 2bF more, 1.65 times
+    assert _pivot_tilt(1.5 * capacity, whole).feasible
+
+
+def test_pad_tilted_to_a_cylinder_seats_along_its_axis(pipe):
+    """The pad turned 0.01 rad about its z (the pipe's axis 0.15 mm off the pad's plane over the pad): the
+    grip turns the pipe to lie on it, still the line; the pipe turned 30 deg in the pad's plane: a line at 30 deg."""
+    tilted = Rotation.from_rotvec([0, 0, 0.01]).as_matrix() @ ACROSS
+    grasp = GraspWrenchModel.from_scene(pipe, 0.06, 0.03, grasp_in_object=_pose(tilted))
+    ends = np.array(grasp.patch[0])[[0, 2]]
+    assert np.ptp(ends[:, 1]) < 2e-4 and np.ptp(ends[:, 0]) > 0.029
+    turned = ACROSS @ Rotation.from_rotvec([0, np.radians(30), 0]).as_matrix()
+    line = np.diff(np.array(GraspWrenchModel.from_scene(pipe, 0.06, 0.03, grasp_in_object=_pose(turned)).patch[0])[[0, 2]], axis=0)[0]
+    assert abs(abs(np.degrees(np.arctan2(line[1], line[0]))) - 150) < 3 or abs(abs(np.degrees(np.arctan2(line[1], line[0]))) - 30) < 3
+
+
+def test_pad_on_a_box_face_is_the_whole_pad(scenes):
+    """tatami_flip's mat (30 mm thick), pinched across its thickness 15 mm in from its end, and again tilted
+    1e-3 rad (the face seats): the model is the one without the pose, the very object (flat faces plan
+    exactly as before)."""
+    scene = scenes["tatami_flip"]
+    end = scene.object.mesh.bounds[1][0]
+    pinch = np.column_stack([[0, -1, 0], [0, 0, 1], [-1, 0, 0]]).astype(float)
+    for matrix in (pinch, Rotation.from_rotvec([0, 1e-3, 0]).as_matrix() @ pinch):
+        grasp = GraspWrenchModel.from_scene(scene, 0.03, 0.015, grasp_in_object=_pose(matrix, (end - 0.015, 0, 0)))
+        assert grasp.patch is None and grasp is GraspWrenchModel.from_scene(scene, 0.03, 0.015)
+
+
+def test_patch_of_a_broken_surface_is_the_touching_rectangle():
+    """A step under the pad (half of it 1 mm deeper, the material's edge): the rectangle over the near half."""
+    xs, zs = np.linspace(-0.0145, 0.0145, 30), np.linspace(-0.009, 0.009, 19)
+    cells = np.array([(x, z) for x in xs for z in zs])
+    gaps = np.where(cells[:, 0] < 0, 0.0, 1e-3)
+    patch = np.array(patch_of(cells, gaps, (-0.015, 0.015), (-0.0095, 0.0095), (0.001, 0.001)))
+    np.testing.assert_allclose([patch[:, 0].min(), patch[:, 0].max()], [-0.015, 0.0], atol=1e-9)
+    np.testing.assert_allclose([patch[:, 1].min(), patch[:, 1].max()], [-0.0095, 0.0095])
+
+
+def test_surface_gaps_on_the_cylinder(pipe):
+    points = np.array([[0.0, 0.05, 0.0], [0.0, 0.05, 0.01], [0.7, 0.05, 0.0]])
+    gaps = surface_gaps(pipe, points, np.array([0.0, -1.0, 0.0]))
+    np.testing.assert_allclose(gaps[:2], [0.02, 0.05 - np.sqrt(0.03**2 - 0.01**2)], atol=1e-12)
+    assert gaps[2] == np.inf  # past the pipe's end
