@@ -101,11 +101,25 @@ def surface_gaps(scene: Scene, points: np.ndarray, direction: np.ndarray) -> np.
         mat = np.zeros(9)
         mujoco.mju_quat2Mat(mat, model.geom_quat[gid])
         pos, size, gtype = model.geom_pos[gid].astype(float), model.geom_size[gid].astype(float), int(model.geom_type[gid])
+        if gtype == mujoco.mjtGeom.mjGEOM_BOX:
+            np.minimum(out, _box_rays(pos, mat.reshape(3, 3), size, points, direction), out=out)
+            continue
         for i, point in enumerate(points):
             dist = mujoco.mju_rayGeom(pos, mat, size, point, direction, gtype)
             if dist >= 0:
                 out[i] = min(out[i], dist)
     return out
+
+
+def _box_rays(pos, mat, size, points, direction) -> np.ndarray:
+    """:func:`mujoco.mju_rayGeom` for a box, for many parallel rays at once (the slab test in the box's frame)."""
+    local, step = (points - pos) @ mat, direction @ mat
+    with np.errstate(divide="ignore", invalid="ignore"):
+        low, high = (-size - local) / step, (size - local) / step
+    near = np.fmax.reduce(np.fmin(low, high), axis=1)
+    far = np.fmin.reduce(np.fmax(low, high), axis=1)
+    dist = np.where(near >= 0, near, far)
+    return np.where((far >= near) & (dist >= 0), dist, np.inf)
 
 
 def patch_of(cells: np.ndarray, gaps: np.ndarray, x_range, z_range, steps) -> tuple | None:

@@ -2,6 +2,7 @@
 its tilt limit about the cylinder's axis is the shear couple μ F w alone; on a box face the whole pad, the
 model unchanged; a pad tilted to a face or a cylinder seats on it."""
 
+import mujoco
 import numpy as np
 import pytest
 from conftest import SCENES
@@ -10,7 +11,7 @@ from scipy.spatial.transform import Rotation
 import mjcplan
 from mjcplan.contact.contacts import ContactSet
 from mjcplan.contact.grasp_wrench import GraspWrenchModel
-from mjcplan.contact.pad_patch import patch_of, surface_gaps
+from mjcplan.contact.pad_patch import _box_rays, patch_of, surface_gaps
 from mjcplan.contact.statics import GRASP_LIMIT, solve_hand_force
 from mjcplan.scene import GRAVITY
 
@@ -93,3 +94,15 @@ def test_surface_gaps_on_the_cylinder(pipe):
     gaps = surface_gaps(pipe, points, np.array([0.0, -1.0, 0.0]))
     np.testing.assert_allclose(gaps[:2], [0.02, 0.05 - np.sqrt(0.03**2 - 0.01**2)], atol=1e-12)
     assert gaps[2] == np.inf  # past the pipe's end
+
+
+
+def test_box_rays_are_mujocos():
+    """The vectorised slab test gives MuJoCo's distances (hits from outside and from inside, and misses)."""
+    rng = np.random.default_rng(0)
+    mat, size, pos = Rotation.random(random_state=1).as_matrix(), np.array([0.1, 0.05, 0.02]), np.array([0.01, -0.02, 0.03])
+    points, direction = rng.uniform(-0.2, 0.2, (400, 3)), Rotation.random(random_state=2).apply([1.0, 0, 0])
+    ours = _box_rays(pos, mat, size, points, direction)
+    theirs = np.array([mujoco.mju_rayGeom(pos, mat.ravel(), size, p, direction, mujoco.mjtGeom.mjGEOM_BOX) for p in points])
+    assert np.isfinite(ours).sum() > 20
+    np.testing.assert_allclose(ours, np.where(theirs >= 0, theirs, np.inf), rtol=1e-9, atol=1e-12)
