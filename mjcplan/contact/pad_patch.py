@@ -20,8 +20,9 @@ A pad's patch is then, as 4 points (x, z) in its face:
   plane within the tolerance), parallel to the pad or slightly tilted (the grip seats a face on the pad; the
   annotation's closing axes are a face's normal to about 1e-4 rad, a few µm over a pad): ``None``. A face
   that ends under the pad (an overhang past an edge other than the depth's) is credited whole, as before;
-- a line: its two ends, each twice, where the line through the touching cells' centroid along their long
-  axis leaves the face (or ends half a cell past the last touching cell, if sooner);
+- a point (the touching cells within two cells of each other): their centroid, four times;
+- a line: its two ends, each twice, where the line along the touching cells' long axis, through the
+  valley of the gaps across it (a quadratic fit, not the grid's row), leaves the face (or ends half a cell past the last touching cell, if sooner);
 - otherwise (a curved or broken surface) the touching cells' bounding rectangle (its sides on the cells' outer edges).
 
 :func:`pad_patches` returns ``None`` when both pads touch over their whole faces, so flat faces give
@@ -134,13 +135,13 @@ def patch_of(cells: np.ndarray, gaps: np.ndarray, x_range, z_range, steps) -> tu
     touching[finite] = _seated(cells[finite], gaps[finite]) <= TOUCH_TOLERANCE
     points = cells[touching]
     centre = points.mean(axis=0)
-    if len(points) > 1:
-        _, vectors = np.linalg.eigh(np.cov((points - centre).T))
-        major, minor = vectors[:, 1], vectors[:, 0]
-    else:
-        major, minor = np.array([1.0, 0.0]), np.array([0.0, 1.0])
     cell = max(steps)
+    if np.ptp(points, axis=0).max() <= 2 * cell:  # a point (a sphere, a corner): 4 contacts at it
+        return (tuple(map(float, centre)),) * 4
+    _, vectors = np.linalg.eigh(np.cov((points - centre).T))
+    major, minor = vectors[:, 1], vectors[:, 0]
     if np.abs((points - centre) @ minor).max() <= cell:
+        centre = centre + minor * _line_offset(cells[finite] - centre, gaps[finite], major, minor, cell)
         return _line(points, centre, major, x_range, z_range, cell)
     low, high = points.min(axis=0) - 0.5 * np.asarray(steps), points.max(axis=0) + 0.5 * np.asarray(steps)
     x0, z0 = max(low[0], float(x_range[0])), max(low[1], float(z_range[0]))
@@ -168,6 +169,18 @@ def _seated(cells: np.ndarray, gaps: np.ndarray) -> np.ndarray:
     normals, offsets = hull.equations[:, :3], hull.equations[:, 3]
     best = int(np.argmin(normals[:, 2]))  # outward normals: the lowest facet's points along −gap
     return (points @ normals[best] + offsets[best]) / normals[best, 2]
+
+
+def _line_offset(cells, gaps, major, minor, cell) -> float:
+    """Where across the line (along ``minor``, from the touching cells' centroid) the surface is nearest the
+    pad: the minimum of the gaps' least-squares fit a + b v + c u + d u² over the cells within 3 cells of it
+    (v along it, u across), within a cell; 0 if the fit is not a valley. The grid alone puts the line on
+    a row of cells, up to half a cell off."""
+    u, v = cells @ minor, cells @ major
+    near = np.abs(u) <= 3 * cell
+    design = np.column_stack([np.ones(near.sum()), v[near], u[near], u[near] ** 2])
+    (_, _, c, d), *_ = np.linalg.lstsq(design, gaps[near], rcond=None)
+    return float(np.clip(-c / (2 * d), -cell, cell)) if d > 0 else 0.0
 
 
 def _line(points, centre, major, x_range, z_range, cell) -> tuple:

@@ -55,6 +55,14 @@ def test_pad_on_a_cylinder_touches_along_a_line(pipe):
     assert _pivot_tilt(1.5 * capacity, whole).feasible
 
 
+@pytest.mark.parametrize("offset", [0.0, 3e-4, 5e-4, -7e-4])
+def test_the_line_lies_where_the_cylinder_touches(pipe, offset):
+    """The TCP moved ``offset`` along the object's z: the line at TCP z = +offset (the approach is −z), to
+    0.05 mm, although the grid's rows are 0.95 mm apart."""
+    grasp = GraspWrenchModel.from_scene(pipe, 0.06, 0.03, grasp_in_object=_pose(ACROSS, (0, 0, offset)))
+    np.testing.assert_allclose(np.array(grasp.patch)[:, :, 1], offset, atol=5e-5)
+
+
 def test_pad_tilted_to_a_cylinder_seats_along_its_axis(pipe):
     """The pad turned 0.01 rad about its z (the pipe's axis 0.15 mm off the pad's plane over the pad): the
     grip turns the pipe to lie on it, still the line; the pipe turned 30 deg in the pad's plane: a line at 30 deg."""
@@ -106,3 +114,18 @@ def test_box_rays_are_mujocos():
     theirs = np.array([mujoco.mju_rayGeom(pos, mat.ravel(), size, p, direction, mujoco.mjtGeom.mjGEOM_BOX) for p in points])
     assert np.isfinite(ours).sum() > 20
     np.testing.assert_allclose(ours, np.where(theirs >= 0, theirs, np.inf), rtol=1e-9, atol=1e-12)
+
+
+def test_patch_of_a_point_and_the_planner_measures_it(pipe):
+    """A sphere's pole: the pad seats on the lowest facet of the gaps' hull (3 cells), within a cell: a point. The planner's force check builds the model
+    for its grasp, so a pad on the pipe is the line there too."""
+    xs, zs = np.linspace(-0.0145, 0.0145, 30), np.linspace(-0.009, 0.009, 19)
+    cells = np.array([(x, z) for x in xs for z in zs])
+    gaps = 5.0 * ((cells[:, 0] - xs[3]) ** 2 + (cells[:, 1] - zs[4]) ** 2)  # a sphere of radius 0.1 m
+    point = np.array(patch_of(cells, gaps, (-0.015, 0.015), (-0.0095, 0.0095), (0.001, 0.001)))
+    assert np.ptp(point, axis=0).max() == 0 and np.abs(point[0] - (xs[3], zs[4])).max() <= 1e-3
+    from mjcplan.planning.constraints import ForceConstraint
+
+    force = ForceConstraint(pipe, grasp_in_object=_pose(ACROSS), grasp_width=0.06, grasp_depth=0.03)
+    assert force.grasp.patch == GraspWrenchModel.from_scene(pipe, 0.06, 0.03, grasp_in_object=_pose(ACROSS)).patch
+    assert np.ptp(np.array(force.grasp.patch)[:, :, 1]) < 1e-9
