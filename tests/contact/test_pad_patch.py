@@ -129,3 +129,38 @@ def test_patch_of_a_point_and_the_planner_measures_it(pipe):
     force = ForceConstraint(pipe, grasp_in_object=_pose(ACROSS), grasp_width=0.06, grasp_depth=0.03)
     assert force.grasp.patch == GraspWrenchModel.from_scene(pipe, 0.06, 0.03, grasp_in_object=_pose(ACROSS)).patch
     assert np.ptp(np.array(force.grasp.patch)[:, :, 1]) < 1e-9
+
+
+# Two of the robot's pads (mjcf/mobile_xarm7.xml's class "pad": 30 x 4 x 19 mm, friction 0.6, condim 3, solref
+# 0.004 1, solimp 0.95 0.99 0.001) squeezing a free 60 mm cylinder at 30 N each, gravity off.
+SQUEEZE = """<mujoco><option timestep="0.001" gravity="0 0 0"/>
+<default><geom friction="0.6 0.005 0.0001" condim="3" solref="0.004 1" solimp="0.95 0.99 0.001"/></default>
+<worldbody>
+<body pos="0 0.03 0"><joint name="l" type="slide" axis="0 1 0" damping="5"/>
+<geom type="box" size="0.015 0.002 0.0095" pos="0 0.002 0" priority="1" mass="0.05"/></body>
+<body pos="0 -0.03 0"><joint name="r" type="slide" axis="0 1 0" damping="5"/>
+<geom type="box" size="0.015 0.002 0.0095" pos="0 -0.002 0" priority="1" mass="0.05"/></body>
+<body name="pipe"><freejoint/><geom type="cylinder" size="0.03 0.5" zaxis="1 0 0" mass="4.21"/></body>
+</worldbody>
+<actuator><motor joint="l" gear="-1"/><motor joint="r" gear="1"/></actuator></mujoco>"""
+
+
+def test_mujoco_turns_the_cylinder_at_the_line_models_limit(pipe):
+    """Physics agrees with the line: a torque about the cylinder's axis held 1 s creeps it a few degrees
+    (MuJoCo's soft friction) at 0.97 of the model's μ F w = 1.08 N m and spins it at 1.03 (measured: 32 deg
+    at 1.05 N m, 434 deg at 1.1); the face model claimed F (2b + μ w) = 1.65 N m."""
+    grasp = GraspWrenchModel.from_scene(pipe, 0.06, 0.03, grasp_in_object=_pose(ACROSS))
+    capacity = grasp.pad_friction * grasp.grip_force * grasp.width
+    model = mujoco.MjModel.from_xml_string(SQUEEZE)
+    turned = []
+    for share in (0.97, 1.03):
+        data = mujoco.MjData(model)
+        data.ctrl[:] = grasp.grip_force
+        mujoco.mj_step(model, data, 500)
+        data.xfrc_applied[model.body("pipe").id, 3] = share * capacity
+        angle = 0.0
+        for _ in range(1000):  # the turn about the axis, integrated (a spin wraps a quaternion's angle)
+            mujoco.mj_step(model, data)
+            angle += data.qvel[-3] * model.opt.timestep  # the free joint's angular velocity about x
+        turned.append(np.degrees(angle))
+    assert turned[0] < 45 and turned[1] > 90, turned
