@@ -10,8 +10,8 @@
     inside the edge). How far it turns about its own axis does not matter: the scene's goal_symmetry_axis.
     A lying pipe rests neutrally (nudged across, it rolls on): mjcplan check warns.
   Status: start and goal at rest and reachable (mjcplan check OK); the plan of seeds 0-2 (one grasp, the
-  same path) did not hold with the friction grasp: the pads touch a pipe along two lines, not over their
-  faces as the grasp model assumes, and it turns in them (with the weld it holds); see mjcf/README.md.
+  same path) holds with the friction grasp (the grasp model measures the pads' line contact on the pipe,
+  docs/design.md §6), but after release the pipe rolls 4.0 cm off the goal (a neutral rest); see mjcf/README.md.
 -->
 <mujoco model="pipe_roll">
   <include file="../mobile_xarm7.xml"/>
