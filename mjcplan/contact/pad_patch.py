@@ -17,13 +17,16 @@ grid cell (a convex surface of radius up to 0.25 m: ±sqrt(2 R tol)) is the line
 A pad's patch is then, as 4 points (x, z) in its face:
 
 - the whole face (as the model had it) when the surface under it is one plane (the gaps' least-squares
-  plane within the tolerance), parallel to the pad or slightly tilted (the grip seats a face on the pad; the
-  annotation's closing axes are a face's normal to about 1e-4 rad, a few µm over a pad): ``None``. A face
-  that ends under the pad (an overhang past an edge other than the depth's) is credited whole, as before;
+  plane within the tolerance), parallel to the pad or tilted (the grip seats a face on the pad): ``None``.
+  On the built-in boxes every annotated grasp's gaps are exactly equal (spread 0 m: crate_push, tatami_flip,
+  board_lean, cabinet_upright). A face that ends under the pad (an overhang past an edge other than the
+  depth's) is credited whole, as before;
 - a point (the touching cells within two cells of each other): their centroid, four times;
-- a line: its two ends, each twice, where the line along the touching cells' long axis, through the
-  valley of the gaps across it (a quadratic fit, not the grid's row), leaves the face (or ends half a cell past the last touching cell, if sooner);
-- otherwise (a curved or broken surface) the touching cells' bounding rectangle (its sides on the cells' outer edges).
+- a line: its two ends, each twice, where the line along the touching cells' long axis, through the valley
+  of the gaps across it (a quadratic fit, not the grid's row), leaves the face (or ends half a cell past the
+  last touching cell, if sooner);
+- otherwise (a curved or broken surface) the touching cells' bounding rectangle (its sides on the cells'
+  outer edges).
 
 :func:`pad_patches` returns ``None`` when both pads touch over their whole faces, so flat faces give
 exactly the model of before.
@@ -39,7 +42,7 @@ from mjcplan.bodies import geom_mesh
 from mjcplan.poses import rotation
 from mjcplan.scene import Scene
 
-TOUCH_TOLERANCE = 2e-6  # m: surface this close to the least gap touches the pad (see the module docstring)
+TOUCH_TOLERANCE = 2e-6  # m: surface this close to the seated plane touches the pad (see the module docstring)
 CELL = 1e-3  # m: the grid's spacing, about
 STANDOFF = 0.02  # m: rays start this far outside the pad's plane
 _CACHE: dict = {}
@@ -101,7 +104,8 @@ def surface_gaps(scene: Scene, points: np.ndarray, direction: np.ndarray) -> np.
             continue
         mat = np.zeros(9)
         mujoco.mju_quat2Mat(mat, model.geom_quat[gid])
-        pos, size, gtype = model.geom_pos[gid].astype(float), model.geom_size[gid].astype(float), int(model.geom_type[gid])
+        pos, size = model.geom_pos[gid].astype(float), model.geom_size[gid].astype(float)
+        gtype = int(model.geom_type[gid])
         if gtype == mujoco.mjtGeom.mjGEOM_BOX:
             np.minimum(out, _box_rays(pos, mat.reshape(3, 3), size, points, direction), out=out)
             continue

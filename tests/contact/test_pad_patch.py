@@ -71,8 +71,10 @@ def test_pad_tilted_to_a_cylinder_seats_along_its_axis(pipe):
     ends = np.array(grasp.patch[0])[[0, 2]]
     assert np.ptp(ends[:, 1]) < 2e-4 and np.ptp(ends[:, 0]) > 0.029
     turned = ACROSS @ Rotation.from_rotvec([0, np.radians(30), 0]).as_matrix()
-    line = np.diff(np.array(GraspWrenchModel.from_scene(pipe, 0.06, 0.03, grasp_in_object=_pose(turned)).patch[0])[[0, 2]], axis=0)[0]
-    assert abs(abs(np.degrees(np.arctan2(line[1], line[0]))) - 150) < 3 or abs(abs(np.degrees(np.arctan2(line[1], line[0]))) - 30) < 3
+    patch = np.array(GraspWrenchModel.from_scene(pipe, 0.06, 0.03, grasp_in_object=_pose(turned)).patch[0])
+    line = (patch[2] - patch[0]) / np.linalg.norm(patch[2] - patch[0])
+    axis = (turned.T @ [1.0, 0.0, 0.0])[[0, 2]]  # the pipe's axis in the pad's (x, z), 30 deg from x
+    assert abs(line[0] * axis[1] - line[1] * axis[0]) < np.sin(np.radians(1)) and abs(axis[0]) < 0.9
 
 
 def test_pad_on_a_box_face_is_the_whole_pad(scenes):
@@ -108,17 +110,19 @@ def test_surface_gaps_on_the_cylinder(pipe):
 def test_box_rays_are_mujocos():
     """The vectorised slab test gives MuJoCo's distances (hits from outside and from inside, and misses)."""
     rng = np.random.default_rng(0)
-    mat, size, pos = Rotation.random(random_state=1).as_matrix(), np.array([0.1, 0.05, 0.02]), np.array([0.01, -0.02, 0.03])
+    mat, size = Rotation.random(random_state=1).as_matrix(), np.array([0.1, 0.05, 0.02])
+    pos = np.array([0.01, -0.02, 0.03])
     points, direction = rng.uniform(-0.2, 0.2, (400, 3)), Rotation.random(random_state=2).apply([1.0, 0, 0])
     ours = _box_rays(pos, mat, size, points, direction)
-    theirs = np.array([mujoco.mju_rayGeom(pos, mat.ravel(), size, p, direction, mujoco.mjtGeom.mjGEOM_BOX) for p in points])
+    box = mujoco.mjtGeom.mjGEOM_BOX
+    theirs = np.array([mujoco.mju_rayGeom(pos, mat.ravel(), size, p, direction, box) for p in points])
     assert np.isfinite(ours).sum() > 20
     np.testing.assert_allclose(ours, np.where(theirs >= 0, theirs, np.inf), rtol=1e-9, atol=1e-12)
 
 
 def test_patch_of_a_point_and_the_planner_measures_it(pipe):
-    """A sphere's pole: the pad seats on the lowest facet of the gaps' hull (3 cells), within a cell: a point. The planner's force check builds the model
-    for its grasp, so a pad on the pipe is the line there too."""
+    """A sphere's pole: the pad seats on the lowest facet of the gaps' hull (3 cells), within two cells: a
+    point. The planner's force check builds the model for its grasp, so a pad on the pipe is the line there too."""
     xs, zs = np.linspace(-0.0145, 0.0145, 30), np.linspace(-0.009, 0.009, 19)
     cells = np.array([(x, z) for x in xs for z in zs])
     gaps = 5.0 * ((cells[:, 0] - xs[3]) ** 2 + (cells[:, 1] - zs[4]) ** 2)  # a sphere of radius 0.1 m
