@@ -39,7 +39,8 @@ def test_a_plan_records_each_attempt_and_summarises_as_json(scenes):
 
 
 def test_a_failed_plans_attempts_are_its_failures(scenes):
-    plan = mjcplan.plan(scenes["cabinet_upright"], seed=0, limits=mjcplan.RRTLimits(max_iterations=1), max_grasps=2,
+    # the flip, whose direct start-goal edge fails (the cabinet's holds, tried first, whatever the limit)
+    plan = mjcplan.plan(scenes["tatami_flip"], seed=0, limits=mjcplan.RRTLimits(max_iterations=1), max_grasps=2,
                         optimise_motion=False)
     assert not plan.success and plan.attempts == plan.failure.per_grasp and len(plan.attempts) == 2
     summary = plan.to_dict()
