@@ -218,8 +218,12 @@
          position servo on the opening (tendon "opening", m between the pads) whose force is limited to the
          30 N clamping force ([DOC-GRIP, DOC-UM]). The tendon's force acts on each finger joint with coefficient 1, so at
          the limit each pad presses with 30 N; commanding an opening smaller than the object keeps it at
-         the limit, the way the real gripper squeezes what it holds. kp: 30 N at 3 mm of closing error. -->
-    <position name="gripper" tendon="opening" kp="10000" kv="100" ctrlrange="0 0.084" forcerange="-30 30"/>
+         the limit, the way the real gripper squeezes what it holds. kp: 30 N at 3 mm of closing error. kv: 20 N s/m,
+         with the finger joints' damping 0.66 of critical for the fingers' 29 g along the opening (2 x 58 g with
+         armature, coupled). ASSUMPTION, sized for the 2 ms step: kv 100 (and anything over 25) made the free
+         fingers chatter, the force flipping between -30 and +30 N every step at 0.47 m/s, stuck wherever they
+         were; it hammered a released pipe into rolling (docs/design.md §9). -->
+    <position name="gripper" tendon="opening" kp="10000" kv="20" ctrlrange="0 0.084" forcerange="-30 30"/>
   </actuator>
 
   <tendon>

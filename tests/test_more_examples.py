@@ -1,8 +1,8 @@
 """The five examples written from README's task-writing section alone (mjcf/README.md "More examples"):
 each loads, `mjcplan check` says it can be attempted, and each plans with the default planner in seconds.
 
-Which hold in physics is recorded in mjcf/README.md (mjcplan run, seeds 0-2); plank_ramp, disc_pull and
-beam_turn hold, and the replay of one of them is checked here."""
+Which hold in physics is recorded in mjcf/README.md (mjcplan run, seeds 0-2); plank_ramp, disc_pull,
+beam_turn and pipe_roll hold, and the replays of disc_pull and pipe_roll are checked here."""
 
 import dataclasses
 
@@ -53,3 +53,9 @@ def test_example_plans_in_contact(name):
         assert report.ok, report.verdict
         plain = mjcplan.replay(dataclasses.replace(symmetric, goal_tolerance=GoalTolerance()), plan, grasp="friction")
         assert {"hold", "rest"} <= set(plain.failures) and plain.rest_rotation_error == pytest.approx(np.pi / 2, abs=0.05)
+    if name == "pipe_roll":  # a neutral rest (it rolls when nudged): only a release that pushes it nowhere leaves it there
+        report = mjcplan.replay(scene, plan, remove=None, grasp="friction")
+        assert report.ok, report.verdict
+        # Where hold left it, there it stays: the hand lets go of its 16.7 N push (relax) before the pads open.
+        # Opened under it, the hand sprang on and its pad threw the pipe rolling to 4.0 cm off the goal.
+        assert abs(report.rest_position_error - report.goal_position_error) < 0.002, report.verdict

@@ -11,13 +11,12 @@ import mujoco
 import numpy as np
 
 from mjcplan.bodies import COMPLIANCE_JOINTS
-from mjcplan.envs.model import JOINT_NAMES
+from mjcplan.envs.model import JOINT_NAMES, HandSensor
 from mjcplan.envs.policy import PlanPolicy
-from mjcplan.errors import ParameterError
 from mjcplan.files.replaylog import ReplaySample
 from mjcplan.goals import DEFAULT_POSITION_TOLERANCE, DEFAULT_ROTATION_TOLERANCE
 from mjcplan.poses import quat_angles, rotation_angle
-from mjcplan.scene import GRAVITY, Scene
+from mjcplan.scene import Scene
 
 # The verdict's clauses (docs/design.md §9): where the object must be, how far it may move in the hand,
 # and how far over the payload a measured (noisy, dynamic) hand force may go.
@@ -187,20 +186,7 @@ class Measurements:
     def __init__(self, scene: Scene, model: mujoco.MjModel, plan, capacity: int = 8192):
         robot = scene.robot
         self.scene, self.model = scene, model
-        gripper = model.body("gripper_base").id
-        if not (model.site_bodyid[robot.ft_site] == model.site_bodyid[robot.tcp_site] == gripper):
-            raise ParameterError("the F/T site and the TCP must both be on the robot's gripper_base body")
-        self.gripper_mass = float(model.body_subtreemass[gripper])
-        # The sensor frame and the gripper's centre of mass in the TCP frame: fixed, as the sites sit on one
-        # body and the fingers open symmetrically.
-        data = mujoco.MjData(model)
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_comPos(model, data)
-        tcp_rot = data.site_xmat[robot.tcp_site].reshape(3, 3)
-        tcp_pos = data.site_xpos[robot.tcp_site]
-        self.ft_rot_in_tcp = tcp_rot.T @ data.site_xmat[robot.ft_site].reshape(3, 3)
-        self.ft_pos_in_tcp = tcp_rot.T @ (data.site_xpos[robot.ft_site] - tcp_pos)
-        self.com_in_tcp = tcp_rot.T @ (data.subtree_com[gripper] - tcp_pos)
+        self.sensor = HandSensor(model, robot)
         self.grasp_in_object = plan.grasp.tcp_in_object
         self.limits = robot.torque_limits
         self.took_hold = None  # the TCP in the object frame at the move's first step
@@ -215,26 +201,8 @@ class Measurements:
         return tuple(value[0] for value in self.hand_wrenches(obs["tcp_pose"][None, 3:], obs["ft_wrench"][None]))
 
     def hand_wrenches(self, tcp_quats: np.ndarray, ft_wrenches: np.ndarray):
-        """:meth:`hand_wrench` of N observations at once, from the TCP's quaternions (N, 4) and the F/T
-        readings (N, 6): five arrays of N rows.
-
-        The sensor reads the force the flange exerts on the gripper subtree (at rest, holding nothing,
-        +m_g g upwards). Quasi-statically the gripper is in balance between that, its weight at its centre
-        of mass c_g and the object's reaction, so the hand's wrench on the object about the TCP p_t is
-        F_h = F_s − m_g g ẑ and τ_h = τ_s + (p_s − p_t) × F_s + (c_g − p_t) × (−m_g g ẑ)."""
-        tcp_rot = np.empty((len(tcp_quats), 9))
-        for row, quat in zip(tcp_rot, tcp_quats):
-            mujoco.mju_quat2Mat(row, quat)
-        tcp_rot = tcp_rot.reshape(-1, 3, 3)
-        sensor = (tcp_rot @ self.ft_rot_in_tcp) @ ft_wrenches.reshape(-1, 2, 3).transpose(0, 2, 1)  # (N, 3, 2)
-        sensor_force, sensor_torque = sensor[:, :, 0], sensor[:, :, 1]
-        weight = np.array([0.0, 0.0, -self.gripper_mass * GRAVITY])
-        hand_force = sensor_force + weight
-        hand_torque = (sensor_torque + _cross_rows(tcp_rot @ self.ft_pos_in_tcp, sensor_force)
-                       + _cross_rows(tcp_rot @ self.com_in_tcp, weight))
-        in_gripper = tcp_rot.transpose(0, 2, 1) @ np.stack([hand_force, hand_torque], axis=2)  # (N, 3, 2)
-        grasp_wrench = in_gripper.transpose(0, 2, 1).reshape(-1, 6)
-        return sensor_force, sensor_torque, hand_force, hand_torque, grasp_wrench
+        """:meth:`hand_wrench` of N observations at once: :meth:`HandSensor.wrenches`."""
+        return self.sensor.wrenches(tcp_quats, ft_wrenches)
 
     def in_hand(self, obs: dict) -> tuple[float, float]:
         """(m, rad) the TCP moved in the object frame since the pads took hold (before: from the planned grasp)."""
@@ -339,13 +307,6 @@ class Measurements:
             compliance_peak=np.abs(rows[:, _LEAN]).max(axis=0, initial=0.0), sim_time=float(final["time"][0]),
             wall_time=wall_time, log_path=None, goal_position_tolerance=self.scene.goal_tolerance.position,
             goal_rotation_tolerance=self.scene.goal_tolerance.rotation)
-
-
-def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b row by row, (N, 3) with (N, 3) or (3,) (numpy's cross costs some 20 µs a call, ten times this)."""
-    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
 
 
 def _largest_angle(poses: np.ndarray, reference: np.ndarray) -> float:

@@ -9,7 +9,7 @@ import numpy as np
 from mjcplan.bodies import ARM_JOINTS, COMPLIANCE_JOINTS, FINGER_JOINTS
 from mjcplan.errors import ParameterError, check_number
 from mjcplan.poses import compose, inverse
-from mjcplan.scene import Scene
+from mjcplan.scene import GRAVITY, Scene
 
 TORQUE_MODES = ("enforced", "reported")
 GRASP_MODELS = ("friction", "weld")
@@ -139,3 +139,53 @@ def as_slice(indices):
         return slice(int(indices[0]), int(indices[0]) + len(indices))
     return indices
 
+
+
+class HandSensor:
+    """The hand's wrench on the object from the flange F/T sensor (the observations ``ft_wrench`` and
+    ``tcp_pose``), for the replay's measurements and the controller's release alike.
+
+    The sensor reads the force the flange exerts on the gripper subtree (at rest, holding nothing, +m_g g
+    upwards). Quasi-statically the gripper is in balance between that, its weight at its centre of mass c_g
+    and the object's reaction, so the hand's wrench on the object about the TCP p_t is F_h = F_s − m_g g ẑ
+    and τ_h = τ_s + (p_s − p_t) × F_s + (c_g − p_t) × (−m_g g ẑ). The sensor frame and c_g are fixed in the
+    TCP frame: the sites sit on one body and the fingers open symmetrically."""
+
+    def __init__(self, model: mujoco.MjModel, robot):
+        gripper = model.body("gripper_base").id
+        if not (model.site_bodyid[robot.ft_site] == model.site_bodyid[robot.tcp_site] == gripper):
+            raise ParameterError("the F/T site and the TCP must both be on the robot's gripper_base body")
+        self.gripper_mass = float(model.body_subtreemass[gripper])
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        tcp_rot = data.site_xmat[robot.tcp_site].reshape(3, 3)
+        tcp_pos = data.site_xpos[robot.tcp_site]
+        self.ft_rot_in_tcp = tcp_rot.T @ data.site_xmat[robot.ft_site].reshape(3, 3)
+        self.ft_pos_in_tcp = tcp_rot.T @ (data.site_xpos[robot.ft_site] - tcp_pos)
+        self.com_in_tcp = tcp_rot.T @ (data.subtree_com[gripper] - tcp_pos)
+        self.weight = np.array([0.0, 0.0, -self.gripper_mass * GRAVITY])
+
+    def wrenches(self, tcp_quats: np.ndarray, ft_wrenches: np.ndarray):
+        """From the TCP's quaternions (N, 4) and the F/T readings (N, 6): (sensor force, sensor torque in the
+        world frame, hand force on the object, hand torque about the TCP, the grasp wrench at the TCP in the
+        gripper frame (N, 6)), N rows each."""
+        tcp_rot = np.empty((len(tcp_quats), 9))
+        for row, quat in zip(tcp_rot, tcp_quats):
+            mujoco.mju_quat2Mat(row, quat)
+        tcp_rot = tcp_rot.reshape(-1, 3, 3)
+        sensor = (tcp_rot @ self.ft_rot_in_tcp) @ ft_wrenches.reshape(-1, 2, 3).transpose(0, 2, 1)  # (N, 3, 2)
+        sensor_force, sensor_torque = sensor[:, :, 0], sensor[:, :, 1]
+        hand_force = sensor_force + self.weight
+        hand_torque = (sensor_torque + _cross_rows(tcp_rot @ self.ft_pos_in_tcp, sensor_force)
+                       + _cross_rows(tcp_rot @ self.com_in_tcp, self.weight))
+        in_gripper = tcp_rot.transpose(0, 2, 1) @ np.stack([hand_force, hand_torque], axis=2)  # (N, 3, 2)
+        grasp_wrench = in_gripper.transpose(0, 2, 1).reshape(-1, 6)
+        return sensor_force, sensor_torque, hand_force, hand_torque, grasp_wrench
+
+
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b row by row, (N, 3) with (N, 3) or (3,) (numpy's cross costs some 20 µs a call, ten times this)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)

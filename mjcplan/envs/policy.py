@@ -7,7 +7,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from mjcplan.envs.model import ARM, GRASP_MODELS, JOINT_NAMES, as_slice
+from mjcplan.envs.model import ARM, GRASP_MODELS, JOINT_NAMES, HandSensor, as_slice
 from mjcplan.envs.schedule import (
     FINGER_CLEARANCE,
     ReplayTiming,
@@ -33,6 +33,9 @@ MOVE_RAMP = 0.3
 KP = np.array([1200.0, 1200.0, 900.0, 900.0, 600.0, 300.0, 300.0])  # N m/rad
 KD = np.array([66.0, 66.0, 44.0, 44.0, 27.0, 16.0, 16.0])  # N m s/rad
 FEEDFORWARD_EVERY = 4  # physics steps (8 ms) between updates of the feed-forward torque
+# Time constants of the reference's follow in ``ReplayTiming.relax`` (PlanPolicy._relax): 5 leaves e^-5 of
+# the servo's spring load when the fingers open.
+RELAX_TIME_CONSTANTS = 5.0
 # s of ``close`` over which a hand started short of the grasp (``approach_from``) moves in to it, the fingers
 # open; they close in the rest of ``close``.
 APPROACH_TIME = 0.25
@@ -69,11 +72,12 @@ class PlanPolicy:
         self.durations = np.maximum(np.diff(times), 1e-9)
         self.velocities = np.diff(self.qpos, axis=0) / self.durations[:, None]  # each path step's, at full speed
         self.knot_velocities = knot_velocities(self.velocities)
-        # Phase boundaries: close | move | hold | release (open, back off) | rest.
+        # Phase boundaries: close | move | hold | release (relax, open, back off) | rest.
         self.ramp = min(MOVE_RAMP, float(times[-1] - times[0]))
         self.move_end = times[-1] + self.ramp
         self.hold_end = self.move_end + timing.hold
-        self.open_end = self.hold_end + timing.open
+        self.relax_end = self.hold_end + timing.relax
+        self.open_end = self.relax_end + timing.open
         self.back_off = back_off_distance(scene, self.grasp, timing.back_off) if timing.back_off > 0 else 0.0
         self.q_back = back_off_configuration(scene, self.qpos[-1], self.grasp, self.back_off) if self.back_off > 0 else self.qpos[-1]
         self.back_off_time = back_off_duration(self.q_back[robot.arm_qpos_adr] - self.qpos[-1, robot.arm_qpos_adr],
@@ -82,6 +86,9 @@ class PlanPolicy:
         self.end_time = self.release_end + timing.rest
         self.open_width = min(self.grasp.width + 4 * FINGER_CLEARANCE, robot.gripper_max_opening)
         self.hold_command = 0.0 if grasp == "friction" else self.grasp.width  # friction: 0 squeezes at the force limit
+        # The opening's ramp starts where the finger servo pushes with the grip force on pads at the grasp's width.
+        squeeze = robot.gripper_grip_force / float(scene.model.actuator_gainprm[scene.model.actuator("gripper").id, 0])
+        self.open_from = max(self.hold_command, self.grasp.width - squeeze)
         initial = self.qpos[0].copy()
         initial[robot.finger_qpos_adr] = self.grasp.width / 2.0 + FINGER_CLEARANCE
         self.approach = None
@@ -103,6 +110,7 @@ class PlanPolicy:
         self._robot_q = as_slice(model.jnt_qposadr[joints])
         self._robot_v = as_slice(model.jnt_dofadr[joints])
         self.arm_q, self.base_q = robot.arm_qpos_adr, robot.base_qpos_adr
+        self.sensor = HandSensor(model, robot)
         self.arm_v = as_slice(robot.arm_dof_adr)
         self.tcp = robot.tcp_site
         self.jac = np.zeros((6, model.nv))
@@ -142,6 +150,7 @@ class PlanPolicy:
         self.k = 0
         self.steps = 0
         self.feedforward = np.zeros(7)
+        self.relaxed = np.zeros(7)  # rad the arm's reference has yielded during relax (see _relax)
 
     # -- the schedule --------------------------------------------------------------------------------------
     def phase(self, t: float) -> str:
@@ -208,7 +217,7 @@ class PlanPolicy:
         if t < self.times[0]:
             return self.qpos[0], np.zeros(nq), np.zeros(6)  # the object rests: the hand carries nothing
         if t < self.open_end:
-            return self.qpos[-1], np.zeros(nq), self.wrenches[-1]
+            return self.qpos[-1], np.zeros(nq), self.wrenches[-1] * float(self.carried_share(np.array([t]))[0])
         s, rate = smoothstep(min(1.0, (t - self.open_end) / max(self.back_off_time, 1e-9)))
         q_ref = self.qpos[-1] + s * (self.q_back - self.qpos[-1])
         v_ref = (self.q_back - self.qpos[-1]) * (rate / max(self.back_off_time, 1e-9))
@@ -234,7 +243,8 @@ class PlanPolicy:
     def planned_wrenches(self, t: np.ndarray) -> np.ndarray:
         """:meth:`planned_wrench` at each instant of the array ``t``, (N, 6), vectorised."""
         out = np.zeros((len(t), 6))
-        out[(t >= self.times[0]) & (t < self.open_end)] = self.wrenches[-1]
+        held = (t >= self.times[0]) & (t < self.relax_end)
+        out[held] = self.wrenches[-1] * self.carried_share(t[held])[:, None]
         if len(self.times) > 1:
             move = (t >= self.times[0]) & (t < self.move_end)
             k, alpha, _ = self.move_states(t[move])
@@ -247,8 +257,22 @@ class PlanPolicy:
             return self._wrench_at(*self._move_state(t)[:2])
         return self.reference(t)[2]
 
+    def carried_share(self, t: np.ndarray) -> np.ndarray:
+        """The share of the goal's planned wrench the feed-forward adds at the instants ``t`` (after the move):
+        all of it through hold, ramped out over relax (a smoothstep), none from then on."""
+        s, _ = smoothstep(np.clip((t - self.hold_end) / max(self.timing.relax, 1e-9), 0.0, 1.0))
+        return np.where(t < self.relax_end, 1.0 - s, 0.0)
+
+    def gripper_commands(self, t: np.ndarray) -> np.ndarray:
+        """The gripper's command at the instants ``t``: the hold's until relax ends, then over ``open`` a
+        smoothstep from ``open_from`` (where the servo still squeezes at the grip force) to ``open_width``: the
+        squeeze eases off and the pads draw back along their normals, not in one step (which snapped them open
+        in 10 ms)."""
+        s, _ = smoothstep(np.clip((t - self.relax_end) / max(self.timing.open, 1e-9), 0.0, 1.0))
+        return np.where(t < self.relax_end, self.hold_command, self.open_from + s * (self.open_width - self.open_from))
+
     def gripper_command(self, t: float) -> float:
-        return self.open_width if t >= self.hold_end else self.hold_command
+        return float(self.gripper_commands(np.array([t]))[0])
 
     # -- the policy ----------------------------------------------------------------------------------------
     def commands(self, t: np.ndarray):
@@ -280,8 +304,10 @@ class PlanPolicy:
             reference[approaching] = (KP * (arm_from + s[:, None] * (arm_to - arm_from))
                                       + KD * (arm_to - arm_from) * (rate / APPROACH_TIME)[:, None])
             base[approaching] = base_from + s * (self._base[0] - base_from)
-        hold = ~move & ~close & (t < self.open_end)
-        reference[hold], base[hold], wrench[hold], carries[hold] = self._hold, self._base[-1], self.wrenches[-1], True
+        hold = ~move & ~close & (t < self.open_end)  # hold, relax and open: the hand stays at the goal
+        reference[hold], base[hold] = self._hold, self._base[-1]
+        held = hold & (t < self.relax_end)  # the feed-forward carries the goal's wrench, ramped out over relax
+        wrench[held], carries[held] = self.wrenches[-1] * self.carried_share(t[held])[:, None], True
         release = (t >= self.open_end) & (t < self.release_end)
         if release.any():
             start, step, inverse_time = self._back_base
@@ -290,7 +316,7 @@ class PlanPolicy:
             base[release] = start + s * step
         rest = t >= self.release_end
         reference[rest], base[rest] = self._rest, self._back_base[0] + self._back_base[1]
-        gripper = np.where(t >= self.hold_end, self.open_width, self.hold_command)
+        gripper = self.gripper_commands(t)
         if self.approach is not None:
             gripper[t < APPROACH_TIME] = self.approach[2]
         return reference, base, wrench, carries, gripper
@@ -325,7 +351,25 @@ class PlanPolicy:
         arm += self.feedforward
         arm -= KP * positions[ARM]
         arm -= KD * velocities[ARM]
+        if t >= self.hold_end:  # from relax on, the reference is where the arm relaxed to
+            if t < self.relax_end:
+                self._relax(obs, wrench)
+            arm -= KP * self.relaxed
         return action
+
+    def _relax(self, obs: dict, planned) -> None:
+        """One step of relax: the arm's reference yields to the hand's measured wrench W on the object (the
+        F/T sensor, :class:`HandSensor`) until it is the planned one W_p (ramped out: nothing at a goal at
+        rest): Δq_ref = −(dt / τ) K_p⁻¹ Jᵀ (W − W_p), τ = relax / ``RELAX_TIME_CONSTANTS``. K_p⁻¹ Jᵀ W is
+        the reference offset whose servo torque pushes with W, so what the servo presses on decays as
+        exp(−t / τ) whatever held the hand: a support that stopped the object short (the pipe's table held it
+        12 mm short of the goal, the servo and the base's lean pushing 16.7 N), the base's compliance, the
+        joints' friction (following the measured joints instead left 3.7 N that the joints' 1 N m of friction
+        held). Opened under that load, the hand sprang 6.5 mm on and its trailing pad threw the pipe rolling."""
+        _, _, force, torque, _ = self.sensor.wrenches(obs["tcp_pose"][None, 3:], obs["ft_wrench"][None])
+        error = np.r_[force[0], torque[0]] - (0.0 if planned is None else planned)
+        rate = min(1.0, self.model.opt.timestep * RELAX_TIME_CONSTANTS / max(self.timing.relax, 1e-9))
+        self.relaxed += rate * (error @ self.jac[:, self.arm_v]) / KP
 
     def _update_feedforward(self, positions, velocities, wrench) -> None:
         model, data = self.model, self.data

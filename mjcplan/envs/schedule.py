@@ -30,9 +30,10 @@ class ReplayTiming:
     back_off_time: float = 0.7  # the shortest back-off; longer where a joint would pass JOINT_SPEED
     rest: float = 1.0
     back_off: float = 0.05  # m, the shortest back-off (longer where the pads held material deeper in)
+    relax: float = 0.5  # s between hold and open: the arm lets go of its load first (PlanPolicy)
 
     def __post_init__(self):
-        for name in ("close", "hold", "open", "back_off_time", "rest", "back_off"):
+        for name in ("close", "hold", "open", "back_off_time", "rest", "back_off", "relax"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ParameterError(f"ReplayTiming.{name} must be a finite number >= 0, got {value!r}")

@@ -97,3 +97,28 @@ def test_as_slice_and_the_grip_force_check():
     for bad in (0, -5, float("nan"), float("inf")):
         with pytest.raises(mjcplan.ParameterError, match="grip_force"):
             check_grip_force(bad)
+
+
+def test_the_free_fingers_settle_where_the_gripper_is_commanded(scene):
+    """Holding nothing, the finger servo drives the opening to its command and rests there. With kv = 100 it
+    did not at the 2 ms step: its force flipped between -30 and +30 N every step, the fingers chattered at
+    0.47 m/s and stayed wherever they were (31 mm of a 34 mm command), and at release they hammered the
+    pipe of pipe_roll into rolling."""
+    model = build_physics_model(scene, remove=("table",))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("start").id)
+    fingers = [model.jnt_qposadr[model.joint(name).id] for name in ("left_finger", "right_finger")]
+    speeds = [model.jnt_dofadr[model.joint(name).id] for name in ("left_finger", "right_finger")]
+    arm = [model.actuator(joint).id for joint in ARM_JOINTS]
+    arm_dofs = [model.jnt_dofadr[model.joint(joint).id] for joint in ARM_JOINTS]
+    gripper = model.actuator("gripper").id
+    data.qpos[fingers] = 0.015
+    mujoco.mj_forward(model, data)
+    for command in (0.06, 0.068, 0.02):  # a step, a small step, a closing step
+        for _ in range(250):  # 0.5 s
+            data.ctrl[gripper] = command
+            data.ctrl[arm] = data.qfrc_bias[arm_dofs]  # the arm holds itself up
+            mujoco.mj_step(model, data)
+        assert np.sum(data.qpos[fingers]) == pytest.approx(command, abs=2e-4)
+        assert np.max(np.abs(data.qvel[speeds])) < 1e-3
+        assert abs(data.actuator_force[gripper]) < 1.0

@@ -101,7 +101,7 @@ def test_the_back_off_goes_straight_back_along_the_approach(supported_plan):
     np.testing.assert_array_equal(q_back[others], q_final[others])  # only the base and the arm move
 
 
-@pytest.mark.parametrize("field", ["close", "hold", "open", "back_off_time", "rest", "back_off"])
+@pytest.mark.parametrize("field", ["close", "hold", "open", "back_off_time", "rest", "back_off", "relax"])
 def test_a_timing_that_is_negative_or_not_finite_is_refused(field):
     for bad in (-0.1, float("nan"), float("inf")):
         with pytest.raises(ParameterError, match=f"ReplayTiming.{field} must be a finite number >= 0"):
