@@ -11,7 +11,9 @@
     A lying pipe rests neutrally (nudged across, it rolls on): mjcplan check warns.
   Status: start and goal at rest and reachable (mjcplan check OK); the plan of seeds 0-2 (one grasp, the
   same path) holds with the friction grasp (the grasp model measures the pads' line contact on the pipe,
-  docs/design.md §6), but after release the pipe rolls 4.0 cm off the goal (a neutral rest); see mjcf/README.md.
+  docs/design.md §6) and passes: 1.3 cm off the goal after hold, 1.2 cm after release. A neutral rest: a
+  release that still pushed it (the fingers opened under the hand's 16.7 N) threw it rolling 4.0 cm off;
+  the replay lets go of the push first (docs/design.md §9); see mjcf/README.md.
 -->
 <mujoco model="pipe_roll">
   <include file="../mobile_xarm7.xml"/>
