@@ -36,6 +36,7 @@ FEEDFORWARD_EVERY = 4  # physics steps (8 ms) between updates of the feed-forwar
 # Time constants of the reference's follow in ``ReplayTiming.relax`` (PlanPolicy._relax): 5 leaves e^-5 of
 # the servo's spring load when the fingers open.
 RELAX_TIME_CONSTANTS = 5.0
+YIELD_LIMIT = 1.5  # the relax's yield at most this times the push it measured first (PlanPolicy._relax)
 # s of ``close`` over which a hand started short of the grasp (``approach_from``) moves in to it, the fingers
 # open; they close in the rest of ``close``.
 APPROACH_TIME = 0.25
@@ -111,6 +112,9 @@ class PlanPolicy:
         self._robot_v = as_slice(model.jnt_dofadr[joints])
         self.arm_q, self.base_q = robot.arm_qpos_adr, robot.base_qpos_adr
         self.sensor = HandSensor(model, robot)
+        # The weld (the comparison's idealisation) lets go at once and its reference does not yield: a welded object
+        # without its support hangs on the hand, and yielding swung it down (tatami_flip: joint 3 at 1.44x).
+        self.yields = grasp == "friction"
         self.arm_v = as_slice(robot.arm_dof_adr)
         self.tcp = robot.tcp_site
         self.jac = np.zeros((6, model.nv))
@@ -151,6 +155,7 @@ class PlanPolicy:
         self.steps = 0
         self.feedforward = np.zeros(7)
         self.relaxed = np.zeros(7)  # rad the arm's reference has yielded during relax (see _relax)
+        self.yield_bound = None  # N m, how far its servo torque may yield (set at relax's first step)
 
     # -- the schedule --------------------------------------------------------------------------------------
     def phase(self, t: float) -> str:
@@ -351,25 +356,30 @@ class PlanPolicy:
         arm += self.feedforward
         arm -= KP * positions[ARM]
         arm -= KD * velocities[ARM]
-        if t >= self.hold_end:  # from relax on, the reference is where the arm relaxed to
+        if t >= self.hold_end and self.yields:  # from relax on, the reference is where the arm relaxed to
             if t < self.relax_end:
                 self._relax(obs, wrench)
             arm -= KP * self.relaxed
         return action
 
     def _relax(self, obs: dict, planned) -> None:
-        """One step of relax: the arm's reference yields to the hand's measured wrench W on the object (the
-        F/T sensor, :class:`HandSensor`) until it is the planned one W_p (ramped out: nothing at a goal at
-        rest): Δq_ref = −(dt / τ) K_p⁻¹ Jᵀ (W − W_p), τ = relax / ``RELAX_TIME_CONSTANTS``. K_p⁻¹ Jᵀ W is
-        the reference offset whose servo torque pushes with W, so what the servo presses on decays as
-        exp(−t / τ) whatever held the hand: a support that stopped the object short (the pipe's table held it
-        12 mm short of the goal, the servo and the base's lean pushing 16.7 N), the base's compliance, the
-        joints' friction (following the measured joints instead left 3.7 N that the joints' 1 N m of friction
-        held). Opened under that load, the hand sprang 6.5 mm on and its trailing pad threw the pipe rolling."""
+        """One step of relax (docs/design.md §9): the arm's reference yields to the hand's wrench W on the object
+        measured by the F/T sensor (:class:`HandSensor`) until it is the planned W_p (ramped out):
+        Δq_ref = −(dt / τ) K_p⁻¹ Jᵀ (W − W_p), τ = relax / ``RELAX_TIME_CONSTANTS``, so the servo's push decays
+        as exp(−t / τ) whatever held it (a support that stopped the object short, the base's lean, the joints'
+        friction). The yield's servo torque (a vector's norm) stays within ``YIELD_LIMIT`` times the first
+        step's push with the joints' friction (``yield_bound``): what yielding cannot relieve (a closed chain:
+        plank_pivot welded without the table) wound it up 3.9 times that, joint 7 to 0.97 of its limit."""
         _, _, force, torque, _ = self.sensor.wrenches(obs["tcp_pose"][None, 3:], obs["ft_wrench"][None])
         error = np.r_[force[0], torque[0]] - (0.0 if planned is None else planned)
+        push = error @ self.jac[:, self.arm_v]  # N m, the servo torque that pushes with the error
+        if self.yield_bound is None:
+            self.yield_bound = YIELD_LIMIT * float(np.linalg.norm(np.abs(push) + self.model.dof_frictionloss[self.arm_v]))
         rate = min(1.0, self.model.opt.timestep * RELAX_TIME_CONSTANTS / max(self.timing.relax, 1e-9))
-        self.relaxed += rate * (error @ self.jac[:, self.arm_v]) / KP
+        self.relaxed += rate * push / KP
+        torque = float(np.linalg.norm(KP * self.relaxed))
+        if torque > self.yield_bound:
+            self.relaxed *= self.yield_bound / torque
 
     def _update_feedforward(self, positions, velocities, wrench) -> None:
         model, data = self.model, self.data

@@ -13,7 +13,7 @@ import pytest
 import mjcplan
 from mjcplan import envs
 from mjcplan.envs.model import HandSensor
-from mjcplan.envs.policy import MOVE_RAMP, RELAX_TIME_CONSTANTS
+from mjcplan.envs.policy import MOVE_RAMP, RELAX_TIME_CONSTANTS, YIELD_LIMIT
 from mjcplan.envs.schedule import FINGER_CLEARANCE, ReplayTiming
 
 
@@ -180,3 +180,16 @@ def test_relax_yields_to_the_measured_wrench_and_ramps_the_planned_one_out(plann
     change, *_ = np.linalg.lstsq(jac.T, -envs.KP * policy.relaxed, rcond=None)  # the servo's change as a TCP wrench
     np.testing.assert_allclose(change, -rate * (measured - policy.planned_wrench(middle)), atol=1e-9)
     assert change[:3] @ push < 0  # it yields: the push it measured gets smaller
+    # A push the yield cannot relieve (the same reading every step) winds it up no further than YIELD_LIMIT times
+    # the first step's push with the joints' friction: the servo does not end up pushing the other way.
+    friction = env.physics.model.ptr.dof_frictionloss[scene.robot.arm_dof_adr]
+    bound = YIELD_LIMIT * np.linalg.norm(np.abs((measured - policy.planned_wrench(middle)) @ jac) + friction)
+    assert policy.yield_bound == pytest.approx(bound)
+    reading = dict(obs, time=np.array([middle]), ft_wrench=ft)
+    for _ in range(int(3 / rate)):  # three relaxes long
+        policy(first._replace(step_type=dm_env.StepType.MID, observation=reading))
+    assert np.linalg.norm(envs.KP * policy.relaxed) == pytest.approx(bound)
+    # The weld (the comparison's idealisation) does not yield: a welded object without its support hangs on the hand.
+    weld = envs.PlanPolicy(*planned, grasp="weld")
+    weld(first._replace(step_type=dm_env.StepType.MID, observation=reading))
+    assert not weld.yields and not weld.relaxed.any()
