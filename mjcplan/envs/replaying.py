@@ -14,9 +14,10 @@ comparison, "the robot followed the same motion"; its report and log say ``grasp
 support), ``move`` (the planned motion, quasi-static: the object at most 5 cm/s and 0.2 rad/s, the arm
 joints 0.3 rad/s, the base 5 cm/s; the arm's reference is the cubic Hermite through the trajectory's poses,
 so its velocity is continuous, and its speed ramps up from rest over the first 0.3 s and down over the
-last), ``hold`` (1 s at the goal), ``release`` (the fingers open, then the hand backs off 5 cm along its
-approach axis, a smoothstep no faster than the move), ``rest`` (1 s: the object must stay at the goal by
-itself). A velocity step in the reference is K_d Δq̇ of torque in one physics step, which the per-step
+last), ``hold`` (1 s at the goal), ``release`` (0.5 s of relax, in which the arm yields to the wrench its F/T
+sensor measures until the hand presses on the object with nothing; then the fingers open over 0.3 s, and the
+hand backs off 5 cm along its approach axis, a smoothstep no faster than the move), ``rest`` (1 s: the object
+must stay at the goal by itself). A velocity step in the reference is K_d Δq̇ of torque in one physics step, which the per-step
 peaks below see: the piecewise-linear reference of earlier versions put the flip's J2 at 1.01 of its limit
 for 2 ms, against the 0.95 the motion stage planned.
 
