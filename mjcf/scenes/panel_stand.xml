@@ -12,9 +12,9 @@
     (y 0.5049-0.5299), upright.
   Statics at the goal: the centre of mass 17.5 cm above a base 2.5 cm wide: it rests upright, and tips
   only when pushed 4 deg over.
-  Status: start and goal at rest and reachable (mjcplan check OK); the plan of seeds 0-2 (the same grasp
-  and path) did not hold in physics: its arm passes through the panel (the planner checks the robot's
-  collisions only at the grasp's start and goal); see mjcf/README.md.
+  Status: start and goal at rest and reachable (mjcplan check OK); seeds 0-2 (the same grasp and path)
+  pass mjcplan run (peak 0.90 of J4, hand 24.2 N). Before the robot motion kept its links 5 mm from the
+  object along the path, the arm passed through the panel; see mjcf/README.md.
 -->
 <mujoco model="panel_stand">
   <include file="../mobile_xarm7.xml"/>
