@@ -157,6 +157,9 @@ class ReplayReport:
                                                  f"{np.degrees(GRASP_OFFSET_ROTATION_TOLERANCE):.0f} deg)" if "grasp" in failed else ""))
         if "payload" in failed:
             clauses.append(f"hand force {self.peak_hand_force:.1f} N over the payload's {self.payload_force:.1f} N")
+        elif self.peak_hand_force > self.payload_force:  # within the margin the verdict allows: say it
+            clauses.append(f"hand force {self.peak_hand_force:.1f} N within the payload's {self.payload_force:.1f} N "
+                           f"+{(PAYLOAD_MARGIN - 1) * 100:.0f} % ({PAYLOAD_MARGIN * self.payload_force:.1f} N)")
         else:
             clauses.append(f"hand force {self.peak_hand_force:.1f} N within the payload's {self.payload_force:.1f} N")
         hold = f"{self.goal_position_error * 100:.1f} cm / {np.degrees(self.goal_rotation_error):.1f} deg"

@@ -326,7 +326,7 @@ def _finish(result: ManipulationPlan, loop: _Loop) -> ManipulationPlan:
     result.attempts = tuple(loop.attempts)
     result.stats.update(time_grasps=loop.time_grasps, time_rrt=loop.time_rrt, time_motion=loop.time_motion,
                         time_total=time.perf_counter() - loop.t0, iterations_total=loop.iterations,
-                        grasps_tried=len(loop.attempts))
+                        grasps_tried=sum(a.grasp is not None for a in loop.attempts))  # not the time-limit entry
     return result
 
 

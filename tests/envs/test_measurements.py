@@ -32,6 +32,13 @@ def test_each_failing_clause_is_named(changes, failure, words):
     assert bad.verdict.startswith("FAIL: ") and words in bad.verdict
 
 
+def test_a_hand_force_over_the_payload_but_within_the_margin_says_the_margin():
+    """A passing verdict never reads "34.8 N within the payload's 34.3 N" without the margin that allows it."""
+    over = report(peak_hand_force=34.8, payload_force=34.3)
+    assert over.ok and "hand force 34.8 N within the payload's 34.3 N +5 % (36.0 N)" in over.verdict
+    assert "N +5 %" not in report(peak_hand_force=30.0, payload_force=34.3).verdict
+
+
 def test_a_nan_measurement_fails_rather_than_passes():
     assert "slip" in report(in_hand_slip=float("nan")).failures
     assert "grasp" in report(grasp_offset=float("nan")).failures

@@ -57,3 +57,11 @@ def test_the_failure_summary_says_a_later_stage_failed_not_its_rrts_success():
     assert summary.startswith("3 grasp(s) tried (")
     assert "robot motion: failed x1" in summary and "executed forces: kinetic friction x1" in summary
     assert "object motion: iteration limit x1" in summary and "success" not in summary
+
+
+def test_the_grasp_count_is_one_number_everywhere(scenes):
+    """A plan stopped by its time limit counts the grasps it tried, not the time limit's entry: the CLI's log
+    line (stats) and the failure's summary say the same number."""
+    plan = mjcplan.plan(scenes["tatami_flip"], seed=0, limits=mjcplan.RRTLimits(max_time=0.02), optimise_motion=False)
+    assert not plan.success and plan.attempts and plan.attempts[-1].grasp is None
+    assert plan.stats["grasps_tried"] == plan.failure.grasps_tried == sum(a.grasp is not None for a in plan.attempts)
