@@ -7,6 +7,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from mjcplan.envs.arrival import Arrival, arrival_direction
 from mjcplan.envs.model import ARM, GRASP_MODELS, JOINT_NAMES, HandSensor, as_slice
 from mjcplan.envs.schedule import (
     FINGER_CLEARANCE,
@@ -33,9 +34,7 @@ MOVE_RAMP = 0.3
 KP = np.array([1200.0, 1200.0, 900.0, 900.0, 600.0, 300.0, 300.0])  # N m/rad
 KD = np.array([66.0, 66.0, 44.0, 44.0, 27.0, 16.0, 16.0])  # N m s/rad
 FEEDFORWARD_EVERY = 4  # physics steps (8 ms) between updates of the feed-forward torque
-# Time constants of the reference's follow in ``ReplayTiming.relax`` (PlanPolicy._relax): 5 leaves e^-5 of
-# the servo's spring load when the fingers open.
-RELAX_TIME_CONSTANTS = 5.0
+RELAX_TIME_CONSTANTS = 5.0  # over ``ReplayTiming.relax`` (PlanPolicy._relax): e^-5 of the servo's push left
 YIELD_LIMIT = 1.5  # the relax's yield at most this times the push it measured first (PlanPolicy._relax)
 # s of ``close`` over which a hand started short of the grasp (``approach_from``) moves in to it, the fingers
 # open; they close in the rest of ``close``.
@@ -112,11 +111,11 @@ class PlanPolicy:
         self._robot_v = as_slice(model.jnt_dofadr[joints])
         self.arm_q, self.base_q = robot.arm_qpos_adr, robot.base_qpos_adr
         self.sensor = HandSensor(model, robot)
-        # The weld (the comparison's idealisation) lets go at once and its reference does not yield: a welded object
-        # without its support hangs on the hand, and yielding swung it down (tatami_flip: joint 3 at 1.44x).
-        self.yields = grasp == "friction"
+        self.yields = grasp == "friction"  # the weld's reference neither arrives nor yields (docs/design.md §9)
         self.arm_v = as_slice(robot.arm_dof_adr)
         self.tcp = robot.tcp_site
+        self.arrival = Arrival(*arrival_direction(model, self.data, self.qpos, self.tcp), KP,  # envs/arrival.py
+                               model.dof_frictionloss[self.arm_v], robot.max_hand_force, model.opt.timestep, timing.hold)
         self.jac = np.zeros((6, model.nv))
         self.bias = np.zeros(model.nv)
         self._segments()
@@ -156,6 +155,7 @@ class PlanPolicy:
         self.feedforward = np.zeros(7)
         self.relaxed = np.zeros(7)  # rad the arm's reference has yielded during relax (see _relax)
         self.yield_bound = None  # N m, how far its servo torque may yield (set at relax's first step)
+        self.arrival.reset()
 
     # -- the schedule --------------------------------------------------------------------------------------
     def phase(self, t: float) -> str:
@@ -356,10 +356,14 @@ class PlanPolicy:
         arm += self.feedforward
         arm -= KP * positions[ARM]
         arm -= KD * velocities[ARM]
-        if t >= self.hold_end and self.yields:  # from relax on, the reference is where the arm relaxed to
-            if t < self.relax_end:
+        if t >= self.move_end and self.yields:  # hold: the reference arrives; from relax on, it yields
+            if t < self.hold_end:
+                force = self.sensor.wrenches(obs["tcp_pose"][None, 3:], obs["ft_wrench"][None])[2][0]
+                self.arrival.step(obs["tcp_pose"][:3], self.jac[:3, self.arm_v], self.qpos[-1, self.arm_q] - positions[ARM],
+                                  float(np.linalg.norm(force)))
+            elif t < self.relax_end:
                 self._relax(obs, wrench)
-            arm -= KP * self.relaxed
+            arm += KP * (self.arrival.offset - self.relaxed)
         return action
 
     def _relax(self, obs: dict, planned) -> None:
@@ -368,8 +372,7 @@ class PlanPolicy:
         Δq_ref = −(dt / τ) K_p⁻¹ Jᵀ (W − W_p), τ = relax / ``RELAX_TIME_CONSTANTS``, so the servo's push decays
         as exp(−t / τ) whatever held it (a support that stopped the object short, the base's lean, the joints'
         friction). The yield's servo torque (a vector's norm) stays within ``YIELD_LIMIT`` times the first
-        step's push with the joints' friction (``yield_bound``): what yielding cannot relieve (a closed chain:
-        plank_pivot welded without the table) wound it up 3.9 times that, joint 7 to 0.97 of its limit."""
+        step's push with the joints' friction (``yield_bound``; why: docs/design.md §9)."""
         _, _, force, torque, _ = self.sensor.wrenches(obs["tcp_pose"][None, 3:], obs["ft_wrench"][None])
         error = np.r_[force[0], torque[0]] - (0.0 if planned is None else planned)
         push = error @ self.jac[:, self.arm_v]  # N m, the servo torque that pushes with the error

@@ -50,9 +50,12 @@ def test_the_policy_is_its_schedule_s_feedforward_plus_pd(planned, policy):
         feedforward = data.qfrc_bias[arm_v] + jacp[:, arm_v].T @ wrench[:3] + jacr[:, arm_v].T @ wrench[3:]
         np.testing.assert_allclose(policy.feedforward, feedforward, atol=1e-9)
         arm = scene.robot.arm_qpos_adr
-        # from relax on the reference is less what it yielded to the measured wrench (only relax's steps yield)
+        # from relax on the reference is less what it yielded to the measured wrench (only relax's steps yield);
+        # through hold it advances by what the hold's integral added (envs/arrival.py; only hold's steps add)
         assert policy.relaxed.any() == (policy.hold_end <= t < policy.relax_end)
-        expected = feedforward + envs.KP * (q_ref[arm] - policy.relaxed - q) + envs.KD * (v_ref[arm] - v)
+        assert not policy.arrival.offset.any() or policy.move_end <= t < policy.hold_end
+        offset = policy.arrival.offset - policy.relaxed
+        expected = feedforward + envs.KP * (q_ref[arm] + offset - q) + envs.KD * (v_ref[arm] - v)
         np.testing.assert_allclose(action[1:8], expected, rtol=1e-12, atol=1e-9, err_msg=policy.phase(t))
         assert action[0] == pytest.approx(q_ref[scene.robot.base_qpos_adr], abs=1e-12)
         assert action[8] == policy.gripper_command(t) == (0.0 if t < policy.relax_end else action[8])
