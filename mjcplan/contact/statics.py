@@ -10,8 +10,7 @@ moments taken about c::
                 (r_h − c) × F_h + τ_h + Σ (r_i − c) × f_i = 0     (moment balance about c: G has no moment)
                 f_i in the friction pyramid of contact i          (k facets, inscribed in the cone of μ)
                 (F_h, τ_h) what two pads squeezed at the grip force transmit   (the grasp model, below)
-
-Without a grasp model the hand is the paper's point force at the TCP r_h: τ_h = 0.
+                (without a grasp model the hand is the paper's point force at the TCP r_h: τ_h = 0)
 
 **Support pyramids.** Each is written by its k edges, ``e_j = n + μ (cos φ_j t1 + sin φ_j t2)`` for
 φ_j = 2πj/k, which lie on the cone, so the pyramid is inscribed (every pyramid force is a cone force); a
@@ -23,9 +22,8 @@ the optimal hand force by far less than the 1e-6 N residual we accept.
 **The grasp** (:class:`~mjcplan.contact.grasp_wrench.GraspWrenchModel`, docs/design.md §6): the pads'
 corner forces, in the TCP frame, limited by the grip force and the pads' friction; see that module.
 
-**Infeasibility.** With a point force, an infeasible QP is ``NO_EQUILIBRIUM``. A free hand wrench always
-balances (the hand alone can carry the weight), so with a grasp model an infeasible QP always means the
-grip is the limit: ``GRASP_LIMIT``. A least hand force above the payload is ``OVER_PAYLOAD``.
+**Infeasibility.** With a point force, an infeasible QP is ``NO_EQUILIBRIUM``; with a grasp model (a free
+hand wrench always balances) the grip is the limit, ``GRASP_LIMIT``; above the payload ``OVER_PAYLOAD``.
 
 **Speed.** The pads are written by their facets, not by edges as the supports are. daqp is a dual
 active-set method: it starts from the equality-constrained optimum and adds one violated constraint per
@@ -43,9 +41,9 @@ checks, against the time inside daqp: ``python -m benchmarks.components --only n
 **Sliding contacts.** The paper's QP is static: every support force may lie anywhere in its cone. A contact
 that slides (the tatami pushed along the table) has kinetic friction instead, ``f = λ (n − μ ŝ)`` with
 ŝ the slip direction of the object's material point: ``sliding_directions`` (one row per contact, zeros
-for contacts that stick) replaces those contacts' pyramids by that single edge. The pipeline uses it for
-the hand force along the final path, which the motion stage's torque limit and the replay's
-feed-forward then see.
+for contacts that stick) replaces those contacts' pyramids by that single edge; where a face turns on its
+support, its load splits as an elastic support shares it (:mod:`mjcplan.contact.pressure`). The pipeline
+uses it for the hand force along the final path, which the motion stage and the replay then see.
 
 The QP is solved by daqp, called directly, or by any backend :mod:`qpsolvers` has, by name. With a nearly
 singular Hessian daqp can call a feasible problem infeasible; it is then asked again in its proximal-point
@@ -65,6 +63,7 @@ import qpsolvers
 
 from mjcplan.contact.contacts import ContactSet, check_contacts
 from mjcplan.contact.grasp_wrench import DEFAULT_FACETS, PAD_VARIABLES, GraspWrenchModel
+from mjcplan.contact.pressure import with_pressure_rows
 from mjcplan.contact.qp import grasp_buffer, grasp_rhs, qp_hessian, qp_linear_and_bounds, solve_qp
 from mjcplan.errors import ParameterError, check_array, check_int, check_number, check_vector
 from mjcplan.poses import as_pose, compose, rotation, transform_points
@@ -253,6 +252,7 @@ def solve_hand_force(
     nlam = n * facets
     rows, b, edges = _equilibrium_rows(mass * gravity, com, contacts, hand_point, mu, facets, sliding_directions,
                                        grasp, tcp_rotation)
+    rows, b = with_pressure_rows(rows, b, contacts, sliding_directions, facets)  # a turning face's load split
     nvar = rows.shape[1]
     A, G = rows[: len(b)], rows[len(b) :]  # equalities; the pads' facet inequalities G x ≤ 0
     P = qp_hessian(nvar)
