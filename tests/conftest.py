@@ -83,6 +83,7 @@ def replay_report(**changes):
 TEST_SCENES = ROOT / "tests" / "scenes"  # small scenes of the tests' own (data, not a test folder)
 BOARD = TEST_SCENES / "board_on_floor.xml"
 CASE_NO_WALL = TEST_SCENES / "case_no_wall.xml"
+PANEL_LEAN = TEST_SCENES / "panel_lean.xml"
 
 
 def board_variant(tmp_path, goal_robot="0 0 0 1.5708", goal_z="0.01"):

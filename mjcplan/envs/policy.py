@@ -7,13 +7,12 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from mjcplan.envs.backoff import plan_back_off
 from mjcplan.envs.model import ARM, GRASP_MODELS, JOINT_NAMES, HandSensor, as_slice
 from mjcplan.envs.schedule import (
     FINGER_CLEARANCE,
     ReplayTiming,
-    back_off_configuration,
     back_off_distance,
-    back_off_duration,
     hermite,
     knot_velocities,
     smoothstep,
@@ -80,9 +79,9 @@ class PlanPolicy:
         self.relax_end = self.hold_end + timing.relax
         self.open_end = self.relax_end + timing.open
         self.back_off = back_off_distance(scene, self.grasp, timing.back_off) if timing.back_off > 0 else 0.0
-        self.q_back = back_off_configuration(scene, self.qpos[-1], self.grasp, self.back_off) if self.back_off > 0 else self.qpos[-1]
-        self.back_off_time = back_off_duration(self.q_back[robot.arm_qpos_adr] - self.qpos[-1, robot.arm_qpos_adr],
-                                               timing.back_off_time)
+        self.back_path = plan_back_off(scene, self.qpos[-1], self.grasp, self.back_off, self.path[-1])  # a straight retreat
+        self.q_back = self.back_path.end
+        self.back_off_time = self.back_path.duration(scene, timing.back_off_time)
         self.release_end = self.open_end + self.back_off_time
         self.end_time = self.release_end + timing.rest
         self.open_width = min(self.grasp.width + 4 * FINGER_CLEARANCE, robot.gripper_max_opening)
@@ -128,8 +127,7 @@ class PlanPolicy:
         move's path steps the cubic Hermite through the poses (control points times K_p, and times K_d / d_k
         for the velocity, which the path's rate then scales), then hold, back-off (a smoothstep) and rest."""
         arm, base = self.qpos[:, self.arm_q], self.qpos[:, self.base_q]
-        back_arm, back_base = self.q_back[self.arm_q], float(self.q_back[self.base_q])
-        back_time = max(self.back_off_time, 1e-9)
+        back_arm = self.q_back[self.arm_q]
         self._times = self.times.tolist()
         self._inverse_durations = (1.0 / self.durations).tolist()
         # Per path step k, the arm's Hermite control points (q_k, d_k m_k, q_k+1, d_k m_k+1), (N-1, 4, 7).
@@ -144,10 +142,6 @@ class PlanPolicy:
         self._wrench_step = np.diff(self.wrenches, axis=0)
         self._close = KP * arm[0]
         self._hold = KP * arm[-1]
-        self._back_c = KP * arm[-1]
-        self._back_d = KP * (back_arm - arm[-1])
-        self._back_v = KD * (back_arm - arm[-1]) / back_time
-        self._back_base = (float(base[-1]), back_base - float(base[-1]), 1.0 / back_time)
         self._rest = KP * back_arm
 
     def reset(self) -> None:
@@ -224,9 +218,8 @@ class PlanPolicy:
         if t < self.open_end:
             return self.qpos[-1], np.zeros(nq), self.wrenches[-1] * float(self.carried_share(np.array([t]))[0])
         s, rate = smoothstep(min(1.0, (t - self.open_end) / max(self.back_off_time, 1e-9)))
-        q_ref = self.qpos[-1] + s * (self.q_back - self.qpos[-1])
-        v_ref = (self.q_back - self.qpos[-1]) * (rate / max(self.back_off_time, 1e-9))
-        return q_ref, v_ref, np.zeros(6)
+        q_ref, dq_ds = self.back_path.at(np.array([s]))
+        return q_ref[0], dq_ds[0] * (rate / max(self.back_off_time, 1e-9)), np.zeros(6)
 
     def move_states(self, t: np.ndarray):
         """:meth:`_move_state` of each instant of ``t`` (an array, every one within the move), vectorised:
@@ -315,12 +308,13 @@ class PlanPolicy:
         wrench[held], carries[held] = self.wrenches[-1] * self.carried_share(t[held])[:, None], True
         release = (t >= self.open_end) & (t < self.release_end)
         if release.any():
-            start, step, inverse_time = self._back_base
+            inverse_time = 1.0 / max(self.back_off_time, 1e-9)
             s, rate = smoothstep(np.minimum(1.0, (t[release] - self.open_end) * inverse_time))
-            reference[release] = self._back_c + s[:, None] * self._back_d + rate[:, None] * self._back_v
-            base[release] = start + s * step
+            q, dq_ds = self.back_path.at(s)  # the straight retreat's waypoints (envs/backoff.py)
+            reference[release] = KP * q[:, self.arm_q] + KD * dq_ds[:, self.arm_q] * (rate * inverse_time)[:, None]
+            base[release] = q[:, self.base_q]
         rest = t >= self.release_end
-        reference[rest], base[rest] = self._rest, self._back_base[0] + self._back_base[1]
+        reference[rest], base[rest] = self._rest, float(self.q_back[self.base_q])
         gripper = self.gripper_commands(t)
         if self.approach is not None:
             gripper[t < APPROACH_TIME] = self.approach[2]

@@ -16,7 +16,8 @@ joints 0.3 rad/s, the base 5 cm/s; the arm's reference is the cubic Hermite thro
 so its velocity is continuous, and its speed ramps up from rest over the first 0.3 s and down over the
 last), ``hold`` (1 s at the goal), ``release`` (0.5 s of relax, in which the arm yields to the wrench its F/T
 sensor measures until the hand presses on the object with nothing; then the fingers open over 0.3 s, and the
-hand backs off 5 cm along its approach axis, a smoothstep no faster than the move), ``rest`` (1 s: the object
+hand backs off 5 cm on a straight line, out along its approach axis or, where that would touch the object or
+the environment, across the pads' faces (:mod:`mjcplan.envs.backoff`), a smoothstep no faster than the move), ``rest`` (1 s: the object
 must stay at the goal by itself). A velocity step in the reference is K_d Δq̇ of torque in one physics step, which the per-step
 peaks below see: the piecewise-linear reference of earlier versions put the flip's J2 at 1.01 of its limit
 for 2 ms, against the 0.95 the motion stage planned.
