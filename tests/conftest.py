@@ -84,6 +84,7 @@ TEST_SCENES = ROOT / "tests" / "scenes"  # small scenes of the tests' own (data,
 BOARD = TEST_SCENES / "board_on_floor.xml"
 CASE_NO_WALL = TEST_SCENES / "case_no_wall.xml"
 PANEL_LEAN = TEST_SCENES / "panel_lean.xml"
+BOX_TIP = TEST_SCENES / "box_tip_v3.xml"
 
 
 def board_variant(tmp_path, goal_robot="0 0 0 1.5708", goal_z="0.01"):

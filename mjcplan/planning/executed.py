@@ -121,16 +121,24 @@ def follow_the_hand(scene: Scene, candidate, path: np.ndarray, infos: list, vali
     where the hand outruns the base, never failed for it (docs/design.md §8): where a step misses the hand
     pose with the base at its ``base_step``, the steps up to it over the 20 before, in which the TCP moves
     more than half the base's step, are cut to half of it (each new pose checked, the executed forces
-    recomputed), and the motion is solved again, up to ``rounds`` times. Returns the trajectory, the path,
+    recomputed), and the motion is solved again, up to ``rounds`` times. A step that misses by a little with no
+    limit holding the arm (``missed``: not the base, a joint's range or torque, the arm's full stretch) is cut
+    the same way, the steps up to it to half of its TCP travel. Returns the trajectory, the path,
     its infos and its :class:`ExecutedForces` (the ones it was solved with)."""
     from mjcplan.robot.motion import optimise_robot_motion
 
     trajectory = optimise_robot_motion(scene, candidate, path, executed.hand_forces, executed.hand_torques)
-    cutter = StepCutter(validity, validity.grasp_position[None], 0.5 * scene.robot.base_step, np.pi)
+    tcp = validity.grasp_position[None]
+    outrun_cutter = StepCutter(validity, tcp, 0.5 * scene.robot.base_step, np.pi)
     for _ in range(rounds):
-        if trajectory.success or trajectory.base_outrun is None:
+        failed = trajectory.missed if trajectory.base_outrun is None else trajectory.base_outrun
+        if trajectory.success or failed is None:
             break
-        finer, finer_infos = densify(path, infos, cutter, range(max(1, trajectory.base_outrun - 20), trajectory.base_outrun + 1))
+        cutter = outrun_cutter if trajectory.base_outrun is not None else (
+            StepCutter(validity, tcp, 0.5 * largest_displacement(tcp, path[failed - 1], path[failed]), np.pi) if failed else None)
+        if cutter is None:
+            break
+        finer, finer_infos = densify(path, infos, cutter, range(max(1, failed - 20), failed + 1))
         if len(finer) == len(path):
             break
         finer_executed = executed_hand_forces(finer, finer_infos, validity)

@@ -38,6 +38,9 @@ from mjcplan.scene import Scene
 POSITION_TOLERANCE = 5e-3  # m, ε_p
 ROTATION_TOLERANCE = np.radians(2.0)  # rad, ε_R
 JOINT_SPEED_PER_QP = 0.2  # rad per QP iteration (dt = 1): keeps the linearisations valid
+SHOULDER, WRIST = "link2", "link6"  # bodies whose origins lie on joint 2's and joint 6's axes
+STRETCHED = 1e-3  # m: the wrist this near its reach is at full stretch (the TCP Jacobian loses a rank there)
+NEAR_MISS = 2.0  # a step that ends within this times the tolerances, no limit holding it, is cut finer and solved again
 
 
 @dataclass
@@ -55,6 +58,7 @@ class RobotTrajectory:
     step_times: np.ndarray  # (N,) s
     torque_limited: bool
     base_outrun: int | None = None  # the failed step, when the base was at its base_step there (the hand outran it)
+    missed: int | None = None  # the failed step, when it missed by a little, no limit at its end: a finer cut may reach it
 
     @property
     def peak_torque_ratio(self) -> np.ndarray:
@@ -87,6 +91,7 @@ class _MotionProblem:
     base: BaseStepLimit
     fixed: list  # ConfigurationLimit, VelocityLimit, BaseStepLimit
     collision: mink.CollisionAvoidanceLimit
+    wrist_reach: float  # m, the wrist centre's largest distance from the shoulder (the elbow straight)
 
 
 # Idle problems per loaded scene: a call takes one (or builds one) and gives it back, so calls at the same
@@ -115,7 +120,28 @@ def _checkout(scene: Scene) -> _MotionProblem:
                                              collision_detection_distance=0.03)
     return _MotionProblem(arm, mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3),
                           JointTorqueLimit(model, "tcp", arm.arm_dof, scene.robot.torque_limits), base,
-                          [mink.ConfigurationLimit(model), velocity, base], collision)
+                          [mink.ConfigurationLimit(model), velocity, base], collision, wrist_reach(arm))
+
+
+def wrist_distance(arm: ArmModel, data: mujoco.MjData) -> float:
+    """m from the shoulder (``link2``'s origin, on joint 2's axis) to the wrist centre (``link6``'s, on joint 6's)
+    in ``data`` (its kinematics done): only joint 4, the elbow, changes it."""
+    model = arm.model
+    return float(np.linalg.norm(data.xpos[model.body(WRIST).id] - data.xpos[model.body(SHOULDER).id]))
+
+
+def wrist_reach(arm: ArmModel, samples: int = 2001) -> float:
+    """The largest :func:`wrist_distance` over joint 4's range (the rest configuration otherwise): the arm's
+    reach at full stretch, whatever the hand's orientation."""
+    data = mujoco.MjData(arm.model)
+    low, high = arm.joint_range[4]
+    best = 0.0
+    for angle in np.linspace(low, high, samples):
+        data.qpos[:] = arm.q_rest
+        data.qpos[arm.arm_qpos[3]] = angle
+        mujoco.mj_kinematics(arm.model, data)
+        best = max(best, wrist_distance(arm, data))
+    return best
 
 
 def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_forces, hand_torques, torque_limit: bool,
@@ -136,7 +162,7 @@ def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_force
     pos_errors = np.zeros(n)
     rot_errors = np.zeros(n)
     step_times = np.zeros(n)
-    reason, outrun = "", None
+    reason, outrun, missed = "", None, None
     for i in range(n):
         t0 = time.perf_counter()
         target = grasp.tcp_pose(path[i])
@@ -165,11 +191,8 @@ def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_force
         step_times[i] = time.perf_counter() - t0
         if pos_err > POSITION_TOLERANCE or rot_err > ROTATION_TOLERANCE:
             hand_step = float(np.linalg.norm(target[:3] - grasp.tcp_pose(path[i - 1])[:3])) if i else 0.0
-            base_moved = abs(configuration.q[arm.base_qpos] - base.reference)
-            reason = missed_step_reason(i, pos_err, rot_err, hand_step, base_moved, base.step,
-                                        configuration.q[np.r_[arm.base_qpos, arm.arm_qpos]], arm.joint_range,
-                                        np.abs(taus[i]) / torque.torque_max if torque_limit else None)
-            outrun = i if base_moved >= base.step * (1.0 - 1e-3) else None
+            reason, outrun, missed = _missed(problem, configuration, i, pos_err, rot_err, hand_step,
+                                             np.abs(taus[i]) / torque.torque_max if torque_limit else None)
             break
         if torque_limit and np.any(np.abs(taus[i]) > scene.robot.torque_limits + 1e-6):
             j = int(np.argmax(np.abs(taus[i]) / scene.robot.torque_limits))
@@ -181,27 +204,50 @@ def _optimise(scene: Scene, problem: _MotionProblem, candidate, path, hand_force
         success=not reason, reason=reason, qpos=full, arm_q=qs[:done], predicted_torques=taus[:done],
         torque_limits=scene.robot.torque_limits.copy(), hand_forces=np.asarray(hand_forces)[:done],
         hand_torques=np.asarray(hand_torques)[:done], position_errors=pos_errors[:done],
-        rotation_errors=rot_errors[:done], step_times=step_times[:done], torque_limited=torque_limit, base_outrun=outrun)
+        rotation_errors=rot_errors[:done], step_times=step_times[:done], torque_limited=torque_limit, base_outrun=outrun, missed=missed)
+
+
+def _missed(problem: _MotionProblem, configuration, step: int, position_error: float, rotation_error: float,
+            hand_step: float, torque_ratios) -> tuple[str, int | None, int | None]:
+    """(the reason step ``step`` missed its hand pose, the step as ``base_outrun`` or None, the step as
+    ``missed`` or None) at the configuration its QPs ended at."""
+    arm, base = problem.arm, problem.base
+    base_moved = abs(configuration.q[arm.base_qpos] - base.reference)
+    q = configuration.q[np.r_[arm.base_qpos, arm.arm_qpos]]
+    stretch = (wrist_distance(arm, configuration.data), problem.wrist_reach)
+    reason = missed_step_reason(step, position_error, rotation_error, hand_step, base_moved, base.step, q,
+                                arm.joint_range, torque_ratios, stretch)
+    outrun = step if base_moved >= base.step * (1.0 - 1e-3) else None
+    free = (outrun is None and stretch[0] < stretch[1] - STRETCHED and not _at_range_end(q, arm.joint_range)
+            and (torque_ratios is None or np.max(torque_ratios) < 1.0 - 1e-3))
+    near = position_error <= NEAR_MISS * POSITION_TOLERANCE and rotation_error <= NEAR_MISS * ROTATION_TOLERANCE
+    return reason, outrun, step if free and near else None
+
+
+def _at_range_end(q: np.ndarray, joint_range: np.ndarray) -> list:
+    return [k for k in range(len(q)) if min(q[k] - joint_range[k, 0], joint_range[k, 1] - q[k]) < 1e-3]
 
 
 def missed_step_reason(step: int, position_error: float, rotation_error: float, hand_step: float, base_moved: float,
-                       base_step: float, q: np.ndarray, joint_range: np.ndarray, torque_ratios: np.ndarray | None) -> str:
+                       base_step: float, q: np.ndarray, joint_range: np.ndarray, torque_ratios: np.ndarray | None,
+                       stretch: tuple[float, float] | None = None) -> str:
     """Why step ``step`` ended off the hand pose, in one line: the tolerance missed and by how much, then the
     limit that held the arm back and what to change. ``hand_step``: how far the hand pose moved since the
     previous step (m); ``base_moved``: how far the base did (m) against ``base_step``; ``q`` the planning
     base_x and joint1..7 against ``joint_range`` (8, 2); ``torque_ratios``: |τ| over each
-    joint's torque bound (None without the torque limit)."""
+    joint's torque bound (None without the torque limit); ``stretch``: (the wrist centre's distance from the
+    shoulder, its reach) in m. It suggests only what a user can change: the scene, the seed, the crust."""
     head = (f"step {step}: TCP {position_error * 1000:.1f} mm / {np.degrees(rotation_error):.1f} deg from the hand pose "
             f"(limits {POSITION_TOLERANCE * 1000:.0f} mm / {np.degrees(ROTATION_TOLERANCE):.0f} deg)")
     if base_moved >= base_step * (1.0 - 1e-3) and hand_step > base_step:
         return (f"{head}: the hand pose moved {hand_step * 1000:.1f} mm this step, {(hand_step - base_step) * 1000:.1f} mm "
-                f"more than the base can follow (base_step {base_step * 1000:.0f} mm a step, reached): cut the path finer "
-                "where the hand moves fast (at most base_step at the TCP a step) or raise the scene's base_step")
+                f"more than the base can follow (base_step {base_step * 1000:.0f} mm a step, reached; the planner cut the path "
+                "finer there): raise the scene's base_step")
     if base_moved >= base_step * (1.0 - 1e-3):
         return (f"{head}: the base moved its full base_step ({base_step * 1000:.0f} mm) and the arm could not make up "
                 "the rest: raise the scene's base_step or choose a grasp nearer the base")
     names = ("base_x",) + tuple(f"joint{k}" for k in range(1, 8))
-    at_end = [k for k in range(len(names)) if min(q[k] - joint_range[k, 0], joint_range[k, 1] - q[k]) < 1e-3]
+    at_end = _at_range_end(q, joint_range)
     if at_end:
         k = at_end[0]
         return (f"{head}: {names[k]} at the end of its range ({q[k]:.3f} of [{joint_range[k, 0]:.3f}, "
@@ -209,5 +255,9 @@ def missed_step_reason(step: int, position_error: float, rotation_error: float, 
     if torque_ratios is not None and np.max(torque_ratios) >= 1.0 - 1e-3:
         j = int(np.argmax(torque_ratios))
         return f"{head}: joint{j + 1} at its torque bound with the plan's hand wrench: a grasp nearer the load or a lighter wrench"
-    return (f"{head}: not reached in the step's QPs (collision clearance, joint speed or the arm's stretch): "
-            "try another grasp, or cut the path finer here")
+    if stretch is not None and stretch[0] >= stretch[1] - STRETCHED:
+        return (f"{head}: the arm at full stretch (the wrist {stretch[0] * 1000:.0f} mm from the shoulder, its reach "
+                f"{stretch[1] * 1000:.0f} mm): with this grasp the path takes the hand out of reach of the base's line; "
+                "place the object or its goal nearer the base's line, or plan another path (--seed, --thickness)")
+    return (f"{head}: not reached in the step's QPs (collision clearance or joint speed; the planner cut the step "
+            "finer where it missed by a little): plan another path (--seed, --thickness)")

@@ -143,7 +143,7 @@ def test_where_the_hand_outruns_the_base_the_path_is_cut_finer_not_failed():
     executed = executed_hand_forces(path, infos, validity)
     coarse = optimise_robot_motion(scene, plan.candidate, path, executed.hand_forces, executed.hand_torques)
     assert not coarse.success and coarse.base_outrun is not None
-    assert "more than the base can follow (base_step 10 mm a step, reached): cut the path finer" in coarse.reason
+    assert "more than the base can follow (base_step 10 mm a step, reached; the planner cut the path finer there): raise" in coarse.reason
     trajectory, finer, finer_infos, finer_executed = follow_the_hand(scene, plan.candidate, path, infos, validity, executed)
     assert trajectory.success, trajectory.reason
     assert len(finer) > len(path) and len(trajectory.qpos) == len(finer) == len(finer_infos) == len(finer_executed.hand_forces)
@@ -162,3 +162,34 @@ def test_the_papers_check_is_lowered_after_planning(resting):
     path, infos = settle_path(scene, np.array([raised]), [info], paper)
     np.testing.assert_allclose(path[0], start + [0, 0, SETTLE_GAP, 0, 0, 0, 0], atol=1e-12)
     assert infos[0].contacts.distances.min() == pytest.approx(SETTLE_GAP)
+
+
+def test_a_step_missed_by_a_little_is_cut_finer_and_solved_again(supported_plan, monkeypatch):
+    """A step that misses its hand pose by a little with no limit holding the arm (``missed``) is cut finer
+    (the steps up to it to half of its TCP travel, each pose checked) and the motion solved again; a step
+    that misses at full stretch (``missed`` None) is not."""
+    from mjcplan.planning.executed import follow_the_hand
+    from mjcplan.robot import motion
+
+    scene, plan = supported_plan
+    grasp = plan.grasp
+    validity = ObjectMotionValidity(scene, grasp.tcp_in_object, "dynamic", grasp_width=grasp.width, grasp_depth=grasp.depth)
+    path = plan.object_path
+    infos = [validity(pose)[2] for pose in path]
+    executed = executed_hand_forces(path, infos, validity)
+    real, calls = motion.optimise_robot_motion, []
+
+    def missing_once(scene, candidate, path, forces, torques, **kwargs):
+        calls.append(len(path))
+        trajectory = real(scene, candidate, path, forces, torques, **kwargs)
+        return replace(trajectory, success=False, reason="missed", missed=5) if len(calls) == 1 else trajectory
+
+    monkeypatch.setattr(motion, "optimise_robot_motion", missing_once)
+    trajectory, finer, finer_infos, _ = follow_the_hand(scene, plan.candidate, path, infos, validity, executed)
+    assert trajectory.success and len(calls) == 2 and len(finer) > len(path) == calls[0]
+    assert all(validity(pose)[0] for pose in finer)
+    calls.clear()
+    monkeypatch.setattr(motion, "optimise_robot_motion",
+                        lambda *a, **k: replace(real(*a, **k), success=False, reason="stretched", missed=None))
+    trajectory, same, _, _ = follow_the_hand(scene, plan.candidate, path, infos, validity, executed)
+    assert not trajectory.success and len(same) == len(path)

@@ -156,3 +156,23 @@ def test_the_arm_keeps_clear_of_the_object_along_the_path():
         nearest = min(nearest, min(mujoco.mj_geomDistance(model, data, g, int(o), 0.05, None)
                                    for g in links for o in arm.object_geoms))
     assert nearest > 0.004, f"an arm link comes {nearest * 1000:.2f} mm from the object"
+
+
+def test_a_step_out_of_the_arms_reach_says_so_and_suggests_only_what_a_user_can_do():
+    """box_tip_v3 (tests/scenes): the tip takes each of its three grasps out of reach (the wrist at its 649 mm from
+    the shoulder, the TCP Jacobian singular); no finer cut reaches it. The reason once blamed "collision clearance,
+    joint speed or the arm's stretch" and told the user to "cut the path finer", which no option does."""
+    from conftest import BOX_TIP
+    from mjcplan.robot.motion import missed_step_reason, wrist_reach
+    from mjcplan.robot.kinematics import ArmModel
+
+    scene = mjcplan.load_scene(BOX_TIP)
+    assert wrist_reach(ArmModel(scene)) == pytest.approx(0.6488, abs=2e-4)
+    plan = mjcplan.plan(scene, seed=0)
+    assert not plan.success
+    assert "the arm at full stretch (the wrist 649 mm from the shoulder, its reach 649 mm)" in plan.reason
+    assert "cut the path finer" not in plan.reason and "--seed" in plan.reason
+    ranges, q = np.array([[-1.0, 1.0]] * 8), np.zeros(8)
+    free = missed_step_reason(3, 0.006, 0.0, 0.002, 0.0, 0.01, q, ranges, None, (0.60, 0.6488))
+    assert "not reached in the step's QPs" in free and "cut the path finer" not in free and "--seed" in free
+    assert "full stretch" in missed_step_reason(3, 0.006, 0.0, 0.002, 0.0, 0.01, q, ranges, None, (0.6485, 0.6488))
