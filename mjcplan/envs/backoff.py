@@ -1,13 +1,14 @@
 """The back-off after release: the hand's straight retreat from the object it let go of (docs/design.md §9).
 
-The TCP moves along a straight line at the orientation it has at the goal, the base held where it is: the
-arm alone (damped least squares on its 7 joints, waypoints every ``WAYPOINT_SPACING``). The line's direction is
-the first of the candidates along which the gripper, its fingers open, stays off the object at its planned goal
-pose and ends clear of it, the robot kept ``ENVIRONMENT_CLEARANCE`` off the environment: out along the approach axis (the TCP's
-−z), then tilted towards the TCP's ±x (across the pads' faces), then along ±x. A joint-space smoothstep
-to one IK solution of the end pose (the earlier back-off, and the fallback where no line works) is no line: on a
-leaning panel its TCP swung 4 mm sideways, the base slid 13 mm, and a pad caught the panel's edge and pressed on
-it with 11 N through the rest."""
+The TCP moves along a straight line at the orientation it has at the goal, the base held where it is where
+the arm can do it alone (damped least squares on its 7 joints, waypoints every ``WAYPOINT_SPACING``), else with
+the base's column weighted in (``BASE_SHARES``). The line's direction is the first of the candidates along which
+the gripper, its fingers open, never cuts the object at its planned goal pose and ends ``CLEARANCE`` off it, the
+moving robot kept ``ENVIRONMENT_CLEARANCE`` off the environment: out along the approach axis (the TCP's −z),
+then tilted 27° and 45° towards the TCP's ±x (across the pads' faces); where none passes, the best of them.
+A joint-space smoothstep to one IK solution of the end pose (the earlier back-off, and the fallback where the
+arm can follow no line) is no line: on a leaning panel the base slid 12 mm, link 6 met the table, and a pad was
+pushed back onto the panel's face and pressed on it with 11 N through the rest."""
 
 from __future__ import annotations
 
@@ -107,7 +108,7 @@ def plan_back_off(scene: Scene, q_final: np.ndarray, grasp, distance: float, obj
             break
         if best is None or (not cuts, min(end, CLEARANCE), clearance) > (not best[2], min(best[1], CLEARANCE), best[0]):
             best = candidate
-    if best is None:  # no line the arm can follow with the base held: the joint-space move to the end pose
+    if best is None:  # no line the arm can follow, base held or not: the joint-space move to the end pose
         return BackOffPath(np.stack([q_final, back_off_configuration(scene, q_final, grasp, distance)]))
     out = np.repeat(q_final[None], len(best[4]), axis=0)
     out[:, scene.robot.base_qpos_adr] = best[4][:, arm.base_qpos]
@@ -117,8 +118,9 @@ def plan_back_off(scene: Scene, q_final: np.ndarray, grasp, distance: float, obj
 
 def straight_line(arm, q0: np.ndarray, direction: np.ndarray, distance: float, base: float = 0.0) -> np.ndarray | None:
     """Planning-model configurations (M+1, nq) with the TCP every ``WAYPOINT_SPACING`` along ``direction`` from
-    where it is at ``q0``, its orientation kept, the base and fingers held; None where a waypoint ends farther
-    than ``LINE_TOLERANCE`` off the line (a joint's range, the arm's reach)."""
+    where it is at ``q0``, its orientation kept, the fingers held and the base too unless ``base`` (its column's
+    weight in the least squares) is positive; None where a waypoint ends farther than ``LINE_TOLERANCE`` off the
+    line (a joint's range, the arm's reach)."""
     model, data = arm.model, arm.data
     data.qpos[:] = q0
     mujoco.mj_kinematics(model, data)
