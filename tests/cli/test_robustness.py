@@ -438,7 +438,9 @@ def _():
     out = folder / "p.npz"
     # The lower cabinet plans for about 5 s: the two processes surely overlap (the upright cabinet now plans in
     # 0.3 s, less than the spread of two interpreters' start-up, and the second then simply follows the first).
-    runs = [spawn("plan", "cabinet_lower_table", "--out", out, "--seed", str(seed), "-q") for seed in (0, 1)]
+    # Both with seed 0, which plans on its first grasp: seed 1 ran out of its time under load (101 s), and a
+    # plan that fails writes nothing, so there was nothing to contend for.
+    runs = [spawn("plan", "cabinet_lower_table", "--out", out, "--seed", "0", "-q") for _ in range(2)]
     results = [finish(p, 120) for p in runs]
     if any("Traceback" in r.err for r in results):
         return "traceback", repr(results)
