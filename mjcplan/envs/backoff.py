@@ -20,11 +20,11 @@ import numpy as np
 from mjcplan.bodies import PAD_GEOMS
 from mjcplan.envs.schedule import (
     BASE_SPEED,
-    FINGER_CLEARANCE,
     back_off_configuration,
     back_off_duration,
     hermite,
     knot_velocities,
+    open_hand_arm,
 )
 from mjcplan.scene import Scene
 
@@ -86,18 +86,10 @@ class BackOffPath:
 def plan_back_off(scene: Scene, q_final: np.ndarray, grasp, distance: float, object_pose: np.ndarray) -> BackOffPath:
     """The back-off of ``distance`` m from the scene qpos ``q_final`` (the module docstring), the object at
     ``object_pose`` and the fingers open to the release's width."""
-    from mjcplan.robot.kinematics import ArmModel  # the planning model: built only when a release is replayed
-
     if distance <= 0:
         return BackOffPath(q_final[None].copy())
-    arm = ArmModel(scene)
-    arm.set_fingers(min(grasp.width + 4 * FINGER_CLEARANCE, scene.robot.gripper_max_opening))
+    arm, q = open_hand_arm(scene, q_final, grasp)
     arm.set_object(object_pose)
-    q = np.zeros(arm.model.nq)
-    q[arm.base_qpos] = q_final[scene.robot.base_qpos_adr]
-    q[arm.arm_qpos] = q_final[scene.robot.arm_qpos_adr]
-    q = arm.with_fingers(q)
-    arm.data.qpos[:] = q
     mujoco.mj_kinematics(arm.model, arm.data)
     frame = arm.data.site_xmat[arm.tcp_site].reshape(3, 3).copy()
     best = None

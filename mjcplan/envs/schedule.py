@@ -105,9 +105,9 @@ def back_off_distance(scene: Scene, grasp, minimum: float) -> float:
     return max(float(minimum), float(grasp.depth) + reach + 0.01)
 
 
-def back_off_configuration(scene: Scene, q_final: np.ndarray, grasp, distance: float) -> np.ndarray:
-    """The scene qpos with the TCP ``distance`` back along its approach axis from where it is at ``q_final``
-    (IK on the planning model, seeded at ``q_final``; the best effort if IK does not converge)."""
+def open_hand_arm(scene: Scene, q_final: np.ndarray, grasp):
+    """(the planning model's :class:`~mjcplan.robot.kinematics.ArmModel` with its fingers open to let go of
+    ``grasp``, its qpos at the scene configuration ``q_final``, kinematics computed): where a release starts."""
     from mjcplan.robot.kinematics import ArmModel  # the planning model: built only when a release is replayed
 
     arm = ArmModel(scene)
@@ -118,6 +118,13 @@ def back_off_configuration(scene: Scene, q_final: np.ndarray, grasp, distance: f
     q = arm.with_fingers(q)
     arm.data.qpos[:] = q
     mujoco.mj_kinematics(arm.model, arm.data)
+    return arm, q
+
+
+def back_off_configuration(scene: Scene, q_final: np.ndarray, grasp, distance: float) -> np.ndarray:
+    """The scene qpos with the TCP ``distance`` back along its approach axis from where it is at ``q_final``
+    (IK on the planning model, seeded at ``q_final``; the best effort if IK does not converge)."""
+    arm, q = open_hand_arm(scene, q_final, grasp)
     tcp = _site_pose(arm.data, arm.tcp_site)
     target = compose(tcp, np.array([0.0, 0.0, -distance, 1.0, 0.0, 0.0, 0.0]))  # -z of the TCP: out along the approach
     result = arm.solve_tcp(target, q)
