@@ -61,6 +61,8 @@ def pressure_rows(points: np.ndarray, normals: np.ndarray, sliding_directions: n
 def _turning_groups(points, normals, sliding_directions) -> list:
     """Index lists of the contacts on one plane, at least four with at least one sliding, whose material
     points do not all slide alike (the sliding ones' directions differ, or some stick: the face turns)."""
+    if _all_translate(sliding_directions) or len(points) < 4:  # the kinetic check's common case, at once
+        return []
     groups: list = []
     for i in range(len(points)):
         for group in groups:
@@ -82,6 +84,18 @@ def _turning_groups(points, normals, sliding_directions) -> list:
         if turning or not slides.all():
             out.append(group)
     return out
+
+
+def _all_translate(directions: np.ndarray) -> bool:
+    """No group can turn: nothing slides, or everything slides along one line (every pair's |ŝ_i × ŝ_j| within
+    ``TURN_TOLERANCE``, so every group's is): what the per-group test below would find, without grouping."""
+    lengths = np.einsum("ij,ij->i", directions, directions)
+    if not (lengths > 0).any():
+        return True
+    if not (lengths > 0).all():
+        return False
+    cross_squared = np.outer(lengths, lengths) - np.square(directions @ directions.T)  # |a × b|² = |a|²|b|² − (a·b)²
+    return bool(cross_squared.max() <= TURN_TOLERANCE**2)
 
 
 def _plane_basis(normal: np.ndarray) -> np.ndarray:
