@@ -35,7 +35,17 @@ What the grip holds, for pads centred on the TCP (the tests check each against t
   max_j sin φ_j is 1 when 4 divides k. About z: F (2a + μ w h_x), h_x = 1.
 
 For the xArm's pads (a = 15 mm, b = 9.5 mm, menagerie's μ = 0.6, F = 30 N) and a 30 mm plate: 60 N closing, 36 N
-shear, 0.62 N m torsion, 1.11 N m tilt about x, 1.44 N m about z. (A ±5 N m world-frame hand torque, as
+shear, 0.62 N m torsion, 1.11 N m tilt about x, 1.44 N m about z.
+
+**The corner floor** (``corner_floor`` β, docs/design.md §6): every corner carries at least β of an even
+share of the squeeze, ``N_c ≥ β·2F/8``, so a pad pressing F keeps its centre of pressure within (1 − β)
+of its half-sizes from its centre, and neither pad lifts an edge. The tilt bounds become
+F (2b(1 − β) + μ w h_z) and F (2a(1 − β) + μ w h_x), the closing force 2F(1 − β); shear and torsion do
+not change (they scale with the normals' sum). The rectangle's exact bounds hold only for rigid pads: a
+soft pad (rubber, and MuJoCo's soft contacts in the replay) turns on its edge as its centre of pressure
+nears it. Measured: a rim held 15 mm thick, asked for 0.94 N m of the 1.17 N m about the approach axis
+(80 % of the bound), turned 3-5° in the replay's pads under a grip 0.8-0.87 of nominal. ``from_scene`` uses
+:data:`CORNER_FLOOR`; the class's own default, 0, is the rectangle's exact model. (A ±5 N m world-frame hand torque, as
 an earlier planner allowed, let plans ask 2-16 times that; replayed with friction fingers, three of four
 tasks slipped or dropped the object.)
 """
@@ -56,6 +66,11 @@ from mjcplan.scene import Scene, require_scene
 
 DEFAULT_FACETS = 8
 PAD_VARIABLES = 3  # per corner: the normal force N and the shear (s_x, s_z)
+# The planner's corner floor (module docstring): 0.4 keeps each pad's centre of pressure within 60 % of its
+# half-sizes. Chosen by measurement (docs/design.md §12): at 0.4 crate_push's plan moves off the rim grasp
+# that rocks in the pads (39 -> 50 of 50 under the standard uncertainty), 0.3 does not; 0.5 also moves
+# crate_tumble to a grasp whose replay saturates joint 4. The other built-in tasks keep their grasps.
+CORNER_FLOOR = 0.4
 
 
 def check_grip_margin(value, name: str = "grip_margin") -> float:
@@ -83,6 +98,7 @@ class GraspWrenchModel:
     depth: float | None = None  # m
     facets: int = DEFAULT_FACETS
     patch: tuple | None = None  # ((4 (x, z)) left pad, (4 (x, z)) right pad): where each touches; None: the whole face
+    corner_floor: float = 0.0  # β: every corner carries at least β·2F/8 (module docstring); 0: the exact rectangle
 
     def __post_init__(self):
         if not (self.grip_force > 0 and np.isfinite(self.grip_force)):
@@ -93,6 +109,8 @@ class GraspWrenchModel:
             raise ParameterError(f"grasp width must be >= 0 m, got {self.width}")
         if self.facets < 3:
             raise ParameterError(f"a friction pyramid needs at least 3 facets, got {self.facets}")
+        if not 0.0 <= self.corner_floor < 1.0:
+            raise ParameterError(f"corner floor is a share of an even split of the squeeze in [0, 1), got {self.corner_floor}")
         object.__setattr__(self, "pad_half_size", tuple(float(v) for v in self.pad_half_size))
         object.__setattr__(self, "pad_centre", tuple(float(v) for v in self.pad_centre))
         if min(self.pad_half_size) <= 0:
@@ -104,27 +122,36 @@ class GraspWrenchModel:
 
     @staticmethod
     def from_scene(scene: Scene, width: float, depth: float | None = None, facets: int = DEFAULT_FACETS,
-                   grasp_in_object=None) -> "GraspWrenchModel":
+                   grasp_in_object=None, corner_floor: float | None = None) -> "GraspWrenchModel":
         """The scene's gripper (grip force, pad size and friction from the robot MJCF) at ``width``; with
         ``grasp_in_object`` (the TCP pose in the object frame) the pads touch only where the object's surface
-        lies on them (:func:`~mjcplan.contact.pad_patch.pad_patches`), else over their whole faces."""
+        lies on them (:func:`~mjcplan.contact.pad_patch.pad_patches`), else over their whole faces. The
+        corner floor is ``corner_floor``, or where that is None the planner's :data:`CORNER_FLOOR` (0: the
+        exact rectangle)."""
         robot = require_scene(scene, "GraspWrenchModel.from_scene()").robot
         width = check_number(width, "grasp width", 0.0, what="a finite number >= 0 m")
         depth = None if depth is None else check_number(depth, "grasp depth", 0.0, what="a finite number >= 0 m")
         numbers = (float(robot.gripper_grip_force), float(robot.pad_friction), tuple(robot.pad_half_size), width,
                    tuple(robot.pad_centre), depth, check_int(facets, "facets", 3))
+        floor = check_number(CORNER_FLOOR if corner_floor is None else corner_floor, "corner_floor", 0.0,
+                             what="a share in [0, 1)")
+        full = _grasp_model(*numbers, None, floor)
         if grasp_in_object is None:
-            return _grasp_model(*numbers)
-        full = _grasp_model(*numbers)
+            return full
         x_range = (full.pad_centre[0] - full.pad_half_size[0], full.pad_centre[0] + full.pad_half_size[0])
         patch = pad_patches(scene, as_pose(grasp_in_object, name="grasp_in_object"), width, x_range, full.pad_z_range)
-        return full if patch is None else _grasp_model(*numbers, patch)
+        return full if patch is None else _grasp_model(*numbers, patch, floor)
 
     def at_margin(self, grip_margin: float) -> "GraspWrenchModel":
         """The same pads at ``grip_margin`` (0, 1] of the grip force: the planner's safety factor
         (docs/design.md §12); itself at 1."""
         margin = check_grip_margin(grip_margin)
         return self if margin == 1.0 else dataclasses.replace(self, grip_force=self.grip_force * margin)
+
+    @property
+    def normal_floor(self) -> float:
+        """N: the least normal force of each corner, β·2F/8 (the force QP's lower bound on N_c)."""
+        return self.corner_floor * self.grip_force / 4.0
 
     @property
     def pad_z_range(self) -> tuple[float, float]:
@@ -199,9 +226,9 @@ class GraspWrenchModel:
 
 
 @functools.lru_cache(maxsize=1024)
-def _grasp_model(grip, friction, half_size, width, centre, depth, facets, patch=None) -> GraspWrenchModel:
+def _grasp_model(grip, friction, half_size, width, centre, depth, facets, patch=None, floor=0.0) -> GraspWrenchModel:
     """One model per set of numbers: its matrices are computed once and reused by every check."""
-    return GraspWrenchModel(grip, friction, half_size, width, centre, depth, facets, patch)
+    return GraspWrenchModel(grip, friction, half_size, width, centre, depth, facets, patch, floor)
 
 
 @functools.lru_cache(maxsize=256)

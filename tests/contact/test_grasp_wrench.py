@@ -42,14 +42,15 @@ def _torsion_capacity(facets):
     return 2 * MU_PAD * GRIP * r * np.cos(delta)
 
 
-def _tilt_capacity(about, facets):
+def _tilt_capacity(about, facets, floor=0.0):
     """Tilt about the TCP's x (or z): F (2b + μ w h). Each corner adds N_c (±z_c + μ h w/2): the normals
     move to opposite edges (left pad at z = +b, right at −b, a couple 2F·b) and each pad shears by μ h N
     the opposite way, w apart (the couple μ h F w); h = max_j sin φ_j (cos φ_j about z), the k-gon's
     reach along z (x). With a uniform split of each pad's N between its two corners on that edge, the force
-    and the other two moments cancel, so the bound is reached."""
+    and the other two moments cancel, so the bound is reached. A corner floor β keeps β F/4 on each far
+    corner: the normals' couple is 2F·b(1 − β)."""
     half, h = (B_HALF, np.max(np.sin(_edge_angles(facets)))) if about == "x" else (A_HALF, np.max(np.cos(_edge_angles(facets))))
-    return GRIP * (2 * half + MU_PAD * WIDTH * h)
+    return GRIP * (2 * half * (1 - floor) + MU_PAD * WIDTH * h)
 
 
 def _hang(mass, up_in_tcp, grasp):
@@ -86,6 +87,25 @@ def test_grasp_force_capacity(up_in_tcp, capacity):
     assert not dropped.feasible and dropped.reason == GRASP_LIMIT
 
 
+@pytest.mark.parametrize("up_in_tcp", [[0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]], ids=["closing+y", "closing-y", "shear-x"])
+def test_the_corner_floor_keeps_every_corner_pressed(up_in_tcp):
+    """With the corner floor β = 0.4 every corner carries at least β·2F/8 = 3 N: along the closing axis the
+    far pad keeps 4 of them, 12 N, so the grip holds 2F(1 − β) = 36 N there (60 N without); shear, which
+    scales with the normals' sum, keeps its 36 N."""
+    grasp = _grasp(corner_floor=0.4)
+    assert grasp.normal_floor == pytest.approx(3.0)
+    capacity = 2 * GRIP * (1 - 0.4) if up_in_tcp[0] == 0 else 2 * MU_PAD * GRIP
+    held = _hang(0.99 * capacity / GRAVITY, up_in_tcp, grasp)
+    _assert_balanced(held)
+    assert held.pad_normal_forces.sum() == pytest.approx(2 * GRIP, abs=1e-6)
+    assert np.abs(held.corner_forces[:, 1]).min() >= grasp.normal_floor - 1e-6
+    dropped = _hang(1.01 * capacity / GRAVITY, up_in_tcp, grasp)
+    assert not dropped.feasible and dropped.reason == GRASP_LIMIT
+    for bad in (-0.1, 1.0, float("nan")):
+        with pytest.raises(mjcplan.ParameterError, match="corner floor"):
+            _grasp(corner_floor=bad)
+
+
 def test_grasp_closing_force_loads_one_pad():
     held = _hang(50.0 / GRAVITY, [0.0, 1.0, 0.0], _grasp())
     _assert_balanced(held)
@@ -112,17 +132,20 @@ HINGE_ALONG = {
 }
 
 
+@pytest.mark.parametrize("floor", [0.0, 0.4])
 @pytest.mark.parametrize("mode", HINGE_ALONG)
 @pytest.mark.parametrize("facets", [8, 6])
-def test_grasp_torque_capacity(mode, facets):
+def test_grasp_torque_capacity(mode, facets, floor):
     """Pure torsion and tilt at the pyramids' exact capacities (see _torsion_capacity, _tilt_capacity).
 
     The pivot leaves the hand's force and the moment about the supports' line free, but the grasp is
     symmetric under the half-turn about the hinge axis, which keeps that torque and flips those freedoms:
     the best of them is the pure torque, so the threshold is the pure capacity. k = 8: torsion 0.6237 N m
-    (2μFr = 0.6392 N m for the cone), tilt about x 1.11 N m, about z 1.44 N m; k = 6: 0.6387, 1.0377, 1.44."""
-    capacity = _torsion_capacity(facets) if mode == "torsion" else _tilt_capacity(mode[-1], facets)
-    grasp, rotation = _grasp(facets), HINGE_ALONG[mode]
+    (2μFr = 0.6392 N m for the cone), tilt about x 1.11 N m, about z 1.44 N m; k = 6: 0.6387, 1.0377, 1.44.
+    With the corner floor 0.4 the tilts lose 40 % of the normals' couple (about x 0.88 N m, about z 1.08 N m);
+    torsion, which scales with the normals' sum, keeps its bound."""
+    capacity = _torsion_capacity(facets) if mode == "torsion" else _tilt_capacity(mode[-1], facets, floor)
+    grasp, rotation = _grasp(facets, corner_floor=floor), HINGE_ALONG[mode]
     held = _pivot(0.99 * capacity, rotation, grasp)
     _assert_balanced(held)
     assert held.hand_force_norm < 1e-6  # the pads twist, the hand pushes nothing

@@ -7,6 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import mjcplan
+from mjcplan.contact import grasp_wrench
 from conftest import assert_balanced as _assert_balanced, plank_pivot as _plank_pivot
 from mjcplan.contact.contacts import ContactSet
 from mjcplan.contact.crust import classify
@@ -146,9 +147,7 @@ def test_min_hand_force_with_a_grasp(scenes):
 
 
 def test_a_grip_margin_limits_the_pads_as_a_weaker_grip(scenes):
-    """grip_margin m is the grip at m times its force: the pads' normal forces sum to 2 m F, and the crate
-    pushed by its rim's end, which the full grip holds with its pads near their tilt limit, has no balance
-    at 0.6 (the grasp the margin's ranking puts last)."""
+    """grip_margin m is the grip at m times its force: the pads' normal forces sum to 2 m F."""
     scene = scenes["tatami_flip"]
     state = classify(scene, scene.start_pose, 0.01)
     grasp = mjcplan.candidate_grasps(scene)[0].grasp
@@ -156,14 +155,24 @@ def test_a_grip_margin_limits_the_pads_as_a_weaker_grip(scenes):
     half = min_hand_force(scene, scene.start_pose, state.contacts, grip_margin=0.5, **args)
     _assert_balanced(half)
     assert half.pad_normal_forces.sum() == pytest.approx(scene.robot.gripper_grip_force, abs=1e-6)
-    pushed = mjcplan.load_scene("crate_push")  # the crate pushed by its rim: the pads near their tilt limit
-    rim = next(g for g in LazyCandidates(pushed).grasps if g.index == 81)
-    probe, ahead = probe_motions(pushed)[0]
-    assert np.isfinite(least_hand_force(pushed, rim, probe, ahead))
-    assert least_hand_force(pushed, rim, probe, ahead, grip_margin=0.6) == np.inf
     for bad in (0.0, 1.2, float("nan")):
         with pytest.raises(mjcplan.ParameterError, match="grip_margin"):
             min_hand_force(scene, scene.start_pose, state.contacts, grip_margin=bad, **args)
+
+
+def test_the_corner_floor_refuses_a_grasp_that_rides_the_pads_edge(monkeypatch):
+    """crate_push's rim grasp (81) pushes the crate with its pads' normal couple near the rectangle's tilt
+    bound, where the replay's soft pads turn on their edges (3-5 deg in the hand under a weaker grip). With
+    the planner's corner floor its first probe has no balance; with the exact rectangle (floor 0) it has,
+    and at a 0.6 grip margin it has none either."""
+    pushed = mjcplan.load_scene("crate_push")
+    rim = next(g for g in LazyCandidates(pushed).grasps if g.index == 81)
+    probe, ahead = probe_motions(pushed)[0]
+    assert grasp_wrench.CORNER_FLOOR == pytest.approx(0.4)
+    assert least_hand_force(pushed, rim, probe, ahead) == np.inf
+    monkeypatch.setattr(grasp_wrench, "CORNER_FLOOR", 0.0)
+    assert np.isfinite(least_hand_force(pushed, rim, probe, ahead))
+    assert least_hand_force(pushed, rim, probe, ahead, grip_margin=0.6) == np.inf
 
 
 def _bits(*arrays):

@@ -126,9 +126,12 @@ def test_the_probe_solves_no_ik_the_check_solved(crate, crate_check, monkeypatch
 
 def test_a_mesh_object_is_checked_and_probed_like_boxes():
     """The wedge (a mesh geom and a box) goes through the static checks and the probe: the pads' patch
-    casts rays that miss the mesh, which used to end the check with a traceback."""
+    casts rays that miss the mesh, which used to end the check with a traceback. With the pads' corner floor
+    the direct motion asks more of the three best grasps' pads than they hold (the planner finds another
+    path: tests/scenes/wedge_slide.xml), so the probe warns, and says why."""
     from conftest import TEST_SCENES
 
     result = check_scene(mjcplan.load_scene(TEST_SCENES / "wedge_slide.xml"))
-    assert result.ok and result.verdict == OK, format_check(result)
-    assert result.probe is not None and result.probe.verdict == OK
+    assert result.ok and result.verdict == WARN, format_check(result)
+    assert result.feasible_both > 0 and result.probe is not None
+    assert "the grasp cannot transmit the wrench" in format_check(result)
