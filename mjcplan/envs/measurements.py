@@ -252,6 +252,31 @@ class Measurements:
             self.grasp_offset = self.in_hand(obs)
             self.took_hold = obs["tcp_in_object"].copy()
 
+    def record(self, sensordata: np.ndarray, obs: dict, policy: PlanPolicy) -> None:
+        """:meth:`after_step` for a loop that steps the task itself: the row gathered from MuJoCo's
+        ``sensordata`` in one take (its places from :meth:`use_layout`), ``obs`` the task's live views of it."""
+        if self._count == len(self._rows):
+            self._rows = np.concatenate([self._rows, np.empty_like(self._rows)])
+        row = self._rows[self._count]
+        self._count += 1
+        sensordata.take(self._gather, out=row)
+        self._policy = policy
+        if self.took_hold is None and policy.times[0] <= row[0] < policy.hold_end:  # the phase is move or hold
+            self.grasp_offset = self.in_hand(obs)
+            self.took_hold = obs["tcp_in_object"].copy()
+
+    def use_layout(self, slices: dict) -> None:
+        """Where :meth:`record` finds each part of a row in ``sensordata``: ``slices`` are the task's
+        observations' places (``ManipulationTask`` keeps them), the row's order is :meth:`after_step`'s."""
+        def where(name):
+            return np.arange(slices[name].start, slices[name].stop)
+
+        self._gather = np.concatenate([where("time"), where("joint_torques"), where("joint_positions")[LEAN],
+                                       where("ft_wrench"), where("tcp_pose")[3:], where("object_pose"),
+                                       where("tcp_in_object")])
+        if len(self._gather) != ROW_WIDTH:
+            raise AssertionError(f"a recorded row has {ROW_WIDTH} numbers, the layout gives {len(self._gather)}")
+
     def _held(self, rows: np.ndarray, policy: PlanPolicy) -> dict:
         """Over the recorded steps of move and hold (the hand holds; during close the object rests on its
         support and the sensor sees the fingers): the peaks of hand force, torque, grasp wrench and in-hand

@@ -177,6 +177,24 @@ class HandSensor:
         """From the TCP's quaternions (N, 4) and the F/T readings (N, 6): (sensor force, sensor torque in the
         world frame, hand force on the object, hand torque about the TCP, the grasp wrench at the TCP in the
         gripper frame (N, 6)), N rows each."""
+        tcp_rot, sensor_force, sensor_torque, hand_force, hand_torque = self._world(tcp_quats, ft_wrenches)
+        in_gripper = tcp_rot.transpose(0, 2, 1) @ np.stack([hand_force, hand_torque], axis=2)  # (N, 3, 2)
+        grasp_wrench = in_gripper.transpose(0, 2, 1).reshape(-1, 6)
+        return sensor_force, sensor_torque, hand_force, hand_torque, grasp_wrench
+
+    def hand_force(self, tcp_quat: np.ndarray, ft_wrench: np.ndarray) -> np.ndarray:
+        """(3,) the hand force on the object of one reading: :meth:`wrenches`' numbers, without the rest."""
+        return self._world(tcp_quat[None], ft_wrench[None], torque=False)[3][0]
+
+    def hand_force_torque(self, tcp_quat: np.ndarray, ft_wrench: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(3,), (3,) the hand force on the object and its torque about the TCP (world frame) of one reading:
+        :meth:`wrenches`' numbers, without the grasp wrench."""
+        _, _, _, force, torque = self._world(tcp_quat[None], ft_wrench[None])
+        return force[0], torque[0]
+
+    def _world(self, tcp_quats: np.ndarray, ft_wrenches: np.ndarray, torque: bool = True):
+        """(the TCP's rotations (N, 3, 3), sensor force, sensor torque, hand force, hand torque (None
+        without ``torque``)), world frame, N rows each: one computation for all of the above."""
         tcp_rot = np.empty((len(tcp_quats), 9))
         for row, quat in zip(tcp_rot, tcp_quats):
             mujoco.mju_quat2Mat(row, quat)
@@ -184,11 +202,11 @@ class HandSensor:
         sensor = (tcp_rot @ self.ft_rot_in_tcp) @ ft_wrenches.reshape(-1, 2, 3).transpose(0, 2, 1)  # (N, 3, 2)
         sensor_force, sensor_torque = sensor[:, :, 0], sensor[:, :, 1]
         hand_force = sensor_force + self.weight
+        if not torque:
+            return tcp_rot, sensor_force, sensor_torque, hand_force, None
         hand_torque = (sensor_torque + _cross_rows(tcp_rot @ self.ft_pos_in_tcp, sensor_force)
                        + _cross_rows(tcp_rot @ self.com_in_tcp, self.weight))
-        in_gripper = tcp_rot.transpose(0, 2, 1) @ np.stack([hand_force, hand_torque], axis=2)  # (N, 3, 2)
-        grasp_wrench = in_gripper.transpose(0, 2, 1).reshape(-1, 6)
-        return sensor_force, sensor_torque, hand_force, hand_torque, grasp_wrench
+        return tcp_rot, sensor_force, sensor_torque, hand_force, hand_torque
 
 
 def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -330,11 +330,15 @@ class PlanPolicy:
         self._wrenches = [w if c else None for w, c in zip(wrench, carries.tolist())]
 
     def __call__(self, timestep) -> np.ndarray:
-        """The action for ``timestep``: :meth:`commands` (looked up on the replay's clock, else computed at
-        the observation's time) through feed-forward plus PD."""
-        obs = timestep.observation
+        """The action for ``timestep`` (a ``FIRST`` one resets the policy): :meth:`act` on its observation."""
         if timestep.first():
             self.reset()
+        return self.act(timestep.observation)
+
+    def act(self, obs) -> np.ndarray:
+        """The action for the observations ``obs`` (the environment's, or the task's
+        ``live_observation()``): :meth:`commands` (looked up on the replay's clock, else computed at the
+        observation's time) through feed-forward plus PD."""
         t = obs["time"][0]
         i = self.steps
         if i < len(self._clock) and t == self._clock[i]:
@@ -352,7 +356,7 @@ class PlanPolicy:
         arm -= KD * velocities[ARM]
         if t >= self.move_end and self.yields:  # hold: the reference arrives; from relax on, it yields
             if t < self.hold_end:
-                force = self.sensor.wrenches(obs["tcp_pose"][None, 3:], obs["ft_wrench"][None])[2][0]
+                force = self.sensor.hand_force(obs["tcp_pose"][3:], obs["ft_wrench"])
                 self.arrival.step(obs["tcp_pose"][:3], self.jac[:3, self.arm_v], self.qpos[-1, self.arm_q] - positions[ARM],
                                   float(np.linalg.norm(force)))
             elif t < self.relax_end:
@@ -367,8 +371,8 @@ class PlanPolicy:
         as exp(−t / τ) whatever held it (a support that stopped the object short, the base's lean, the joints'
         friction). The yield's servo torque (a vector's norm) stays within ``YIELD_LIMIT`` times the first
         step's push with the joints' friction (``yield_bound``; why: docs/design.md §9)."""
-        _, _, force, torque, _ = self.sensor.wrenches(obs["tcp_pose"][None, 3:], obs["ft_wrench"][None])
-        error = np.r_[force[0], torque[0]] - (0.0 if planned is None else planned)
+        force, torque = self.sensor.hand_force_torque(obs["tcp_pose"][3:], obs["ft_wrench"])
+        error = np.r_[force, torque] - (0.0 if planned is None else planned)
         push = error @ self.jac[:, self.arm_v]  # N m, the servo torque that pushes with the error
         if self.yield_bound is None:
             self.yield_bound = YIELD_LIMIT * float(np.linalg.norm(np.abs(push) + self.model.dof_frictionloss[self.arm_v]))

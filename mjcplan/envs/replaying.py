@@ -138,23 +138,33 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", grasp
     log_every = max(1, int(round(1.0 / (log_rate * model.opt.timestep))))
     steps = int(np.ceil(policy.end_time / model.opt.timestep))
     wall0 = time.perf_counter()
+    task = env.task
+    measure.use_layout(task.observation_slices)
     try:
         with physics.suppress_physics_errors():  # a diverging replay is still measured (and fails), not raised
-            timestep = env.reset()
+            env.reset()
+            policy.reset()
+            # The environment's step without its observation, reward and time step: the task steps, the
+            # policy and the measurements read MuJoCo's sensordata where it is (docs/design.md §9).
+            obs, sensordata = task.live_observation(), data.sensordata
+            act, step_task, record = policy.act, task.step, measure.record
             for step in range(steps):
                 if fail_after_steps is not None and step >= fail_after_steps:
                     raise RuntimeError("replay interrupted (injected failure)")
-                timestep = env.step(policy(timestep))
-                measure.after_step(timestep.observation, policy)
+                step_task(act(obs), physics)
+                record(sensordata, obs, policy)
                 if step % log_every and step != steps - 1:
                     continue
                 if progress and step % (log_every * 50) == 0:
                     progress(data.time, policy.end_time)
                 if writer is not None:
-                    sample = measure.sample(timestep.observation, policy)
+                    sample = measure.sample(obs, policy)
+                    sensors = sensordata.copy()
                     physics.forward()  # the log reads the contacts and their forces from the state reached
                     writer.log(data, sample)
-        report = measure.report(timestep.observation, remove, torque_limits, grasp, force, time.perf_counter() - wall0)
+                    sensordata[:] = sensors  # the next step acts on the sensors as the step left them
+        report = measure.report(task.get_observation(physics), remove, torque_limits, grasp, force,
+                                time.perf_counter() - wall0)
         if start is not None:
             report.execution = start.to_dict(scene)
         if writer is not None:

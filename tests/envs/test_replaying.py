@@ -105,3 +105,16 @@ def test_enforced_limits_saturate_without_the_table(planned):
     assert report.peak_torque_ratio.max() == pytest.approx(1.0, abs=1e-3)
     assert not report.within_limits and not report.at_goal
     assert "saturated" in report.verdict
+
+
+def test_writing_the_log_leaves_the_replay_as_it_is(planned, task_log):
+    """At each logged instant the log re-runs MuJoCo's forward pass for the contacts' forces; the next step
+    still acts on the sensors as the step left them, so the run with the log is the run without it, bit for
+    bit."""
+    scene, plan = planned
+    logged = task_log[1]
+    plain = replay(scene, plan, torque_limits="reported")
+    np.testing.assert_array_equal(plain.peak_torque, logged.peak_torque)
+    np.testing.assert_array_equal(plain.peak_grasp_wrench, logged.peak_grasp_wrench)
+    assert (plain.in_hand_slip, plain.in_hand_rotation, plain.peak_hand_force, plain.rest_position_error) == (
+        logged.in_hand_slip, logged.in_hand_rotation, logged.peak_hand_force, logged.rest_position_error)

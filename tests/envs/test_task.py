@@ -163,14 +163,18 @@ def test_peak_torques_are_over_every_physics_step_not_the_log_samples(episodes, 
 
 @pytest.mark.parametrize("grasp", ["friction", "weld"])
 def test_plan_policy_in_the_environment_gives_the_replay_report(episodes, grasp):
+    """replay() steps the task itself and reads MuJoCo's sensors in place (no time steps, no copied
+    observations); a plain dm_env loop with the same policy and measurements gives the same report, bit
+    for bit: it is the same controller and the same physics."""
     last, _, mine, reference, _ = episodes[grasp]
     assert last.last() and last.discount == 1.0  # the time limit, not a drop
-    assert mine.sim_time == pytest.approx(reference.sim_time)
-    np.testing.assert_allclose(mine.peak_torque, reference.peak_torque, rtol=0.01)
+    assert mine.sim_time == reference.sim_time
+    np.testing.assert_array_equal(mine.peak_torque, reference.peak_torque)
+    np.testing.assert_array_equal(mine.peak_grasp_wrench, reference.peak_grasp_wrench)
     assert mine.failures == reference.failures and mine.verdict == reference.verdict
-    assert mine.in_hand_slip == pytest.approx(reference.in_hand_slip, rel=0.01)
-    assert mine.goal_position_error == pytest.approx(reference.goal_position_error, rel=0.01)
-    assert mine.peak_hand_force == pytest.approx(reference.peak_hand_force, rel=0.05)
+    assert (mine.in_hand_slip, mine.in_hand_rotation) == (reference.in_hand_slip, reference.in_hand_rotation)
+    assert (mine.goal_position_error, mine.rest_position_error) == (reference.goal_position_error, reference.rest_position_error)
+    assert mine.peak_hand_force == reference.peak_hand_force
 
 
 def test_the_reward_pays_for_the_goal_and_charges_the_slip(episodes):
