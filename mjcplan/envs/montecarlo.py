@@ -16,6 +16,7 @@ trial as they finish; a rerun with the same plan, uncertainty, seed and executio
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -150,7 +151,23 @@ def check_trials(trials) -> int:
 
 def _config(scene: Scene, plan, uncertainty: Uncertainty, seed: int, retarget: bool) -> dict:
     return {"scene": scene.name, "plan": plan_signature(plan), "seed": seed, "retarget": retarget,
-            "uncertainty": uncertainty.to_dict()}
+            "uncertainty": uncertainty.to_dict(), "code": code_signature()}
+
+
+@functools.cache
+def code_signature() -> dict:
+    """What the trials were run with: MuJoCo's version and a digest of mjcplan's code (the replay's model
+    and controller, and the planner a re-targeted trial may re-plan with). A trials file resumes only under
+    the same: trials replayed before a change of the physics (say, its friction's ``impratio``) are not
+    counted with trials after it."""
+    import mujoco
+
+    package = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        digest.update(path.relative_to(package).as_posix().encode())
+        digest.update(path.read_bytes())
+    return {"mujoco": mujoco.__version__, "mjcplan": digest.hexdigest()[:16]}
 
 
 def _trial_row(line: bytes) -> dict | None:
@@ -172,8 +189,8 @@ def _load_rows(jsonl: Path, config: dict) -> dict:
         if row is None:
             continue
         if row["config"] != config:
-            raise MjcplanError(f"{jsonl} holds trials of another verification (plan, uncertainty, seed or execution "
-                               "differ): give another --out folder, or delete that file to start again")
+            raise MjcplanError(f"{jsonl} holds trials of another verification (plan, uncertainty, seed, execution or "
+                               "mjcplan's code differ): give another --out folder, or delete that file to start again")
         rows.setdefault(row["trial"], {k: v for k, v in row.items() if k != "config"})
     return rows
 

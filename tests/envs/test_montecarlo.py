@@ -45,6 +45,14 @@ def test_verify_writes_one_row_per_trial_and_resumes(supported_plan, tmp_path):
         verify(scene, plan, trials=3, seed=2, jsonl=jsonl)
     row = json.loads(jsonl.read_text().splitlines()[0])
     assert row["config"]["seed"] == 1 and "perturbation" in row and "measured" in row
+    # Trials replayed by other code (another MuJoCo, or mjcplan changed since) are not resumed either.
+    lines = jsonl.read_text().splitlines()
+    older = [json.loads(line) for line in lines]
+    for old in older:
+        old["config"]["code"]["mjcplan"] = "0" * 16
+    jsonl.write_text("".join(json.dumps(old) + "\n" for old in older))
+    with pytest.raises(MjcplanError, match="mjcplan's code"):
+        verify(scene, plan, trials=3, seed=1, jsonl=jsonl)
 
 
 def test_a_fragile_plan_is_reported_with_its_clause(supported_plan):
