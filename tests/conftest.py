@@ -206,3 +206,20 @@ def task_log(supported_plan, tmp_path_factory):
     report = replay(scene, plan, torque_limits="reported", log_path=tmp_path_factory.mktemp("logs") / "task.mcap")
     metadata, messages, schemas = read_log(report.log_path)
     return scene, report, metadata, messages, schemas
+
+
+def assert_same_report(a, b):
+    """Two replay reports the same bit for bit, every field but the wall time and the log's own."""
+    import dataclasses
+
+    import numpy as np
+
+    skip = {"wall_time", "log_path", "message_counts"}
+    for field in dataclasses.fields(a):
+        if field.name in skip:
+            continue
+        x, y = getattr(a, field.name), getattr(b, field.name)
+        if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+            np.testing.assert_array_equal(x, y, err_msg=field.name)
+        else:
+            assert x == y or (x != x and y != y), f"{field.name}: {x!r} != {y!r}"

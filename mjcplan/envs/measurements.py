@@ -197,6 +197,7 @@ class Measurements:
         self._rows = np.empty((max(int(capacity), 1), ROW_WIDTH))
         self._count = 0
         self._policy = None
+        self._gather = None  # where record() finds a row in sensordata (use_layout)
 
     def hand_wrench(self, obs: dict):
         """(sensor force, sensor torque in the world frame, hand force on the object, hand torque about the
@@ -236,30 +237,33 @@ class Measurements:
     def after_step(self, obs: dict, policy: PlanPolicy) -> None:
         """Every physics step: the step recorded (what :meth:`report` reads), and where the pads took hold
         at the move's first step (from then on the log's slip counts from there)."""
-        if self._count == len(self._rows):
-            self._rows = np.concatenate([self._rows, np.empty_like(self._rows)])
-        row = self._rows[self._count]
-        self._count += 1
-        row[_TIME] = t = obs["time"]
+        row = self._next_row()
+        row[_TIME] = obs["time"]
         row[_TORQUES] = obs["joint_torques"]
         row[_LEAN] = obs["joint_positions"][LEAN]
         row[_FT] = obs["ft_wrench"]
         row[_TCP_QUAT] = obs["tcp_pose"][3:]
         row[_OBJECT] = obs["object_pose"]
         row[_IN_HAND] = obs["tcp_in_object"]
-        self._policy = policy
-        if self.took_hold is None and policy.times[0] <= t[0] < policy.hold_end:  # the phase is move or hold
-            self.grasp_offset = self.in_hand(obs)
-            self.took_hold = obs["tcp_in_object"].copy()
+        self._recorded(row, obs, policy)
 
     def record(self, sensordata: np.ndarray, obs: dict, policy: PlanPolicy) -> None:
         """:meth:`after_step` for a loop that steps the task itself: the row gathered from MuJoCo's
         ``sensordata`` in one take (its places from :meth:`use_layout`), ``obs`` the task's live views of it."""
+        if self._gather is None:
+            raise RuntimeError("Measurements.record needs the task's layout first: call use_layout(task.observation_slices)")
+        row = self._next_row()
+        sensordata.take(self._gather, out=row)
+        self._recorded(row, obs, policy)
+
+    def _next_row(self) -> np.ndarray:
         if self._count == len(self._rows):
             self._rows = np.concatenate([self._rows, np.empty_like(self._rows)])
-        row = self._rows[self._count]
         self._count += 1
-        sensordata.take(self._gather, out=row)
+        return self._rows[self._count - 1]
+
+    def _recorded(self, row: np.ndarray, obs: dict, policy: PlanPolicy) -> None:
+        """After a row is written: where the pads took hold, at the move's first step."""
         self._policy = policy
         if self.took_hold is None and policy.times[0] <= row[0] < policy.hold_end:  # the phase is move or hold
             self.grasp_offset = self.in_hand(obs)

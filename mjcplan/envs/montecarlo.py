@@ -11,7 +11,7 @@ is grasped where it lies.
 Trials are independent: trial ``k`` of seed ``s`` draws its world from its own generator
 (:func:`~mjcplan.envs.uncertainty.draw`), so it is the same trial whichever process runs it, in whichever
 order; ``mjcplan replay PLAN --perturb-seed k --seed s`` replays exactly it. Rows go to a JSONL file one per
-trial as they finish; a rerun with the same plan, uncertainty, seed and execution skips the trials it has.
+trial as they finish; a rerun with the same plan, uncertainty, seed, execution, scene model and mjcplan code skips the trials it has.
 """
 
 from __future__ import annotations
@@ -151,7 +151,17 @@ def check_trials(trials) -> int:
 
 def _config(scene: Scene, plan, uncertainty: Uncertainty, seed: int, retarget: bool) -> dict:
     return {"scene": scene.name, "plan": plan_signature(plan), "seed": seed, "retarget": retarget,
-            "uncertainty": uncertainty.to_dict(), "code": code_signature()}
+            "uncertainty": uncertainty.to_dict(), "code": code_signature(), "model": model_signature(scene)}
+
+
+def model_signature(scene: Scene) -> str:
+    """A digest of the scene's compiled model (MuJoCo's own binary of it): the robot's and the scene's MJCF
+    as they are now, masses, friction and gains included."""
+    import mujoco
+
+    buffer = np.empty(mujoco.mj_sizeModel(scene.model), dtype=np.uint8)
+    mujoco.mj_saveModel(scene.model, None, buffer)
+    return hashlib.sha256(buffer).hexdigest()[:16]
 
 
 @functools.cache
@@ -189,8 +199,9 @@ def _load_rows(jsonl: Path, config: dict) -> dict:
         if row is None:
             continue
         if row["config"] != config:
-            raise MjcplanError(f"{jsonl} holds trials of another verification (plan, uncertainty, seed, execution or "
-                               "mjcplan's code differ): give another --out folder, or delete that file to start again")
+            raise MjcplanError(f"{jsonl} holds trials of another verification (plan, uncertainty, seed, execution, "
+                               "the scene's model or mjcplan's code differ): give another --out folder, or delete "
+                               "that file to start again")
         rows.setdefault(row["trial"], {k: v for k, v in row.items() if k != "config"})
     return rows
 

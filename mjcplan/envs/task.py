@@ -181,7 +181,6 @@ class ManipulationTask(control.Task):
             "object_pose": block("obs_object_pos", "obs_object_quat"),
             "tcp_in_object": block("obs_tcp_in_object_pos", "obs_tcp_in_object_quat"),
         }
-        self.observation_slices = dict(self._slices)  # public: where each observation lies
         self._contacts = block("obs_hand_contact", "obs_object_contact")  # [n_h, f_h (3), n_o, f_o (3)]
         # contact_forces, contact_points = M @ that: the hand's force on the object is f_h; the others' is
         # -f_o - f_h (f_o: the object's on everything it touches); the others' points n_o - n_h.
@@ -285,8 +284,15 @@ class ManipulationTask(control.Task):
         (without ``contact_forces`` and ``contact_points``): read as the state is, after each step, without a
         copy. For a loop that steps the task itself (:func:`mjcplan.replay`); valid from ``initialize_episode``
         on, never to be written."""
-        values = self._sensordata
-        return {name: values[where] for name, where in self._slices.items()}
+        views = {name: self._sensordata[where] for name, where in self._slices.items()}
+        for view in views.values():
+            view.flags.writeable = False  # a reader's slip would write into MuJoCo's own sensors
+        return views
+
+    @property
+    def observation_slices(self) -> dict:
+        """Where each observation of :meth:`live_observation` lies in ``sensordata`` (name -> slice)."""
+        return self._slices
 
     def step(self, action, physics) -> None:
         """One physics step with ``action``, as ``dm_control``'s ``Environment.step`` takes it (``before_step``,

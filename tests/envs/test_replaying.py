@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import assert_same_report
 from mcap.reader import make_reader
 
 import mjcplan
@@ -113,8 +114,4 @@ def test_writing_the_log_leaves_the_replay_as_it_is(planned, task_log):
     bit."""
     scene, plan = planned
     logged = task_log[1]
-    plain = replay(scene, plan, torque_limits="reported")
-    np.testing.assert_array_equal(plain.peak_torque, logged.peak_torque)
-    np.testing.assert_array_equal(plain.peak_grasp_wrench, logged.peak_grasp_wrench)
-    assert (plain.in_hand_slip, plain.in_hand_rotation, plain.peak_hand_force, plain.rest_position_error) == (
-        logged.in_hand_slip, logged.in_hand_rotation, logged.peak_hand_force, logged.rest_position_error)
+    assert_same_report(replay(scene, plan, torque_limits="reported"), logged)

@@ -7,6 +7,7 @@ import sys
 
 import dm_env
 import numpy as np
+from conftest import assert_same_report
 import pytest
 
 import mjcplan
@@ -145,7 +146,10 @@ def episodes(planned):
         measure = Measurements(scene, env.physics.model.ptr, plan)
         torques = []
         last, rewards = run_episode(env, policy, measure, torques)
-        out[grasp] = (last, rewards, measure.report(last.observation, grasp=grasp), replay(scene, plan, grasp=grasp),
+        model = env.physics.model.ptr
+        force = float(model.actuator_forcerange[model.actuator("gripper").id, 1]) if grasp == "friction" else float("nan")
+        out[grasp] = (last, rewards, measure.report(last.observation, grasp=grasp, grip_force=force),
+                      replay(scene, plan, grasp=grasp),
                       np.array(torques))
     return out
 
@@ -168,13 +172,8 @@ def test_plan_policy_in_the_environment_gives_the_replay_report(episodes, grasp)
     for bit: it is the same controller and the same physics."""
     last, _, mine, reference, _ = episodes[grasp]
     assert last.last() and last.discount == 1.0  # the time limit, not a drop
-    assert mine.sim_time == reference.sim_time
-    np.testing.assert_array_equal(mine.peak_torque, reference.peak_torque)
-    np.testing.assert_array_equal(mine.peak_grasp_wrench, reference.peak_grasp_wrench)
-    assert mine.failures == reference.failures and mine.verdict == reference.verdict
-    assert (mine.in_hand_slip, mine.in_hand_rotation) == (reference.in_hand_slip, reference.in_hand_rotation)
-    assert (mine.goal_position_error, mine.rest_position_error) == (reference.goal_position_error, reference.rest_position_error)
-    assert mine.peak_hand_force == reference.peak_hand_force
+    assert mine.verdict == reference.verdict
+    assert_same_report(mine, reference)
 
 
 def test_the_reward_pays_for_the_goal_and_charges_the_slip(episodes):
