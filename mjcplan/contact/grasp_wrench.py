@@ -35,19 +35,17 @@ What the grip holds, for pads centred on the TCP (the tests check each against t
   max_j sin φ_j is 1 when 4 divides k. About z: F (2a + μ w h_x), h_x = 1.
 
 For the xArm's pads (a = 15 mm, b = 9.5 mm, menagerie's μ = 0.6, F = 30 N) and a 30 mm plate: 60 N closing, 36 N
-shear, 0.62 N m torsion, 1.11 N m tilt about x, 1.44 N m about z.
-
-**The corner floor** (``corner_floor`` β, docs/design.md §6): every corner carries at least β of an even
-share of the squeeze, ``N_c ≥ β·2F/8``, so a pad pressing F keeps its centre of pressure within (1 − β)
-of its half-sizes from its centre, and neither pad lifts an edge. The tilt bounds become
-F (2b(1 − β) + μ w h_z) and F (2a(1 − β) + μ w h_x), the closing force 2F(1 − β); shear and torsion do
-not change (they scale with the normals' sum). The rectangle's exact bounds hold only for rigid pads: a
-soft pad (rubber, and MuJoCo's soft contacts in the replay) turns on its edge as its centre of pressure
-nears it. Measured: a rim held 15 mm thick, asked for 0.94 N m of the 1.17 N m about the approach axis
-(80 % of the bound), turned 3-5° in the replay's pads under a grip 0.8-0.87 of nominal. ``from_scene`` uses
-:data:`CORNER_FLOOR`; the class's own default, 0, is the rectangle's exact model. (A ±5 N m world-frame hand torque, as
+shear, 0.62 N m torsion, 1.11 N m tilt about x, 1.44 N m about z. (A ±5 N m world-frame hand torque, as
 an earlier planner allowed, let plans ask 2-16 times that; replayed with friction fingers, three of four
 tasks slipped or dropped the object.)
+
+**The centre-of-pressure margin** (``cop_margin`` β; why and how it was chosen: docs/design.md §6): each
+pad's centre of pressure along x, Σ N_c x_c / Σ N_c, stays within (1 − β) of the pad's half-length a from
+its centre (two rows per pad, ±Σ N_c (x_c − x̄) − (1 − β) a Σ N_c ≤ 0, with the facets' rows). The tilt about
+z (the approach axis) becomes F (2a(1 − β) + μ w h_x); the closing force, shear, torsion and the tilt about
+x do not change. The rectangle's bounds hold for rigid pads; a soft pad (rubber, and the replay's soft
+contacts) turns on its edge as its centre of pressure nears it. ``from_scene`` uses :data:`COP_MARGIN`; the
+class's own default, 0, is the rectangle's exact model.
 """
 
 from __future__ import annotations
@@ -66,11 +64,8 @@ from mjcplan.scene import Scene, require_scene
 
 DEFAULT_FACETS = 8
 PAD_VARIABLES = 3  # per corner: the normal force N and the shear (s_x, s_z)
-# The planner's corner floor (module docstring): 0.4 keeps each pad's centre of pressure within 60 % of its
-# half-sizes. Chosen by measurement (docs/design.md §12): at 0.4 crate_push's plan moves off the rim grasp
-# that rocks in the pads (39 -> 50 of 50 under the standard uncertainty), 0.3 does not; 0.5 also moves
-# crate_tumble to a grasp whose replay saturates joint 4. The other built-in tasks keep their grasps.
-CORNER_FLOOR = 0.4
+# The planner's centre-of-pressure margin β (module docstring), chosen by measurement (docs/design.md §6).
+COP_MARGIN = 0.4
 
 
 def check_grip_margin(value, name: str = "grip_margin") -> float:
@@ -78,6 +73,14 @@ def check_grip_margin(value, name: str = "grip_margin") -> float:
     margin = check_number(value, name, 0.0, inclusive=False, what="a share of the grip force in (0, 1]")
     if margin > 1.0:
         raise ParameterError(f"{name} is a share of the grip force in (0, 1], got {margin:g}")
+    return margin
+
+
+def check_cop_margin(value, name: str = "cop_margin") -> float:
+    """A share of the pad's half-length in [0, 1), else a one-line :class:`~mjcplan.errors.ParameterError`."""
+    margin = check_number(value, name, 0.0, what="a share in [0, 1) of the pad's half-length")
+    if margin >= 1.0:
+        raise ParameterError(f"{name} is a share in [0, 1) of the pad's half-length, got {margin:g}")
     return margin
 
 
@@ -98,7 +101,7 @@ class GraspWrenchModel:
     depth: float | None = None  # m
     facets: int = DEFAULT_FACETS
     patch: tuple | None = None  # ((4 (x, z)) left pad, (4 (x, z)) right pad): where each touches; None: the whole face
-    corner_floor: float = 0.0  # β: every corner carries at least β·2F/8 (module docstring); 0: the exact rectangle
+    cop_margin: float = 0.0  # β: each pad's centre of pressure within (1 − β) a along x (module docstring); 0: exact
 
     def __post_init__(self):
         if not (self.grip_force > 0 and np.isfinite(self.grip_force)):
@@ -109,8 +112,7 @@ class GraspWrenchModel:
             raise ParameterError(f"grasp width must be >= 0 m, got {self.width}")
         if self.facets < 3:
             raise ParameterError(f"a friction pyramid needs at least 3 facets, got {self.facets}")
-        if not 0.0 <= self.corner_floor < 1.0:
-            raise ParameterError(f"corner floor is a share of an even split of the squeeze in [0, 1), got {self.corner_floor}")
+        object.__setattr__(self, "cop_margin", check_cop_margin(self.cop_margin))
         object.__setattr__(self, "pad_half_size", tuple(float(v) for v in self.pad_half_size))
         object.__setattr__(self, "pad_centre", tuple(float(v) for v in self.pad_centre))
         if min(self.pad_half_size) <= 0:
@@ -122,36 +124,30 @@ class GraspWrenchModel:
 
     @staticmethod
     def from_scene(scene: Scene, width: float, depth: float | None = None, facets: int = DEFAULT_FACETS,
-                   grasp_in_object=None, corner_floor: float | None = None) -> "GraspWrenchModel":
+                   grasp_in_object=None, cop_margin: float | None = None) -> "GraspWrenchModel":
         """The scene's gripper (grip force, pad size and friction from the robot MJCF) at ``width``; with
         ``grasp_in_object`` (the TCP pose in the object frame) the pads touch only where the object's surface
         lies on them (:func:`~mjcplan.contact.pad_patch.pad_patches`), else over their whole faces. The
-        corner floor is ``corner_floor``, or where that is None the planner's :data:`CORNER_FLOOR` (0: the
-        exact rectangle)."""
+        centre-of-pressure margin is ``cop_margin``, or where that is None the planner's :data:`COP_MARGIN` (0:
+        the exact rectangle)."""
         robot = require_scene(scene, "GraspWrenchModel.from_scene()").robot
         width = check_number(width, "grasp width", 0.0, what="a finite number >= 0 m")
         depth = None if depth is None else check_number(depth, "grasp depth", 0.0, what="a finite number >= 0 m")
         numbers = (float(robot.gripper_grip_force), float(robot.pad_friction), tuple(robot.pad_half_size), width,
                    tuple(robot.pad_centre), depth, check_int(facets, "facets", 3))
-        floor = check_number(CORNER_FLOOR if corner_floor is None else corner_floor, "corner_floor", 0.0,
-                             what="a share in [0, 1)")
-        full = _grasp_model(*numbers, None, floor)
+        margin = check_cop_margin(COP_MARGIN if cop_margin is None else cop_margin)
+        full = _grasp_model(*numbers, None, margin)
         if grasp_in_object is None:
             return full
         x_range = (full.pad_centre[0] - full.pad_half_size[0], full.pad_centre[0] + full.pad_half_size[0])
         patch = pad_patches(scene, as_pose(grasp_in_object, name="grasp_in_object"), width, x_range, full.pad_z_range)
-        return full if patch is None else _grasp_model(*numbers, patch, floor)
+        return full if patch is None else _grasp_model(*numbers, patch, margin)
 
     def at_margin(self, grip_margin: float) -> "GraspWrenchModel":
         """The same pads at ``grip_margin`` (0, 1] of the grip force: the planner's safety factor
         (docs/design.md §12); itself at 1."""
         margin = check_grip_margin(grip_margin)
         return self if margin == 1.0 else dataclasses.replace(self, grip_force=self.grip_force * margin)
-
-    @property
-    def normal_floor(self) -> float:
-        """N: the least normal force of each corner, β·2F/8 (the force QP's lower bound on N_c)."""
-        return self.corner_floor * self.grip_force / 4.0
 
     @property
     def pad_z_range(self) -> tuple[float, float]:
@@ -200,13 +196,26 @@ class GraspWrenchModel:
 
     @functools.cached_property
     def facet_rows(self) -> np.ndarray:
-        """(8k, 24): ``rows @ pad ≤ 0`` is every corner's friction pyramid."""
+        """(8k (+ 4), 24): ``rows @ pad ≤ 0`` is every corner's friction pyramid, then, with a
+        :attr:`cop_margin`, the two pads' centre-of-pressure rows."""
         k = self.facets
         angle = 2.0 * np.pi * np.arange(k) / k + np.pi / k
         block = np.column_stack([np.full(k, -self.pad_friction * math.cos(math.pi / k)), np.cos(angle), np.sin(angle)])
         rows = np.zeros((8 * k, 8 * PAD_VARIABLES))
         for c in range(8):
             rows[c * k : (c + 1) * k, c * PAD_VARIABLES : (c + 1) * PAD_VARIABLES] = block
+        return rows if self.cop_margin == 0 else np.vstack([rows, self._pressure_rows()])
+
+    def _pressure_rows(self) -> np.ndarray:
+        """(4, 24): per pad, ±Σ N_c (x_c − x̄) − (1 − β) a Σ N_c ≤ 0, x̄ and a the middle and half-length of
+        its corners' x (of its patch where given; a line across x has a = 0: its centre stays on it)."""
+        rows = np.zeros((4, 8 * PAD_VARIABLES))
+        for pad in range(2):
+            x = self.corners[4 * pad : 4 * pad + 4, 0]
+            middle, half = 0.5 * (x.max() + x.min()), 0.5 * (x.max() - x.min())
+            for side, sign in enumerate((1.0, -1.0)):
+                rows[2 * pad + side, 4 * pad * PAD_VARIABLES : 4 * (pad + 1) * PAD_VARIABLES : PAD_VARIABLES] = (
+                    sign * (x - middle) - (1.0 - self.cop_margin) * half)
         return rows
 
     @functools.cached_property
@@ -226,9 +235,9 @@ class GraspWrenchModel:
 
 
 @functools.lru_cache(maxsize=1024)
-def _grasp_model(grip, friction, half_size, width, centre, depth, facets, patch=None, floor=0.0) -> GraspWrenchModel:
+def _grasp_model(grip, friction, half_size, width, centre, depth, facets, patch=None, margin=0.0) -> GraspWrenchModel:
     """One model per set of numbers: its matrices are computed once and reused by every check."""
-    return GraspWrenchModel(grip, friction, half_size, width, centre, depth, facets, patch, floor)
+    return GraspWrenchModel(grip, friction, half_size, width, centre, depth, facets, patch, margin)
 
 
 @functools.lru_cache(maxsize=256)

@@ -44,14 +44,12 @@ def qp_hessian(nvar: int) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=256)
-def qp_linear_and_bounds(nvar: int, nlam: int, floor: float = 0.0):
-    """q = 0 and the bounds: λ ≥ 0, pad normals N_c ≥ ``floor`` (the grasp's
-    :attr:`~mjcplan.contact.grasp_wrench.GraspWrenchModel.normal_floor`), F_h and shears free. Shared,
-    never modified."""
+def qp_linear_and_bounds(nvar: int, nlam: int):
+    """q = 0 and the bounds: λ ≥ 0, pad normals N_c ≥ 0, F_h and shears free. Shared, never modified."""
     lb = np.full(nvar, -np.inf)
     ub = np.full(nvar, np.inf)
     lb[3 : 3 + nlam] = 0.0
-    lb[3 + nlam :: PAD_VARIABLES] = floor  # empty without pads
+    lb[3 + nlam :: PAD_VARIABLES] = 0.0  # empty without pads
     return np.zeros(nvar), lb, ub
 
 
@@ -84,10 +82,10 @@ def grasp_rhs(weight: float, grip_force: float) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=256)
-def _daqp_bounds(nvar: int, nlam: int, neq: int, nineq: int, floor: float):
+def _daqp_bounds(nvar: int, nlam: int, neq: int, nineq: int):
     """daqp's ``bupper``/``blower``/``sense`` for the layout: the variable bounds, then the equality rows
     (their values filled per call), then the inequalities ``≤ 0``. Shared, never modified."""
-    _, lb, ub = qp_linear_and_bounds(nvar, nlam, floor)
+    _, lb, ub = qp_linear_and_bounds(nvar, nlam)
     upper = np.concatenate([np.minimum(ub, 1e30), np.zeros(neq + nineq)])
     lower = np.concatenate([np.maximum(lb, -1e30), np.zeros(neq), np.full(nineq, -1e30)])
     sense = np.zeros(len(upper), dtype=np.intc)
@@ -96,33 +94,33 @@ def _daqp_bounds(nvar: int, nlam: int, neq: int, nineq: int, floor: float):
 
 
 @functools.lru_cache(maxsize=256)
-def _daqp_limits(nvar: int, nlam: int, nineq: int, b: bytes, floor: float):
+def _daqp_limits(nvar: int, nlam: int, nineq: int, b: bytes):
     """:func:`_daqp_bounds` with the equality rows' values ``b`` (float64 bytes) filled in: the right-hand
     side is the object's weight and the grip, the same for every check of a plan. Shared, never modified
     (daqp does not write to its inputs)."""
     values = np.frombuffer(b)
-    upper, lower, sense = _daqp_bounds(nvar, nlam, len(values), nineq, floor)
+    upper, lower, sense = _daqp_bounds(nvar, nlam, len(values), nineq)
     upper, lower = upper.copy(), lower.copy()
     upper[nvar : nvar + len(values)] = values
     lower[nvar : nvar + len(values)] = values
     return upper, lower, sense
 
 
-def _solve_daqp(P, q, rows, b, nvar, nlam, floor, **settings):
+def _solve_daqp(P, q, rows, b, nvar, nlam, **settings):
     """daqp called directly (qpsolvers' wrapper rebuilds these arrays on every call: about 30 µs).
     Returns the solution or None, and daqp's exit flag (1 optimal, −1 infeasible, −2 cycling, ...)."""
-    upper, lower, sense = _daqp_limits(nvar, nlam, len(rows) - len(b), np.asarray(b, dtype=float).tobytes(), floor)
+    upper, lower, sense = _daqp_limits(nvar, nlam, len(rows) - len(b), np.asarray(b, dtype=float).tobytes())
     x, _, exitflag, _ = daqp.solve(P, q, rows, upper, lower, sense, **settings)
     return (x if exitflag > 0 else None), exitflag
 
 
-def solve_qp(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver, floor=0.0):
-    """x, or None when infeasible or undecided. ``floor`` is the pads' normal floor, as in ``lb``."""
+def solve_qp(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver):
+    """x, or None when infeasible or undecided."""
     if solver != "daqp":
         return _solve_qpsolvers(P, q, A, b, G, lb, ub, solver)
-    x, _ = _solve_daqp(P, q, rows, b, nvar, nlam, floor)
+    x, _ = _solve_daqp(P, q, rows, b, nvar, nlam)
     if x is None:
-        x, exitflag = _solve_daqp(P, q, rows, b, nvar, nlam, floor, **RETRY_OPTIONS["daqp"])
+        x, exitflag = _solve_daqp(P, q, rows, b, nvar, nlam, **RETRY_OPTIONS["daqp"])
         # Cycled or gave up: no verdict, ask another backend. proxsuite is a test extra, not a run-time
         # dependency: without it the undecided problem counts as infeasible (the conservative answer).
         if x is None and exitflag != DAQP_INFEASIBLE and FALLBACK_SOLVER in qpsolvers.available_solvers:

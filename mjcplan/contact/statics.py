@@ -256,9 +256,8 @@ def solve_hand_force(
     nvar = rows.shape[1]
     A, G = rows[: len(b)], rows[len(b) :]  # equalities; the pads' facet inequalities G x ≤ 0
     P = qp_hessian(nvar)
-    floor = 0.0 if grasp is None else grasp.normal_floor
-    q, lb, ub = qp_linear_and_bounds(nvar, nlam, floor)
-    x = solve_qp(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver, floor)
+    q, lb, ub = qp_linear_and_bounds(nvar, nlam)
+    x = solve_qp(P, q, rows, A, b, G, lb, ub, nvar, nlam, solver)
     infeasible = NO_EQUILIBRIUM if grasp is None else GRASP_LIMIT
     if x is None:
         return _infeasible(n, infeasible, solver)
@@ -267,8 +266,7 @@ def solve_hand_force(
         return _infeasible(n, infeasible, solver)
     force_res, moment_res = _residuals(A @ x - b)
     # daqp meets bounds and inequalities to its primal tolerance (1e-6): a pad's N_c of −3e-9 N was seen.
-    # Measured from their bounds: λ ≥ 0, the pads' N_c ≥ their floor.
-    bounded = values[3 : 3 + nlam] + [v - floor for v in values[3 + nlam :: PAD_VARIABLES]]
+    bounded = values[3 : 3 + nlam] + values[3 + nlam :: PAD_VARIABLES]  # λ ≥ 0, the pads' N_c ≥ 0
     bounds_ok = ((not bounded or min(bounded) >= -RESIDUAL_TOLERANCE)
                  and (not len(G) or _largest(G @ x) <= RESIDUAL_TOLERANCE))
     if force_res > RESIDUAL_TOLERANCE or moment_res > RESIDUAL_TOLERANCE or not bounds_ok:

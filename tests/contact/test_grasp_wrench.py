@@ -42,15 +42,16 @@ def _torsion_capacity(facets):
     return 2 * MU_PAD * GRIP * r * np.cos(delta)
 
 
-def _tilt_capacity(about, facets, floor=0.0):
+def _tilt_capacity(about, facets, margin=0.0):
     """Tilt about the TCP's x (or z): F (2b + μ w h). Each corner adds N_c (±z_c + μ h w/2): the normals
     move to opposite edges (left pad at z = +b, right at −b, a couple 2F·b) and each pad shears by μ h N
     the opposite way, w apart (the couple μ h F w); h = max_j sin φ_j (cos φ_j about z), the k-gon's
     reach along z (x). With a uniform split of each pad's N between its two corners on that edge, the force
-    and the other two moments cancel, so the bound is reached. A corner floor β keeps β F/4 on each far
-    corner: the normals' couple is 2F·b(1 − β)."""
+    and the other two moments cancel, so the bound is reached. A centre-of-pressure margin β along x keeps
+    each pad's centre within (1 − β) a: about z the normals' couple is 2F·a(1 − β); about x it is unchanged."""
     half, h = (B_HALF, np.max(np.sin(_edge_angles(facets)))) if about == "x" else (A_HALF, np.max(np.cos(_edge_angles(facets))))
-    return GRIP * (2 * half * (1 - floor) + MU_PAD * WIDTH * h)
+    share = 1.0 if about == "x" else 1.0 - margin
+    return GRIP * (2 * half * share + MU_PAD * WIDTH * h)
 
 
 def _hang(mass, up_in_tcp, grasp):
@@ -87,23 +88,29 @@ def test_grasp_force_capacity(up_in_tcp, capacity):
     assert not dropped.feasible and dropped.reason == GRASP_LIMIT
 
 
-@pytest.mark.parametrize("up_in_tcp", [[0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]], ids=["closing+y", "closing-y", "shear-x"])
-def test_the_corner_floor_keeps_every_corner_pressed(up_in_tcp):
-    """With the corner floor β = 0.4 every corner carries at least β·2F/8 = 3 N: along the closing axis the
-    far pad keeps 4 of them, 12 N, so the grip holds 2F(1 − β) = 36 N there (60 N without); shear, which
-    scales with the normals' sum, keeps its 36 N."""
-    grasp = _grasp(corner_floor=0.4)
-    assert grasp.normal_floor == pytest.approx(3.0)
-    capacity = 2 * GRIP * (1 - 0.4) if up_in_tcp[0] == 0 else 2 * MU_PAD * GRIP
-    held = _hang(0.99 * capacity / GRAVITY, up_in_tcp, grasp)
-    _assert_balanced(held)
-    assert held.pad_normal_forces.sum() == pytest.approx(2 * GRIP, abs=1e-6)
-    assert np.abs(held.corner_forces[:, 1]).min() >= grasp.normal_floor - 1e-6
+def _centres_of_pressure(result):
+    """Each pad's centre of pressure along the TCP's x (m), from the corner forces of a solution."""
+    corners = result.corner_forces
+    normals = np.r_[-corners[:4, 1], corners[4:, 1]]
+    x = result.solution[3].corners[:, 0]
+    return [float(normals[p] @ x[p] / normals[p].sum()) for p in (slice(0, 4), slice(4, 8))]
+
+
+@pytest.mark.parametrize("up_in_tcp", [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]], ids=["closing+y", "shear-x"])
+def test_the_cop_margin_leaves_force_capacity_alone(up_in_tcp):
+    """The margin bounds where each pad presses, not how hard: 2F along the closing axis (one pad may
+    unload), 2μF of shear, as without it."""
+    grasp = _grasp(cop_margin=0.4)
+    capacity = 2 * GRIP if up_in_tcp[1] else 2 * MU_PAD * GRIP
+    _assert_balanced(_hang(0.99 * capacity / GRAVITY, up_in_tcp, grasp))
     dropped = _hang(1.01 * capacity / GRAVITY, up_in_tcp, grasp)
     assert not dropped.feasible and dropped.reason == GRASP_LIMIT
-    for bad in (-0.1, 1.0, float("nan")):
-        with pytest.raises(mjcplan.ParameterError, match="corner floor"):
-            _grasp(corner_floor=bad)
+
+
+def test_a_cop_margin_outside_its_range_is_one_line():
+    for bad in (-0.1, 1.0, float("nan"), "0.4"):
+        with pytest.raises(mjcplan.ParameterError, match="cop_margin"):
+            _grasp(cop_margin=bad)
 
 
 def test_grasp_closing_force_loads_one_pad():
@@ -132,20 +139,20 @@ HINGE_ALONG = {
 }
 
 
-@pytest.mark.parametrize("floor", [0.0, 0.4])
+@pytest.mark.parametrize("margin", [0.0, 0.4])
 @pytest.mark.parametrize("mode", HINGE_ALONG)
 @pytest.mark.parametrize("facets", [8, 6])
-def test_grasp_torque_capacity(mode, facets, floor):
+def test_grasp_torque_capacity(mode, facets, margin):
     """Pure torsion and tilt at the pyramids' exact capacities (see _torsion_capacity, _tilt_capacity).
 
     The pivot leaves the hand's force and the moment about the supports' line free, but the grasp is
     symmetric under the half-turn about the hinge axis, which keeps that torque and flips those freedoms:
     the best of them is the pure torque, so the threshold is the pure capacity. k = 8: torsion 0.6237 N m
     (2μFr = 0.6392 N m for the cone), tilt about x 1.11 N m, about z 1.44 N m; k = 6: 0.6387, 1.0377, 1.44.
-    With the corner floor 0.4 the tilts lose 40 % of the normals' couple (about x 0.88 N m, about z 1.08 N m);
-    torsion, which scales with the normals' sum, keeps its bound."""
-    capacity = _torsion_capacity(facets) if mode == "torsion" else _tilt_capacity(mode[-1], facets, floor)
-    grasp, rotation = _grasp(facets, corner_floor=floor), HINGE_ALONG[mode]
+    With the centre-of-pressure margin 0.4 the tilt about z loses 40 % of the normals' couple (1.08 N m), at
+    the margin's edge: both pads' centres at 0.6 a; torsion and the tilt about x keep their bounds."""
+    capacity = _torsion_capacity(facets) if mode == "torsion" else _tilt_capacity(mode[-1], facets, margin)
+    grasp, rotation = _grasp(facets, cop_margin=margin), HINGE_ALONG[mode]
     held = _pivot(0.99 * capacity, rotation, grasp)
     _assert_balanced(held)
     assert held.hand_force_norm < 1e-6  # the pads twist, the hand pushes nothing
@@ -154,6 +161,8 @@ def test_grasp_torque_capacity(mode, facets, floor):
     assert abs(held.grasp_wrench[axis] if axis > 2 else held.grasp_wrench[3 + axis]) == pytest.approx(0.99 * capacity, rel=1e-6)
     dropped = _pivot(1.01 * capacity, rotation, grasp)
     assert not dropped.feasible and dropped.reason == GRASP_LIMIT
+    if margin and mode == "tilt-z":
+        np.testing.assert_allclose(np.abs(_centres_of_pressure(held)), (1 - margin) * A_HALF, rtol=0.03)
 
 
 def test_grasp_torsion_approaches_the_elliptic_cone():
@@ -226,10 +235,11 @@ def test_grasp_sliding_box_keeps_the_kinetic_closed_form():
 
 
 @settings(max_examples=60, deadline=None)
-@given(n=st.integers(0, 5), mass=st.floats(0.2, 6.0), seed=st.integers(0, 2**31 - 1))
-def test_property_grasp_forces_are_physical(n, mass, seed):
+@given(n=st.integers(0, 5), mass=st.floats(0.2, 6.0), seed=st.integers(0, 2**31 - 1), margin=st.sampled_from([0.0, 0.4]))
+def test_property_grasp_forces_are_physical(n, mass, seed, margin):
     """Random supports and grasp orientations: daqp and clarabel agree, and a solution is made of corner
-    forces in their cones (μ_pad), pressing 2F together, whose sum and moment are the hand's wrench."""
+    forces in their cones (μ_pad), pressing 2F together, whose sum and moment are the hand's wrench; with the
+    centre-of-pressure margin, each pressing pad's centre within it (the same rows for every backend)."""
     rng = np.random.default_rng(seed)
     points = rng.uniform(-0.5, 0.5, size=(n, 3)) * [1, 1, 0.2]
     normals = rng.normal(size=(n, 3)) + [0, 0, 2.0]
@@ -237,7 +247,7 @@ def test_property_grasp_forces_are_physical(n, mass, seed):
     com = rng.uniform(-0.3, 0.3, size=3)
     hand = com + rng.uniform(-0.4, 0.4, size=3)
     rotation = Rotation.random(random_state=seed).as_matrix()
-    grasp = _grasp()
+    grasp = _grasp(cop_margin=margin)
     result = solve_hand_force(mass, com, contacts, hand, PAYLOAD_FORCE, grasp=grasp, tcp_rotation=rotation)
     # Backends' tolerances split borderline cases (clarabel once called a 1e-7 N optimum infeasible that
     # daqp, osqp and proxqp solved): daqp must agree with clarabel or, where they differ, with osqp.
@@ -255,6 +265,8 @@ def test_property_grasp_forces_are_physical(n, mass, seed):
     assert result.pad_normal_forces.sum() == pytest.approx(2 * GRIP, abs=1e-6)
     for n_c, force in zip(np.concatenate(normal), corners):
         assert n_c >= -1e-6 and np.hypot(force[0], force[2]) <= MU_PAD * n_c + 1e-6
+    for pressed, centre in zip(result.pad_normal_forces, _centres_of_pressure(result)):
+        assert pressed < 1e-3 or abs(centre) <= (1 - margin) * A_HALF + 1e-6 / pressed
     np.testing.assert_allclose(rotation @ corners.sum(axis=0), result.hand_force, atol=1e-6)
     np.testing.assert_allclose(rotation @ np.cross(grasp.corners, corners).sum(axis=0), result.hand_torque, atol=1e-6)
 

@@ -51,8 +51,7 @@ def test_pad_on_a_cylinder_touches_along_a_line(pipe):
     assert held.feasible and held.hand_torque[1] == pytest.approx(-0.99 * capacity, rel=1e-6)
     dropped = _pivot_tilt(1.01 * capacity, grasp)
     assert not dropped.feasible and dropped.reason == GRASP_LIMIT
-    # The whole pad, as the model had it, with the exact rectangle (no corner floor): 2bF more, 1.53 times.
-    whole = GraspWrenchModel.from_scene(pipe, 0.06, 0.03, corner_floor=0.0)
+    whole = GraspWrenchModel.from_scene(pipe, 0.06, 0.03)  # as the model had it: 2bF more, 1.53 times
     assert _pivot_tilt(1.5 * capacity, whole).feasible
 
 

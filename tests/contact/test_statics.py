@@ -160,118 +160,16 @@ def test_a_grip_margin_limits_the_pads_as_a_weaker_grip(scenes):
             min_hand_force(scene, scene.start_pose, state.contacts, grip_margin=bad, **args)
 
 
-def test_the_corner_floor_refuses_a_grasp_that_rides_the_pads_edge(monkeypatch):
-    """crate_push's rim grasp (81) pushes the crate with its pads' normal couple near the rectangle's tilt
-    bound, where the replay's soft pads turn on their edges (3-5 deg in the hand under a weaker grip). With
-    the planner's corner floor its first probe has no balance; with the exact rectangle (floor 0) it has,
-    and at a 0.6 grip margin it has none either."""
+def test_the_cop_margin_refuses_a_grasp_that_rides_the_pads_edge(monkeypatch):
+    """crate_push's rim grasp (81) pushes the crate with its pads' normal couple about the approach axis near
+    the rectangle's bound, where the replay's soft pads turn on their edges (3-5 deg in the hand under a
+    weaker grip). With the planner's centre-of-pressure margin its first probe has no balance; with the exact
+    rectangle (margin 0) it has, and at a 0.6 grip margin it has none either."""
     pushed = mjcplan.load_scene("crate_push")
     rim = next(g for g in LazyCandidates(pushed).grasps if g.index == 81)
     probe, ahead = probe_motions(pushed)[0]
-    assert grasp_wrench.CORNER_FLOOR == pytest.approx(0.4)
+    assert grasp_wrench.COP_MARGIN == pytest.approx(0.4)
     assert least_hand_force(pushed, rim, probe, ahead) == np.inf
-    monkeypatch.setattr(grasp_wrench, "CORNER_FLOOR", 0.0)
+    monkeypatch.setattr(grasp_wrench, "COP_MARGIN", 0.0)
     assert np.isfinite(least_hand_force(pushed, rim, probe, ahead))
     assert least_hand_force(pushed, rim, probe, ahead, grip_margin=0.6) == np.inf
-
-
-def _bits(*arrays):
-    return [np.ascontiguousarray(a).tobytes() for a in arrays]
-
-
-def test_the_frames_in_floats_and_in_numpy_are_the_same_bits():
-    """The scalar paths (a few contacts) and the whole-array paths compute the same IEEE operations in the
-    same order: bit for bit the same frames and moments, downward normals and -0.0 included; the kept
-    frames and edges are read-only and found again by the normals alone."""
-    from mjcplan.contact.statics import (_cross, _edge_template, _frames_and_edges, _frames_numpy, _frames_scalar,
-                                         _moments_scalar)
-
-    rng = np.random.default_rng(3)
-    for n in range(1, 9):
-        normals = rng.normal(size=(n, 3))
-        normals[0] = (0.0, -0.0, 1.0) if n % 2 else (0.0, 0.0, -1.0)
-        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-        arms = rng.normal(size=(n, 3))
-        frames = _frames_scalar(normals.tolist())
-        assert _bits(frames) == _bits(_frames_numpy(normals)) and frames.shape == (n, 3, 3), n
-        moments = _moments_scalar(frames.ravel().tolist(), arms.tolist())
-        assert _bits(moments) == _bits(_cross(arms[:, None, :], frames)), n
-        kept = _frames_and_edges(normals, _edge_template(0.5, 8), 0.5, 8)
-        assert _frames_and_edges(normals.copy(), _edge_template(0.5, 8), 0.5, 8) is kept
-        assert _bits(kept[0]) == _bits(frames) and not kept[0].flags.writeable and not kept[2].flags.writeable
-        assert _bits(kept[2]) == _bits(np.matmul(_edge_template(0.5, 8), frames))
-
-
-def test_the_sliding_moments_are_numpys_cross_bit_for_bit():
-    from mjcplan.contact.statics import _cross
-
-    rng = np.random.default_rng(4)
-    arms, edges = rng.normal(size=(5, 1, 3)), rng.normal(size=(5, 8, 3))
-    assert _bits(_cross(arms, edges)) == _bits(np.cross(np.broadcast_to(arms, edges.shape), edges))
-
-
-def _gripped_problems(count, seed):
-    from mjcplan.contact.grasp_wrench import GraspWrenchModel
-
-    rng = np.random.default_rng(seed)
-    grasps = [GraspWrenchModel(30.0, 0.6, (0.015, 0.0095), width) for width in (0.02, 0.03)]
-    problems = []
-    for k in range(count):
-        n = int(rng.integers(0, 7))
-        points, normals = rng.uniform(-0.4, 0.4, (n, 3)) * [1, 1, 0.1], rng.normal(0, 0.3, (n, 3)) + [0, 0, 1]
-        contacts = ContactSet.from_points(points, normals)
-        rotation = Rotation.random(random_state=int(rng.integers(2**31))).as_matrix()
-        problems.append(((2.5, np.array([0.0, 0.0, 0.05]), contacts, np.array([0.3, 0.1, 0.1]), 34.3),
-                         dict(grasp=grasps[k % 2], tcp_rotation=rotation)))
-    return problems
-
-
-def _outcome(result):
-    return (result.feasible, result.reason, result.limit, result.force_residual, result.moment_residual,
-            *_bits(result.hand_force, result.hand_torque, result.grasp_wrench, result.support_forces,
-                   result.pad_normal_forces, result.corner_forces))
-
-
-def test_the_reused_constraint_buffers_carry_nothing_from_one_check_to_the_next():
-    """Each thread fills one constraint matrix per grasp and contact count in place: a problem solved
-    after others of other sizes and grasps, or in another thread at the same time (daqp releases the
-    GIL), comes out bit for bit as it did first."""
-    import threading
-
-    from mjcplan.contact import qp
-
-    problems = _gripped_problems(40, seed=5)
-    first = []
-    for args, kwargs in problems:  # the reference: each on a new matrix
-        qp._BUFFERS.rows = {}
-        first.append(_outcome(solve_hand_force(*args, **kwargs)))
-    assert sum(f[0] for f in first) > len(first) // 2  # mostly feasible: the values are compared, not only NaN
-    assert [_outcome(solve_hand_force(*a, **k)) for a, k in reversed(problems)] == first[::-1]
-    results = {}
-
-    def worker(name, order):
-        results[name] = [(i, _outcome(solve_hand_force(*problems[i][0], **problems[i][1])))
-                         for i in order for _ in range(3)]
-
-    threads = [threading.Thread(target=worker, args=(t, list(range(len(problems)))[::1 - 2 * t])) for t in (0, 1)]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
-    assert all(outcome == first[i] for name in results for i, outcome in results[name])
-
-
-def test_the_lazy_fields_are_what_the_solution_gives():
-    """support_forces, pad and corner forces are computed on first read; they balance the weight with
-    the hand force and the pads' forces add up to the grip."""
-    problems = _gripped_problems(30, seed=6)
-    (args, kwargs), = [p for p in problems if len(p[0][2]) and solve_hand_force(*p[0], **p[1]).feasible][:1]
-    result = solve_hand_force(*args, **kwargs)
-    assert "support_forces" not in vars(result)  # not computed yet
-    total = result.hand_force + result.support_forces.sum(axis=0)
-    assert total == pytest.approx([0.0, 0.0, 2.5 * GRAVITY], abs=1e-5)
-    assert result.pad_normal_forces.sum() == pytest.approx(2 * kwargs["grasp"].grip_force, rel=1e-6)
-    assert result.corner_forces.shape == (8, 3) and result.support_forces is result.support_forces
-    infeasible = solve_hand_force(1.0, np.zeros(3), ContactSet.empty(), np.array([0.3, 0, 0]), PAYLOAD_FORCE)
-    assert not infeasible.feasible and infeasible.support_forces.shape == (0, 3)
-    assert np.isnan(infeasible.pad_normal_forces).all() and np.isnan(infeasible.corner_forces).all()

@@ -126,8 +126,8 @@ def test_the_probe_solves_no_ik_the_check_solved(crate, crate_check, monkeypatch
 
 def test_a_mesh_object_is_checked_and_probed_like_boxes():
     """The wedge (a mesh geom and a box) goes through the static checks and the probe: the pads' patch
-    casts rays that miss the mesh, which used to end the check with a traceback. With the pads' corner floor
-    the direct motion asks more of the three best grasps' pads than they hold (the planner finds another
+    casts rays that miss the mesh, which used to end the check with a traceback. With the pads' centre-of-pressure
+    margin the direct motion asks more of the three best grasps' pads than they hold (the planner finds another
     path: tests/scenes/wedge_slide.xml), so the probe warns, and says why."""
     from conftest import TEST_SCENES
 

@@ -7,9 +7,9 @@
   rectangle's bounds). In the replay at MuJoCo's default impratio of 1 the pads crept 0.1 deg per path step:
   4.1 deg in the hand, the hand at 46.5 N, FAIL; with the replay's impratio of 10 (mjcplan/envs/model.py) it
   passes, 2.9 deg in the hand and 18.2 N: near the 3 deg clause, as crate_push's full-grip plan is.
-  With the pads' corner floor (mjcplan/contact/grasp_wrench.py) that grasp's direct motion has no balance
-  (`mjcplan check` warns), and the planner finds another: seeds 0-2 plan grasps #16, #25, #16 in 6.9, 16.2
-  and 5.3 s and pass, 1.3, 2.1 and 1.2 deg in the hand. -->
+  With the pads' centre-of-pressure margin (mjcplan/contact/grasp_wrench.py) that grasp's direct motion has no
+  balance (`mjcplan check` warns), and the planner finds another: seeds 0-2 plan grasps #16, #25, #16 in 5.0,
+  13.4 and 3.9 s and pass, 2.1, 1.3 and 2.3 deg in the hand. -->
 <mujoco model="wedge_slide">
   <include file="../../mjcf/mobile_xarm7.xml"/>
   <include file="../../mjcf/common/environment.xml"/>
