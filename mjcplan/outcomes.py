@@ -70,3 +70,9 @@ class PlanStage(StrEnum):
     ROBOT_MOTION = "robot motion"  # the torque-limited differential IK
     TIME = "time"  # the time limit before this grasp was tried
     DONE = "done"
+
+
+def times_limit(ratio: float) -> str:
+    """A peak over its limit as a multiple of it: two decimals, three where two would round to 1.00 (50.08 of
+    50 N m reads 1.002x, not an over-limit 1.00x)."""
+    return f"{ratio:.3f}x" if f"{ratio:.2f}" == "1.00" else f"{ratio:.2f}x"

@@ -113,3 +113,11 @@ def test_public_classify_checks_what_the_fast_path_skips(scenes):
         with pytest.raises(mjcplan.PoseError, match=match):
             mjcplan.classify(scene, bad, 0.01)
     assert mjcplan.classify(scene, pose.tolist(), 0.01).status == "contact"  # a list takes the checked path
+
+
+def test_a_peak_just_over_its_limit_does_not_read_as_the_limit():
+    """50.08 of 50 N m is over, and says so: three decimals where two would print 1.00x."""
+    from mjcplan.outcomes import times_limit
+
+    assert times_limit(50.08 / 50.0) == "1.002x"
+    assert times_limit(2.0) == "2.00x" and times_limit(1.16) == "1.16x"

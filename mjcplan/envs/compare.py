@@ -14,6 +14,7 @@ from typing import Callable
 
 from mjcplan.envs.measurements import ReplayReport
 from mjcplan.envs.replaying import replay as physics_replay
+from mjcplan.outcomes import times_limit
 
 
 @dataclass(frozen=True)
@@ -42,7 +43,7 @@ class SupportComparison:
             return head + f"({supported.grasp_model} grasp) {supported.verdict}; no comparison (--remove none)"
         # "not r <= 1": a NaN peak (physics that blew up) counts as over, never as within the limits
         unsupported = self.unsupported
-        over = [f"joint{j + 1} {r:.2f}x" for j, r in enumerate(unsupported.peak_torque_ratio) if not r <= 1.0]
+        over = [f"joint{j + 1} {times_limit(r)}" for j, r in enumerate(unsupported.peak_torque_ratio) if not r <= 1.0]
         torques = "over the torque limits: " + ", ".join(over) if over else "torques within limits"
         return head + (f"with the {self.removed} ({supported.grasp_model} grasp) {supported.verdict}; without it (same "
                        f"motion, weld grasp) {torques}; its own verdict {_headline(unsupported)}")

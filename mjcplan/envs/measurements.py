@@ -15,6 +15,7 @@ from mjcplan.envs.model import JOINT_NAMES, HandSensor
 from mjcplan.envs.policy import PlanPolicy
 from mjcplan.files.replaylog import ReplaySample
 from mjcplan.goals import DEFAULT_POSITION_TOLERANCE, DEFAULT_ROTATION_TOLERANCE
+from mjcplan.outcomes import times_limit
 from mjcplan.poses import quat_angles, rotation_angle
 from mjcplan.scene import Scene
 
@@ -148,7 +149,7 @@ class ReplayReport:
         elif "torque" not in failed:
             torque = f"torques within limits (peak {ratio[worst]:.2f} of joint{worst + 1}'s)"
         else:
-            torque = "over the torque limits: " + ", ".join(f"joint{j + 1} {r:.2f}x" for j, r in enumerate(ratio) if r > 1.0)
+            torque = "over the torque limits: " + ", ".join(f"joint{j + 1} {times_limit(r)}" for j, r in enumerate(ratio) if r > 1.0)
         clauses = [torque]
         slip = f"in-hand slip {self.in_hand_slip * 1000:.1f} mm / {np.degrees(self.in_hand_rotation):.1f} deg"
         clauses.append(slip + (f" (over {SLIP_TOLERANCE * 1000:.0f} mm / {np.degrees(SLIP_ROTATION_TOLERANCE):.0f} deg)" if "slip" in failed else ""))

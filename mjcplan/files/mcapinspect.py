@@ -15,6 +15,7 @@ from mjcplan.atomic import atomic_write, refuse_inputs, save_figure
 from mjcplan.bodies import ARM_JOINTS
 from mjcplan.errors import MjcplanError
 from mjcplan.files.logfile import read_log
+from mjcplan.outcomes import times_limit
 
 SUMMARY_TOPICS = ("/joint_torques", "/hand_wrench", "/object_pose")  # what a summary, a plot and a CSV read
 FRAME_TOPICS = ("/joint_states", "/object_pose")  # what a filmstrip of a log reads
@@ -60,7 +61,7 @@ def _summary(path, metadata: dict, messages: dict, schemas: dict) -> dict:
     predicted = [m["predicted_force_norm"] for _, m in messages.get("/hand_wrench", [])]
     ratio = peak / limits
     within = bool(np.all(ratio <= 1.0))
-    over = [f"joint{j + 1} {r:.2f}x" for j, r in enumerate(ratio) if r > 1.0]
+    over = [f"joint{j + 1} {times_limit(r)}" for j, r in enumerate(ratio) if r > 1.0]
     verdict = ("torques within limits" if within else "over the torque limits: " + ", ".join(over))
     if "report.verdict" in metadata:  # the replay's own verdict: torques, in-hand slip, payload, goal after hold and release
         verdict = metadata["report.verdict"]

@@ -316,6 +316,9 @@ def _motion_finding(scene: Scene, p: GraspProbe) -> str:
                 "centre of mass, or a motion on which the supports carry more, needs less")
     if p.kind == RejectionKind.REACH:
         return f"{at}: {p.detail}: {_reach_advice(scene)}"
+    if p.kind == IK_FAILURE and "collision" in p.detail:
+        return (f"{at}: {p.detail}: the gripper would pass through the environment there; give its fingers room "
+                "(a grasp from another side, or more clearance around the object's path)")
     if p.kind == IK_FAILURE:
         return (f"{at}: the arm does not reach the grasp ({p.detail}): the wrist, not the TCP's reach, is the limit; "
                 "keep the motion nearer the robot's side")

@@ -135,3 +135,17 @@ def test_a_mesh_object_is_checked_and_probed_like_boxes():
     assert result.ok and result.verdict == WARN, format_check(result)
     assert result.feasible_both > 0 and result.probe is not None
     assert "the grasp cannot transmit the wrench" in format_check(result)
+
+
+def test_a_gripper_collision_on_the_direct_motion_is_named_as_one(scenes):
+    """The probe's finding for an IK failure whose cause is the gripper cutting the environment says that,
+    not that the wrist does not reach."""
+    from mjcplan.planning.probe import IK_FAILURE, GraspProbe, _motion_finding
+
+    probe = GraspProbe(152, 0, IK_FAILURE, 0.1, np.nan, "gripper collision: gripper cuts lower_table_top",
+                       20.0, (0.0, 0.1))
+    text = _motion_finding(scenes["tatami_flip"], probe)
+    assert "gripper cuts lower_table_top" in text and "pass through the environment" in text
+    assert "does not reach" not in text
+    reach = _motion_finding(scenes["tatami_flip"], GraspProbe(3, 0, IK_FAILURE, 0.1, np.nan, "no IK", 20.0, (0.0, 0.1)))
+    assert "does not reach the grasp" in reach
