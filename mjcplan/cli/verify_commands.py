@@ -187,7 +187,9 @@ def margin_hint(result, grip_margin: float, scene_ref: str) -> str | None:
     if grip_margin < 1.0 or slips < max(2, SLIP_HINT_SHARE * len(result.rows)):
         return None
     return (f"slip failed {slips} of {len(result.rows)} trials: the plan holds near the pads' limit; plan with a margin "
-            f"(mjcplan run {scene_ref} --grip-margin {SUGGESTED_GRIP_MARGIN:g}) and verify that plan")
+            f"(mjcplan run {scene_ref} --grip-margin {SUGGESTED_GRIP_MARGIN:g}) and verify that plan, if it finds one "
+            "(where none holds at the margin it says so and plans as without it: then the grasp, the grip force or "
+            "the task must change)")
 
 
 def summary_lines(result, plan_path, args, grip_margin: float = 1.0, scene_ref: str | None = None) -> list[str]:
