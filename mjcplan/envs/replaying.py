@@ -159,10 +159,11 @@ def replay(scene: Scene, plan, remove=(), torque_limits: str = "reported", grasp
                     progress(data.time, policy.end_time)
                 if writer is not None:
                     sample = measure.sample(obs, policy)
-                    sensors = sensordata.copy()
-                    physics.forward()  # the log reads the contacts and their forces from the state reached
+                    # The log reads the contacts and their forces from the state reached: mj_step1 left its
+                    # positions and velocities, so only the acceleration stage (the constraint forces) runs
+                    # again, without the sensors: the next step acts on them as the step left them.
+                    mujoco.mj_forwardSkip(model, data, mujoco.mjtStage.mjSTAGE_VEL, 1)
                     writer.log(data, sample)
-                    sensordata[:] = sensors  # the next step acts on the sensors as the step left them
         report = measure.report(task.get_observation(physics), remove, torque_limits, grasp, force,
                                 time.perf_counter() - wall0)
         if start is not None:

@@ -18,6 +18,10 @@ from mjcplan.files.schemas import SCHEMAS, TOPICS
 # No attachment index: the writer would record an empty attachment-index group in the summary offsets.
 INDEX_TYPES = IndexType.CHUNK | IndexType.MESSAGE | IndexType.METADATA
 
+# One encoder for every message (json.dumps with options builds one a call); the messages are trees of
+# dicts, lists and numbers made here, never cyclic, so the cycle check is skipped.
+_ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"), check_circular=False)
+
 
 def stamp(seconds: float) -> dict:
     ns = int(round(seconds * 1e9))
@@ -83,10 +87,10 @@ class LogWriter:
     def dumps(self, topic: str, message) -> str:
         """``message`` as JSON text, non-finite numbers replaced and counted under ``topic`` (see the module docstring)."""
         try:
-            return json.dumps(message, allow_nan=False, separators=(",", ":"))
+            return _ENCODER.encode(message)
         except ValueError:  # a NaN or an infinity somewhere
             counter = [0]
-            text = json.dumps(finite(message, counter), allow_nan=False, separators=(",", ":"))
+            text = _ENCODER.encode(finite(message, counter))
             self.nonfinite[topic] += counter[0]
             return text
 
