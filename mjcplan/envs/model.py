@@ -3,6 +3,8 @@ limits enforced or reported, the friction grip or a weld), with the sensors the 
 
 from __future__ import annotations
 
+import copy
+
 import mujoco
 import numpy as np
 
@@ -63,6 +65,27 @@ def build_physics_model(scene: Scene, remove=(), torque_limits: str = "enforced"
         raise ParameterError(f"torque_limits must be one of {', '.join(TORQUE_MODES)}, got {torque_limits!r}")
     if grasp not in GRASP_MODELS:
         raise ParameterError(f"grasp must be one of {', '.join(GRASP_MODELS)}, got {grasp!r}")
+    key = (id(scene), tuple(remove), torque_limits, grasp, None if grip_force is None else float(grip_force))
+    cached = _COMPILED.get(key)
+    if cached is None or cached[0] is not scene:  # an id is reused only after its scene is gone
+        if len(_COMPILED) >= COMPILED_MODELS:
+            _COMPILED.clear()
+        cached = _COMPILED[key] = (scene, _compile(scene, *key[1:]))
+    model = copy.copy(cached[1])  # MuJoCo's mj_copyModel: the same numbers, the caller's own
+    if perturbation is not None:
+        perturbation.apply(model)
+    return model
+
+
+# The compiled replay models of this process (a scene's, per removal, torque mode, grasp and grip force), each
+# kept with its scene: a replay copies one (about 1 ms) instead of parsing and compiling the MJCF again (20-30
+# ms a replay; a Monte Carlo worker replays one scene's model with fifty perturbations).
+_COMPILED: dict = {}
+COMPILED_MODELS = 8
+
+
+def _compile(scene: Scene, remove: tuple, torque_limits: str, grasp: str, grip_force: float | None) -> mujoco.MjModel:
+    """:func:`build_physics_model`'s model, compiled from the scene's MJCF (unperturbed)."""
     spec = mujoco.MjSpec.from_file(str(scene.path))
     environment = set(scene.environment_body_names) - {"world"}
     for name in remove:
@@ -88,10 +111,7 @@ def build_physics_model(scene: Scene, remove=(), torque_limits: str = "enforced"
         weld.solref = [0.01, 1.0]
         weld.active = False  # attached by the environment when the hand closes
     _add_observation_sensors(spec)
-    model = spec.compile()
-    if perturbation is not None:
-        perturbation.apply(model)
-    return model
+    return spec.compile()
 
 
 def _add_observation_sensors(spec: mujoco.MjSpec) -> None:

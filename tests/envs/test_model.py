@@ -122,3 +122,21 @@ def test_the_free_fingers_settle_where_the_gripper_is_commanded(scene):
         assert np.sum(data.qpos[fingers]) == pytest.approx(command, abs=2e-4)
         assert np.max(np.abs(data.qvel[speeds])) < 1e-3
         assert abs(data.actuator_force[gripper]) < 1.0
+
+
+
+def test_a_replay_model_is_a_copy_of_one_compiled_per_scene_and_settings():
+    """build_physics_model compiles a scene's MJCF once per removal, torque mode, grasp and grip force and
+    hands out copies: the same numbers, but the caller's own (a perturbation changes only its copy)."""
+    import mjcplan
+    from mjcplan.envs.model import build_physics_model
+    from mjcplan.envs.uncertainty import Uncertainty, draw
+
+    scene = mjcplan.load_scene("crate_push")
+    a, b = build_physics_model(scene), build_physics_model(scene)
+    assert a is not b and np.array_equal(a.geom_friction, b.geom_friction) and np.array_equal(a.body_mass, b.body_mass)
+    perturbed = build_physics_model(scene, perturbation=draw(Uncertainty(), 0, 1))
+    assert not np.array_equal(perturbed.body_mass, a.body_mass)
+    assert np.array_equal(build_physics_model(scene).body_mass, a.body_mass)  # the nominal one untouched
+    without = build_physics_model(scene, remove=("table",))
+    assert without.ngeom < a.ngeom
