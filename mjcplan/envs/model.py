@@ -192,6 +192,7 @@ class HandSensor:
         self.ft_pos_in_tcp = tcp_rot.T @ (data.site_xpos[robot.ft_site] - tcp_pos)
         self.com_in_tcp = tcp_rot.T @ (data.subtree_com[gripper] - tcp_pos)
         self.weight = np.array([0.0, 0.0, -self.gripper_mass * GRAVITY])
+        self._rotation = np.empty((3, 3))
 
     def wrenches(self, tcp_quats: np.ndarray, ft_wrenches: np.ndarray):
         """From the TCP's quaternions (N, 4) and the F/T readings (N, 6): (sensor force, sensor torque in the
@@ -204,13 +205,24 @@ class HandSensor:
 
     def hand_force(self, tcp_quat: np.ndarray, ft_wrench: np.ndarray) -> np.ndarray:
         """(3,) the hand force on the object of one reading: :meth:`wrenches`' numbers, without the rest."""
-        return self._world(tcp_quat[None], ft_wrench[None], torque=False)[3][0]
+        return self._one(tcp_quat, ft_wrench)[1]
 
     def hand_force_torque(self, tcp_quat: np.ndarray, ft_wrench: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(3,), (3,) the hand force on the object and its torque about the TCP (world frame) of one reading:
         :meth:`wrenches`' numbers, without the grasp wrench."""
-        _, _, _, force, torque = self._world(tcp_quat[None], ft_wrench[None])
-        return force[0], torque[0]
+        rotation, force, sensor_force, sensor_torque = self._one(tcp_quat, ft_wrench)
+        lever, com = (rotation @ self.ft_pos_in_tcp).tolist(), (rotation @ self.com_in_tcp).tolist()
+        f, w = sensor_force.tolist(), self.weight.tolist()
+        torque = sensor_torque + np.array(_cross(lever, f)) + np.array(_cross(com, w))
+        return force, torque
+
+    def _one(self, tcp_quat: np.ndarray, ft_wrench: np.ndarray):
+        """One reading's (TCP rotation (3, 3), hand force, sensor force, sensor torque): the operations of
+        :meth:`_world` on one row (the per-step controller's: a tenth of the batched call's overhead)."""
+        rotation = self._rotation
+        mujoco.mju_quat2Mat(rotation.reshape(9), tcp_quat)
+        sensor = (rotation @ self.ft_rot_in_tcp) @ ft_wrench.reshape(2, 3).T  # (3, 2)
+        return rotation, sensor[:, 0] + self.weight, sensor[:, 0], sensor[:, 1]
 
     def _world(self, tcp_quats: np.ndarray, ft_wrenches: np.ndarray, torque: bool = True):
         """(the TCP's rotations (N, 3, 3), sensor force, sensor torque, hand force, hand torque (None
@@ -227,6 +239,11 @@ class HandSensor:
         hand_torque = (sensor_torque + _cross_rows(tcp_rot @ self.ft_pos_in_tcp, sensor_force)
                        + _cross_rows(tcp_rot @ self.com_in_tcp, self.weight))
         return tcp_rot, sensor_force, sensor_torque, hand_force, hand_torque
+
+
+def _cross(a: list, b: list) -> list:
+    """a × b of two 3-lists, in floats: :func:`_cross_rows`' operations on one row."""
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
 def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -140,3 +140,22 @@ def test_a_replay_model_is_a_copy_of_one_compiled_per_scene_and_settings():
     assert np.array_equal(build_physics_model(scene).body_mass, a.body_mass)  # the nominal one untouched
     without = build_physics_model(scene, remove=("table",))
     assert without.ngeom < a.ngeom
+
+
+def test_one_f_t_reading_gives_the_batched_numbers_bit_for_bit():
+    """The controller's per-step reading (hand_force, hand_force_torque) and the measurements' batched one
+    (wrenches) do the same operations: the same bits on random readings."""
+    import mjcplan
+    from mjcplan.envs.model import HandSensor, build_physics_model
+
+    scene = mjcplan.load_scene("tatami_flip")
+    sensor = HandSensor(build_physics_model(scene), scene.robot)
+    rng = np.random.default_rng(3)
+    quats = rng.normal(size=(200, 4))
+    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+    readings = rng.normal(size=(200, 6)) * 30.0
+    _, _, forces, torques, _ = sensor.wrenches(quats, readings)
+    for quat, reading, force, torque in zip(quats, readings, forces, torques):
+        one_force, one_torque = sensor.hand_force_torque(quat, reading)
+        assert np.array_equal(sensor.hand_force(quat, reading), force)
+        assert np.array_equal(one_force, force) and np.array_equal(one_torque, torque)
