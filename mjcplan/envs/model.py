@@ -218,15 +218,15 @@ class HandSensor:
 
     def _one(self, tcp_quat: np.ndarray, ft_wrench: np.ndarray):
         """One reading's (TCP rotation (3, 3), hand force, sensor force, sensor torque): the operations of
-        :meth:`_world` on one row (the per-step controller's: a tenth of the batched call's overhead)."""
+        :meth:`_world` on one row (the per-step controller's: a third of the batched call's time)."""
         rotation = self._rotation
         mujoco.mju_quat2Mat(rotation.reshape(9), tcp_quat)
         sensor = (rotation @ self.ft_rot_in_tcp) @ ft_wrench.reshape(2, 3).T  # (3, 2)
         return rotation, sensor[:, 0] + self.weight, sensor[:, 0], sensor[:, 1]
 
-    def _world(self, tcp_quats: np.ndarray, ft_wrenches: np.ndarray, torque: bool = True):
-        """(the TCP's rotations (N, 3, 3), sensor force, sensor torque, hand force, hand torque (None
-        without ``torque``)), world frame, N rows each: one computation for all of the above."""
+    def _world(self, tcp_quats: np.ndarray, ft_wrenches: np.ndarray):
+        """(the TCP's rotations (N, 3, 3), sensor force, sensor torque, hand force, hand torque), world frame,
+        N rows each: one computation for all of the above."""
         tcp_rot = np.empty((len(tcp_quats), 9))
         for row, quat in zip(tcp_rot, tcp_quats):
             mujoco.mju_quat2Mat(row, quat)
@@ -234,8 +234,6 @@ class HandSensor:
         sensor = (tcp_rot @ self.ft_rot_in_tcp) @ ft_wrenches.reshape(-1, 2, 3).transpose(0, 2, 1)  # (N, 3, 2)
         sensor_force, sensor_torque = sensor[:, :, 0], sensor[:, :, 1]
         hand_force = sensor_force + self.weight
-        if not torque:
-            return tcp_rot, sensor_force, sensor_torque, hand_force, None
         hand_torque = (sensor_torque + _cross_rows(tcp_rot @ self.ft_pos_in_tcp, sensor_force)
                        + _cross_rows(tcp_rot @ self.com_in_tcp, self.weight))
         return tcp_rot, sensor_force, sensor_torque, hand_force, hand_torque
