@@ -59,7 +59,7 @@ from mjcplan.planning.ompl_problem import OWN_PLANNER
 from mjcplan.planning.plan import GraspAttempt, ManipulationPlan, PlanFailure
 from mjcplan.planning.request import GRIP_MARGIN, MARGIN_TIME, PlanningRequest
 from mjcplan.planning.rrt import RRT, RRTLimits, RRTSettings
-from mjcplan.planning.samplers import SAMPLERS
+from mjcplan.planning.samplers import SAMPLERS, ProjectSampler
 from mjcplan.planning.space import on_object
 from mjcplan.scene import Scene
 
@@ -114,6 +114,8 @@ def plan_object_motion(scene: Scene, candidate: GraspCandidate, request: Plannin
                                     grasp_depth=candidate.grasp.depth, settle=request.friction == "kinetic",
                                     grip_margin=request.grip_margin)
     chooser, default_settings = SAMPLERS[request.sampler](scene, request.thickness, grasp_pose)
+    if request.friction == "kinetic" and isinstance(chooser, ProjectSampler):
+        chooser = chooser.on_supports()  # onto the supports the settled poses rest on (docs/design.md §7)
     settings = on_object(request.settings or default_settings, scene)  # measured on the object, docs/design.md §7
     motion = validity.motion if request.friction == "kinetic" else None
     if request.planner == OWN_PLANNER:

@@ -9,8 +9,11 @@
 - :class:`ProjectSampler` (ours): the steered pose is moved onto the crust along the contact normal, as
   constrained planners such as CBiRRT project onto their constraint manifold: a pose too far from the
   environment is pushed towards it along the nearest contact's normal, a penetrating one pushed out along
-  the deepest contact's, each time to the middle of the crust, until it is in contact (at most
-  ``iterations`` times) or dropped. A thin crust then costs nothing: the projection lands in it anyway.
+  the deepest contact's, each time to the middle of its band, until it is in the band (at most
+  ``iterations`` times) or dropped. The band is the crust, or with ``band`` (what ``plan`` gives it with
+  kinetic friction: the supports' touching gap) only its part that close to the environment: the pose is
+  projected onto the supports it will rest on, not anywhere in the crust (docs/design.md §7). A thin crust
+  then costs nothing, and a thick one no more than a thin one: the projection lands in the band anyway.
   ``plan(sampler="project")`` also steers along screw motions (see :mod:`mjcplan.planning.space`).
 
 Both are registered by name (:data:`SAMPLERS`, :func:`register_sampler`): ``plan(sampler=NAME)`` looks the
@@ -25,7 +28,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from mjcplan.contact.crust import COMPILED_MARGIN, PENETRATION_TOLERANCE
-from mjcplan.planning.constraints import CrustConstraint, tcp_position
+from mjcplan.planning.constraints import SUPPORT_GAP, CrustConstraint, tcp_position
 from mjcplan.planning.rrt import RRTSettings
 from mjcplan.planning.space import rotation_weight
 from mjcplan.poses import make_pose, rotation
@@ -95,13 +98,23 @@ class UniformSampler:
 
 
 class ProjectSampler(UniformSampler):
+    """Uniform samples, each steered pose projected onto the crust (the module docstring); with ``band``
+    (m) onto the part of it within ``band`` of the environment."""
+
     def __init__(self, low, high, crust: CrustConstraint, grasp_position: np.ndarray,
-                 search_radius: float = 0.9 * COMPILED_MARGIN, iterations: int = 4):
+                 search_radius: float = 0.9 * COMPILED_MARGIN, iterations: int = 4, band: float | None = None):
         super().__init__(low, high)
         self.crust = crust
         self.grasp_position = np.asarray(grasp_position, dtype=float)
         self.search_radius = search_radius
         self.iterations = iterations
+        self.band = None if band is None else float(band)
+
+    def on_supports(self, band: float = SUPPORT_GAP) -> "ProjectSampler":
+        """The same sampler projecting within ``band`` of the environment: onto the supports a pose of the
+        kinetic check rests on (``SUPPORT_GAP``: the gap within which a support carries load)."""
+        return ProjectSampler(self.low, self.high, self.crust, self.grasp_position, self.search_radius,
+                              self.iterations, band)
 
     def refine(self, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
         pose = pose.copy()
@@ -116,10 +129,11 @@ class ProjectSampler(UniformSampler):
             distances = contacts.distances
             deepest = int(np.argmin(distances))
             gap = distances[deepest]
-            if -PENETRATION_TOLERANCE <= gap <= thickness:
+            band = thickness if self.band is None else min(thickness, self.band)
+            if -PENETRATION_TOLERANCE <= gap <= band:
                 return pose
-            # Nearest contact when free, deepest when penetrating: the same argmin. Move it to t/2.
-            pose[:3] += (0.5 * thickness - gap) * contacts.normals[deepest]
+            # Nearest contact when free, deepest when penetrating: the same argmin. Move it to the band's middle.
+            pose[:3] += (0.5 * band - gap) * contacts.normals[deepest]
         thickness = self.crust.thickness_at(tcp_position(pose, self.grasp_position))
         state = self.crust.crust.classify_unchecked(pose, thickness)
         return pose if state.status == "contact" else None

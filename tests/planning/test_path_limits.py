@@ -94,10 +94,12 @@ def test_a_pose_lifted_off_its_support_is_rejected(scenes, planned, name):
     assert all(i in (middle - 1, middle) for i, _ in violations)  # its neighbour's step may now slide
 
 
-@pytest.mark.parametrize("name", ["cabinet_lower_table", "cabinet_upright"])
-def test_half_the_grip_force_cannot_move_the_cabinet(scenes, planned, name):
+# The lower cabinet's plan rests on both tables, so its grip may weaken further: measured at seed 0, its path
+# holds at 0.3 of the grip force and breaks on 3 of 52 poses at 0.2 (the upright cabinet's on 13 of 51 at 0.5).
+@pytest.mark.parametrize("name, share", [("cabinet_lower_table", 0.15), ("cabinet_upright", 0.5)])
+def test_a_weaker_grip_cannot_move_the_cabinet(scenes, planned, name, share):
     scene, plan = scenes[name], planned[name]
     assert plan.success, plan.reason
-    half = 0.5 * scene.robot.gripper_grip_force
-    violations, _ = path_violations(scene, plan, grip_force=half)
+    weaker = share * scene.robot.gripper_grip_force
+    violations, _ = path_violations(scene, plan, grip_force=weaker)
     assert violations and all("grasp cannot transmit" in reason for _, reason in violations)
