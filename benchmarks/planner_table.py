@@ -2,7 +2,7 @@
 
     python -m benchmarks.planner_table [--planners ...] [--tasks ...] [--thicknesses ...] [--seeds N]
                                        [--time-limit S] [--friction kinetic [static]] [--smoothing ours|ompl]
-                                       [--out DIR]
+                                       [--jobs N] [--out DIR]
     mjcplan bench planners ...        (the same)
 
 A planner configuration is ``rrt`` (ours: our RRT-Connect with our projection, the edge from start to goal
@@ -22,7 +22,7 @@ smoothing iterations, ``--time-limit`` seconds (the paper's 100 by default).
 
 The defaults are the full benchmark: the paper's four tasks at 0.5 cm, 1.5 cm and dynamic, 10 seeds, ours and
 six OMPL planners with and without our projection, kinetic friction. One process runs the trials one after
-the other.
+the other; ``--jobs N`` runs N side by side (each trial still on one core: give it no more than the cores).
 
 Rows go to ``planners.jsonl`` as they finish (a rerun skips the trials already there); from the rows of the
 run's selection come ``planners.md`` and, per task, thickness and friction,
@@ -116,9 +116,10 @@ def load_rows(path: Path) -> list[dict]:
     return rows
 
 
-def run(trials: list[tuple], jsonl: Path) -> list[dict]:
+def run(trials: list[tuple], jsonl: Path, jobs: int = 1) -> list[dict]:
     """Run the trials ``(task, thickness, config, seed, time_limit, friction, smoothing)`` not yet in ``jsonl``,
-    one after the other, appending each row as it finishes; returns every row of the file."""
+    one after the other (``jobs`` > 1: in that many forked processes, one trial each at a time), appending each
+    row as it finishes; returns every row of the file."""
     from mjcplan.atomic import OutputLock
 
     jsonl.parent.mkdir(parents=True, exist_ok=True)
@@ -128,15 +129,34 @@ def run(trials: list[tuple], jsonl: Path) -> list[dict]:
             jsonl.write_text(text[: text.rfind("\n") + 1])  # a torn last line: cut off, its trial runs again
         done = {_key(r) for r in load_rows(jsonl)}
         with open(jsonl, "a") as out:
-            for trial in trials:
-                if trial in done:
-                    continue
-                row = run_trial(*trial)
+            for row in _trial_rows([t for t in trials if t not in done], jobs):
                 out.write(json.dumps(row) + "\n")
                 out.flush()
                 print(f"{row['task']} {row['thickness']} {row['config']} seed {row['seed']}: "
                       f"{'ok' if row['success'] else 'failed'} {row['time']:.2f} s", file=sys.stderr)
         return load_rows(jsonl)
+
+
+def _trial_rows(trials: list[tuple], jobs: int):
+    """The rows of ``trials`` as they finish: here one after the other, or in ``jobs`` forked processes (each
+    loads a scene and filters its grasps once, as one process does; trials are independent and seeded)."""
+    if jobs <= 1 or len(trials) <= 1:
+        for trial in trials:
+            yield run_trial(*trial)
+        return
+    import multiprocessing
+
+    with multiprocessing.get_context("fork").Pool(min(jobs, len(trials))) as pool:
+        yield from pool.imap_unordered(_run_trial_args, trials)
+
+
+def _run_trial_args(trial: tuple) -> dict:
+    return run_trial(*trial)
+
+
+def _seconds(value: float) -> str:
+    """A median time: two decimals, three under 0.1 s (where the upright cabinet's planners differ)."""
+    return f"{value:.2f}" if value >= 0.1 else f"{value:.3f}"
 
 
 def _median(values) -> float | None:
@@ -149,7 +169,7 @@ def _cell(rows: list[dict]) -> str:
         return "–"
     ok = [r for r in rows if r["success"]]
     median = _median(r["time"] for r in ok)
-    return f"{'–' if median is None else f'{median:.2f}'} / {100 * len(ok) / len(rows):.0f}% ({len(ok)}/{len(rows)})"
+    return f"{'–' if median is None else _seconds(median)} / {100 * len(ok) / len(rows):.0f}% ({len(ok)}/{len(rows)})"
 
 
 def table(rows: list[dict], selection: dict, machine: str, wall: float | None, reduced: bool) -> str:
@@ -160,7 +180,7 @@ def table(rows: list[dict], selection: dict, machine: str, wall: float | None, r
     title = "# Ours against OMPL's planners on the crust problem" + (" (REDUCED RUN)" if reduced else "")
     total = sum(r["time"] for r in rows)
     lines = [title, "", f"Machine: {machine}.", f"Command: `mjcplan bench planners {selection['command']}`"
-             f" ({len(rows)} trials, one process, {total:.0f} s of trials"
+             f" ({len(rows)} trials, {_processes(selection.get('jobs', 1))}, {total:.0f} s of trials"
              + (f"; this invocation {wall:.0f} s" if wall is not None else "") + "; raw rows: `planners.jsonl`, "
              "OMPL benchmark logs: `planners/*.log`).", ""]
     if reduced:
@@ -187,10 +207,14 @@ def table(rows: list[dict], selection: dict, machine: str, wall: float | None, r
         for t in thicknesses:
             ok = [r for r in _select(rows, task, t, config, friction) if r["success"]]
             search, smooth = _median(r["time_search"] for r in ok), _median(r["time_smoothing"] for r in ok)
-            cells.append("–" if search is None else f"{search:.2f} + {smooth:.2f}")
+            cells.append("–" if search is None else f"{_seconds(search)} + {_seconds(smooth)}")
         lines.append(f"| {task} | {friction} | {config} | " + " | ".join(cells) + " |")
     lines += ["", *_verdicts(rows, selection), "", *_rejections(rows, selection)]
     return "\n".join(lines) + "\n"
+
+
+def _processes(jobs: int) -> str:
+    return "one process" if jobs <= 1 else f"{jobs} processes side by side"
 
 
 def _thickness_label(thickness: str) -> str:
@@ -340,8 +364,11 @@ def _main(argv) -> int:
     parser.add_argument("--friction", nargs="+", default=["kinetic"], choices=("kinetic", "static"),
                         help="kinetic (the pipeline's default), static (Table I's), or both")
     parser.add_argument("--smoothing", default="ours", choices=("ours", "ompl"), help="the OMPL planners' smoothing")
+    parser.add_argument("--jobs", type=int, default=1, help="trials run side by side in forked processes (default 1)")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results"), help="folder for the results")
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        raise ParameterError(f"--jobs must be >= 1, got {args.jobs}")
     if args.seeds < 1:
         raise ParameterError(f"--seeds must be >= 1, got {args.seeds}")
     if not (np.isfinite(args.time_limit) and args.time_limit > 0):
@@ -360,14 +387,14 @@ def _main(argv) -> int:
         raise ParameterError(f"cannot write to {out}: {err.strerror}: pass --out with a writable folder") from None
     selection = {"planners": args.planners, "tasks": args.tasks, "thicknesses": args.thicknesses, "seeds": args.seeds,
                  "time_limit": args.time_limit, "frictions": args.friction, "smoothing": args.smoothing,
-                 "command": " ".join(argv)}
+                 "command": " ".join(argv), "jobs": args.jobs}
     reduced = (set(args.planners) < set(PLANNERS) or set(args.tasks) < set(TASKS) or set(args.thicknesses) < set(THICKNESSES)
                or args.seeds < 10 or args.time_limit < 100.0)  # the full one: every default
     trials = [(task, t, config, seed, args.time_limit, friction, args.smoothing if parse_config(config)[0] != "rrt" else "ours")
               for task in args.tasks for friction in args.friction for t in args.thicknesses for config in args.planners
               for seed in range(args.seeds)]
     started, t0 = time.strftime("%Y-%m-%d %H:%M:%S"), time.perf_counter()
-    rows = run(trials, outputs[0])
+    rows = run(trials, outputs[0], args.jobs)
     wall = time.perf_counter() - t0
     wanted = set(trials)
     rows = [r for r in rows if _key(r) in wanted]

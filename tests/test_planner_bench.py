@@ -51,6 +51,20 @@ def test_a_small_run_writes_rows_table_and_logs_and_resumes(tmp_path):
     assert runs[1][2] == pytest.approx(rows[0]["time_search"])  # by name: rrt-direct is the second
 
 
+def test_trials_side_by_side_give_the_rows_of_one_process(tmp_path):
+    """``--jobs 2``: the same trials, each row as one process writes it but its times; the table says so."""
+    common = ["--planners", "rrt", "rrt-direct", "--tasks", "cabinet_upright", "--thicknesses", "0.015", "--seeds", "2",
+              "--time-limit", "10"]
+    rows = {}
+    for jobs in (1, 2):
+        out = tmp_path / str(jobs)
+        assert planner_table.main([*common, "--jobs", str(jobs), "--out", str(out)]) == 0
+        found = [json.loads(line) for line in (out / "planners.jsonl").read_text().splitlines()]
+        rows[jobs] = {planner_table._key(r): {k: v for k, v in r.items() if not k.startswith("time")} for r in found}
+    assert len(rows[2]) == 4 and rows[2] == rows[1]
+    assert "4 trials, 2 processes side by side" in (tmp_path / "2" / "planners.md").read_text()
+
+
 def test_the_log_writer_follows_the_reader(tmp_path):
     runs = [{"time REAL": 0.5, "solved BOOLEAN": True, "status ENUM": 6}, {"time REAL": 10.0, "solved BOOLEAN": False}]
     path = tmp_path / "x.log"

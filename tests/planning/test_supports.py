@@ -9,7 +9,11 @@ never leans on a support it hovers above, and a thicker crust only gives the pla
   touched: at 2.5 kg the hand carried the whole box; at 4 kg, more than the grip holds alone, no grasp's
   settled path had a kinetic balance (16 grasps failed in 21 s).
 - cabinet_lower_table in a fixed 3 cm crust with kinetic friction: it did not plan in 100 s (7 grasps, their
-  paths 15 mm above the table, the middle of the crust); it plans on the first grasp.
+  paths 15 mm above the table, the middle of the crust); it planned on the first grasp in 5-6 s once the
+  check settled each pose, but still took 1000-4000 iterations at 1-3 cm (1 of 3 seeds in 10 s), where 0.5 cm
+  took tens: the projection left poses anywhere in the crust, which settled onto one corner, tilted. Projected
+  within the supports' touching gap (``ProjectSampler.on_supports``), it plans in 7-33 iterations (seeds 0-2)
+  at 0.5, 1.5 and 3 cm and dynamic alike.
 """
 
 from pathlib import Path
@@ -63,9 +67,39 @@ def test_the_ramp_with_a_box_heavier_than_the_grip_holds_plans(tmp_path):
     assert plan.stats["grasps_tried"] <= 2 and _leans_on_the_slope(scene, plan) >= 5
 
 
-def test_cabinet_plans_in_a_fixed_3_cm_crust_with_kinetic_friction(scenes):
-    """Table I's limits (100 s); measured 5-6 s on the first grasp, where before no grasp planned."""
+@pytest.mark.parametrize("thickness", [0.005, 0.015, 0.03])
+def test_cabinet_plans_as_fast_in_a_thick_crust_as_in_a_thin_one(scenes, thickness):
+    """A thicker crust is not harder: the first grasp within 300 iterations at every fixed thickness (7 at
+    seed 0 now; 1000-4000 at 1.5 and 3 cm when the projection aimed at the crust's middle)."""
     scene = scenes["cabinet_lower_table"]
-    plan = mjcplan.plan(scene, thickness=0.03, seed=0, optimise_motion=False, limits=mjcplan.RRTLimits(max_time=100))
-    _on_supports(scene, plan, 0.03)
+    plan = mjcplan.plan(scene, thickness=thickness, seed=0, optimise_motion=False, max_grasps=1,
+                        limits=mjcplan.RRTLimits(max_iterations=300, max_time=100))
+    _on_supports(scene, plan, thickness)
     assert plan.stats["grasps_tried"] == 1
+
+
+def test_the_projection_lands_on_the_supports_with_kinetic_friction(scenes):
+    """``on_supports``: every projected pose within the touching gap of the environment, never deeper in a
+    3 cm crust; the crust's own band (the paper's static check) lands in its middle."""
+    from mjcplan.contact.crust import PENETRATION_TOLERANCE
+    from mjcplan.planning.constraints import CrustConstraint
+    from mjcplan.planning.samplers import ProjectSampler
+
+    scene = scenes["cabinet_lower_table"]
+    grasp = mjcplan.candidate_grasps(scene)[0].grasp.tcp_in_object
+    crust = CrustConstraint(scene, 0.03)
+    box = ProjectSampler(scene.start_pose[:3] - 0.1, scene.start_pose[:3] + 0.1, crust, grasp[:3])
+    rng = np.random.default_rng(0)
+    gaps = {}
+    for name, sampler in (("crust", box), ("supports", box.on_supports())):
+        found = []
+        for _ in range(200):
+            pose = scene.start_pose.copy()
+            pose[:3] += rng.uniform(-0.02, 0.02, 3) + (0.0, 0.0, 0.02)
+            refined = sampler.refine(pose, rng)
+            if refined is not None:
+                found.append(mjcplan.classify(scene, refined, 0.03).contacts.distances.min())
+        gaps[name] = np.array(found)
+    assert len(gaps["supports"]) >= 150 and len(gaps["crust"]) >= 150
+    assert gaps["supports"].min() >= -PENETRATION_TOLERANCE and gaps["supports"].max() <= SUPPORT_GAP
+    assert np.median(gaps["crust"]) > 5 * SUPPORT_GAP  # near the middle of the 3 cm crust, where it settles tilted
