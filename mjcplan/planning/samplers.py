@@ -22,6 +22,7 @@ name up, so a new sampler is one registered factory.
 
 from __future__ import annotations
 
+import copy
 from typing import Callable
 
 import numpy as np
@@ -112,9 +113,11 @@ class ProjectSampler(UniformSampler):
 
     def on_supports(self, band: float = SUPPORT_GAP) -> "ProjectSampler":
         """The same sampler projecting within ``band`` of the environment: onto the supports a pose of the
-        kinetic check rests on (``SUPPORT_GAP``: the gap within which a support carries load)."""
-        return ProjectSampler(self.low, self.high, self.crust, self.grasp_position, self.search_radius,
-                              self.iterations, band)
+        kinetic check rests on (``SUPPORT_GAP``: the gap within which a support carries load). A copy, so a
+        subclass and its own settings stay."""
+        moved = copy.copy(self)
+        moved.band = float(band)
+        return moved
 
     def refine(self, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
         pose = pose.copy()
